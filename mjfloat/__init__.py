@@ -1,0 +1,7 @@
+"""mjfloat: MuJoCo bodies that float on irregular ocean waves, on the CPU and batched on the GPU."""
+
+from mjfloat.ocean import Ocean, water_at
+from mjfloat.types import FFTOption, GerstnerWave, HydroOption, OceanData, OceanKind
+
+__all__ = ["FFTOption", "GerstnerWave", "HydroOption", "Ocean", "OceanData", "OceanKind", "water_at"]
+__version__ = "0.1.0"

@@ -1,0 +1,679 @@
+"""The water surface: calm water, Gerstner waves and a Tessendorf FFT ocean, with surface queries.
+
+Pipeline of the FFT ocean (Tessendorf 2001, *Simulating Ocean Water*, §3–4):
+  1. spectrum: Pierson–Moskowitz (or JONSWAP) frequency spectrum S(ω) with Longuet-Higgins spreading D(θ),
+     turned into a wavenumber variance density F(k) and integrated over each grid cell (``cell_variance``);
+  2. h0: seeded Gaussian amplitudes with E|h0(k)|² = ½·F(k)·Δk² (``Ocean.fft``);
+  3. per snapshot time t: h(k,t), the choppy displacement and their time derivatives (``_spectrum_kernel``),
+     then an inverse 2-D FFT on the Warp device with Warp's tile FFT (``_ifft_rows`` twice);
+  4. queries: ``@wp.func`` functions (``water_at``) that the hydro kernels call directly, and thin array
+     wrappers (``Ocean.height``, ``Ocean.velocity``) for Python.
+
+Snapshots are taken every ``ocean_dt`` seconds and blended by cubic Hermite interpolation, using the exact
+time derivatives from the FFT, so every query is C¹ in position and C⁰ in velocity across refreshes.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import warnings
+from typing import Sequence
+
+import numpy as np
+import warp as wp
+
+from mjfloat.types import SPECTRA, FFTOption, GerstnerWave, OceanData, OceanKind, check_range, vec6
+
+GRAVITY = 9.81
+"""Gravity used by the dispersion relation, m/s²."""
+
+PM_ALPHA = 8.1e-3
+"""Phillips constant of the Pierson–Moskowitz spectrum (Pierson & Moskowitz 1964)."""
+
+PM_BETA = 0.74
+"""Shape constant β of the Pierson–Moskowitz spectrum, for wind measured at 19.5 m."""
+
+SEARCH_ITERS = 6
+"""Fixed-point iterations of the choppy height search; the map contracts by λ·|∇D| < 1 each time."""
+
+_NO_SNAPSHOT = -(2**30)
+
+wp.set_module_options({"enable_backward": False})
+
+
+# ----------------------------------------------------------------------------------------------------------
+# 1. Spectrum (host, once per ocean)
+# ----------------------------------------------------------------------------------------------------------
+
+
+def peak_frequency(wind_speed: float) -> float:
+  """Peak angular frequency ω_p = (4β/5)^{1/4}·g/U of the Pierson–Moskowitz spectrum, rad/s."""
+  return (4.0 * PM_BETA / 5.0) ** 0.25 * GRAVITY / wind_speed
+
+
+def frequency_spectrum(omega: np.ndarray, wind_speed: float, spectrum: str, gamma: float) -> np.ndarray:
+  """One-sided frequency spectrum S(ω), m²·s/rad.
+
+  Pierson–Moskowitz (Pierson & Moskowitz 1964): S = α·g²·ω⁻⁵·exp(−β·(g/(U·ω))⁴), α = 8.1e-3, β = 0.74,
+  U the wind speed at 19.5 m. JONSWAP (Hasselmann et al. 1973) multiplies it by γ^r,
+  r = exp(−(ω − ω_p)²/(2σ²ω_p²)), σ = 0.07 below the peak and 0.09 above.
+  """
+  omega = np.asarray(omega, dtype=np.float64)
+  out = np.zeros_like(omega)
+  pos = omega > 1e-9
+  w = omega[pos]
+  w0 = GRAVITY / wind_speed
+  s = PM_ALPHA * GRAVITY**2 * w**-5 * np.exp(-PM_BETA * (w0 / w) ** 4)
+  if spectrum == "jonswap":
+    wp_ = peak_frequency(wind_speed)
+    sigma = np.where(w <= wp_, 0.07, 0.09)
+    s = s * gamma ** np.exp(-((w - wp_) ** 2) / (2.0 * sigma**2 * wp_**2))
+  out[pos] = s
+  return out
+
+
+def spectrum_m0(wind_speed: float, spectrum: str, gamma: float) -> float:
+  """Zeroth moment m0 = ∫S(ω)dω, m². Pierson–Moskowitz has m0 = α·U⁴/(4β·g²), so Hs = 4√m0 ≈ 0.209·U²/g."""
+  if spectrum == "pierson_moskowitz":
+    return PM_ALPHA * wind_speed**4 / (4.0 * PM_BETA * GRAVITY**2)
+  wp_ = peak_frequency(wind_speed)
+  w = np.linspace(0.2 * wp_, 40.0 * wp_, 200_001)
+  return float(np.trapezoid(frequency_spectrum(w, wind_speed, spectrum, gamma), w))
+
+
+def spreading_function(theta: np.ndarray, s: float) -> np.ndarray:
+  """Longuet-Higgins et al. (1963) spreading D(θ) = N_s·cos^{2s}(θ/2), normalised over [−π, π], 1/rad."""
+  norm = math.gamma(s + 1.0) / (2.0 * math.sqrt(math.pi) * math.gamma(s + 0.5))
+  return norm * np.abs(np.cos(0.5 * theta)) ** (2.0 * s)
+
+
+def cell_variance(opt: FFTOption, wind_speed: float, subsamples: int = 4) -> np.ndarray:
+  """Variance of the surface carried by each wavenumber cell, m², shape (N, N), index [m_x, m_y].
+
+  F(k) = S(ω)·D(θ − θ_w)·(dω/dk)/k with ω = √(g·k) (deep water) is the variance density over the k-plane;
+  each cell's share is F averaged over ``subsamples``² points of the cell, times Δk². The mean and the
+  Nyquist row and column carry none.
+  """
+  n, size = opt.resolution, opt.size
+  dk = 2.0 * math.pi / size
+  m = np.fft.fftfreq(n, d=1.0 / n)  # 0, 1, …, N/2−1, −N/2, …, −1
+  offsets = (np.arange(subsamples) + 0.5) / subsamples - 0.5
+  total = np.zeros((n, n))
+  wind = math.radians(opt.wind_direction)
+  for ox in offsets:
+    for oy in offsets:
+      kx = (m[:, None] + ox) * dk
+      ky = (m[None, :] + oy) * dk
+      k = np.hypot(kx, ky)
+      omega = np.sqrt(GRAVITY * k)
+      with np.errstate(divide="ignore", invalid="ignore"):
+        density = frequency_spectrum(omega, wind_speed, opt.spectrum, opt.gamma) * (GRAVITY / (2.0 * omega)) / k
+      density = np.nan_to_num(density) * spreading_function(np.arctan2(ky, kx) - wind, opt.spreading)
+      total += density
+  total *= dk * dk / subsamples**2
+  total[0, 0] = 0.0
+  total[n // 2, :] = 0.0
+  total[:, n // 2] = 0.0
+  return total
+
+
+# ----------------------------------------------------------------------------------------------------------
+# 3. Snapshots on the device
+# ----------------------------------------------------------------------------------------------------------
+
+
+@wp.func
+def _cmul(a: wp.vec2, b: wp.vec2) -> wp.vec2:
+  return wp.vec2(a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0])
+
+
+@wp.func
+def _conj(a: wp.vec2) -> wp.vec2:
+  return wp.vec2(a[0], -a[1])
+
+
+@wp.func
+def _times_i(a: wp.vec2) -> wp.vec2:
+  return wp.vec2(-a[1], a[0])
+
+
+@wp.kernel
+def _plan_kernel(
+  # In:
+  clock: wp.array(dtype=wp.float64),
+  ocean_dt: float,
+  # Out:
+  slot_index_out: wp.array(dtype=int),
+  dirty_out: wp.array(dtype=int),
+):
+  """Chooses the snapshots j and j+1 that bracket the clock; marks the slots that must be recomputed."""
+  s = wp.tid()
+  t = clock[0]
+  if not wp.isfinite(t):
+    dirty_out[s] = 0
+    return
+  j = int(wp.floor(t / wp.float64(ocean_dt)))
+  need = j
+  if ((j % 2) + 2) % 2 != s:
+    need = j + 1
+  dirty_out[s] = int(slot_index_out[s] != need)
+  slot_index_out[s] = need
+
+
+@wp.kernel
+def _spectrum_kernel(
+  # Ocean:
+  h0: wp.array2d(dtype=wp.vec2),
+  omega: wp.array2d(dtype=float),
+  khat: wp.array2d(dtype=wp.vec2),
+  slot_index: wp.array(dtype=int),
+  dirty: wp.array(dtype=int),
+  ocean_dt: float,
+  n: int,
+  # Out:
+  spec_out: wp.array2d(dtype=wp.vec2),
+):
+  """h(k,t) = h0(k)·e^{−iωt} + h0*(−k)·e^{iωt} (Tessendorf 2001, eq. 26, waves travelling along +k),
+  the choppy displacement D(k) = i·k̂·h (eq. 29) and their time derivatives, packed in pairs of real fields:
+  (η + i·∂η/∂t, Dx + i·Dy, ∂Dx/∂t + i·∂Dy/∂t)."""
+  s, mx, my = wp.tid()
+  if dirty[s] == 0:
+    return
+  t = wp.float64(slot_index[s]) * wp.float64(ocean_dt)
+  w = omega[mx, my]
+  phase = wp.float64(w) * t
+  phase = phase - wp.float64(2.0 * wp.pi) * wp.floor(phase / wp.float64(2.0 * wp.pi))
+  e = wp.vec2(wp.cos(float(phase)), -wp.sin(float(phase)))  # e^{-iωt}
+  a = _cmul(h0[mx, my], e)
+  b = _cmul(_conj(h0[(n - mx) % n, (n - my) % n]), _conj(e))
+  h = a + b
+  hdot = _times_i(a - b) * (-w)
+  kh = khat[mx, my]
+  base = s * 3 * n
+  spec_out[base + mx, my] = h + _times_i(hdot)
+  spec_out[base + n + mx, my] = _times_i(h) * kh[0] + _times_i(_times_i(h)) * kh[1]
+  spec_out[base + 2 * n + mx, my] = _times_i(hdot) * kh[0] + _times_i(_times_i(hdot)) * kh[1]
+
+
+@functools.cache
+def _ifft_rows_kernel(n: int):
+  @wp.kernel(enable_backward=False, module="unique")
+  def ifft_rows(
+    src: wp.array2d(dtype=wp.vec2), dirty: wp.array(dtype=int), dst: wp.array2d(dtype=wp.vec2)
+  ):
+    """Inverse FFT of one row of one field. Warp's tile FFT is unnormalised (no 1/N), which is what a
+    Fourier series needs: the amplitudes h(k) are the series coefficients, so no 1/N² is applied."""
+    row, _ = wp.tid()
+    if dirty[row // (3 * n)] == 0:
+      return
+    tile = wp.tile_load(src, shape=(1, n), offset=(row, 0))
+    wp.tile_ifft(tile)
+    wp.tile_store(dst, tile, offset=(row, 0))
+
+  return ifft_rows
+
+
+@wp.kernel
+def _transpose_kernel(
+  src: wp.array2d(dtype=wp.vec2), dirty: wp.array(dtype=int), n: int, dst: wp.array2d(dtype=wp.vec2)
+):
+  """Transposes each N×N field block, between the row pass over k_y and the row pass over k_x. (A tile
+  transpose inside the FFT kernel would be one pass less, but tile FFTs of shared tiles do not build on
+  the CPU device.)"""
+  b, i, j = wp.tid()
+  if dirty[b // 3] == 0:
+    return
+  dst[b * n + j, i] = src[b * n + i, j]
+
+
+@wp.kernel
+def _pack_kernel(
+  fields: wp.array2d(dtype=wp.vec2), dirty: wp.array(dtype=int), n: int, grid_out: wp.array3d(dtype=vec6)
+):
+  """grid[s, iy, ix] = (η, Dx, Dy, ∂η/∂t, ∂Dx/∂t, ∂Dy/∂t); the two passes left each field as [iy, ix]."""
+  s, iy, ix = wp.tid()
+  if dirty[s] == 0:
+    return
+  base = s * 3 * n
+  c1 = fields[base + iy, ix]
+  c2 = fields[base + n + iy, ix]
+  c3 = fields[base + 2 * n + iy, ix]
+  grid_out[s, iy, ix] = vec6(c1[0], c2[0], c2[1], c1[1], c3[0], c3[1])
+
+
+def ifft2(spec: wp.array, out: wp.array, dirty: wp.array, n: int):
+  """Unnormalised inverse 2-D FFT of each N×N block of ``spec`` (shape (B·N, N), rows k_x, columns k_y)
+  into ``out`` (same shape, rows y, columns x), skipping blocks of snapshot b//3 where ``dirty`` is 0.
+  ``spec`` is overwritten. Row pass, transpose, row pass."""
+  dev = spec.device
+  blocks = spec.shape[0] // n
+  rows = _ifft_rows_kernel(n)
+  block_dim = max(32, n // 2) if dev.is_cuda else 1
+  wp.launch_tiled(rows, dim=[blocks * n, 1], inputs=[spec, dirty, out], block_dim=block_dim, device=dev)
+  wp.launch(_transpose_kernel, dim=(blocks, n, n), inputs=[out, dirty, n, spec], device=dev)
+  wp.launch_tiled(rows, dim=[blocks * n, 1], inputs=[spec, dirty, out], block_dim=block_dim, device=dev)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# 4. Queries (the single source of truth for every consumer)
+# ----------------------------------------------------------------------------------------------------------
+
+
+@wp.func
+def _grid_bilinear(ocean: OceanData, slot: int, xy: wp.vec2) -> vec6:
+  """Bilinear sample of snapshot ``slot`` at horizontal position xy (periodic in both axes)."""
+  n = ocean.resolution
+  nf = float(n)
+  u = xy[0] * ocean.cells_per_metre
+  v = xy[1] * ocean.cells_per_metre
+  u = u - nf * wp.floor(u / nf)
+  v = v - nf * wp.floor(v / nf)
+  i0 = wp.min(int(wp.floor(u)), n - 1)
+  j0 = wp.min(int(wp.floor(v)), n - 1)
+  fu = u - float(i0)
+  fv = v - float(j0)
+  i1 = (i0 + 1) % n
+  j1 = (j0 + 1) % n
+  g = ocean.grid
+  bottom = g[slot, j0, i0] * (1.0 - fu) + g[slot, j0, i1] * fu
+  top = g[slot, j1, i0] * (1.0 - fu) + g[slot, j1, i1] * fu
+  return bottom * (1.0 - fv) + top * fv
+
+
+@wp.func
+def _fft_state(ocean: OceanData, x0: wp.vec2, t: float) -> vec6:
+  """(η, Dx, Dy) and their time derivatives at surface label x0 and time t: cubic Hermite in time between
+  the two snapshots, with the snapshots' exact derivatives as end slopes; the rates returned are the
+  derivative of that interpolant, so height and velocity stay consistent and continuous across refreshes."""
+  ia = ocean.slot_index[0]
+  ib = ocean.slot_index[1]
+  sa = int(0)
+  ja = ia
+  if ib < ia:
+    sa = 1
+    ja = ib
+  dt = ocean.ocean_dt
+  tau = wp.clamp(t / dt - float(ja), 0.0, 1.0)
+  p0 = _grid_bilinear(ocean, sa, x0)
+  p1 = _grid_bilinear(ocean, 1 - sa, x0)
+  t2 = tau * tau
+  t3 = t2 * tau
+  h00 = 2.0 * t3 - 3.0 * t2 + 1.0
+  h10 = t3 - 2.0 * t2 + tau
+  h01 = -2.0 * t3 + 3.0 * t2
+  h11 = t3 - t2
+  d00 = 6.0 * t2 - 6.0 * tau
+  d10 = 3.0 * t2 - 4.0 * tau + 1.0
+  d11 = 3.0 * t2 - 2.0 * tau
+  out = vec6()
+  for c in range(3):
+    a = p0[c]
+    b = p1[c]
+    ra = p0[c + 3] * dt
+    rb = p1[c + 3] * dt
+    out[c] = h00 * a + h10 * ra + h01 * b + h11 * rb
+    out[c + 3] = (d00 * a + d10 * ra - d00 * b + d11 * rb) / dt
+  return out
+
+
+@wp.func
+def _gerstner_displacement(ocean: OceanData, x0: wp.vec2, t: float) -> wp.vec2:
+  d = wp.vec2(0.0)
+  for i in range(ocean.nwave):
+    w = ocean.wave[i]
+    dq = ocean.wave_dir[i]
+    theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - w[2] * t + w[3]
+    d -= wp.vec2(dq[0], dq[1]) * (dq[2] * w[0] * wp.sin(theta))
+  return d
+
+
+@wp.func
+def water_at(ocean: OceanData, p: wp.vec3, t: float) -> wp.vec4:
+  """Water-surface height above horizontal position (p.x, p.y) and water velocity at depth p.z.
+
+  Returns (η, u_x, u_y, u_z): η in m, u in m/s. Under choppy displacement the surface point whose displaced
+  position lies over the query is found by the fixed-point search x0 ← x − λ·D(x0), which converges while
+  the surface does not fold (λ·|∇D| < 1). The velocity is the surface particle velocity, decayed below
+  the local surface as e^{k·(z − η)} (linear theory with Wheeler 1970 stretching): per component for
+  Gerstner waves, with the spectral peak wavenumber for the FFT ocean. Non-finite input gives NaN.
+  """
+  nan = wp.nan
+  if not (wp.isfinite(p[0]) and wp.isfinite(p[1]) and wp.isfinite(p[2]) and wp.isfinite(t)):
+    return wp.vec4(nan, nan, nan, nan)
+  xy = wp.vec2(p[0], p[1])
+  if ocean.kind == 0:
+    return wp.vec4(ocean.level, 0.0, 0.0, 0.0)
+  if ocean.kind == 1:
+    x0 = xy
+    for _ in range(ocean.search_iters):
+      x0 = xy - _gerstner_displacement(ocean, x0, t)
+    eta = ocean.level
+    for i in range(ocean.nwave):
+      w = ocean.wave[i]
+      dq = ocean.wave_dir[i]
+      theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - w[2] * t + w[3]
+      eta += w[0] * wp.cos(theta)
+    u = wp.vec3(0.0)
+    for i in range(ocean.nwave):
+      w = ocean.wave[i]
+      dq = ocean.wave_dir[i]
+      theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - w[2] * t + w[3]
+      amp = w[0] * w[2] * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
+      u += wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta)) * amp
+    return wp.vec4(eta, u[0], u[1], u[2])
+  lam = ocean.choppiness
+  x0 = xy
+  if lam > 0.0:
+    for _ in range(ocean.search_iters):
+      s = _fft_state(ocean, x0, t)
+      x0 = xy - wp.vec2(s[1], s[2]) * lam
+  s = _fft_state(ocean, x0, t)
+  eta = ocean.level + s[0]
+  decay = wp.exp(ocean.decay * wp.min(p[2] - eta, 0.0))
+  return wp.vec4(eta, s[4] * decay, s[5] * decay, s[3] * decay)
+
+
+@wp.kernel
+def _query_kernel(ocean: OceanData, points: wp.array(dtype=wp.vec3), t: float, out: wp.array(dtype=wp.vec4)):
+  i = wp.tid()
+  out[i] = water_at(ocean, points[i], t)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# The Ocean object
+# ----------------------------------------------------------------------------------------------------------
+
+
+class _FFTDeviceState:
+  """Buffers of one FFT ocean on one Warp device."""
+
+  def __init__(self, h0: np.ndarray, omega: np.ndarray, khat: np.ndarray, n: int, device):
+    self.device = device
+    self.h0 = wp.array(h0, dtype=wp.vec2, device=device)
+    self.omega = wp.array(omega, dtype=float, device=device)
+    self.khat = wp.array(khat, dtype=wp.vec2, device=device)
+    self.spec = wp.zeros((6 * n, n), dtype=wp.vec2, device=device)
+    self.spec_t = wp.zeros((6 * n, n), dtype=wp.vec2, device=device)
+    self.grid = wp.zeros((2, n, n), dtype=vec6, device=device)
+    self.slot_index = wp.array([_NO_SNAPSHOT, _NO_SNAPSHOT + 1], dtype=int, device=device)
+    self.dirty = wp.ones(2, dtype=int, device=device)
+    self.clock = wp.zeros(1, dtype=wp.float64, device=device)
+    self.host_slots = [_NO_SNAPSHOT, _NO_SNAPSHOT + 1]  # mirror for host-driven refreshes; None if unknown
+
+
+class Ocean:
+  """A water surface: calm, a sum of Gerstner waves, or a Tessendorf FFT ocean.
+
+  Build one with ``Ocean.calm``, ``Ocean.gerstner`` or ``Ocean.fft``. Query it from Python with
+  ``height``/``velocity``, or from a Warp kernel with ``water_at(ocean.data(device), p, t)``.
+
+  Attributes:
+    kind: an ``OceanKind``.
+    level: mean water level, m.
+    option: the ``FFTOption`` of an FFT ocean, else None.
+    waves: the Gerstner components, else ().
+    hs: significant wave height 4·√m0 that this surface carries in expectation, m.
+    hs_spectrum: Hs of the continuous spectrum (FFT only; else equal to ``hs``), m.
+    peak_period: spectral peak period Tp, s (FFT), or the longest component's period (Gerstner).
+    peak_wavenumber: k_p = ω_p²/g, rad/m, the velocity decay rate of the FFT ocean.
+  """
+
+  def __init__(self, kind: OceanKind, level: float = 0.0):
+    self.kind = OceanKind(kind)
+    self.level = check_range("level", level, -1e4, 1e4)
+    self.option: FFTOption | None = None
+    self.waves: tuple[GerstnerWave, ...] = ()
+    self.wind_speed = 0.0
+    self.hs = 0.0
+    self.hs_spectrum = 0.0
+    self.peak_period = math.inf
+    self.peak_wavenumber = 0.0
+    self._wave_table = np.zeros((1, 4), np.float32)
+    self._dir_table = np.zeros((1, 3), np.float32)
+    self._h0 = None
+    self._states: dict[str, _FFTDeviceState] = {}
+    self._data: dict[str, OceanData] = {}
+
+  def __repr__(self):
+    if self.kind == OceanKind.FFT:
+      o = self.option
+      return (f"Ocean.fft(wind_speed={self.wind_speed:.3g}, hs={self.hs:.3g}, resolution={o.resolution}, "
+              f"size={o.size}, choppiness={o.choppiness}, seed={o.seed})")
+    if self.kind == OceanKind.GERSTNER:
+      return f"Ocean.gerstner({len(self.waves)} waves, hs={self.hs:.3g})"
+    return f"Ocean.calm(level={self.level})"
+
+  # -- constructors ----------------------------------------------------------------------------------------
+
+  @classmethod
+  def calm(cls, level: float = 0.0) -> "Ocean":
+    """Flat water at height ``level`` (m) with zero velocity."""
+    return cls(OceanKind.CALM, level)
+
+  @classmethod
+  def gerstner(cls, waves: Sequence[GerstnerWave], level: float = 0.0) -> "Ocean":
+    """A sum of trochoidal waves (Gerstner 1802; Tessendorf 2001, §3.1) with deep-water dispersion ω² = g·k.
+
+    Each component moves the surface label x0 to x0 − Q·A·d̂·sin θ, z = A·cos θ, θ = k·d̂·x0 − ω·t + φ.
+    """
+    waves = tuple(waves)
+    if not waves:
+      raise ValueError("Ocean.gerstner needs at least one GerstnerWave; use Ocean.calm() for flat water")
+    for w in waves:
+      if not isinstance(w, GerstnerWave):
+        raise ValueError(f"Ocean.gerstner takes GerstnerWave items, got {type(w).__name__}")
+    fold = sum(w.steepness * w.amplitude * 2 * math.pi / w.wavelength for w in waves)
+    if fold >= 1.0:
+      raise ValueError(
+        f"Gerstner waves fold over: sum of steepness·k·amplitude is {fold:.3f}, must be < 1; "
+        "lower the steepness or the amplitudes"
+      )
+    ocean = cls(OceanKind.GERSTNER, level)
+    ocean.waves = waves
+    table, dirs = [], []
+    for w in waves:
+      k = 2.0 * math.pi / w.wavelength
+      a = math.radians(w.direction)
+      table.append((w.amplitude, k, math.sqrt(GRAVITY * k), w.phase))
+      dirs.append((math.cos(a), math.sin(a), w.steepness))
+    ocean._wave_table = np.array(table, np.float32)
+    ocean._dir_table = np.array(dirs, np.float32)
+    ocean.hs = ocean.hs_spectrum = 4.0 * math.sqrt(sum(0.5 * w.amplitude**2 for w in waves))
+    longest = max(waves, key=lambda w: w.wavelength)
+    ocean.peak_period = 2.0 * math.pi / math.sqrt(GRAVITY * 2.0 * math.pi / longest.wavelength)
+    return ocean
+
+  @classmethod
+  def fft(
+    cls,
+    wind_speed: float | None = None,
+    wind_direction: float = 0.0,
+    resolution: int = 256,
+    size: float = 256.0,
+    choppiness: float = 1.0,
+    seed: int = 0,
+    *,
+    hs: float | None = None,
+    spectrum: str = "pierson_moskowitz",
+    spreading: float = 10.0,
+    gamma: float = 3.3,
+    ocean_dt: float = 0.1,
+    level: float = 0.0,
+  ) -> "Ocean":
+    """A Tessendorf (2001) FFT ocean on a periodic ``size``×``size`` m patch of ``resolution``² cells.
+
+    Give either ``wind_speed`` (m/s at 19.5 m) or ``hs`` (significant wave height, m); with neither, the
+    wind is 10 m/s. ``ocean_dt`` (s) is the refresh interval of the FFT fields.
+    """
+    if wind_speed is not None and hs is not None:
+      raise ValueError("give either wind_speed or hs, not both")
+    if spectrum not in SPECTRA:
+      raise ValueError(f"spectrum must be one of {SPECTRA}, got {spectrum!r}")
+    if hs is not None:
+      hs = check_range("hs", hs, 0.01, 30.0)
+      hs_per_u2 = 4.0 * math.sqrt(spectrum_m0(1.0, spectrum, gamma))
+      wind_speed = math.sqrt(hs / hs_per_u2)
+    elif wind_speed is None:
+      wind_speed = 10.0
+    if wind_speed is not None and (not math.isfinite(wind_speed) or wind_speed <= 0):
+      raise ValueError(f"wind_speed must be > 0 m/s, in (0, 60], got {wind_speed}")
+    opt = FFTOption(
+      wind_speed=float(wind_speed), wind_direction=wind_direction, resolution=resolution, size=size,
+      choppiness=choppiness, seed=seed, spectrum=spectrum, spreading=spreading, gamma=gamma, ocean_dt=ocean_dt,
+    )
+    ocean = cls(OceanKind.FFT, level)
+    ocean.option = opt
+    ocean.wind_speed = opt.wind_speed
+    variance = cell_variance(opt, opt.wind_speed)
+    m0 = spectrum_m0(opt.wind_speed, spectrum, gamma)
+    ocean.hs = 4.0 * math.sqrt(variance.sum())
+    ocean.hs_spectrum = 4.0 * math.sqrt(m0)
+    omega_p = peak_frequency(opt.wind_speed)
+    ocean.peak_period = 2.0 * math.pi / omega_p
+    ocean.peak_wavenumber = omega_p**2 / GRAVITY
+    captured = variance.sum() / m0
+    if captured < 0.9:
+      nyquist = math.sqrt(GRAVITY * math.pi * opt.resolution / opt.size)
+      above = PM_ALPHA * GRAVITY**2 / (4.0 * nyquist**4) / m0  # tail ∫ α·g²·ω⁻⁵ dω above the grid
+      wavelength = 2.0 * math.pi / ocean.peak_wavenumber
+      fix = (f"raise resolution above {opt.resolution} (cells of {opt.size / opt.resolution:.2g} m) or shrink size"
+             if above > 1.0 - captured - above else f"use size >= {2 * wavelength:.0f} m")
+      warnings.warn(
+        f"Ocean.fft: the {opt.size} m patch at resolution {opt.resolution} carries only {100 * captured:.0f}% "
+        f"of the spectrum's variance (peak wavelength {wavelength:.0f} m); {fix}",
+        stacklevel=2,
+      )
+    rng = np.random.default_rng(opt.seed)
+    xi = rng.standard_normal((2, opt.resolution, opt.resolution))
+    # Tessendorf eq. 25 with E|h0|² = ½·F·Δk², so that Σ_k E|h(k,t)|² = Σ F·Δk² = m0.
+    amplitude = np.sqrt(0.5 * variance) / math.sqrt(2.0)
+    h0 = np.stack([xi[0] * amplitude, xi[1] * amplitude], axis=-1)
+    n = opt.resolution
+    m = np.fft.fftfreq(n, d=1.0 / n)
+    kx = (2.0 * math.pi / opt.size) * m[:, None] * np.ones((1, n))
+    ky = (2.0 * math.pi / opt.size) * m[None, :] * np.ones((n, 1))
+    k = np.hypot(kx, ky)
+    with np.errstate(divide="ignore", invalid="ignore"):
+      khat = np.nan_to_num(np.stack([kx / k, ky / k], axis=-1))
+    ocean._h0 = (h0.astype(np.float32), np.sqrt(GRAVITY * k).astype(np.float32), khat.astype(np.float32))
+    return ocean
+
+  # -- device data -----------------------------------------------------------------------------------------
+
+  def _state(self, device) -> _FFTDeviceState:
+    key = str(wp.get_device(device))
+    if key not in self._states:
+      h0, omega, khat = self._h0
+      self._states[key] = _FFTDeviceState(h0, omega, khat, self.option.resolution, wp.get_device(device))
+    return self._states[key]
+
+  def data(self, device=None) -> OceanData:
+    """The ``OceanData`` struct that kernels on ``device`` pass to ``water_at``."""
+    device = wp.get_device(device)
+    key = str(device)
+    if key in self._data:
+      return self._data[key]
+    d = OceanData()
+    d.kind = int(self.kind)
+    d.level = self.level
+    d.nwave = len(self.waves)
+    d.wave = wp.array(self._wave_table, dtype=wp.vec4, device=device)
+    d.wave_dir = wp.array(self._dir_table, dtype=wp.vec3, device=device)
+    d.search_iters = SEARCH_ITERS
+    if self.kind == OceanKind.FFT:
+      st = self._state(device)
+      d.grid = st.grid
+      d.slot_index = st.slot_index
+      d.resolution = self.option.resolution
+      d.cells_per_metre = self.option.resolution / self.option.size
+      d.ocean_dt = self.option.ocean_dt
+      d.choppiness = self.option.choppiness
+      d.decay = self.peak_wavenumber
+    else:
+      d.grid = wp.zeros((2, 1, 1), dtype=vec6, device=device)
+      d.slot_index = wp.zeros(2, dtype=int, device=device)
+      d.resolution = 1
+      d.cells_per_metre = 1.0
+      d.ocean_dt = 1.0
+      d.choppiness = 0.0
+      d.decay = 0.0
+    self._data[key] = d
+    return d
+
+  def _launch_refresh(self, st: _FFTDeviceState):
+    n = self.option.resolution
+    dev = st.device
+    wp.launch(
+      _spectrum_kernel, dim=(2, n, n),
+      inputs=[st.h0, st.omega, st.khat, st.slot_index, st.dirty, self.option.ocean_dt, n], outputs=[st.spec],
+      device=dev,
+    )
+    ifft2(st.spec, st.spec_t, st.dirty, n)
+    wp.launch(_pack_kernel, dim=(2, n, n), inputs=[st.spec_t, st.dirty, n, st.grid], device=dev)
+
+  def refresh(self, t: float, device=None):
+    """Makes the snapshots that bracket time ``t`` (s) current on ``device``; host-driven, skips if current."""
+    if self.kind != OceanKind.FFT:
+      return
+    t = float(t)
+    if not math.isfinite(t):
+      raise ValueError(f"t must be a finite time in seconds, got {t}")
+    st = self._state(device)
+    j = math.floor(t / self.option.ocean_dt)
+    need = [j if j % 2 == s else j + 1 for s in range(2)]
+    if st.host_slots == need:
+      return
+    dirty = [int(st.host_slots is None or st.host_slots[s] != need[s]) for s in range(2)]
+    st.host_slots = need
+    st.slot_index.assign(np.array(need, dtype=np.int32))
+    st.dirty.assign(np.array(dirty, dtype=np.int32))
+    self._launch_refresh(st)
+
+  def refresh_from_clock(self, clock: wp.array, device=None):
+    """Device-driven refresh from ``clock`` (a one-element float64 array, s): no host sync, graph-capturable.
+    Slots already current are skipped inside the kernels."""
+    if self.kind != OceanKind.FFT:
+      return
+    st = self._state(device)
+    st.host_slots = None
+    wp.launch(_plan_kernel, dim=2, inputs=[clock, self.option.ocean_dt], outputs=[st.slot_index, st.dirty],
+              device=st.device)
+    self._launch_refresh(st)
+
+  # -- Python queries --------------------------------------------------------------------------------------
+
+  def query(self, xyz, t: float, device=None) -> np.ndarray:
+    """(η, u_x, u_y, u_z) of ``water_at`` for points ``xyz`` of shape (n, 3) in m at time ``t`` in s."""
+    t = float(t)
+    if not math.isfinite(t):
+      raise ValueError(f"t must be a finite time in seconds, got {t}")
+    pts = np.ascontiguousarray(np.asarray(xyz, dtype=np.float32).reshape(-1, 3))
+    device = wp.get_device(device)
+    self.refresh(t, device)
+    out = wp.empty(len(pts), dtype=wp.vec4, device=device)
+    wp.launch(_query_kernel, dim=len(pts), inputs=[self.data(device), wp.array(pts, dtype=wp.vec3, device=device), t],
+              outputs=[out], device=device)
+    return out.numpy()
+
+  def height(self, xy, t: float, device=None) -> np.ndarray:
+    """Water-surface height above each horizontal point ``xy`` (n, 2) in m, at time ``t`` in s: (n,) in m."""
+    xy = np.asarray(xy, dtype=np.float64)
+    if xy.ndim != 2 or xy.shape[1] != 2:
+      raise ValueError(f"xy must have shape (n, 2), got {xy.shape}")
+    pts = np.concatenate([xy, np.full((len(xy), 1), -1e6)], axis=1)
+    return self.query(pts, t, device)[:, 0]
+
+  def velocity(self, xyz, t: float, device=None) -> np.ndarray:
+    """Water velocity at points ``xyz`` (n, 3) in m, at time ``t`` in s: (n, 3) in m/s."""
+    xyz = np.asarray(xyz, dtype=np.float64)
+    if xyz.ndim != 2 or xyz.shape[1] != 3:
+      raise ValueError(f"xyz must have shape (n, 3), got {xyz.shape}")
+    return self.query(xyz, t, device)[:, 1:]
+
+  def surface_grid(self, t: float, extent: float, n: int, center=(0.0, 0.0), device=None) -> np.ndarray:
+    """Heights on an n×n grid of ``extent`` m around ``center``, for drawing: (n, n), [iy, ix], in m."""
+    x = np.linspace(-extent / 2, extent / 2, n) + center[0]
+    y = np.linspace(-extent / 2, extent / 2, n) + center[1]
+    xx, yy = np.meshgrid(x, y)
+    return self.height(np.stack([xx.ravel(), yy.ravel()], axis=1), t, device).reshape(n, n)

@@ -1,0 +1,202 @@
+"""Options and device-side structures shared by every stage of the pipeline.
+
+Options are plain dataclasses, validated once when built (see ``validate``) and then copied to the device
+as the ``wp.struct`` types below. Units are SI throughout: metres, seconds, kilograms, newtons.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+
+import warp as wp
+
+vec6 = wp.types.vector(length=6, dtype=float)
+"""(η, Dx, Dy, ∂η/∂t, ∂Dx/∂t, ∂Dy/∂t) of one FFT grid cell: metres and metres per second."""
+
+
+class OceanKind(enum.IntEnum):
+  CALM = 0
+  GERSTNER = 1
+  FFT = 2
+
+
+SPECTRA = ("pierson_moskowitz", "jonswap")
+"""Spectrum names accepted by ``Ocean.fft``."""
+
+
+def _check_finite(name: str, value: float) -> float:
+  value = float(value)
+  if not math.isfinite(value):
+    raise ValueError(f"{name} must be a finite number, got {value}")
+  return value
+
+
+def check_positive(name: str, value: float) -> float:
+  value = _check_finite(name, value)
+  if value <= 0.0:
+    raise ValueError(f"{name} must be > 0, got {value}")
+  return value
+
+
+def check_range(name: str, value: float, lo: float, hi: float) -> float:
+  value = _check_finite(name, value)
+  if not lo <= value <= hi:
+    raise ValueError(f"{name} must be in [{lo}, {hi}], got {value}")
+  return value
+
+
+@dataclasses.dataclass(frozen=True)
+class GerstnerWave:
+  """One trochoidal (Gerstner) wave component.
+
+  Attributes:
+    amplitude: crest height above the mean level, m.
+    wavelength: crest-to-crest distance, m; deep-water dispersion gives its frequency.
+    direction: direction of travel, degrees counter-clockwise from +x.
+    phase: phase offset, rad.
+    steepness: Q in [0, 1], the fraction of the full trochoidal horizontal displacement (1 = circular
+      particle orbits, Gerstner 1802; 0 = a sinusoid).
+  """
+
+  amplitude: float
+  wavelength: float
+  direction: float = 0.0
+  phase: float = 0.0
+  steepness: float = 0.5
+
+  def __post_init__(self):
+    check_range("GerstnerWave.amplitude", self.amplitude, 0.0, 1e3)
+    check_positive("GerstnerWave.wavelength", self.wavelength)
+    _check_finite("GerstnerWave.direction", self.direction)
+    _check_finite("GerstnerWave.phase", self.phase)
+    check_range("GerstnerWave.steepness", self.steepness, 0.0, 1.0)
+    if self.amplitude * 2.0 * math.pi / self.wavelength > 0.9:
+      raise ValueError(
+        f"GerstnerWave amplitude {self.amplitude} m is too steep for wavelength {self.wavelength} m "
+        f"(k·A = {self.amplitude * 2 * math.pi / self.wavelength:.2f}); keep k·A <= 0.9 so the wave does not break"
+      )
+
+
+@dataclasses.dataclass(frozen=True)
+class FFTOption:
+  """Parameters of a Tessendorf FFT ocean.
+
+  Attributes:
+    wind_speed: wind speed at 19.5 m above the sea, m/s (Pierson & Moskowitz 1964).
+    wind_direction: direction the waves travel, degrees counter-clockwise from +x.
+    resolution: grid cells per patch edge N, a power of two in [64, 1024].
+    size: periodic patch edge L, m.
+    choppiness: λ, the scale of the horizontal displacement (0 = heights only, 1 = linear theory).
+    seed: seed of the random spectral amplitudes.
+    spectrum: "pierson_moskowitz" or "jonswap" (peak enhancement ``gamma``).
+    spreading: exponent s of the Longuet-Higgins spreading D(θ) ∝ cos^{2s}((θ − θ_w)/2).
+    gamma: JONSWAP peak enhancement factor (1 reduces JONSWAP to Pierson–Moskowitz).
+    ocean_dt: interval between FFT refreshes, s; queries interpolate in time between them.
+  """
+
+  wind_speed: float = 10.0
+  wind_direction: float = 0.0
+  resolution: int = 256
+  size: float = 256.0
+  choppiness: float = 1.0
+  seed: int = 0
+  spectrum: str = "pierson_moskowitz"
+  spreading: float = 10.0
+  gamma: float = 3.3
+  ocean_dt: float = 0.1
+
+  def __post_init__(self):
+    check_range("wind_speed", self.wind_speed, 0.1, 60.0)
+    _check_finite("wind_direction", self.wind_direction)
+    n = self.resolution
+    if not isinstance(n, (int,)) or isinstance(n, bool) or n < 64 or n > 1024 or n & (n - 1):
+      raise ValueError(f"resolution must be a power of two in [64, 1024], got {n!r}")
+    check_positive("size", self.size)
+    check_range("choppiness", self.choppiness, 0.0, 2.0)
+    if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
+      raise ValueError(f"seed must be a non-negative int, got {self.seed!r}")
+    if self.spectrum not in SPECTRA:
+      raise ValueError(f"spectrum must be one of {SPECTRA}, got {self.spectrum!r}")
+    check_range("spreading", self.spreading, 0.0, 100.0)
+    check_range("gamma", self.gamma, 1.0, 10.0)
+    check_range("ocean_dt", self.ocean_dt, 1e-4, 10.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class HydroOption:
+  """Hydrodynamic model of the floating bodies.
+
+  Attributes:
+    density: water density ρ, kg/m³.
+    drag_a: a in C_drag = a·cos α + b (front faces), dimensionless.
+    drag_b: b, the skin-friction part, dimensionless; the only drag on lee faces.
+    lift_c: c in C_lift = c·sin 2α, dimensionless.
+    points: surface points per body and step (before ``points_per_area``).
+    points_per_area: if > 0, points per m² of surface instead of ``points``.
+    min_points_per_geom: each floating geom gets at least this many points every step.
+    added_mass: add the equivalent-ellipsoid added mass into the mass matrix.
+    drag_limit: limit drag so that one explicit step cannot reverse the relative velocity.
+    world_offsets: on the batched path, give each world a seeded offset in the sea.
+    seed: seed of the per-step random surface points.
+  """
+
+  density: float = 1025.0
+  drag_a: float = 1.0
+  drag_b: float = 0.1
+  lift_c: float = 1.0
+  points: int = 500
+  points_per_area: float = 0.0
+  min_points_per_geom: int = 8
+  added_mass: bool = True
+  drag_limit: bool = True
+  world_offsets: bool = True
+  seed: int = 0
+
+  def __post_init__(self):
+    check_range("density", self.density, 1.0, 2e4)
+    for name in ("drag_a", "drag_b", "lift_c"):
+      check_range(name, getattr(self, name), 0.0, 100.0)
+    if not isinstance(self.points, int) or isinstance(self.points, bool) or not 1 <= self.points <= 1_000_000:
+      raise ValueError(f"points must be an int in [1, 1000000], got {self.points!r}")
+    check_range("points_per_area", self.points_per_area, 0.0, 1e6)
+    if not isinstance(self.min_points_per_geom, int) or not 1 <= self.min_points_per_geom <= 10_000:
+      raise ValueError(f"min_points_per_geom must be an int in [1, 10000], got {self.min_points_per_geom!r}")
+    if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
+      raise ValueError(f"seed must be a non-negative int, got {self.seed!r}")
+
+
+@wp.struct
+class OceanData:
+  """The water surface as the kernels see it.
+
+  Attributes:
+    kind: an ``OceanKind``.
+    level: mean water level, m.
+    nwave: number of Gerstner components.
+    wave: per component (amplitude m, wavenumber rad/m, angular frequency rad/s, phase rad).
+    wave_dir: per component (unit direction x, y, steepness Q).
+    grid: FFT snapshots, shape (2, N, N), ``vec6`` per cell; slot s holds snapshot ``slot_index[s]``.
+    slot_index: which snapshot j (time j·dt) each slot holds.
+    resolution: N.
+    cells_per_metre: N / L, 1/m.
+    ocean_dt: time between snapshots, s.
+    choppiness: λ, scale of the horizontal displacement.
+    decay: wavenumber of the e^{k·(z − η)} velocity decay with depth, rad/m.
+    search_iters: fixed-point iterations of the choppy height search.
+  """
+
+  kind: int
+  level: float
+  nwave: int
+  wave: wp.array(dtype=wp.vec4)
+  wave_dir: wp.array(dtype=wp.vec3)
+  grid: wp.array3d(dtype=vec6)
+  slot_index: wp.array(dtype=int)
+  resolution: int
+  cells_per_metre: float
+  ocean_dt: float
+  choppiness: float
+  decay: float
+  search_iters: int

@@ -1,0 +1,244 @@
+"""The ocean against its spectrum, linear wave theory and brute force; bad input; determinism."""
+
+import math
+
+import numpy as np
+import pytest
+import warp as wp
+
+import mjfloat
+from mjfloat import ocean as ocean_mod
+
+FFT_PARITY_RTOL = 1e-5
+"""Tile FFT against numpy's FFT on random complex float32 data, relative max error."""
+HS_RTOL = 0.05
+"""Significant wave height 4·std(η) against the Pierson–Moskowitz Hs = 0.209·U²/g."""
+TP_RTOL = 0.10
+"""Peak period of the realised spectrum against Tp = 2π/ω_p."""
+DISPERSION_RTOL = 0.01
+"""Phase speed of a single FFT mode against √(g/k)."""
+CHOPPY_SEARCH_TOL_HS = 0.005
+"""Choppy height query against a brute-force dense search, as a fraction of Hs."""
+RATE_RTOL = 0.02
+"""∂η/∂t from the velocity field against a central difference in time."""
+CONTINUITY_GAIN = 20.0
+"""|Δη| across a snapshot refresh over ε must stay below this times Hs/Tp·ε: no pops."""
+
+
+def _grid_points(size, n):
+  g = np.arange(n) * size / n
+  xx, yy = np.meshgrid(g, g)
+  return np.stack([xx.ravel(), yy.ravel()], axis=1)
+
+
+def test_tile_fft_matches_numpy():
+  n = 128
+  rng = np.random.default_rng(1)
+  data = (rng.standard_normal((2 * n, n)) + 1j * rng.standard_normal((2 * n, n))).astype(np.complex64)
+  spec = wp.array(np.stack([data.real, data.imag], -1), dtype=wp.vec2)
+  out = wp.zeros_like(spec)
+  ocean_mod.ifft2(spec, out, wp.ones(1, dtype=int), n)
+  got = out.numpy()
+  got = got[..., 0] + 1j * got[..., 1]
+  for b in range(2):
+    block = data[b * n:(b + 1) * n].astype(np.complex128)
+    ref = np.fft.ifft2(block) * n * n  # unnormalised; rows of ref are x, our output rows are y
+    err = np.abs(got[b * n:(b + 1) * n] - ref.T).max() / np.abs(ref).max()
+    assert err < FFT_PARITY_RTOL
+
+
+@pytest.mark.parametrize("wind_speed,size", [(8.0, 256.0), (12.0, 512.0)])
+def test_significant_wave_height_matches_pierson_moskowitz(wind_speed, size):
+  variances = []
+  for seed in range(6):
+    ocean = mjfloat.Ocean.fft(wind_speed=wind_speed, resolution=128, size=size, seed=seed)
+    for t in (0.0, 37.0, 91.0):
+      variances.append(ocean.height(_grid_points(size, 128), t).var())
+  hs_pm = 0.2092 * wind_speed**2 / 9.81  # 2·√(α/β)·U²/g, Pierson & Moskowitz (1964)
+  assert ocean.hs_spectrum == pytest.approx(hs_pm, rel=1e-3)
+  assert 4.0 * math.sqrt(np.mean(variances)) == pytest.approx(hs_pm, rel=HS_RTOL)
+
+
+def test_peak_period_matches_spectrum():
+  wind_speed, size, n = 10.0, 512.0, 128
+  energy = None
+  for seed in range(8):
+    ocean = mjfloat.Ocean.fft(wind_speed=wind_speed, resolution=n, size=size, seed=seed, choppiness=0.0)
+    eta = ocean.height(_grid_points(size, n), 5.0).reshape(n, n)
+    power = np.abs(np.fft.fft2(eta)) ** 2
+    energy = power if energy is None else energy + power
+  k = 2 * np.pi * np.hypot(*np.meshgrid(np.fft.fftfreq(n, size / n), np.fft.fftfreq(n, size / n)))
+  omega = np.sqrt(9.81 * k)
+  bins = np.linspace(0.3, 2.0, 35)
+  hist, edges = np.histogram(omega, bins=bins, weights=energy)
+  omega_peak = 0.5 * (edges[:-1] + edges[1:])[np.argmax(hist / np.diff(edges))]
+  assert 2 * np.pi / omega_peak == pytest.approx(ocean.peak_period, rel=TP_RTOL)
+  assert ocean.peak_period == pytest.approx(2 * np.pi * wind_speed / (0.8774 * 9.81), rel=1e-3)
+
+
+def _single_mode_ocean(mode, amplitude, size=256.0, n=64):
+  ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=n, size=size, choppiness=0.0)
+  h0, omega, khat = ocean._h0
+  h0 = np.zeros_like(h0)
+  h0[mode[0], mode[1], 0] = amplitude / 2.0
+  ocean._h0 = (h0, omega, khat)
+  return ocean
+
+
+def test_single_fft_mode_travels_at_deep_water_phase_speed():
+  size, mode = 256.0, (4, 0)
+  ocean = _single_mode_ocean(mode, amplitude=0.5, size=size)
+  k = 2 * np.pi * mode[0] / size
+  x = np.linspace(0, size, 512, endpoint=False)
+  xy = np.stack([x, np.full_like(x, 3.0)], 1)
+
+  def phase(t):
+    eta = ocean.height(xy, t)
+    return np.angle(np.sum(eta * np.exp(-1j * k * x)))
+
+  t0, t1 = 1.0, 3.05
+  shift = -np.angle(np.exp(1j * (phase(t1) - phase(t0))))  # crest moves +x: phase kx − ωt falls
+  speed = shift / k / (t1 - t0)
+  assert speed == pytest.approx(math.sqrt(9.81 / k), rel=DISPERSION_RTOL)
+
+
+def test_gerstner_wave_is_analytic_and_travels_at_phase_speed():
+  wave = mjfloat.GerstnerWave(amplitude=0.4, wavelength=30.0, direction=90.0, phase=0.3, steepness=0.0)
+  ocean = mjfloat.Ocean.gerstner([wave])
+  k, omega = 2 * np.pi / 30.0, math.sqrt(9.81 * 2 * np.pi / 30.0)
+  y = np.linspace(0, 60, 50)
+  xy = np.stack([np.zeros_like(y), y], 1)
+  for t in (0.0, 2.5):
+    np.testing.assert_allclose(ocean.height(xy, t), 0.4 * np.cos(k * y - omega * t + 0.3), atol=1e-5)
+  assert omega / k == pytest.approx(math.sqrt(9.81 / k), rel=1e-12)
+
+
+def _grid_field(ocean, t):
+  """Snapshot fields (η, Dx, Dy) at a snapshot time, read back off the device."""
+  ocean.refresh(t)
+  j = math.floor(t / ocean.option.ocean_dt)
+  st = ocean._state("cpu")
+  slot = j % 2
+  return st.grid.numpy()[slot]
+
+
+def test_choppy_height_matches_brute_force_search():
+  n, size = 128, 256.0
+  ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=n, size=size, choppiness=1.0, seed=3, ocean_dt=0.125)
+  t = 4.0  # a snapshot time: the interpolant is the grid itself
+  grid = _grid_field(ocean, t)
+
+  def field(lx, ly):
+    """(η, x + Dx, y + Dy) at labels, by the same periodic bilinear interpolation as the query."""
+    u, v = lx * n / size, ly * n / size
+    i0, j0 = np.floor(u).astype(int), np.floor(v).astype(int)
+    fu, fv = (u - i0)[..., None], (v - j0)[..., None]
+    i0, j0, i1, j1 = i0 % n, j0 % n, (i0 + 1) % n, (j0 + 1) % n
+    g = (grid[j0, i0] * (1 - fu) + grid[j0, i1] * fu) * (1 - fv) + (grid[j1, i0] * (1 - fu) + grid[j1, i1] * fu) * fv
+    return g[..., 0], lx + g[..., 1], ly + g[..., 2]
+
+  # Dense search: every label on an 8× finer grid, then Newton on the nearest with the exact map.
+  lab = np.arange(n * 8) * size / (n * 8)
+  lx, ly = np.meshgrid(lab, lab)
+  _, px, py = field(lx, ly)
+  queries = np.random.default_rng(0).uniform(20.0, 230.0, (200, 2))
+  brute = np.empty(len(queries))
+  h = 1e-4
+  for q, target in enumerate(queries):
+    iy, ix = np.unravel_index(np.argmin((px - target[0]) ** 2 + (py - target[1]) ** 2), px.shape)
+    label = np.array([lx[iy, ix], ly[iy, ix]])
+    for _ in range(8):
+      _, x, y = field(label[0], label[1])
+      _, xa, ya = field(label[0] + h, label[1])
+      _, xb, yb = field(label[0], label[1] + h)
+      jac = np.array([[xa - x, xb - x], [ya - y, yb - y]]) / h
+      label = label + np.linalg.solve(jac, target - [x, y])
+    brute[q] = field(label[0], label[1])[0]
+  got = ocean.height(queries, t)
+  assert np.abs(got - brute).max() < CHOPPY_SEARCH_TOL_HS * ocean.hs
+
+
+@pytest.mark.parametrize("t", [6.02, 6.05, 6.099])
+def test_vertical_velocity_is_the_time_derivative_of_height(t):
+  ocean = mjfloat.Ocean.fft(wind_speed=9.0, resolution=64, size=256.0, choppiness=0.0, seed=2)
+  xy = np.random.default_rng(1).uniform(0, 256, (400, 2))
+  h = 1e-3
+  fd = (ocean.height(xy, t + h) - ocean.height(xy, t - h)) / (2 * h)
+  eta = ocean.height(xy, t)
+  w = ocean.velocity(np.concatenate([xy, eta[:, None]], 1), t)[:, 2]
+  assert np.linalg.norm(w - fd) / np.linalg.norm(fd) < RATE_RTOL
+
+
+def test_heights_are_continuous_across_refreshes():
+  ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
+  xy = np.random.default_rng(2).uniform(0, 256, (500, 2))
+  eps = 1e-3
+  for boundary in (2.0, 2.25, 7.5):
+    jump = np.abs(ocean.height(xy, boundary + eps) - ocean.height(xy, boundary - eps)).max()
+    assert jump < CONTINUITY_GAIN * ocean.hs / ocean.peak_period * 2 * eps
+
+
+def test_same_seed_same_field_other_seed_differs():
+  xy = np.random.default_rng(3).uniform(-500, 500, (300, 2))
+  a = mjfloat.Ocean.fft(wind_speed=10.0, resolution=64, seed=7).height(xy, 3.3)
+  b = mjfloat.Ocean.fft(wind_speed=10.0, resolution=64, seed=7).height(xy, 3.3)
+  c = mjfloat.Ocean.fft(wind_speed=10.0, resolution=64, seed=8).height(xy, 3.3)
+  np.testing.assert_array_equal(a, b)
+  assert np.abs(a - c).max() > 0.1
+
+
+def test_field_is_periodic_over_the_patch():
+  ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=64, size=128.0, choppiness=0.0)
+  xy = np.random.default_rng(4).uniform(0, 128, (100, 2))
+  np.testing.assert_allclose(ocean.height(xy, 1.0), ocean.height(xy + [128.0 * 3, -128.0 * 7], 1.0), atol=1e-4)
+
+
+def test_calm_water_is_flat_and_still():
+  ocean = mjfloat.Ocean.calm(level=0.7)
+  pts = np.random.default_rng(5).uniform(-1e4, 1e4, (100, 3))
+  assert np.all(ocean.height(pts[:, :2], 12.0) == np.float32(0.7))
+  assert np.all(ocean.velocity(pts, 12.0) == 0.0)
+
+
+def test_hs_parameter_sets_the_wind():
+  ocean = mjfloat.Ocean.fft(hs=2.5, resolution=64, size=512.0)
+  assert ocean.hs_spectrum == pytest.approx(2.5, rel=1e-6)
+  assert ocean.wind_speed == pytest.approx(math.sqrt(2.5 * 9.81 / 0.2092), rel=1e-3)
+
+
+@pytest.mark.parametrize(
+  "kwargs,match",
+  [
+    ({"resolution": 100}, r"resolution must be a power of two in \[64, 1024\], got 100"),
+    ({"resolution": 2048}, r"resolution must be a power of two in \[64, 1024\], got 2048"),
+    ({"resolution": 32}, r"resolution must be a power of two in \[64, 1024\], got 32"),
+    ({"size": -5.0}, r"size must be > 0, got -5.0"),
+    ({"wind_speed": 0.0}, r"wind_speed must be > 0 m/s"),
+    ({"wind_speed": -3.0}, r"wind_speed must be > 0 m/s"),
+    ({"spectrum": "phillips"}, r"spectrum must be one of \('pierson_moskowitz', 'jonswap'\), got 'phillips'"),
+    ({"choppiness": 5.0}, r"choppiness must be in \[0.0, 2.0\], got 5.0"),
+    ({"wind_speed": 5.0, "hs": 1.0}, r"either wind_speed or hs"),
+  ],
+)
+def test_bad_fft_parameters_raise(kwargs, match):
+  with pytest.raises(ValueError, match=match):
+    mjfloat.Ocean.fft(**kwargs)
+
+
+def test_nan_time_raises():
+  ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=64)
+  with pytest.raises(ValueError, match=r"t must be a finite time in seconds, got nan"):
+    ocean.height(np.zeros((1, 2)), float("nan"))
+
+
+def test_gerstner_bad_input_raises():
+  with pytest.raises(ValueError, match=r"GerstnerWave.wavelength must be > 0, got -1.0"):
+    mjfloat.GerstnerWave(amplitude=0.5, wavelength=-1.0)
+  with pytest.raises(ValueError, match=r"fold over"):
+    mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(2.0, 20.0, steepness=1.0)] * 2)
+
+
+def test_nan_position_gives_nan_not_a_crash():
+  ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=64)
+  out = ocean.height(np.array([[np.nan, 0.0], [1e12, -1e12]]), 1.0)
+  assert np.isnan(out[0]) and np.isfinite(out[1])
