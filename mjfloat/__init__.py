@@ -1,7 +1,8 @@
 """mjfloat: MuJoCo bodies that float on irregular ocean waves, on the CPU and batched on the GPU."""
 
+from mjfloat.hydro import Hydro, load
 from mjfloat.ocean import Ocean, water_at
 from mjfloat.types import FFTOption, GerstnerWave, HydroOption, OceanData, OceanKind
 
-__all__ = ["FFTOption", "GerstnerWave", "HydroOption", "Ocean", "OceanData", "OceanKind", "water_at"]
+__all__ = ["FFTOption", "GerstnerWave", "Hydro", "HydroOption", "Ocean", "OceanData", "OceanKind", "load", "water_at"]
 __version__ = "0.1.0"

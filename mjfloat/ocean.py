@@ -242,17 +242,21 @@ def _pack_kernel(
   grid_out[s, iy, ix] = vec6(c1[0], c2[0], c2[1], c1[1], c3[0], c3[1])
 
 
-def ifft2(spec: wp.array, out: wp.array, dirty: wp.array, n: int):
+def ifft2(spec: wp.array, out: wp.array, dirty: wp.array, n: int, record_cmd: bool = False):
   """Unnormalised inverse 2-D FFT of each N×N block of ``spec`` (shape (B·N, N), rows k_x, columns k_y)
   into ``out`` (same shape, rows y, columns x), skipping blocks of snapshot b//3 where ``dirty`` is 0.
-  ``spec`` is overwritten. Row pass, transpose, row pass."""
+  ``spec`` is overwritten. Row pass, transpose, row pass. With ``record_cmd``, returns the launches."""
   dev = spec.device
   blocks = spec.shape[0] // n
   rows = _ifft_rows_kernel(n)
   block_dim = max(32, n // 2) if dev.is_cuda else 1
-  wp.launch_tiled(rows, dim=[blocks * n, 1], inputs=[spec, dirty, out], block_dim=block_dim, device=dev)
-  wp.launch(_transpose_kernel, dim=(blocks, n, n), inputs=[out, dirty, n, spec], device=dev)
-  wp.launch_tiled(rows, dim=[blocks * n, 1], inputs=[spec, dirty, out], block_dim=block_dim, device=dev)
+  return [
+    wp.launch_tiled(rows, dim=[blocks * n, 1], inputs=[spec, dirty, out], block_dim=block_dim, device=dev,
+                    record_cmd=record_cmd),
+    wp.launch(_transpose_kernel, dim=(blocks, n, n), inputs=[out, dirty, n, spec], device=dev, record_cmd=record_cmd),
+    wp.launch_tiled(rows, dim=[blocks * n, 1], inputs=[spec, dirty, out], block_dim=block_dim, device=dev,
+                    record_cmd=record_cmd),
+  ]
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -400,6 +404,7 @@ class _FFTDeviceState:
     self.dirty = wp.ones(2, dtype=int, device=device)
     self.clock = wp.zeros(1, dtype=wp.float64, device=device)
     self.host_slots = [_NO_SNAPSHOT, _NO_SNAPSHOT + 1]  # mirror for host-driven refreshes; None if unknown
+    self.commands = None  # recorded refresh launches
 
 
 class Ocean:
@@ -602,15 +607,18 @@ class Ocean:
     return d
 
   def _launch_refresh(self, st: _FFTDeviceState):
-    n = self.option.resolution
-    dev = st.device
-    wp.launch(
-      _spectrum_kernel, dim=(2, n, n),
-      inputs=[st.h0, st.omega, st.khat, st.slot_index, st.dirty, self.option.ocean_dt, n], outputs=[st.spec],
-      device=dev,
-    )
-    ifft2(st.spec, st.spec_t, st.dirty, n)
-    wp.launch(_pack_kernel, dim=(2, n, n), inputs=[st.spec_t, st.dirty, n, st.grid], device=dev)
+    if st.commands is None:
+      n = self.option.resolution
+      dev = st.device
+      st.commands = [
+        wp.launch(_spectrum_kernel, dim=(2, n, n),
+                  inputs=[st.h0, st.omega, st.khat, st.slot_index, st.dirty, self.option.ocean_dt, n],
+                  outputs=[st.spec], device=dev, record_cmd=True),
+        *ifft2(st.spec, st.spec_t, st.dirty, n, record_cmd=True),
+        wp.launch(_pack_kernel, dim=(2, n, n), inputs=[st.spec_t, st.dirty, n, st.grid], device=dev, record_cmd=True),
+      ]
+    for cmd in st.commands:
+      cmd.launch()
 
   def refresh(self, t: float, device=None):
     """Makes the snapshots that bracket time ``t`` (s) current on ``device``; host-driven, skips if current."""

@@ -1,0 +1,244 @@
+"""The CPU path: a C-level passive-force trampoline that runs the hydro kernels on Warp's CPU device.
+
+``mjcb_passive`` is process-global, and MuJoCo also calls it while compiling models, on internal structs
+that have no Python wrapper. A Python function installed there breaks every later compile, so the hook is a
+``ctypes`` function pointer that receives raw ``mjModel*``/``mjData*``, looks the model up by address and
+returns at once for models without hydro (after chaining any earlier C callback). Arrays of a raw mjData
+are read through the offsets of their pointers inside the struct, found once by matching the pointers of a
+known ``MjData``. Every MjData of an attached model gets hydro, including ones made after ``attach()``:
+the viewer's, dm_control's and ``mujoco.rollout``'s.
+
+The callback keeps no state that changes the physics: its random points are a function of the simulation
+time, and the added mass goes into the current mass matrix, refactored here with ``mj_factorM``.
+Threads: evaluations are serialised by a lock (kernels and staging are shared), so ``mujoco.rollout`` with
+several threads is correct but runs the hydro part one data at a time.
+"""
+
+from __future__ import annotations
+
+import collections
+import ctypes
+import os
+import threading
+import warnings
+
+import mujoco
+import numpy as np
+import warp as wp
+
+from mjfloat import forces
+
+_PASSIVE = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
+
+# mjData fields the hooks read (name: (width per row, rows by model size)).
+_FIELDS = {
+  "xpos": (3, "nbody"), "xmat": (9, "nbody"), "xipos": (3, "nbody"), "ximat": (9, "nbody"),
+  "subtree_com": (3, "nbody"), "cvel": (6, "nbody"), "cdof": (6, "nv"), "qfrc_passive": (1, "nv"), "M": (1, "nC"),
+}
+_VIEW_CACHE = 64
+"""Raw mjData views kept per hook (one per live MjData; older ones are rebuilt on demand)."""
+
+
+def _libmujoco() -> ctypes.CDLL:
+  folder = os.path.dirname(mujoco.__file__)
+  name = next(f for f in os.listdir(folder) if f.startswith("libmujoco.so") or (f.startswith("libmujoco") and f.endswith(".dylib")))
+  lib = ctypes.CDLL(os.path.join(folder, name))
+  lib.mj_factorM.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+  lib.mj_factorM.restype = None
+  return lib
+
+
+class _Layout:
+  """Byte offsets, inside mjData, of the time and of the array pointers the hook reads."""
+
+  def __init__(self):
+    model = mujoco.MjModel.from_xml_string(
+      "<mujoco><worldbody><body><freejoint/><geom size='.1'/></body></worldbody></mujoco>")
+    data = mujoco.MjData(model)
+    data.time = 1234.5678910111213  # a sentinel to find the time's offset
+    targets = {name: getattr(data, name).ctypes.data for name in _FIELDS}
+    found: dict[str, int] = {}
+    time_bytes = np.float64(data.time).tobytes()
+    base, offset, step = data._address, 0, 4096
+    # Scan forward only until every field is found: all memory read lies inside the struct.
+    while len(found) < len(targets) + 1:
+      if offset > 1 << 22:
+        raise RuntimeError(f"mjfloat could not locate mjData fields {set(targets) - set(found)} in mujoco "
+                           f"{mujoco.__version__}; please report this")
+      chunk = ctypes.string_at(base + offset, step)
+      words = np.frombuffer(chunk, dtype=np.uint64)
+      for name, ptr in targets.items():
+        if name not in found:
+          hits = np.nonzero(words == np.uint64(ptr))[0]
+          if len(hits):
+            found[name] = offset + int(hits[0]) * 8
+      if "time" not in found:
+        pos = chunk.find(time_bytes)
+        if pos >= 0 and pos % 8 == 0:
+          found["time"] = offset + pos
+      offset += step
+    self.offsets = found
+
+
+_layout: _Layout | None = None
+_registry: dict[int, "CpuHook"] = {}
+_registry_lock = threading.Lock()
+_previous = None
+_c_previous = None
+
+
+def _trampoline(m_ptr, d_ptr):
+  if _c_previous is not None:
+    _c_previous(m_ptr, d_ptr)
+  hook = _registry.get(m_ptr)
+  if hook is not None:
+    hook(m_ptr, d_ptr)
+
+
+_c_trampoline = _PASSIVE(_trampoline)
+
+
+class CpuHook:
+  """Hydro on every MjData of one MjModel, through the shared trampoline."""
+
+  def __init__(self, hydro):
+    global _layout
+    if _layout is None:
+      _layout = _Layout()
+    self.hydro = hydro
+    self.model = hydro.model
+    self.address = hydro.model._address
+    self.lib = _libmujoco()
+    self.lock = threading.Lock()
+    m = self.model
+    self.sizes = {"nbody": m.nbody, "nv": m.nv, "nC": m.nC}
+    self.device = wp.get_device("cpu")
+    self.ws = hydro.workspace(1, self.device)
+    self.offset = hydro.world_offsets(1, self.device)
+    stage = lambda shape, dtype: wp.zeros(shape, dtype=dtype, device=self.device)  # noqa: E731
+    self.stage = {
+      "xpos": stage((1, m.nbody), wp.vec3), "xmat": stage((1, m.nbody), wp.mat33),
+      "xipos": stage((1, m.nbody), wp.vec3), "ximat": stage((1, m.nbody), wp.mat33),
+      "subtree_com": stage((1, m.nbody), wp.vec3), "cvel": stage((1, m.nbody), wp.spatial_vector),
+      "cdof": stage((1, max(m.nv, 1)), wp.spatial_vector),
+    }
+    # On the CPU device .numpy() is a view of the same memory: the copies below land in the kernels' inputs.
+    self.stage_np = {k: v.numpy().reshape(v.shape[1], -1) for k, v in self.stage.items()}
+    self.time32 = wp.zeros(1, dtype=float, device=self.device)
+    self.time64 = wp.zeros(1, dtype=wp.float64, device=self.device)
+    self.timestep = wp.array([m.opt.timestep], dtype=float, device=self.device)
+    self.qfrc = wp.zeros((1, max(m.nv, 1)), dtype=float, device=self.device)
+    self.views: collections.OrderedDict = collections.OrderedDict()
+    self.results: collections.OrderedDict = collections.OrderedDict()
+    self.madr = hydro._host["dof_madr"]
+    self.errors = 0
+    self.nan_steps = 0
+    self.last_error: BaseException | None = None
+    self.commands = hydro.launch(self.ws, time=self.time32, ocean_time=self.time64, timestep=self.timestep,
+                                 qfrc=self.qfrc, world_offset=self.offset, device=self.device, record_cmd=True,
+                                 **self.stage)
+    self.np = {"time32": self.time32.numpy(), "time64": self.time64.numpy(), "qfrc": self.qfrc.numpy()[0, :m.nv],
+               "flags": self.ws.flags.numpy(), "added_diag": self.ws.added_diag.numpy()[0, :m.nv],
+               "wrench": self.ws.wrench.numpy()[0], "submerged": self.ws.submerged.numpy()[0]}
+
+  # -- installation ----------------------------------------------------------------------------------------
+
+  def install(self):
+    global _previous, _c_previous
+    with _registry_lock:
+      if self.address in _registry:
+        raise ValueError("this MjModel already has a Hydro attached on the CPU path; detach it first")
+      if not _registry:
+        _previous = mujoco.get_mjcb_passive()
+        if _previous is not None and not isinstance(_previous, ctypes._CFuncPtr):
+          warnings.warn("an earlier Python passive callback is set; it is restored on detach() but not called "
+                        "while hydro is attached (a Python callback cannot run inside model compilation)",
+                        stacklevel=3)
+        _c_previous = _previous if isinstance(_previous, ctypes._CFuncPtr) and _previous is not _c_trampoline else None
+        mujoco.set_mjcb_passive(_c_trampoline)
+      _registry[self.address] = self
+
+  def uninstall(self):
+    global _previous, _c_previous
+    with _registry_lock:
+      if _registry.get(self.address) is self:
+        del _registry[self.address]
+      if not _registry:
+        mujoco.set_mjcb_passive(_previous)
+        _previous = _c_previous = None
+
+  # -- evaluation ------------------------------------------------------------------------------------------
+
+  def _views(self, d_ptr: int) -> dict:
+    offs = _layout.offsets
+    ptrs = tuple(ctypes.c_void_p.from_address(d_ptr + offs[name]).value for name in _FIELDS)
+    key = (d_ptr, ptrs)
+    views = self.views.get(key)
+    if views is None:
+      views = {}
+      for (name, (width, rows)), ptr in zip(_FIELDS.items(), ptrs):
+        n = self.sizes[rows] * width
+        buf = (ctypes.c_double * max(n, 1)).from_address(ptr) if ptr else (ctypes.c_double * 1)()
+        views[name] = np.frombuffer(buf, np.float64, count=n).reshape(-1, width) if n else np.zeros((0, width))
+      self.views[key] = views
+      while len(self.views) > _VIEW_CACHE:
+        self.views.popitem(last=False)
+    return views
+
+  def __call__(self, m_ptr: int, d_ptr: int):
+    try:
+      with self.lock:
+        self._evaluate(m_ptr, d_ptr)
+    except Exception as exc:  # never raise through C
+      self.errors += 1
+      self.last_error = exc
+      if self.errors == 1:
+        warnings.warn(f"mjfloat hydro callback failed and added no force this step: {exc!r}", RuntimeWarning)
+
+  def _evaluate(self, m_ptr: int, d_ptr: int):
+    views = self._views(d_ptr)
+    t = ctypes.c_double.from_address(d_ptr + _layout.offsets["time"]).value
+    for name, arr in self.stage_np.items():
+      if len(views[name]):
+        np.copyto(arr, views[name])
+    a = self.np
+    a["time32"][0] = a["time64"][0] = t
+    hydro = self.hydro
+    if np.isfinite(t):
+      hydro.ocean.refresh(t, self.device)
+    a["qfrc"][:] = 0.0
+    a["flags"][0] = 0
+    for cmd in self.commands:
+      cmd.launch()
+    flags = int(a["flags"][0])
+    if flags:
+      self.nan_steps += 1
+      if self.nan_steps == 1:
+        warnings.warn(f"mjfloat: non-finite state or force at t={t} (flags {flags}); hydro adds no force for the "
+                      "affected bodies this step", RuntimeWarning)
+    if self.model.nv:
+      views["qfrc_passive"][:, 0] += a["qfrc"]
+      if hydro.option.added_mass:
+        views["M"][self.madr, 0] += a["added_diag"]
+        self.lib.mj_factorM(m_ptr, d_ptr)
+    self.results[d_ptr] = (a["wrench"].copy(), a["submerged"].copy(), flags)
+    self.results.move_to_end(d_ptr)
+    while len(self.results) > _VIEW_CACHE:
+      self.results.popitem(last=False)
+
+  # -- results ---------------------------------------------------------------------------------------------
+
+  def _result(self, data: mujoco.MjData):
+    try:
+      return self.results[data._address]
+    except KeyError:
+      raise ValueError("no hydro evaluation yet for this MjData: call mujoco.mj_forward or mj_step first") from None
+
+  def wrench(self, data) -> np.ndarray:
+    return self._result(data)[0].astype(np.float64)
+
+  def submerged(self, data) -> np.ndarray:
+    return self._result(data)[1].astype(np.float64)
+
+  def flags(self, data) -> int:
+    return self._result(data)[2]

@@ -1,0 +1,406 @@
+"""Forces on the floating bodies: hydrostatic pressure, drag and lift per surface element, added mass.
+
+Hydrostatics (unbiased control-variate estimator). The buoyant wrench is −∫ p·n dA over the closed
+surface with p = ρ·g·(η(x, y) − z)⁺. Let η_p be the plane fitted to the water at the body (height and
+slopes at its centre of mass). The integral is split as
+
+    ∫ p·n dA = ∫ p_plane·n dA  +  ∫ (p − p_plane)·n dA,
+
+where the first term is integrated exactly, triangle by triangle, clipped at the plane, and only the second
+is estimated from the random points. The estimate stays unbiased, and it is exact on calm water, where
+p = p_plane: no random drift of a body at rest. (Control variates: e.g. Glasserman 2003, *Monte Carlo
+Methods in Financial Engineering*, §4.1.)
+
+Drag and lift per submerged element (the seed paper's model): with w = v_point − u_water the element's
+velocity through the water and α the angle between its outward normal n and w,
+
+    F_drag = −½·ρ·C_drag·dA·|w|²·ŵ,   C_drag = a·cos α + b on faces moving into the water (cos α > 0),
+                                      C_drag = b (skin friction only) on lee faces,
+    F_lift = ½·ρ·C_lift·dA·|w|²·l̂,    C_lift = c·sin 2α on front faces, l̂ = −(n − cos α·ŵ)/|…|.
+
+Each element's drag opposes its own w and lift is normal to it, so their power is ≤ 0: drag never adds
+energy. Forces act at the element, so they give torque about the centre of mass.
+
+Explicit-step limiter: callback forces get no implicit treatment, so a stiff drag would overshoot. The
+drag-and-lift wrench W of a body is scaled by β = min(1, νᵀMν / (h·|P|)), with ν the body's twist relative
+to the water at its centre of mass, M its rigid and added inertia, P = Σ F_i·w_i ≤ 0 the drag power and h
+the time step. With β, one explicit Euler step removes at most the relative kinetic energy along ν: the
+drag can stop the body relative to the water, never reverse it.
+
+Added mass: the body's equivalent ellipsoid (same volume covariance) carries Lamb's (1932, *Hydrodynamics*,
+§373) added mass and added inertia in unbounded fluid, scaled by the submerged volume fraction (at a rigid
+free surface a half-submerged body keeps half its deep added mass: the high-frequency limit). Each dof gets
+the diagonal of Jᵀ·M_a·J added to its mass-matrix entry inside the callback, which also refactors the mass
+matrix, so it is a function of the current state and acts implicitly. Off-diagonal couplings are dropped.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from mjfloat.ocean import water_at
+from mjfloat.sampling import lower_bound, point_in_triangle, step_key, stream_seed
+from mjfloat.types import OceanData
+
+wp.set_module_options({"enable_backward": False})
+
+acc16 = wp.types.vector(length=16, dtype=float)
+"""Per-lane sums: pressure force (0:3), pressure torque (3:6), drag force (6:9), drag torque (9:12),
+exact plane force z (12), drag power (13), wetted area (14), spare (15)."""
+
+FLAG_NAN_STATE = 1
+"""World flag bit: a floating body's state was not finite; its hydro wrench was set to zero."""
+FLAG_NAN_FORCE = 2
+"""World flag bit: the hydro wrench came out non-finite (e.g. absurd speeds); it was set to zero."""
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Host: added-mass coefficients of an ellipsoid
+# ----------------------------------------------------------------------------------------------------------
+
+
+def lamb_integrals(axes: np.ndarray, nodes: int = 400) -> np.ndarray:
+  """α_i = a1·a2·a3 ∫₀^∞ dλ / ((a_i² + λ)·Δ(λ)), Δ = √Π(a_j² + λ) (Lamb 1932, §373); Σα_i = 2."""
+  a2 = np.asarray(axes, float) ** 2
+  scale = a2.mean()
+  u, w = np.polynomial.legendre.leggauss(nodes)
+  u = 0.5 * (u + 1.0)
+  w = 0.5 * w
+  lam = scale * u / (1.0 - u)
+  dlam = scale / (1.0 - u) ** 2
+  delta = np.sqrt(np.prod(a2[:, None] + lam[None, :], axis=0))
+  return np.array([np.prod(np.sqrt(a2)) * np.sum(w * dlam / ((a2[i] + lam) * delta)) for i in range(3)])
+
+
+def ellipsoid_added_mass(axes: np.ndarray, density: float) -> tuple[np.ndarray, np.ndarray]:
+  """Added mass (kg) along and added inertia (kg·m²) about the principal axes of a fully submerged
+  ellipsoid with semi-axes ``axes`` (m): m_i = ρV·α_i/(2 − α_i) and, for rotation about axis 1,
+  I_1 = ρV/5·(a2² − a3²)²·(α3 − α2) / (2(a2² − a3²) + (a2² + a3²)(α2 − α3)), cyclically (Lamb 1932, §373)."""
+  axes = np.asarray(axes, float)
+  volume = 4.0 / 3.0 * np.pi * np.prod(axes)
+  alpha = lamb_integrals(axes)
+  mass = density * volume * alpha / (2.0 - alpha)
+  inertia = np.zeros(3)
+  for i in range(3):
+    j, k = (i + 1) % 3, (i + 2) % 3
+    d2 = axes[j] ** 2 - axes[k] ** 2
+    if abs(d2) < 1e-9 * axes.max() ** 2:
+      continue
+    denom = 2.0 * d2 + (axes[j] ** 2 + axes[k] ** 2) * (alpha[j] - alpha[k])
+    inertia[i] = density * volume / 5.0 * d2**2 * (alpha[k] - alpha[j]) / denom
+  return mass, inertia
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Device: per-element forces
+# ----------------------------------------------------------------------------------------------------------
+
+
+@wp.func
+def _triangle_moments(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, h0: float, h1: float, h2: float) -> wp.vec4:
+  """(∫h dA, ∫h·r dA) over a triangle on which the depth h is linear: exact (Σ over a degree-2 rule)."""
+  area = 0.5 * wp.length(wp.cross(p1 - p0, p2 - p0))
+  hs = h0 + h1 + h2
+  first = area * hs / 3.0
+  second = (p0 * h0 + p1 * h1 + p2 * h2 + (p0 + p1 + p2) * hs) * (area / 12.0)
+  return wp.vec4(first, second[0], second[1], second[2])
+
+
+@wp.func
+def _edge_zero(pa: wp.vec3, pb: wp.vec3, ha: float, hb: float) -> wp.vec3:
+  return pa + (pb - pa) * (ha / (ha - hb))
+
+
+@wp.func
+def clipped_moments(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, h0: float, h1: float, h2: float) -> wp.vec4:
+  """(∫h⁺ dA, ∫h⁺·r dA) over a triangle with linear depth h: the triangle clipped to h ≥ 0, exactly."""
+  n_wet = int(h0 > 0.0) + int(h1 > 0.0) + int(h2 > 0.0)
+  if n_wet == 0:
+    return wp.vec4(0.0)
+  if n_wet == 3:
+    return _triangle_moments(p0, p1, p2, h0, h1, h2)
+  # Rotate (keeping orientation) so that vertex a is the odd one out.
+  a, b, c = p0, p1, p2
+  ha, hb, hc = h0, h1, h2
+  odd_wet = n_wet == 1
+  if (h1 > 0.0) == odd_wet and (h0 > 0.0) != odd_wet:
+    a, b, c = p1, p2, p0
+    ha, hb, hc = h1, h2, h0
+  elif (h2 > 0.0) == odd_wet and (h0 > 0.0) != odd_wet:
+    a, b, c = p2, p0, p1
+    ha, hb, hc = h2, h0, h1
+  qb = _edge_zero(a, b, ha, hb)
+  qc = _edge_zero(a, c, ha, hc)
+  if odd_wet:
+    return _triangle_moments(a, qb, qc, ha, 0.0, 0.0)
+  return _triangle_moments(b, c, qc, hb, hc, 0.0) + _triangle_moments(b, qc, qb, hb, 0.0, 0.0)
+
+
+@wp.func
+def drag_lift(n: wp.vec3, w: wp.vec3, area: float, rho: float, drag_a: float, drag_b: float, lift_c: float) -> wp.vec3:
+  """Drag plus lift on one submerged element, N; see the module docstring for the model."""
+  speed2 = wp.dot(w, w)
+  if speed2 <= 1e-20:
+    return wp.vec3(0.0)
+  speed = wp.sqrt(speed2)
+  what = w / speed
+  cos_a = wp.dot(n, what)
+  q = 0.5 * rho * area * speed2
+  if cos_a <= 0.0:
+    return what * (-q * drag_b)
+  force = what * (-q * (drag_a * cos_a + drag_b))
+  side = n - what * cos_a
+  side_len = wp.length(side)
+  if side_len > 1e-9:
+    sin_a = wp.sqrt(wp.max(1.0 - cos_a * cos_a, 0.0))
+    force -= side * (q * lift_c * 2.0 * sin_a * cos_a / side_len)
+  return force
+
+
+@wp.func
+def _finite3(v: wp.vec3) -> bool:
+  return wp.isfinite(v[0]) and wp.isfinite(v[1]) and wp.isfinite(v[2])
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Device: kernels
+# ----------------------------------------------------------------------------------------------------------
+
+
+@wp.kernel
+def water_plane_kernel(
+  # Model:
+  hbody_body: wp.array(dtype=int),
+  hbody_reach: wp.array(dtype=float),
+  world_offset: wp.array(dtype=wp.vec2),
+  ocean: OceanData,
+  # Data in:
+  ocean_time_in: wp.array(dtype=wp.float64),
+  xipos_in: wp.array2d(dtype=wp.vec3),
+  # Data out:
+  plane_out: wp.array2d(dtype=wp.vec4),
+  water_velocity_out: wp.array2d(dtype=wp.vec3),
+):
+  """The plane fitted to the water at each body: (η at the COM, ∂η/∂x, ∂η/∂y) by central differences over
+  the body's horizontal reach, and the water velocity at the COM."""
+  world, hb = wp.tid()
+  com = xipos_in[world, hbody_body[hb]]
+  off = world_offset[world % world_offset.shape[0]]
+  t = float(ocean_time_in[world % ocean_time_in.shape[0]])
+  p = wp.vec3(com[0] + off[0], com[1] + off[1], com[2])
+  centre = water_at(ocean, p, t)
+  r = hbody_reach[hb]
+  ex = water_at(ocean, p + wp.vec3(r, 0.0, 0.0), t)[0] - water_at(ocean, p - wp.vec3(r, 0.0, 0.0), t)[0]
+  ey = water_at(ocean, p + wp.vec3(0.0, r, 0.0), t)[0] - water_at(ocean, p - wp.vec3(0.0, r, 0.0), t)[0]
+  plane_out[world, hb] = wp.vec4(centre[0], ex / (2.0 * r), ey / (2.0 * r), 0.0)
+  water_velocity_out[world, hb] = wp.vec3(centre[1], centre[2], centre[3])
+
+
+@wp.kernel
+def body_wrench_kernel(
+  # Model:
+  hbody_body: wp.array(dtype=int),
+  hbody_tri: wp.array(dtype=wp.vec2i),
+  hbody_slot: wp.array(dtype=wp.vec2i),
+  hbody_volume: wp.array(dtype=float),
+  hbody_added_trans: wp.array(dtype=wp.mat33),
+  hbody_added_rot: wp.array(dtype=wp.mat33),
+  body_rootid: wp.array(dtype=int),
+  body_mass: wp.array(dtype=float),
+  body_inertia: wp.array(dtype=wp.vec3),
+  tri_vert: wp.array(dtype=wp.mat33),
+  tri_normal: wp.array(dtype=wp.vec3),
+  tri_cdf: wp.array(dtype=float),
+  slot_stratum: wp.array(dtype=wp.vec2i),
+  stratum_tri: wp.array(dtype=wp.vec2i),
+  stratum_share: wp.array(dtype=wp.vec2),
+  world_offset: wp.array(dtype=wp.vec2),
+  ocean: OceanData,
+  rho: float,
+  gravity: float,
+  drag_a: float,
+  drag_b: float,
+  lift_c: float,
+  seed: int,
+  world_base: int,
+  drag_limit: int,
+  timestep_in: wp.array(dtype=float),
+  # Data in:
+  time_in: wp.array(dtype=float),
+  ocean_time_in: wp.array(dtype=wp.float64),
+  xpos_in: wp.array2d(dtype=wp.vec3),
+  xmat_in: wp.array2d(dtype=wp.mat33),
+  xipos_in: wp.array2d(dtype=wp.vec3),
+  ximat_in: wp.array2d(dtype=wp.mat33),
+  subtree_com_in: wp.array2d(dtype=wp.vec3),
+  cvel_in: wp.array2d(dtype=wp.spatial_vector),
+  plane_in: wp.array2d(dtype=wp.vec4),
+  water_velocity_in: wp.array2d(dtype=wp.vec3),
+  # Data out:
+  wrench_out: wp.array2d(dtype=wp.spatial_vector),
+  submerged_out: wp.array2d(dtype=float),
+  added_trans_out: wp.array2d(dtype=wp.mat33),
+  added_rot_out: wp.array2d(dtype=wp.mat33),
+  flag_out: wp.array(dtype=int),
+):
+  """One block per (world, floating body): exact plane pressure over all triangles plus the random-point
+  estimate of the wave-minus-plane pressure, drag and lift; reduced over the block's lanes with a tile sum."""
+  world, hb, lane = wp.tid()
+  lanes = wp.block_dim()
+  body = hbody_body[hb]
+  origin = xpos_in[world, body]
+  rot = xmat_in[world, body]
+  com = xipos_in[world, body]
+  vel = cvel_in[world, body]
+  ang = wp.spatial_top(vel)
+  lin = wp.spatial_bottom(vel)
+  root_com = subtree_com_in[world, body_rootid[body]]
+  plane = plane_in[world, hb]
+  ok = _finite3(origin) and _finite3(com) and _finite3(ang) and _finite3(lin) and _finite3(root_com)
+  ok = ok and wp.isfinite(plane[0]) and wp.isfinite(plane[1]) and wp.isfinite(plane[2])
+  for i in range(3):
+    ok = ok and _finite3(rot[i])
+  off = world_offset[world % world_offset.shape[0]]
+  t_ocean = float(ocean_time_in[world % ocean_time_in.shape[0]])
+  dt = timestep_in[world % timestep_in.shape[0]]
+  rho_g = rho * gravity
+  acc = acc16()
+
+  if ok:
+    # Exact pressure of the water plane, triangle by triangle (positions relative to the COM).
+    tri_range = hbody_tri[hb]
+    for tri in range(tri_range[0] + lane, tri_range[1], lanes):
+      v = tri_vert[tri]
+      p0 = rot * v[0] + origin - com
+      p1 = rot * v[1] + origin - com
+      p2 = rot * v[2] + origin - com
+      h0 = plane[0] + plane[1] * p0[0] + plane[2] * p0[1] - (com[2] + p0[2])
+      h1 = plane[0] + plane[1] * p1[0] + plane[2] * p1[1] - (com[2] + p1[2])
+      h2 = plane[0] + plane[1] * p2[0] + plane[2] * p2[1] - (com[2] + p2[2])
+      mom = clipped_moments(p0, p1, p2, h0, h1, h2)
+      n = rot * tri_normal[tri]
+      f = n * (-rho_g * mom[0])
+      tq = wp.cross(wp.vec3(mom[1], mom[2], mom[3]), n) * (-rho_g)
+      for k in range(3):
+        acc[k] += f[k]
+        acc[3 + k] += tq[k]
+      acc[12] += f[2]
+
+    # Random points: the wave-minus-plane pressure, drag and lift.
+    slot_range = hbody_slot[hb]
+    stream = stream_seed(seed, world + world_base, step_key(float(time_in[world % time_in.shape[0]]), dt))
+    for slot in range(slot_range[0] + lane, slot_range[1], lanes):
+      rng = wp.rand_init(stream, slot)
+      sr = slot_stratum[slot]
+      stratum = sr[0]
+      rank = sr[1]
+      st = stratum_tri[stratum]
+      share = stratum_share[stratum]
+      u = (float(rank) + wp.randf(rng)) * share[0]
+      tri = lower_bound(tri_cdf, st[0], st[1], u)
+      v = tri_vert[tri]
+      r_body = point_in_triangle(v[0], v[1], v[2], wp.randf(rng), wp.randf(rng))
+      r = rot * r_body + origin - com
+      n = rot * tri_normal[tri]
+      p = com + r
+      area = share[1]
+      water = water_at(ocean, wp.vec3(p[0] + off[0], p[1] + off[1], p[2]), t_ocean)
+      depth = water[0] - p[2]
+      depth_plane = plane[0] + plane[1] * r[0] + plane[2] * r[1] - p[2]
+      dp = wp.max(depth, 0.0) - wp.max(depth_plane, 0.0)
+      f = n * (-rho_g * dp * area)
+      tq = wp.cross(r, f)
+      for k in range(3):
+        acc[k] += f[k]
+        acc[3 + k] += tq[k]
+      if depth > 0.0:
+        v_point = lin + wp.cross(ang, p - root_com)
+        w = v_point - wp.vec3(water[1], water[2], water[3])
+        fd = drag_lift(n, w, area, rho, drag_a, drag_b, lift_c)
+        td = wp.cross(r, fd)
+        for k in range(3):
+          acc[6 + k] += fd[k]
+          acc[9 + k] += td[k]
+        acc[13] += wp.dot(fd, w)
+        acc[14] += area
+
+  total = wp.tile_sum(wp.tile(acc, preserve_type=True))[0]
+  if lane != 0:
+    return
+
+  if not ok:
+    wrench_out[world, body] = wp.spatial_vector()
+    submerged_out[world, hb] = 0.0
+    added_trans_out[world, hb] = wp.mat33()
+    added_rot_out[world, hb] = wp.mat33()
+    wp.atomic_or(flag_out, world, FLAG_NAN_STATE)
+    return
+
+  frac = 0.0
+  if rho_g > 0.0:
+    frac = wp.clamp(total[12] / (rho_g * hbody_volume[hb]), 0.0, 1.0)
+  am_t = rot * hbody_added_trans[hb] * wp.transpose(rot) * frac
+  am_r = rot * hbody_added_rot[hb] * wp.transpose(rot) * frac
+
+  f_drag = wp.vec3(total[6], total[7], total[8])
+  t_drag = wp.vec3(total[9], total[10], total[11])
+  beta = 1.0
+  power = total[13]
+  if drag_limit != 0 and power < 0.0:
+    v_rel = lin + wp.cross(ang, com - root_com) - water_velocity_in[world, hb]
+    ri = ximat_in[world, body]
+    inertia = ri * wp.diag(body_inertia[body]) * wp.transpose(ri) + am_r
+    twice_ke = body_mass[body] * wp.dot(v_rel, v_rel) + wp.dot(v_rel, am_t * v_rel) + wp.dot(ang, inertia * ang)
+    beta = wp.min(1.0, twice_ke / (dt * (-power)))
+
+  force = wp.vec3(total[0], total[1], total[2]) + f_drag * beta
+  torque = wp.vec3(total[3], total[4], total[5]) + t_drag * beta
+  if not (_finite3(force) and _finite3(torque)):
+    force = wp.vec3(0.0)
+    torque = wp.vec3(0.0)
+    wp.atomic_or(flag_out, world, FLAG_NAN_FORCE)
+  wrench_out[world, body] = wp.spatial_vector(force, torque)
+  submerged_out[world, hb] = frac
+  added_trans_out[world, hb] = am_t
+  added_rot_out[world, hb] = am_r
+
+
+@wp.kernel
+def generalized_force_kernel(
+  # Model:
+  dof_bodyid: wp.array(dtype=int),
+  body_rootid: wp.array(dtype=int),
+  body_subtreenum: wp.array(dtype=int),
+  body_hbody: wp.array(dtype=int),
+  # Data in:
+  xipos_in: wp.array2d(dtype=wp.vec3),
+  subtree_com_in: wp.array2d(dtype=wp.vec3),
+  cdof_in: wp.array2d(dtype=wp.spatial_vector),
+  wrench_in: wp.array2d(dtype=wp.spatial_vector),
+  added_trans_in: wp.array2d(dtype=wp.mat33),
+  added_rot_in: wp.array2d(dtype=wp.mat33),
+  # Data out:
+  qfrc_out: wp.array2d(dtype=float),
+  added_diag_out: wp.array2d(dtype=float),
+):
+  """qfrc += Jᵀ·wrench at each body's COM, exactly as xfrc_applied acts, and diag(Jᵀ·M_a·J) per dof."""
+  world, dof = wp.tid()
+  body = dof_bodyid[dof]
+  cdof = cdof_in[world, dof]
+  ang = wp.spatial_top(cdof)
+  lin = wp.spatial_bottom(cdof)
+  root_com = subtree_com_in[world, body_rootid[body]]
+  force = float(0.0)
+  added = float(0.0)
+  # Bodies of a subtree are contiguous in MuJoCo's depth-first order.
+  for k in range(body, body + body_subtreenum[body]):
+    hb = body_hbody[k]
+    if hb < 0:
+      continue
+    wr = wrench_in[world, k]
+    v = lin + wp.cross(ang, xipos_in[world, k] - root_com)
+    force += wp.dot(v, wp.spatial_top(wr)) + wp.dot(ang, wp.spatial_bottom(wr))
+    added += wp.dot(v, added_trans_in[world, hb] * v) + wp.dot(ang, added_rot_in[world, hb] * ang)
+  qfrc_out[world, dof] += force
+  added_diag_out[world, dof] = added

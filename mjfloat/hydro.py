@@ -1,0 +1,372 @@
+"""``Hydro``: the floating-body model of one MuJoCo model, and the launch sequence both hooks share.
+
+Build: configuration (MJCF ``<custom>`` fields, then Python overrides) → triangle tables per floating body
+(``surface``) → point strata (``sampling``) → device tables. Evaluate, for every world at once:
+``water_plane_kernel`` → ``body_wrench_kernel`` (tile-reduced per body) → ``generalized_force_kernel``.
+The CPU hook (``cpu.py``) runs this on Warp's CPU device with one world, the Warp hook (``warp.py``)
+on the model's device with all of them: the same kernels, so the two paths agree.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+
+import mujoco
+import numpy as np
+import warp as wp
+
+from mjfloat import forces, mjcf, sampling, surface
+from mjfloat.ocean import Ocean
+from mjfloat.types import HydroOption, OceanKind
+
+CUDA_BLOCK_DIM = 128
+"""Lanes per (world, body) block on CUDA; on the CPU device one lane does the whole body."""
+
+WORLD_OFFSET_RANGE_GERSTNER = 1000.0
+"""Per-world offsets of a Gerstner sea are drawn in [0, this) m on each axis."""
+
+
+@dataclasses.dataclass
+class BodyInfo:
+  """One floating body, as built.
+
+  Attributes:
+    body_id: MuJoCo body id.
+    name: body name.
+    geoms: MuJoCo geom ids of its floating surfaces.
+    volume: enclosed volume of its floating surfaces, m³.
+    area: their area, m².
+    points: random surface points per step.
+    triangles: triangles of its surface.
+    added_mass: Lamb added mass along the equivalent ellipsoid's axes when fully submerged, kg.
+    added_inertia: Lamb added inertia about those axes, kg·m².
+  """
+
+  body_id: int
+  name: str
+  geoms: list[int]
+  volume: float
+  area: float
+  points: int
+  triangles: int
+  added_mass: np.ndarray
+  added_inertia: np.ndarray
+
+
+class _DeviceTables:
+  """The model tables of one Hydro on one Warp device (names as in the kernels)."""
+
+  def __init__(self, host: dict, device):
+    types = {
+      "hbody_tri": wp.vec2i, "hbody_slot": wp.vec2i, "slot_stratum": wp.vec2i, "stratum_tri": wp.vec2i,
+      "hbody_added_trans": wp.mat33, "hbody_added_rot": wp.mat33, "tri_vert": wp.mat33,
+      "tri_normal": wp.vec3, "body_inertia": wp.vec3, "stratum_share": wp.vec2,
+    }
+    for name, value in host.items():
+      dtype = types.get(name, int if value.dtype.kind in "iu" else float)
+      setattr(self, name, wp.array(value, dtype=dtype, device=device))
+
+
+class Workspace:
+  """Per-world scratch and outputs of one evaluation, on one device.
+
+  Attributes:
+    plane: (nworld, nhbody) fitted water plane (η m, ∂η/∂x, ∂η/∂y, 0).
+    water_velocity: (nworld, nhbody) water velocity at each COM, m/s.
+    wrench: (nworld, nbody) hydro (force N, torque N·m) at each COM, world frame; zero for other bodies.
+    submerged: (nworld, nhbody) submerged volume fraction.
+    added_trans, added_rot: (nworld, nhbody) world-frame added mass (kg) and inertia (kg·m²), scaled.
+    added_diag: (nworld, nv) added mass-matrix diagonal per dof.
+    flags: (nworld,) bits of ``forces.FLAG_*``.
+  """
+
+  def __init__(self, nworld: int, nbody: int, nhbody: int, nv: int, device):
+    z = lambda shape, dtype: wp.zeros(shape, dtype=dtype, device=device)  # noqa: E731
+    self.plane = z((nworld, nhbody), wp.vec4)
+    self.water_velocity = z((nworld, nhbody), wp.vec3)
+    self.wrench = z((nworld, nbody), wp.spatial_vector)
+    self.submerged = z((nworld, nhbody), float)
+    self.added_trans = z((nworld, nhbody), wp.mat33)
+    self.added_rot = z((nworld, nhbody), wp.mat33)
+    self.added_diag = z((nworld, max(nv, 1)), float)
+    self.flags = z(nworld, int)
+
+
+class Hydro:
+  """Hydrostatic pressure, drag, lift and added mass for the floating geoms of a MuJoCo model.
+
+  Configuration comes from the model's ``mjfloat/`` custom fields; every keyword here overrides it.
+
+  Args:
+    model: the ``mujoco.MjModel``.
+    ocean: the water surface; default: the one the MJCF describes, else calm water.
+    points: random surface points per body per step (default 500).
+    seed: seed of the random points.
+    density: water density, kg/m³ (default 1025).
+    drag: (a, b, c) of C_drag = a·cos α + b and C_lift = c·sin 2α (default (1, 0.1, 1)).
+    geoms: floating geom names (default: every geom of every body but the world).
+    groups: floating geom groups, instead of names.
+    points_per_area: points per m² of surface instead of ``points``.
+    min_points_per_geom: points each geom gets at least, every step.
+    added_mass: add the ellipsoid added mass (default True).
+    drag_limit: limit drag so one explicit step cannot reverse the relative velocity (default True).
+    world_offsets: on the batched path, a seeded per-world offset into the sea (default True).
+    allow_open: accept open meshes (their buoyancy is then wrong).
+  """
+
+  def __init__(self, model: mujoco.MjModel, ocean: Ocean | None = None, points: int | None = None,
+               seed: int | None = None, *, density: float | None = None, drag=None, geoms=None, groups=None,
+               points_per_area: float | None = None, min_points_per_geom: int | None = None,
+               added_mass: bool | None = None, drag_limit: bool | None = None, world_offsets: bool | None = None,
+               allow_open: bool = False):
+    if not isinstance(model, mujoco.MjModel):
+      raise ValueError(f"Hydro needs a mujoco.MjModel, got {type(model).__name__}")
+    cfg = mjcf.read_custom(model)
+    args = {"points": points, "seed": seed, "density": density, "points_per_area": points_per_area,
+            "min_points_per_geom": min_points_per_geom, "added_mass": added_mass, "drag_limit": drag_limit,
+            "world_offsets": world_offsets}
+    opt = {}
+    for key in ("points", "seed", "density", "points_per_area", "min_points_per_geom"):
+      if args[key] is not None:
+        opt[key] = args[key]
+      elif key in cfg:
+        opt[key] = cfg[key]
+    if added_mass is not None:
+      opt["added_mass"] = bool(added_mass)
+    elif "added_mass" in cfg:
+      opt["added_mass"] = bool(cfg["added_mass"])
+    for key in ("drag_limit", "world_offsets"):
+      if args[key] is not None:
+        opt[key] = bool(args[key])
+    drag = drag if drag is not None else cfg.get("drag")
+    if drag is not None:
+      drag = np.asarray(drag, float).ravel()
+      if drag.shape != (3,):
+        raise ValueError(f"drag must be 3 numbers (a, b, c), got {drag.tolist()}")
+      opt.update(drag_a=float(drag[0]), drag_b=float(drag[1]), lift_c=float(drag[2]))
+    self.option = HydroOption(**opt)
+    self.model = model
+    self.ocean = ocean if ocean is not None else mjcf.ocean_from_config(cfg)
+    if not isinstance(self.ocean, Ocean):
+      raise ValueError(f"ocean must be a mjfloat.Ocean, got {type(self.ocean).__name__}")
+    if model.opt.density > 0 or model.opt.viscosity > 0:
+      warnings.warn(
+        f"the model has MuJoCo's fluid model on (opt.density={model.opt.density}, "
+        f"opt.viscosity={model.opt.viscosity}): its forces add to mjfloat's and count the water twice; "
+        "set <option density=\"0\" viscosity=\"0\"/>", stacklevel=2)
+    g = np.array(model.opt.gravity, float)
+    self.gravity = float(np.linalg.norm(g))
+    if self.gravity > 0 and abs(g[2] + self.gravity) > 1e-6 * self.gravity:
+      raise ValueError(f"mjfloat needs gravity along -z (the water surface is horizontal), got opt.gravity={g.tolist()}")
+    names = geoms if geoms is not None else (None if groups is not None else cfg.get("geoms"))
+    groups = groups if groups is not None else cfg.get("groups")
+    self.geom_ids = mjcf.floating_geoms(model, names, groups)
+    self.surfaces = [surface.geom_surface(model, gid, allow_open) for gid in self.geom_ids]
+    self._host = self._build_tables()
+    self._devices: dict[str, _DeviceTables] = {}
+    self._offsets: dict[tuple[str, int], wp.array] = {}
+    self._cpu_hook = None
+    self._warp_hooks = []
+
+  # -- tables ----------------------------------------------------------------------------------------------
+
+  def _build_tables(self) -> dict:
+    model, opt = self.model, self.option
+    by_body: dict[int, list[surface.GeomSurface]] = {}
+    for s in self.surfaces:
+      by_body.setdefault(s.body_id, []).append(s)
+    tri_vert, tri_normal, tri_cdf = [], [], []
+    slot_stratum, stratum_tri, stratum_share = [], [], []
+    hbody = {k: [] for k in ("body", "tri", "slot", "volume", "reach", "added_trans", "added_rot")}
+    self.bodies: list[BodyInfo] = []
+    ntri = nslot = 0
+    for body_id in sorted(by_body):
+      geoms = by_body[body_id]
+      areas = np.array([s.area for s in geoms])
+      budget = opt.points if opt.points_per_area <= 0 else max(1, round(opt.points_per_area * areas.sum()))
+      counts = sampling.stratum_budgets(areas, budget, opt.min_points_per_geom)
+      tri0, slot0 = ntri, nslot
+      for s, count in zip(geoms, counts):
+        tris = s.triangles
+        cross = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+        tri_area = 0.5 * np.linalg.norm(cross, axis=1)
+        cdf = np.cumsum(tri_area) / tri_area.sum()
+        cdf[-1] = 1.0
+        tri_vert.append(tris)
+        tri_normal.append(cross / (2.0 * tri_area[:, None]))
+        tri_cdf.append(cdf)
+        stratum = len(stratum_tri)
+        stratum_tri.append((ntri, ntri + len(tris)))
+        stratum_share.append((1.0 / count, s.area / count))
+        slot_stratum += [(stratum, j) for j in range(count)]
+        ntri += len(tris)
+        nslot += int(count)
+      all_tris = np.concatenate([s.triangles for s in geoms])
+      volume, _, _ = surface.solid_moments(all_tris)
+      _, semi, axes = surface.equivalent_ellipsoid(all_tris)
+      am, ai = forces.ellipsoid_added_mass(semi, opt.density) if opt.added_mass else (np.zeros(3), np.zeros(3))
+      # Horizontal reach of the plane fit: the body's extent about its COM, in any orientation.
+      reach = float(np.max(np.linalg.norm(all_tris.reshape(-1, 3) - model.body_ipos[body_id], axis=1)))
+      hbody["body"].append(body_id)
+      hbody["tri"].append((tri0, ntri))
+      hbody["slot"].append((slot0, nslot))
+      hbody["volume"].append(volume)
+      hbody["reach"].append(max(reach, 1e-3))
+      hbody["added_trans"].append(axes @ np.diag(am) @ axes.T)
+      hbody["added_rot"].append(axes @ np.diag(ai) @ axes.T)
+      self.bodies.append(BodyInfo(body_id, model.body(body_id).name, [s.geom_id for s in geoms], volume,
+                                  float(areas.sum()), nslot - slot0, ntri - tri0, am, ai))
+    subtreenum = np.ones(model.nbody, np.int32)
+    for b in range(model.nbody - 1, 0, -1):  # bodies are in depth-first order: children after parents
+      subtreenum[model.body_parentid[b]] += subtreenum[b]
+    body_hbody = -np.ones(model.nbody, np.int32)
+    body_hbody[hbody["body"]] = np.arange(len(hbody["body"]))
+    madr = (model.M_rowadr + model.M_rownnz - 1).astype(np.int32) if model.nv else np.zeros(1, np.int32)
+    f32 = lambda x: np.asarray(x, np.float32)  # noqa: E731
+    i32 = lambda x: np.asarray(x, np.int32)  # noqa: E731
+    return {
+      "hbody_body": i32(hbody["body"]), "hbody_tri": i32(hbody["tri"]), "hbody_slot": i32(hbody["slot"]),
+      "hbody_volume": f32(hbody["volume"]), "hbody_reach": f32(hbody["reach"]),
+      "hbody_added_trans": f32(hbody["added_trans"]), "hbody_added_rot": f32(hbody["added_rot"]),
+      "body_hbody": body_hbody, "body_rootid": i32(model.body_rootid), "body_mass": f32(model.body_mass),
+      "body_inertia": f32(model.body_inertia), "body_subtreenum": subtreenum,
+      "dof_bodyid": i32(model.dof_bodyid) if model.nv else np.zeros(1, np.int32), "dof_madr": madr,
+      "tri_vert": f32(np.concatenate(tri_vert)), "tri_normal": f32(np.concatenate(tri_normal)),
+      "tri_cdf": f32(np.concatenate(tri_cdf)), "slot_stratum": i32(slot_stratum),
+      "stratum_tri": i32(stratum_tri), "stratum_share": f32(stratum_share),
+    }
+
+  def tables(self, device=None) -> _DeviceTables:
+    key = str(wp.get_device(device))
+    if key not in self._devices:
+      self._devices[key] = _DeviceTables(self._host, wp.get_device(device))
+    return self._devices[key]
+
+  def world_offsets(self, nworld: int, device=None) -> wp.array:
+    """Seeded horizontal offset of each world into the sea, m; world 0 sees the sea unshifted."""
+    key = (str(wp.get_device(device)), nworld)
+    if key not in self._offsets:
+      offsets = np.zeros((nworld, 2), np.float32)
+      if self.option.world_offsets and nworld > 1 and self.ocean.kind != OceanKind.CALM:
+        span = self.ocean.option.size if self.ocean.kind == OceanKind.FFT else WORLD_OFFSET_RANGE_GERSTNER
+        rng = np.random.default_rng([self.option.seed, 0x0FF5E7])
+        offsets[1:] = rng.uniform(0.0, span, (nworld - 1, 2))
+      self._offsets[key] = wp.array(offsets, dtype=wp.vec2, device=device)
+    return self._offsets[key]
+
+  @property
+  def nhbody(self) -> int:
+    return len(self.bodies)
+
+  def workspace(self, nworld: int, device=None) -> Workspace:
+    return Workspace(nworld, self.model.nbody, self.nhbody, self.model.nv, wp.get_device(device))
+
+  # -- evaluation ------------------------------------------------------------------------------------------
+
+  def launch(self, ws: Workspace, *, time, ocean_time, timestep, xpos, xmat, xipos, ximat, subtree_com, cvel,
+             cdof, qfrc, world_offset, world_base: int = 0, device=None, record_cmd: bool = False):
+    """Launches the hydro kernels for every world of the state arrays, adding Jᵀ·wrench into ``qfrc``
+    and writing the workspace (``ws.flags`` must be zero on entry). No host synchronisation: capturable in
+    a CUDA graph. With ``record_cmd`` nothing runs; the recorded launches are returned, to be replayed
+    with ``.launch()`` on the same arrays (the CPU hook does this to skip Python argument packing)."""
+    device = wp.get_device(device)
+    tab = self.tables(device)
+    opt = self.option
+    nworld = xipos.shape[0]
+    ocean = self.ocean.data(device)
+    cmds = [
+      wp.launch(forces.water_plane_kernel, dim=(nworld, self.nhbody),
+                inputs=[tab.hbody_body, tab.hbody_reach, world_offset, ocean, ocean_time, xipos],
+                outputs=[ws.plane, ws.water_velocity], device=device, record_cmd=record_cmd),
+      wp.launch_tiled(
+        forces.body_wrench_kernel, dim=(nworld, self.nhbody),
+        inputs=[tab.hbody_body, tab.hbody_tri, tab.hbody_slot, tab.hbody_volume, tab.hbody_added_trans,
+                tab.hbody_added_rot, tab.body_rootid, tab.body_mass, tab.body_inertia, tab.tri_vert, tab.tri_normal,
+                tab.tri_cdf, tab.slot_stratum, tab.stratum_tri, tab.stratum_share, world_offset, ocean, opt.density,
+                self.gravity, opt.drag_a, opt.drag_b, opt.lift_c, opt.seed, world_base, int(opt.drag_limit),
+                timestep, time, ocean_time, xpos, xmat, xipos, ximat, subtree_com, cvel, ws.plane,
+                ws.water_velocity],
+        outputs=[ws.wrench, ws.submerged, ws.added_trans, ws.added_rot, ws.flags],
+        block_dim=CUDA_BLOCK_DIM if device.is_cuda else 1, device=device, record_cmd=record_cmd),
+    ]
+    if self.model.nv:
+      cmds.append(wp.launch(
+        forces.generalized_force_kernel, dim=(nworld, self.model.nv),
+        inputs=[tab.dof_bodyid, tab.body_rootid, tab.body_subtreenum, tab.body_hbody, xipos, subtree_com, cdof,
+                ws.wrench, ws.added_trans, ws.added_rot],
+        outputs=[qfrc, ws.added_diag], device=device, record_cmd=record_cmd))
+    return cmds if record_cmd else None
+
+  # -- hooks -----------------------------------------------------------------------------------------------
+
+  def attach(self, m_warp=None):
+    """Installs the hydro forces: on the CPU path (MuJoCo C, every MjData of this model) with no argument,
+    or on a mujoco_warp Model. Returns self, so ``with hydro.attach(): ...`` detaches on exit."""
+    if m_warp is None:
+      from mjfloat import cpu
+
+      if self._cpu_hook is None:
+        self._cpu_hook = cpu.CpuHook(self)
+        self._cpu_hook.install()
+    else:
+      from mjfloat import warp as warp_hook
+
+      self._warp_hooks.append(warp_hook.WarpHook(self, m_warp))
+    return self
+
+  def detach(self):
+    """Removes every hook of this Hydro and restores the callbacks that were there before."""
+    if self._cpu_hook is not None:
+      self._cpu_hook.uninstall()
+      self._cpu_hook = None
+    while self._warp_hooks:
+      self._warp_hooks.pop().uninstall()
+
+  def __enter__(self):
+    return self
+
+  def __exit__(self, *exc):
+    self.detach()
+
+  def _hook_for(self, data):
+    if isinstance(data, mujoco.MjData):
+      if self._cpu_hook is None:
+        raise ValueError("hydro is not attached on the CPU path: call hydro.attach() first")
+      return self._cpu_hook
+    for hook in self._warp_hooks:
+      if hook.owns(data):
+        return hook
+    raise ValueError("this data is neither a mujoco.MjData nor a mujoco_warp Data this hydro is attached to")
+
+  def wrench(self, data) -> np.ndarray:
+    """Last hydro force (N) and torque (N·m) on each body at its COM, world frame, in the ``xfrc_applied``
+    layout: (nbody, 6) for a MjData, (nworld, nbody, 6) for a mujoco_warp Data."""
+    return self._hook_for(data).wrench(data)
+
+  def submerged(self, data) -> np.ndarray:
+    """Last submerged volume fraction of each floating body: (nhbody,) or (nworld, nhbody)."""
+    return self._hook_for(data).submerged(data)
+
+  def flags(self, data) -> np.ndarray | int:
+    """Bits of ``forces.FLAG_*`` from the last evaluation: an int for a MjData, (nworld,) for Warp."""
+    return self._hook_for(data).flags(data)
+
+  def summary(self) -> str:
+    lines = [f"{'body':<16}{'geoms':>6}{'tris':>7}{'points':>8}{'area m²':>10}{'volume m³':>11}{'buoyancy/mass':>15}"]
+    for b in self.bodies:
+      ratio = self.option.density * b.volume / max(self.model.body_subtreemass[b.body_id], 1e-12)
+      lines.append(f"{b.name or b.body_id:<16}{len(b.geoms):>6}{b.triangles:>7}{b.points:>8}{b.area:>10.3f}"
+                   f"{b.volume:>11.4f}{ratio:>15.3f}")
+    return "\n".join(lines)
+
+
+def load(path: str, attach: bool = True, **overrides) -> tuple[mujoco.MjModel, Hydro]:
+  """Loads an MJCF and its hydro configuration; Python keywords override the file's ``mjfloat/`` fields.
+  With ``attach`` (default) the CPU hook is installed, so ``mujoco.mj_step`` floats the bodies at once."""
+  model = mujoco.MjModel.from_xml_path(str(path))
+  hydro = Hydro(model, **overrides)
+  if attach:
+    hydro.attach()
+  return model, hydro

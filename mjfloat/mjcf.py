@@ -1,0 +1,149 @@
+"""Hydro configuration carried by the MJCF itself, in ``<custom>`` fields under the ``mjfloat/`` prefix.
+
+    <custom>
+      <text name="mjfloat/geoms" data="hull keel"/>     floating geoms by name (default: every geom of every
+      <numeric name="mjfloat/groups" data="0 2"/>       body but the world), or by geom group
+      <numeric name="mjfloat/points" data="500"/>       surface points per body and step
+      <numeric name="mjfloat/density" data="1025"/>     water density, kg/m³
+      <numeric name="mjfloat/drag" data="1 0.1 1"/>     a, b, c of C_drag = a·cos α + b, C_lift = c·sin 2α
+      <text name="mjfloat/ocean" data="fft"/>           calm | fft | gerstner
+      <numeric name="mjfloat/wind_speed" data="10"/>    … and the other ocean parameters below
+    </custom>
+
+Python arguments to ``mjfloat.Hydro`` or ``mjfloat.load`` override the file.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from mjfloat.ocean import Ocean
+from mjfloat.types import GerstnerWave
+
+PREFIX = "mjfloat/"
+
+# key: (kind, expected count or None for any, description)
+NUMERIC_KEYS = {
+  "points": (1, "surface points per body (int >= 1)"),
+  "points_per_area": (1, "surface points per m² (> 0), instead of points"),
+  "min_points_per_geom": (1, "points every floating geom gets at least (int >= 1)"),
+  "density": (1, "water density, kg/m³"),
+  "drag": (3, "drag a, drag b, lift c"),
+  "added_mass": (1, "1 to add the ellipsoid added mass, 0 to leave it out"),
+  "seed": (1, "seed of the random surface points (int >= 0)"),
+  "groups": (None, "geom groups that float"),
+  "wind_speed": (1, "FFT ocean wind speed at 19.5 m, m/s"),
+  "hs": (1, "FFT ocean significant wave height, m"),
+  "wind_direction": (1, "FFT ocean wave direction, degrees"),
+  "resolution": (1, "FFT grid cells per edge, a power of two in [64, 1024]"),
+  "size": (1, "FFT patch edge, m"),
+  "choppiness": (1, "FFT horizontal displacement scale"),
+  "ocean_seed": (1, "FFT ocean seed (int >= 0)"),
+  "ocean_dt": (1, "FFT refresh interval, s"),
+  "level": (1, "mean water level, m"),
+  "waves": (None, "Gerstner waves, 5 numbers each: amplitude wavelength direction phase steepness"),
+}
+TEXT_KEYS = {
+  "geoms": "floating geom names, space separated",
+  "ocean": "calm | fft | gerstner",
+  "spectrum": "pierson_moskowitz | jonswap",
+}
+OCEAN_KINDS = ("calm", "fft", "gerstner")
+INT_KEYS = ("points", "min_points_per_geom", "seed", "resolution", "ocean_seed")
+
+
+def _names(model: mujoco.MjModel, obj: int, count: int):
+  for i in range(count):
+    yield i, mujoco.mj_id2name(model, obj, i) or ""
+
+
+def read_custom(model: mujoco.MjModel) -> dict:
+  """The ``mjfloat/`` fields of a compiled model as a dict of Python values; raises ValueError naming
+  the field for an unknown key or a value of the wrong type or count."""
+  out: dict = {}
+  for i, name in _names(model, mujoco.mjtObj.mjOBJ_NUMERIC, model.nnumeric):
+    if not name.startswith(PREFIX):
+      continue
+    key = name[len(PREFIX):]
+    if key in TEXT_KEYS:
+      raise ValueError(f"custom field '{name}' must be a <text> element ({TEXT_KEYS[key]}), not <numeric>")
+    if key not in NUMERIC_KEYS:
+      raise ValueError(f"unknown custom field '{name}'; known mjfloat/ keys: {sorted(NUMERIC_KEYS) + sorted(TEXT_KEYS)}")
+    adr, size = model.numeric_adr[i], model.numeric_size[i]
+    values = np.array(model.numeric_data[adr:adr + size], float)
+    count, what = NUMERIC_KEYS[key]
+    if count is not None and len(values) != count:
+      raise ValueError(f"custom field '{name}' needs {count} number(s) ({what}), got {len(values)}: {values.tolist()}")
+    if not np.all(np.isfinite(values)):
+      raise ValueError(f"custom field '{name}' must be finite ({what}), got {values.tolist()}")
+    if key in INT_KEYS:
+      if values[0] != math.floor(values[0]):
+        raise ValueError(f"custom field '{name}' must be an integer ({what}), got {values[0]}")
+      out[key] = int(values[0])
+    elif count == 1:
+      out[key] = float(values[0])
+    else:
+      out[key] = values
+  for i, name in _names(model, mujoco.mjtObj.mjOBJ_TEXT, model.ntext):
+    if not name.startswith(PREFIX):
+      continue
+    key = name[len(PREFIX):]
+    if key in NUMERIC_KEYS:
+      raise ValueError(f"custom field '{name}' must be a <numeric> element ({NUMERIC_KEYS[key][1]}), not <text>")
+    if key not in TEXT_KEYS:
+      raise ValueError(f"unknown custom field '{name}'; known mjfloat/ keys: {sorted(NUMERIC_KEYS) + sorted(TEXT_KEYS)}")
+    adr, size = model.text_adr[i], model.text_size[i]
+    out[key] = bytes(model.text_data[adr:adr + size]).split(b"\0")[0].decode()
+  if "ocean" in out and out["ocean"] not in OCEAN_KINDS:
+    raise ValueError(f"custom field 'mjfloat/ocean' must be one of {OCEAN_KINDS}, got '{out['ocean']}'")
+  return out
+
+
+def ocean_from_config(cfg: dict) -> Ocean:
+  """The ocean a model's custom fields describe (calm water when they name none)."""
+  kind = cfg.get("ocean", "fft" if ("wind_speed" in cfg or "hs" in cfg) else "calm")
+  level = cfg.get("level", 0.0)
+  if kind == "calm":
+    return Ocean.calm(level=level)
+  if kind == "gerstner":
+    waves = cfg.get("waves")
+    if waves is None or len(waves) == 0 or len(waves) % 5:
+      raise ValueError("custom field 'mjfloat/waves' needs 5 numbers per wave "
+                       "(amplitude wavelength direction phase steepness) for mjfloat/ocean 'gerstner'")
+    return Ocean.gerstner([GerstnerWave(*map(float, w)) for w in np.reshape(waves, (-1, 5))], level=level)
+  kwargs = {k: cfg[k] for k in ("wind_direction", "resolution", "size", "choppiness", "spectrum", "ocean_dt") if k in cfg}
+  if "ocean_seed" in cfg:
+    kwargs["seed"] = cfg["ocean_seed"]
+  if "hs" in cfg:
+    kwargs["hs"] = cfg["hs"]
+  else:
+    kwargs["wind_speed"] = cfg.get("wind_speed", 10.0)
+  return Ocean.fft(level=level, **kwargs)
+
+
+def floating_geoms(model: mujoco.MjModel, names=None, groups=None) -> list[int]:
+  """Geom ids that float: by name, by group, or every geom of every body but the world."""
+  if names is not None:
+    if isinstance(names, str):
+      names = names.split()
+    ids = []
+    for n in names:
+      gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n)
+      if gid < 0:
+        known = [nm for _, nm in _names(model, mujoco.mjtObj.mjOBJ_GEOM, model.ngeom) if nm]
+        raise ValueError(f"mjfloat/geoms names geom '{n}', which the model does not have; geoms: {known}")
+      ids.append(gid)
+  elif groups is not None:
+    groups = {int(g) for g in np.atleast_1d(groups)}
+    ids = [g for g in range(model.ngeom) if int(model.geom_group[g]) in groups and model.geom_bodyid[g] != 0]
+  else:
+    planes = (mujoco.mjtGeom.mjGEOM_PLANE, mujoco.mjtGeom.mjGEOM_HFIELD)
+    ids = [g for g in range(model.ngeom) if model.geom_bodyid[g] != 0 and model.geom_type[g] not in planes]
+  ids = sorted(set(ids))
+  if not ids:
+    raise ValueError("the model has no floating geoms: name them in <custom><text name=\"mjfloat/geoms\" "
+                     "data=\"...\"/></custom> or put geoms in bodies other than the world")
+  return ids

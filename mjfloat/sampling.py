@@ -1,0 +1,64 @@
+"""Stratified random surface points, fresh on every step.
+
+Each floating geom is a stratum with its own point budget (its area share of the body's points, but at
+least ``min_points_per_geom``), so small parts such as fins are sampled on every step. Within a stratum,
+point j of P draws u ∈ [j/P, (j+1)/P) on the area CDF of the stratum's triangles (jittered systematic
+sampling): every triangle receives its area share of points, ⌊P·A_i/A⌋ or one more, on every step. The point
+is then uniform within its triangle (√u barycentric coordinates; Turk 1990, *Graphics Gems*), so each
+point stands for A_stratum/P of surface and the estimate of any surface integral is unbiased.
+
+The random stream is a pure function of (seed, world, step key, point): the callback may run several
+times per step (RK4 stages, extra forward calls) and gives the same points for the same state.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+wp.set_module_options({"enable_backward": False})
+
+
+@wp.func
+def lower_bound(cdf: wp.array(dtype=float), lo: int, hi: int, u: float) -> int:
+  """First index i in [lo, hi) with cdf[i] >= u (hi − 1 if none): the triangle that u falls in."""
+  left = lo
+  right = hi - 1
+  while left < right:
+    mid = (left + right) // 2
+    if cdf[mid] < u:
+      left = mid + 1
+    else:
+      right = mid
+  return left
+
+
+@wp.func
+def point_in_triangle(a: wp.vec3, b: wp.vec3, c: wp.vec3, r1: float, r2: float) -> wp.vec3:
+  """Uniform point in triangle abc from two uniforms in [0, 1) (Turk 1990)."""
+  s = wp.sqrt(r1)
+  return a * (1.0 - s) + b * (s * (1.0 - r2)) + c * (s * r2)
+
+
+@wp.func
+def stream_seed(seed: int, world: int, step_key: int) -> int:
+  """One 32-bit seed per (seed, world, step), mixed so that nearby keys give unrelated streams."""
+  h = wp.uint32(seed) * wp.uint32(747796405) + wp.uint32(1)
+  h = (h ^ wp.uint32(world)) * wp.uint32(374761393)
+  h = (h ^ wp.uint32(step_key)) * wp.uint32(668265261)
+  h = h ^ (h >> wp.uint32(15))
+  h = h * wp.uint32(1274126177)
+  h = h ^ (h >> wp.uint32(16))
+  return int(h & wp.uint32(0x7FFFFFFF))
+
+
+@wp.func
+def step_key(time: float, timestep: float) -> int:
+  """Integer key of a simulation instant, in quarter time steps: distinct for every step and RK4 stage."""
+  return int(wp.floor(time / timestep * 4.0 + 0.5))
+
+
+def stratum_budgets(areas: np.ndarray, points: int, min_points: int) -> np.ndarray:
+  """Points per stratum: the area share of ``points``, rounded, at least ``min_points``."""
+  share = areas / areas.sum() * points
+  return np.maximum(np.round(share).astype(np.int64), min_points)
