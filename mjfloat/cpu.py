@@ -49,35 +49,40 @@ def _libmujoco() -> ctypes.CDLL:
 
 
 class _Layout:
-  """Byte offsets, inside mjData, of the time and of the array pointers the hook reads."""
+  """Byte offsets, inside mjData, of the time and of the array pointers the hook reads.
+
+  mjData ends with one pointer per array, declared in the order ``mujoco.introspect`` lists. Arrays of
+  size zero alias their neighbours, so a pointer value alone is ambiguous: the offset of ``qpos`` is taken
+  as the candidate for which every other field's pointer sits where the declaration order puts it."""
 
   def __init__(self):
+    from mujoco.introspect import structs
+
+    names = [f.name for f in structs.STRUCTS["mjData"].fields]
+    first = names.index("qpos")
     model = mujoco.MjModel.from_xml_string(
       "<mujoco><worldbody><body><freejoint/><geom size='.1'/></body></worldbody></mujoco>")
     data = mujoco.MjData(model)
-    data.time = 1234.5678910111213  # a sentinel to find the time's offset
-    targets = {name: getattr(data, name).ctypes.data for name in _FIELDS}
-    found: dict[str, int] = {}
-    time_bytes = np.float64(data.time).tobytes()
-    base, offset, step = data._address, 0, 4096
-    # Scan forward only until every field is found: all memory read lies inside the struct.
-    while len(found) < len(targets) + 1:
-      if offset > 1 << 22:
-        raise RuntimeError(f"mjfloat could not locate mjData fields {set(targets) - set(found)} in mujoco "
-                           f"{mujoco.__version__}; please report this")
-      chunk = ctypes.string_at(base + offset, step)
-      words = np.frombuffer(chunk, dtype=np.uint64)
-      for name, ptr in targets.items():
-        if name not in found:
-          hits = np.nonzero(words == np.uint64(ptr))[0]
-          if len(hits):
-            found[name] = offset + int(hits[0]) * 8
-      if "time" not in found:
-        pos = chunk.find(time_bytes)
-        if pos >= 0 and pos % 8 == 0:
-          found["time"] = offset + pos
-      offset += step
-    self.offsets = found
+    data.time = 1234.5678910111213  # a sentinel
+    base = data._address
+    span = 8 * (len(names) - first)
+    limit = 1 << 22
+    offset = 0
+    while offset < limit:
+      chunk = np.frombuffer(ctypes.string_at(base + offset, 512), np.uint64)  # < the pointer table: no overread
+      for hit in np.nonzero(chunk == np.uint64(data.qpos.ctypes.data))[0]:
+        qpos_at = offset + 8 * int(hit)
+        offsets = {n: qpos_at + 8 * (names.index(n) - first) for n in _FIELDS}
+        table = np.frombuffer(ctypes.string_at(base + qpos_at, span), np.uint64)
+        if all(table[(offsets[n] - qpos_at) // 8] == getattr(data, n).ctypes.data for n in _FIELDS):
+          time_at = qpos_at - 8 * (names.index("qpos") - names.index("time")) - 8  # energy is mjtNum[2]
+          if ctypes.c_double.from_address(base + time_at).value != data.time:
+            raise RuntimeError(f"mjfloat could not locate mjData.time in mujoco {mujoco.__version__}")
+          offsets["time"] = time_at
+          self.offsets = offsets
+          return
+      offset += 512
+    raise RuntimeError(f"mjfloat could not locate the mjData arrays in mujoco {mujoco.__version__}")
 
 
 _layout: _Layout | None = None
