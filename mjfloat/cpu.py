@@ -32,7 +32,7 @@ _PASSIVE = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
 
 # mjData fields the hooks read (name: (width per row, rows by model size)).
 _FIELDS = {
-  "xpos": (3, "nbody"), "xmat": (9, "nbody"), "xipos": (3, "nbody"), "ximat": (9, "nbody"),
+  "xmat": (9, "nbody"), "xipos": (3, "nbody"), "ximat": (9, "nbody"),
   "subtree_com": (3, "nbody"), "cvel": (6, "nbody"), "cdof": (6, "nv"), "qfrc_passive": (1, "nv"), "M": (1, "nC"),
 }
 _VIEW_CACHE = 64
@@ -122,7 +122,7 @@ class CpuHook:
     self.offset = hydro.world_offsets(1, self.device)
     stage = lambda shape, dtype: wp.zeros(shape, dtype=dtype, device=self.device)  # noqa: E731
     self.stage = {
-      "xpos": stage((1, m.nbody), wp.vec3), "xmat": stage((1, m.nbody), wp.mat33),
+      "xmat": stage((1, m.nbody), wp.mat33),
       "xipos": stage((1, m.nbody), wp.vec3), "ximat": stage((1, m.nbody), wp.mat33),
       "subtree_com": stage((1, m.nbody), wp.vec3), "cvel": stage((1, m.nbody), wp.spatial_vector),
       "cdof": stage((1, max(m.nv, 1)), wp.spatial_vector),

@@ -6,8 +6,11 @@ slopes at its centre of mass). The integral is split as
 
     ∫ p·n dA = ∫ p_plane·n dA  +  ∫ (p − p_plane)·n dA,
 
-where the first term is integrated exactly, triangle by triangle, clipped at the plane, and only the second
-is estimated from the random points. The estimate stays unbiased, and it is exact on calm water, where
+where the first term is integrated exactly and only the second is estimated from the random points. By
+the divergence theorem the plane's pressure gives ρ·g·V·(ẑ − ∇η_p) acting at the centre of buoyancy, with
+V and its centroid summed over the triangles clipped at the plane (cones from a point on the plane, see
+``submerged_cone``): on calm water the horizontal force and the yaw moment are zero by construction, not
+only to round-off. The estimate stays unbiased, and it is exact on calm water, where
 p = p_plane: no random drift of a body at rest. (Control variates: e.g. Glasserman 2003, *Monte Carlo
 Methods in Financial Engineering*, §4.1.)
 
@@ -21,11 +24,17 @@ velocity through the water and α the angle between its outward normal n and w,
 Each element's drag opposes its own w and lift is normal to it, so their power is ≤ 0: drag never adds
 energy. Forces act at the element, so they give torque about the centre of mass.
 
-Explicit-step limiter: callback forces get no implicit treatment, so a stiff drag would overshoot. The
-drag-and-lift wrench W of a body is scaled by β = min(1, νᵀMν / (h·|P|)), with ν the body's twist relative
-to the water at its centre of mass, M its rigid and added inertia, P = Σ F_i·w_i ≤ 0 the drag power and h
-the time step. With β, one explicit Euler step removes at most the relative kinetic energy along ν: the
-drag can stop the body relative to the water, never reverse it.
+Implicit drag: callback forces get no implicit treatment from MuJoCo's integrators, so a stiff drag
+written explicitly diverges (a light foam block at 10 ms) where the same joint damping stays stable. Each
+body's velocity-dependent wrench W (drag and lift) is therefore passed through one backward-Euler step of
+its own damping: with D = Σ_i k_i·J_iᵀ(I + ŵ_i·ŵ_iᵀ)·J_i the tangent 6×6 damping of the points
+(F_i = −k_i·|w_i|·w_i, J_i the point's Jacobian) and M the body's rigid plus added inertia,
+
+    W_applied = M·(M + h·D)⁻¹·W,
+
+the force that implicit damping would apply (as MuJoCo treats joint damping), h the time step. It equals W as
+h·D/M → 0 and, for any h, can slow the body relative to the water but never reverse it. For articulated
+bodies M is the segment's own inertia, which errs towards more damping.
 
 Added mass: the body's equivalent ellipsoid (same volume covariance) carries Lamb's (1932, *Hydrodynamics*,
 §373) added mass and added inertia in unbounded fluid, scaled by the submerged volume fraction (at a rigid
@@ -40,14 +49,17 @@ import numpy as np
 import warp as wp
 
 from mjfloat.ocean import water_at
-from mjfloat.sampling import lower_bound, point_in_triangle, step_key, stream_seed
+from mjfloat.sampling import step_key, stream_seed, surface_point
 from mjfloat.types import OceanData
 
 wp.set_module_options({"enable_backward": False})
 
-acc16 = wp.types.vector(length=16, dtype=float)
-"""Per-lane sums: pressure force (0:3), pressure torque (3:6), drag force (6:9), drag torque (9:12),
-exact plane force z (12), drag power (13), wetted area (14), spare (15)."""
+acc_t = wp.types.vector(length=40, dtype=float)
+"""Per-lane sums: random-point pressure force (0:3) and torque (3:6), drag and lift force (6:9) and torque
+(9:12), submerged volume under the water plane (12) and its first moment (13:16), the 21 entries of the
+upper triangle of the 6×6 drag damping D, row by row (16:37), spare (37:40)."""
+
+DAMPING_BASE = 16
 
 FLAG_NAN_STATE = 1
 """World flag bit: a floating body's state was not finite; its hydro wrench was set to zero."""
@@ -98,13 +110,11 @@ def ellipsoid_added_mass(axes: np.ndarray, density: float) -> tuple[np.ndarray, 
 
 
 @wp.func
-def _triangle_moments(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, h0: float, h1: float, h2: float) -> wp.vec4:
-  """(∫h dA, ∫h·r dA) over a triangle on which the depth h is linear: exact (Σ over a degree-2 rule)."""
-  area = 0.5 * wp.length(wp.cross(p1 - p0, p2 - p0))
-  hs = h0 + h1 + h2
-  first = area * hs / 3.0
-  second = (p0 * h0 + p1 * h1 + p2 * h2 + (p0 + p1 + p2) * hs) * (area / 12.0)
-  return wp.vec4(first, second[0], second[1], second[2])
+def _cone_moments(a: wp.vec3, b: wp.vec3, c: wp.vec3) -> wp.vec4:
+  """(volume, first moment) of the tetrahedron from the origin to triangle abc: V = a·(b × c)/6, V·(a+b+c)/4."""
+  v = wp.dot(a, wp.cross(b, c)) / 6.0
+  m = (a + b + c) * (v / 4.0)
+  return wp.vec4(v, m[0], m[1], m[2])
 
 
 @wp.func
@@ -113,13 +123,15 @@ def _edge_zero(pa: wp.vec3, pb: wp.vec3, ha: float, hb: float) -> wp.vec3:
 
 
 @wp.func
-def clipped_moments(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, h0: float, h1: float, h2: float) -> wp.vec4:
-  """(∫h⁺ dA, ∫h⁺·r dA) over a triangle with linear depth h: the triangle clipped to h ≥ 0, exactly."""
+def submerged_cone(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, h0: float, h1: float, h2: float) -> wp.vec4:
+  """(volume m³, first moment m⁴) of the cone from the origin over the part of triangle p0p1p2 where the
+  linear depth h is positive. With the origin on the water plane, the cones of a closed surface sum to the
+  submerged volume and its moment: the waterplane cap lies in a plane through the apex and adds nothing."""
   n_wet = int(h0 > 0.0) + int(h1 > 0.0) + int(h2 > 0.0)
   if n_wet == 0:
     return wp.vec4(0.0)
   if n_wet == 3:
-    return _triangle_moments(p0, p1, p2, h0, h1, h2)
+    return _cone_moments(p0, p1, p2)
   # Rotate (keeping orientation) so that vertex a is the odd one out.
   a, b, c = p0, p1, p2
   ha, hb, hc = h0, h1, h2
@@ -133,8 +145,8 @@ def clipped_moments(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, h0: float, h1: float,
   qb = _edge_zero(a, b, ha, hb)
   qc = _edge_zero(a, c, ha, hc)
   if odd_wet:
-    return _triangle_moments(a, qb, qc, ha, 0.0, 0.0)
-  return _triangle_moments(b, c, qc, hb, hc, 0.0) + _triangle_moments(b, qc, qb, hb, 0.0, 0.0)
+    return _cone_moments(a, qb, qc)
+  return _cone_moments(b, c, qc) + _cone_moments(b, qc, qb)
 
 
 @wp.func
@@ -159,6 +171,93 @@ def drag_lift(n: wp.vec3, w: wp.vec3, area: float, rho: float, drag_a: float, dr
 
 
 @wp.func
+def drag_coefficient(n: wp.vec3, w: wp.vec3, area: float, rho: float, drag_a: float, drag_b: float) -> float:
+  """k in F_drag = −k·|w|·w for one element, kg/m."""
+  speed = wp.length(w)
+  if speed <= 1e-10:
+    return 0.0
+  cos_a = wp.dot(n, w) / speed
+  c = drag_b
+  if cos_a > 0.0:
+    c += drag_a * cos_a
+  return 0.5 * rho * area * c
+
+
+@wp.func
+def accumulate_damping(acc: acc_t, r: wp.vec3, w: wp.vec3, k: float) -> acc_t:
+  """Adds k·|w|·Jᵀ(I + ŵŵᵀ)J, the tangent damping of F = −k·|w|·w at lever r, to the 21 entries of D.
+  J maps the twist (v, ω) to the point velocity v + ω × r."""
+  speed = wp.length(w)
+  if k <= 0.0 or speed <= 1e-10:
+    return acc
+  what = w / speed
+  scale = k * speed
+  out = acc
+  idx = int(DAMPING_BASE)
+  for i in range(6):
+    for j in range(i, 6):
+      # (JᵀJ)_ij from the columns of J: e_a for a < 3, e_(a−3) × r for a ≥ 3 (as ω × r = −r × ω)
+      ci = _jacobian_column(i, r)
+      cj = _jacobian_column(j, r)
+      out[idx] += scale * (wp.dot(ci, cj) + wp.dot(ci, what) * wp.dot(cj, what))
+      idx += 1
+  return out
+
+
+@wp.func
+def _jacobian_column(a: int, r: wp.vec3) -> wp.vec3:
+  if a < 3:
+    e = wp.vec3(0.0)
+    e[a] = 1.0
+    return e
+  e = wp.vec3(0.0)
+  e[a - 3] = 1.0
+  return wp.cross(e, r)
+
+
+@wp.func
+def implicit_drag_wrench(total: acc_t, w: wp.spatial_vector, mass: wp.mat33, inertia: wp.mat33, dt: float):
+  """M·(M + h·D)⁻¹·W by a 6×6 Cholesky solve; M = diag(mass, inertia) about the COM."""
+  a = wp.spatial_matrix()
+  idx = int(DAMPING_BASE)
+  for i in range(6):
+    for j in range(i, 6):
+      a[i, j] = dt * total[idx]
+      a[j, i] = a[i, j]
+      idx += 1
+  for i in range(3):
+    for j in range(3):
+      a[i, j] += mass[i, j]
+      a[i + 3, j + 3] += inertia[i, j]
+  # Cholesky A = L·Lᵀ in place (lower triangle), then two triangular solves.
+  for j in range(6):
+    d = a[j, j]
+    for k in range(j):
+      d -= a[j, k] * a[j, k]
+    if d <= 0.0:
+      return w  # not positive definite (no inertia): leave the wrench explicit
+    a[j, j] = wp.sqrt(d)
+    for i in range(j + 1, 6):
+      v = a[i, j]
+      for k in range(j):
+        v -= a[i, k] * a[j, k]
+      a[i, j] = v / a[j, j]
+  x = w
+  for i in range(6):
+    v = x[i]
+    for k in range(i):
+      v -= a[i, k] * x[k]
+    x[i] = v / a[i, i]
+  for ii in range(6):
+    i = 5 - ii
+    v = x[i]
+    for k in range(i + 1, 6):
+      v -= a[k, i] * x[k]
+    x[i] = v / a[i, i]
+  return wp.spatial_vector(mass * wp.spatial_top(x), inertia * wp.spatial_bottom(x))
+
+
+@wp.func
 def _finite3(v: wp.vec3) -> bool:
   return wp.isfinite(v[0]) and wp.isfinite(v[1]) and wp.isfinite(v[2])
 
@@ -180,10 +279,9 @@ def water_plane_kernel(
   xipos_in: wp.array2d(dtype=wp.vec3),
   # Data out:
   plane_out: wp.array2d(dtype=wp.vec4),
-  water_velocity_out: wp.array2d(dtype=wp.vec3),
 ):
   """The plane fitted to the water at each body: (η at the COM, ∂η/∂x, ∂η/∂y) by central differences over
-  the body's horizontal reach, and the water velocity at the COM."""
+  the body's horizontal reach."""
   world, hb = wp.tid()
   com = xipos_in[world, hbody_body[hb]]
   off = world_offset[world % world_offset.shape[0]]
@@ -194,7 +292,6 @@ def water_plane_kernel(
   ex = water_at(ocean, p + wp.vec3(r, 0.0, 0.0), t)[0] - water_at(ocean, p - wp.vec3(r, 0.0, 0.0), t)[0]
   ey = water_at(ocean, p + wp.vec3(0.0, r, 0.0), t)[0] - water_at(ocean, p - wp.vec3(0.0, r, 0.0), t)[0]
   plane_out[world, hb] = wp.vec4(centre[0], ex / (2.0 * r), ey / (2.0 * r), 0.0)
-  water_velocity_out[world, hb] = wp.vec3(centre[1], centre[2], centre[3])
 
 
 @wp.kernel
@@ -224,19 +321,17 @@ def body_wrench_kernel(
   lift_c: float,
   seed: int,
   world_base: int,
-  drag_limit: int,
+  implicit_drag: int,
   timestep_in: wp.array(dtype=float),
   # Data in:
   time_in: wp.array(dtype=float),
   ocean_time_in: wp.array(dtype=wp.float64),
-  xpos_in: wp.array2d(dtype=wp.vec3),
   xmat_in: wp.array2d(dtype=wp.mat33),
   xipos_in: wp.array2d(dtype=wp.vec3),
   ximat_in: wp.array2d(dtype=wp.mat33),
   subtree_com_in: wp.array2d(dtype=wp.vec3),
   cvel_in: wp.array2d(dtype=wp.spatial_vector),
   plane_in: wp.array2d(dtype=wp.vec4),
-  water_velocity_in: wp.array2d(dtype=wp.vec3),
   # Data out:
   wrench_out: wp.array2d(dtype=wp.spatial_vector),
   submerged_out: wp.array2d(dtype=float),
@@ -249,7 +344,6 @@ def body_wrench_kernel(
   world, hb, lane = wp.tid()
   lanes = wp.block_dim()
   body = hbody_body[hb]
-  origin = xpos_in[world, body]
   rot = xmat_in[world, body]
   com = xipos_in[world, body]
   vel = cvel_in[world, body]
@@ -257,7 +351,7 @@ def body_wrench_kernel(
   lin = wp.spatial_bottom(vel)
   root_com = subtree_com_in[world, body_rootid[body]]
   plane = plane_in[world, hb]
-  ok = _finite3(origin) and _finite3(com) and _finite3(ang) and _finite3(lin) and _finite3(root_com)
+  ok = _finite3(com) and _finite3(ang) and _finite3(lin) and _finite3(root_com)
   ok = ok and wp.isfinite(plane[0]) and wp.isfinite(plane[1]) and wp.isfinite(plane[2])
   for i in range(3):
     ok = ok and _finite3(rot[i])
@@ -265,46 +359,33 @@ def body_wrench_kernel(
   t_ocean = float(ocean_time_in[world % ocean_time_in.shape[0]])
   dt = timestep_in[world % timestep_in.shape[0]]
   rho_g = rho * gravity
-  acc = acc16()
+  acc = acc_t()
 
   if ok:
-    # Exact pressure of the water plane, triangle by triangle (positions relative to the COM).
+    # Submerged volume under the water plane and its moment, from the apex o on the plane above the COM.
+    # Positions are relative to the COM (tables are stored so): no large world coordinates cancel here.
+    apex = wp.vec3(0.0, 0.0, plane[0] - com[2])
     tri_range = hbody_tri[hb]
     for tri in range(tri_range[0] + lane, tri_range[1], lanes):
       v = tri_vert[tri]
-      p0 = rot * v[0] + origin - com
-      p1 = rot * v[1] + origin - com
-      p2 = rot * v[2] + origin - com
-      h0 = plane[0] + plane[1] * p0[0] + plane[2] * p0[1] - (com[2] + p0[2])
-      h1 = plane[0] + plane[1] * p1[0] + plane[2] * p1[1] - (com[2] + p1[2])
-      h2 = plane[0] + plane[1] * p2[0] + plane[2] * p2[1] - (com[2] + p2[2])
-      mom = clipped_moments(p0, p1, p2, h0, h1, h2)
-      n = rot * tri_normal[tri]
-      f = n * (-rho_g * mom[0])
-      tq = wp.cross(wp.vec3(mom[1], mom[2], mom[3]), n) * (-rho_g)
-      for k in range(3):
-        acc[k] += f[k]
-        acc[3 + k] += tq[k]
-      acc[12] += f[2]
+      p0 = rot * v[0]
+      p1 = rot * v[1]
+      p2 = rot * v[2]
+      h0 = plane[1] * p0[0] + plane[2] * p0[1] - (p0[2] - apex[2])
+      h1 = plane[1] * p1[0] + plane[2] * p1[1] - (p1[2] - apex[2])
+      h2 = plane[1] * p2[0] + plane[2] * p2[1] - (p2[2] - apex[2])
+      cone = submerged_cone(p0 - apex, p1 - apex, p2 - apex, h0, h1, h2)
+      for k in range(4):
+        acc[12 + k] += cone[k]
 
     # Random points: the wave-minus-plane pressure, drag and lift.
     slot_range = hbody_slot[hb]
     stream = stream_seed(seed, world + world_base, step_key(float(time_in[world % time_in.shape[0]]), dt))
     for slot in range(slot_range[0] + lane, slot_range[1], lanes):
-      rng = wp.rand_init(stream, slot)
-      sr = slot_stratum[slot]
-      stratum = sr[0]
-      rank = sr[1]
-      st = stratum_tri[stratum]
-      share = stratum_share[stratum]
-      u = (float(rank) + wp.randf(rng)) * share[0]
-      tri = lower_bound(tri_cdf, st[0], st[1], u)
-      v = tri_vert[tri]
-      r_body = point_in_triangle(v[0], v[1], v[2], wp.randf(rng), wp.randf(rng))
-      r = rot * r_body + origin - com
+      tri, r_body, area = surface_point(tri_vert, tri_cdf, slot_stratum, stratum_tri, stratum_share, stream, slot)
+      r = rot * r_body
       n = rot * tri_normal[tri]
       p = com + r
-      area = share[1]
       water = water_at(ocean, wp.vec3(p[0] + off[0], p[1] + off[1], p[2]), t_ocean)
       depth = water[0] - p[2]
       depth_plane = plane[0] + plane[1] * r[0] + plane[2] * r[1] - p[2]
@@ -322,8 +403,7 @@ def body_wrench_kernel(
         for k in range(3):
           acc[6 + k] += fd[k]
           acc[9 + k] += td[k]
-        acc[13] += wp.dot(fd, w)
-        acc[14] += area
+        acc = accumulate_damping(acc, r, w, drag_coefficient(n, w, area, rho, drag_a, drag_b))
 
   total = wp.tile_sum(wp.tile(acc, preserve_type=True))[0]
   if lane != 0:
@@ -337,25 +417,22 @@ def body_wrench_kernel(
     wp.atomic_or(flag_out, world, FLAG_NAN_STATE)
     return
 
-  frac = 0.0
-  if rho_g > 0.0:
-    frac = wp.clamp(total[12] / (rho_g * hbody_volume[hb]), 0.0, 1.0)
+  volume = total[12]
+  plane_force = wp.vec3(-plane[1], -plane[2], 1.0) * (rho_g * volume)
+  buoyancy_centre = apex
+  if volume > 0.0:
+    buoyancy_centre = apex + wp.vec3(total[13], total[14], total[15]) / volume
+  frac = wp.clamp(volume / hbody_volume[hb], 0.0, 1.0)
   am_t = rot * hbody_added_trans[hb] * wp.transpose(rot) * frac
   am_r = rot * hbody_added_rot[hb] * wp.transpose(rot) * frac
 
-  f_drag = wp.vec3(total[6], total[7], total[8])
-  t_drag = wp.vec3(total[9], total[10], total[11])
-  beta = 1.0
-  power = total[13]
-  if drag_limit != 0 and power < 0.0:
-    v_rel = lin + wp.cross(ang, com - root_com) - water_velocity_in[world, hb]
+  w_drag = wp.spatial_vector(wp.vec3(total[6], total[7], total[8]), wp.vec3(total[9], total[10], total[11]))
+  if implicit_drag != 0:
     ri = ximat_in[world, body]
     inertia = ri * wp.diag(body_inertia[body]) * wp.transpose(ri) + am_r
-    twice_ke = body_mass[body] * wp.dot(v_rel, v_rel) + wp.dot(v_rel, am_t * v_rel) + wp.dot(ang, inertia * ang)
-    beta = wp.min(1.0, twice_ke / (dt * (-power)))
-
-  force = wp.vec3(total[0], total[1], total[2]) + f_drag * beta
-  torque = wp.vec3(total[3], total[4], total[5]) + t_drag * beta
+    w_drag = implicit_drag_wrench(total, w_drag, wp.identity(3, dtype=float) * body_mass[body] + am_t, inertia, dt)
+  force = plane_force + wp.vec3(total[0], total[1], total[2]) + wp.spatial_top(w_drag)
+  torque = wp.cross(buoyancy_centre, plane_force) + wp.vec3(total[3], total[4], total[5]) + wp.spatial_bottom(w_drag)
   if not (_finite3(force) and _finite3(torque)):
     force = wp.vec3(0.0)
     torque = wp.vec3(0.0)

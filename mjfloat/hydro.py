@@ -10,7 +10,6 @@ on the model's device with all of them: the same kernels, so the two paths agree
 from __future__ import annotations
 
 import dataclasses
-import math
 import warnings
 
 import mujoco
@@ -74,7 +73,6 @@ class Workspace:
 
   Attributes:
     plane: (nworld, nhbody) fitted water plane (η m, ∂η/∂x, ∂η/∂y, 0).
-    water_velocity: (nworld, nhbody) water velocity at each COM, m/s.
     wrench: (nworld, nbody) hydro (force N, torque N·m) at each COM, world frame; zero for other bodies.
     submerged: (nworld, nhbody) submerged volume fraction.
     added_trans, added_rot: (nworld, nhbody) world-frame added mass (kg) and inertia (kg·m²), scaled.
@@ -85,7 +83,6 @@ class Workspace:
   def __init__(self, nworld: int, nbody: int, nhbody: int, nv: int, device):
     z = lambda shape, dtype: wp.zeros(shape, dtype=dtype, device=device)  # noqa: E731
     self.plane = z((nworld, nhbody), wp.vec4)
-    self.water_velocity = z((nworld, nhbody), wp.vec3)
     self.wrench = z((nworld, nbody), wp.spatial_vector)
     self.submerged = z((nworld, nhbody), float)
     self.added_trans = z((nworld, nhbody), wp.mat33)
@@ -111,7 +108,7 @@ class Hydro:
     points_per_area: points per m² of surface instead of ``points``.
     min_points_per_geom: points each geom gets at least, every step.
     added_mass: add the ellipsoid added mass (default True).
-    drag_limit: limit drag so one explicit step cannot reverse the relative velocity (default True).
+    implicit_drag: treat drag implicitly per body, stable at any time step (default True).
     world_offsets: on the batched path, a seeded per-world offset into the sea (default True).
     allow_open: accept open meshes (their buoyancy is then wrong).
   """
@@ -119,13 +116,13 @@ class Hydro:
   def __init__(self, model: mujoco.MjModel, ocean: Ocean | None = None, points: int | None = None,
                seed: int | None = None, *, density: float | None = None, drag=None, geoms=None, groups=None,
                points_per_area: float | None = None, min_points_per_geom: int | None = None,
-               added_mass: bool | None = None, drag_limit: bool | None = None, world_offsets: bool | None = None,
+               added_mass: bool | None = None, implicit_drag: bool | None = None, world_offsets: bool | None = None,
                allow_open: bool = False):
     if not isinstance(model, mujoco.MjModel):
       raise ValueError(f"Hydro needs a mujoco.MjModel, got {type(model).__name__}")
     cfg = mjcf.read_custom(model)
     args = {"points": points, "seed": seed, "density": density, "points_per_area": points_per_area,
-            "min_points_per_geom": min_points_per_geom, "added_mass": added_mass, "drag_limit": drag_limit,
+            "min_points_per_geom": min_points_per_geom, "added_mass": added_mass, "implicit_drag": implicit_drag,
             "world_offsets": world_offsets}
     opt = {}
     for key in ("points", "seed", "density", "points_per_area", "min_points_per_geom"):
@@ -137,7 +134,7 @@ class Hydro:
       opt["added_mass"] = bool(added_mass)
     elif "added_mass" in cfg:
       opt["added_mass"] = bool(cfg["added_mass"])
-    for key in ("drag_limit", "world_offsets"):
+    for key in ("implicit_drag", "world_offsets"):
       if args[key] is not None:
         opt[key] = bool(args[key])
     drag = drag if drag is not None else cfg.get("drag")
@@ -189,7 +186,7 @@ class Hydro:
       counts = sampling.stratum_budgets(areas, budget, opt.min_points_per_geom)
       tri0, slot0 = ntri, nslot
       for s, count in zip(geoms, counts):
-        tris = s.triangles
+        tris = s.triangles - model.body_ipos[body_id]  # relative to the body's COM, in the body frame
         cross = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
         tri_area = 0.5 * np.linalg.norm(cross, axis=1)
         cdf = np.cumsum(tri_area) / tri_area.sum()
@@ -265,7 +262,7 @@ class Hydro:
 
   # -- evaluation ------------------------------------------------------------------------------------------
 
-  def launch(self, ws: Workspace, *, time, ocean_time, timestep, xpos, xmat, xipos, ximat, subtree_com, cvel,
+  def launch(self, ws: Workspace, *, time, ocean_time, timestep, xmat, xipos, ximat, subtree_com, cvel,
              cdof, qfrc, world_offset, world_base: int = 0, device=None, record_cmd: bool = False):
     """Launches the hydro kernels for every world of the state arrays, adding Jᵀ·wrench into ``qfrc``
     and writing the workspace (``ws.flags`` must be zero on entry). No host synchronisation: capturable in
@@ -279,15 +276,14 @@ class Hydro:
     cmds = [
       wp.launch(forces.water_plane_kernel, dim=(nworld, self.nhbody),
                 inputs=[tab.hbody_body, tab.hbody_reach, world_offset, ocean, ocean_time, xipos],
-                outputs=[ws.plane, ws.water_velocity], device=device, record_cmd=record_cmd),
+                outputs=[ws.plane], device=device, record_cmd=record_cmd),
       wp.launch_tiled(
         forces.body_wrench_kernel, dim=(nworld, self.nhbody),
         inputs=[tab.hbody_body, tab.hbody_tri, tab.hbody_slot, tab.hbody_volume, tab.hbody_added_trans,
                 tab.hbody_added_rot, tab.body_rootid, tab.body_mass, tab.body_inertia, tab.tri_vert, tab.tri_normal,
                 tab.tri_cdf, tab.slot_stratum, tab.stratum_tri, tab.stratum_share, world_offset, ocean, opt.density,
-                self.gravity, opt.drag_a, opt.drag_b, opt.lift_c, opt.seed, world_base, int(opt.drag_limit),
-                timestep, time, ocean_time, xpos, xmat, xipos, ximat, subtree_com, cvel, ws.plane,
-                ws.water_velocity],
+                self.gravity, opt.drag_a, opt.drag_b, opt.lift_c, opt.seed, world_base, int(opt.implicit_drag),
+                timestep, time, ocean_time, xmat, xipos, ximat, subtree_com, cvel, ws.plane],
         outputs=[ws.wrench, ws.submerged, ws.added_trans, ws.added_rot, ws.flags],
         block_dim=CUDA_BLOCK_DIM if device.is_cuda else 1, device=device, record_cmd=record_cmd),
     ]

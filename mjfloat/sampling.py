@@ -41,6 +41,30 @@ def point_in_triangle(a: wp.vec3, b: wp.vec3, c: wp.vec3, r1: float, r2: float) 
 
 
 @wp.func
+def surface_point(
+  tri_vert: wp.array(dtype=wp.mat33),
+  tri_cdf: wp.array(dtype=float),
+  slot_stratum: wp.array(dtype=wp.vec2i),
+  stratum_tri: wp.array(dtype=wp.vec2i),
+  stratum_share: wp.array(dtype=wp.vec2),
+  stream: int,
+  slot: int,
+):
+  """The random surface point of ``slot`` in stream ``stream``: (triangle index, point in the body frame m,
+  area it stands for m²). ``slot_stratum[slot]`` = (stratum, rank j); ``stratum_share`` = (1/P, A/P)."""
+  rng = wp.rand_init(stream, slot)  # owned here: every draw below advances this one state
+  sr = slot_stratum[slot]
+  st = stratum_tri[sr[0]]
+  share = stratum_share[sr[0]]
+  u = (float(sr[1]) + wp.randf(rng)) * share[0]
+  tri = lower_bound(tri_cdf, st[0], st[1], u)
+  v = tri_vert[tri]
+  r1 = wp.randf(rng)
+  r2 = wp.randf(rng)
+  return tri, point_in_triangle(v[0], v[1], v[2], r1, r2), share[1]
+
+
+@wp.func
 def stream_seed(seed: int, world: int, step_key: int) -> int:
   """One 32-bit seed per (seed, world, step), mixed so that nearby keys give unrelated streams."""
   h = wp.uint32(seed) * wp.uint32(747796405) + wp.uint32(1)

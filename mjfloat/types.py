@@ -137,7 +137,8 @@ class HydroOption:
     points_per_area: if > 0, points per m² of surface instead of ``points``.
     min_points_per_geom: each floating geom gets at least this many points every step.
     added_mass: add the equivalent-ellipsoid added mass into the mass matrix.
-    drag_limit: limit drag so that one explicit step cannot reverse the relative velocity.
+    implicit_drag: pass drag and lift through one backward-Euler step of the body's drag damping, so
+      that explicit steps stay stable (see ``forces``).
     world_offsets: on the batched path, give each world a seeded offset in the sea.
     seed: seed of the per-step random surface points.
   """
@@ -150,7 +151,7 @@ class HydroOption:
   points_per_area: float = 0.0
   min_points_per_geom: int = 8
   added_mass: bool = True
-  drag_limit: bool = True
+  implicit_drag: bool = True
   world_offsets: bool = True
   seed: int = 0
 

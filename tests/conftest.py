@@ -9,3 +9,44 @@ import warp as wp
 wp.config.quiet = True
 wp.init()
 wp.set_device("cpu")
+
+import mujoco
+import pytest
+
+import mjfloat
+
+
+def box_xml(size=(0.5, 0.5, 0.2), density=500.0, pos=(0.0, 0.0, 0.0), timestep=0.002, shape="box", extra=""):
+  """A single free body with one primitive geom; ``size`` in MuJoCo's convention for ``shape``."""
+  s = " ".join(str(v) for v in size)
+  p = " ".join(str(v) for v in pos)
+  return f"""<mujoco><option timestep="{timestep}" density="0" viscosity="0"/>
+  <worldbody><body name="float" pos="{p}"><freejoint/>
+  <geom name="hull" type="{shape}" size="{s}" density="{density}"/></body>{extra}</worldbody></mujoco>"""
+
+
+@pytest.fixture
+def floating():
+  """Factory: (model, data, hydro) for inline XML or a path, attached on the CPU path, detached at teardown."""
+  made = []
+
+  def make(xml_or_path, **hydro_kwargs):
+    if xml_or_path.lstrip().startswith("<"):
+      model = mujoco.MjModel.from_xml_string(xml_or_path)
+    else:
+      model = mujoco.MjModel.from_xml_path(xml_or_path)
+    hydro_kwargs.setdefault("seed", 0)
+    hydro = mjfloat.Hydro(model, **hydro_kwargs).attach()
+    made.append(hydro)
+    return model, mujoco.MjData(model), hydro
+
+  yield make
+  for hydro in made:
+    hydro.detach()
+
+
+@pytest.fixture
+def models_dir():
+  from pathlib import Path
+
+  return Path(__file__).resolve().parent.parent / "models"

@@ -1,0 +1,215 @@
+"""The CPU hook lives well with the rest of MuJoCo: compiling, other models, new and copied MjData,
+rollouts, threads, chaining and restoring callbacks, exceptions and NaN states."""
+
+import copy
+import importlib
+import ctypes
+import threading
+import warnings
+
+import mujoco
+import mujoco.rollout
+import numpy as np
+import pytest
+from conftest import box_xml
+
+import mjfloat
+from mjfloat import forces
+
+QFRC_RTOL = 1e-5
+"""Jᵀ·wrench from the Warp kernel against mujoco.mj_applyFT (float32 kernels, float64 MuJoCo)."""
+
+PLAIN_XML = """<mujoco><worldbody><body pos="0 0 1"><freejoint/><geom type="capsule" size=".1 .3"/>
+<body pos="0 0 .5"><joint type="hinge" axis="1 0 0" damping="1"/><geom size=".1"/></body></body></worldbody></mujoco>"""
+
+
+def _step(model, data, n):
+  for _ in range(n):
+    mujoco.mj_step(model, data)
+
+
+def test_compiling_other_models_still_works_after_attach(floating):
+  floating(box_xml())
+  mujoco.MjModel.from_xml_string(PLAIN_XML)
+  spec = mujoco.MjSpec.from_string(PLAIN_XML)
+  spec.compile()
+  from dm_control import mujoco as dm_mujoco
+
+  physics = dm_mujoco.Physics.from_xml_string(PLAIN_XML)
+  physics.step()
+  importlib.import_module("mujoco.batch")
+
+
+def test_models_without_hydro_pass_through_untouched(floating):
+  plain = mujoco.MjModel.from_xml_string(PLAIN_XML)
+  before = mujoco.MjData(plain)
+  _step(plain, before, 50)
+  floating(box_xml())
+  after = mujoco.MjData(plain)
+  _step(plain, after, 50)
+  np.testing.assert_array_equal(before.qpos, after.qpos)
+  np.testing.assert_array_equal(before.qfrc_passive, after.qfrc_passive)
+
+
+def test_wrench_acts_exactly_as_xfrc_applied(floating):
+  model, data, hydro = floating(box_xml((0.5, 0.3, 0.2), 600.0, pos=(0, 0, 0.05)), added_mass=False)
+  data.qpos[3:7] = [0.96, 0.2, 0.15, 0.1]
+  data.qpos[3:7] /= np.linalg.norm(data.qpos[3:7])
+  data.qvel[:] = [0.3, -0.2, 0.1, 0.5, 0.4, -0.3]
+  mujoco.mj_forward(model, data)
+  wrench = hydro.wrench(data)
+  expected = np.zeros(model.nv)
+  for b in range(model.nbody):
+    mujoco.mj_applyFT(model, data, wrench[b, :3].copy(), wrench[b, 3:].copy(), data.xipos[b].copy(), b, expected)
+  np.testing.assert_allclose(data.qfrc_passive, expected, rtol=QFRC_RTOL, atol=QFRC_RTOL * np.abs(expected).max())
+  data.xfrc_applied[1] = [1, 2, 3, 4, 5, 6]
+  mujoco.mj_step(model, data)
+  np.testing.assert_array_equal(data.xfrc_applied[1], [1, 2, 3, 4, 5, 6])
+
+
+def test_every_mjdata_of_the_model_gets_hydro(floating):
+  model, data, hydro = floating(box_xml(pos=(0, 0, 0.05)))
+  mujoco.mj_forward(model, data)
+  made_later = mujoco.MjData(model)
+  mujoco.mj_forward(model, made_later)
+  copied = copy.copy(made_later)
+  mujoco.mj_forward(model, copied)
+  for other in (made_later, copied):
+    np.testing.assert_array_equal(hydro.wrench(other), hydro.wrench(data))
+  assert hydro.wrench(data)[1, 2] > 0
+
+
+def test_rollout_copies_get_hydro_in_one_and_two_threads(floating):
+  model, data, _ = floating(box_xml(pos=(0, 0, 0.3)), points=200)
+  state = np.zeros(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+  mujoco.mj_getState(model, data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+  manual = mujoco.MjData(model)
+  z = []
+  for _ in range(200):
+    mujoco.mj_step(model, manual)
+    z.append(manual.qpos[2])
+  states, _ = mujoco.rollout.rollout(model, data, np.tile(state, (3, 1)), nstep=200)
+  np.testing.assert_array_equal(states[0, :, 3], z)  # FULLPHYSICS: time, then qpos
+  with mujoco.rollout.Rollout(nthread=2) as pool:
+    states2, _ = pool.rollout([model] * 3, [mujoco.MjData(model) for _ in range(2)], np.tile(state, (3, 1)), nstep=200)
+  np.testing.assert_array_equal(states2[:, :, 3], states[:, :, 3])
+  assert z[-1] < 0.25  # it fell into the water and floats, not through it
+
+
+def test_python_threads_stepping_in_parallel_match_serial(floating):
+  model, _, _ = floating(box_xml(pos=(0, 0, 0.3)), points=200)
+  serial = mujoco.MjData(model)
+  _step(model, serial, 100)
+  datas = [mujoco.MjData(model) for _ in range(3)]
+  threads = [threading.Thread(target=_step, args=(model, d, 100)) for d in datas]
+  for t in threads:
+    t.start()
+  for t in threads:
+    t.join()
+  for d in datas:
+    np.testing.assert_array_equal(d.qpos, serial.qpos)
+
+
+def test_callback_keeps_no_state_between_calls(floating):
+  model, data, _ = floating(box_xml(pos=(0, 0, 0.1), timestep=0.005).replace('<option', '<option integrator="RK4"'))
+  _step(model, data, 20)
+  mujoco.mj_forward(model, data)
+  first = data.qacc.copy()
+  mujoco.mj_forward(model, data)
+  np.testing.assert_array_equal(data.qacc, first)
+
+
+def test_two_models_with_hydro_in_one_process(floating):
+  ma, da, _ = floating(box_xml((0.5, 0.5, 0.2), 300.0, pos=(0, 0, 0.2)))
+  mb, db, _ = floating(box_xml((0.3,), 700.0, pos=(0, 0, 0.3), shape="sphere"))
+  for _ in range(300):
+    mujoco.mj_step(ma, da)
+    mujoco.mj_step(mb, db)
+  alone = {}
+  for xml, key in ((box_xml((0.5, 0.5, 0.2), 300.0, pos=(0, 0, 0.2)), "a"),
+                   (box_xml((0.3,), 700.0, pos=(0, 0, 0.3), shape="sphere"), "b")):
+    m = mujoco.MjModel.from_xml_string(xml)
+    with mjfloat.Hydro(m, seed=0).attach():
+      d = mujoco.MjData(m)
+      _step(m, d, 300)
+      alone[key] = d.qpos.copy()
+  np.testing.assert_array_equal(da.qpos, alone["a"])
+  np.testing.assert_array_equal(db.qpos, alone["b"])
+
+
+def test_detach_restores_and_chains_the_previous_c_callback():
+  calls = []
+  previous = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)(lambda m, d: calls.append(m))
+  mujoco.set_mjcb_passive(previous)
+  try:
+    model = mujoco.MjModel.from_xml_string(box_xml(pos=(0, 0, 0.1)))
+    hydro = mjfloat.Hydro(model).attach()
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data)
+    assert calls and hydro.wrench(data)[1, 2] > 0
+    hydro.detach()
+    assert mujoco.get_mjcb_passive() is previous
+  finally:
+    mujoco.set_mjcb_passive(None)
+  assert mujoco.get_mjcb_passive() is None
+
+
+def test_attaching_twice_to_one_model_raises(floating):
+  model, _, _ = floating(box_xml())
+  with pytest.raises(ValueError, match="already has a Hydro attached"):
+    mjfloat.Hydro(model).attach()
+
+
+def test_exception_inside_the_callback_is_reported_not_fatal(floating, monkeypatch):
+  model, data, hydro = floating(box_xml(pos=(0, 0, 0.1)))
+  hook = hydro._cpu_hook
+
+  def broken(*args):
+    raise RuntimeError("boom")
+
+  monkeypatch.setattr(hook, "_evaluate", broken)
+  with pytest.warns(RuntimeWarning, match="hydro callback failed.*boom"):
+    mujoco.mj_step(model, data)
+  mujoco.mj_step(model, data)
+  assert hook.errors == 2 and isinstance(hook.last_error, RuntimeError)
+
+
+def test_nan_state_adds_no_force_and_raises_a_flag(floating):
+  model, data, hydro = floating(box_xml(pos=(0, 0, 0.1)))
+  data.qvel[0] = np.nan
+  with pytest.warns(RuntimeWarning, match="non-finite state"):
+    mujoco.mj_forward(model, data)
+  assert hydro.flags(data) & forces.FLAG_NAN_STATE
+  assert np.all(hydro.wrench(data) == 0.0)
+  data.qvel[:] = 0.0
+  mujoco.mj_forward(model, data)
+  assert hydro.flags(data) == 0 and hydro.wrench(data)[1, 2] > 0
+
+
+@pytest.mark.parametrize("added_mass", [True, False])
+def test_light_foam_block_is_stable_at_10ms(floating, added_mass):
+  """20 kg/m³ foam thrown into the water at 14 m/s, dt = 10 ms. Explicit drag would overshoot and fling
+  it away faster than it came (seen: 60 m/s); the implicit drag keeps it stable, with or without added mass."""
+  model, data, hydro = floating(box_xml((0.5, 0.5, 0.5), 20.0, pos=(0, 0, 0.3), timestep=0.01), points=500,
+                                added_mass=added_mass)
+  data.qvel[:3] = [8.0, 0.0, -12.0]
+  entry_speed = np.linalg.norm(data.qvel)
+  speeds = []
+  for _ in range(1000):
+    mujoco.mj_step(model, data)
+    speeds.append(np.linalg.norm(data.qvel))
+  assert np.all(np.isfinite(data.qpos)) and hydro.flags(data) == 0
+  assert max(speeds) < entry_speed and np.mean(speeds[-100:]) < 0.5
+  assert data.qpos[2] == pytest.approx(0.5 - 1.0 * 20.0 / 1025.0, abs=0.01)  # floats at its Archimedes draft
+
+
+def test_lifejacket_wearer_is_stable_at_10ms(models_dir):
+  model = mujoco.MjModel.from_xml_path(str(models_dir / "swimmer.xml"))
+  model.opt.timestep = 0.01
+  with mjfloat.Hydro(model, ocean=mjfloat.Ocean.fft(wind_speed=8.0, resolution=64, size=128.0)).attach():
+    data = mujoco.MjData(model)
+    data.qvel[:3] = [0.0, 0.0, -3.0]  # jumps in
+    for _ in range(1000):
+      mujoco.mj_step(model, data)
+    assert np.all(np.isfinite(data.qpos)) and np.abs(data.qvel).max() < 20.0
+    assert abs(data.xipos[1, 2]) < 1.0

@@ -1,0 +1,231 @@
+"""Hydro on the CPU path against analytic hydrostatics: Archimedes, restoring periods, drift, passivity."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+from conftest import box_xml
+
+import mjfloat
+
+RHO = 1025.0
+G = 9.81
+
+DRAFT_RTOL = 0.005
+"""Time-averaged draft against Archimedes (issue: 0.5% at 500 points)."""
+NEUTRAL_ACC_G = 0.01
+"""Mean acceleration of a neutrally buoyant, fully submerged body, in g."""
+DRIFT_M_PER_MIN = 0.05
+"""Horizontal still-water drift (the seed paper reports 1–2 m/min)."""
+YAW_DEG_PER_MIN = 1.0
+"""Yaw still-water drift."""
+PERIOD_RTOL = 0.03
+"""Heave and roll natural periods against hydrostatic theory."""
+WAVE_FOLLOW_RTOL = 0.05
+"""Heave amplitude of a small buoy on a long wave against the wave amplitude."""
+DT_RTOL = 0.02
+"""Draft and roll period across time steps of 1, 2, 5 and 10 ms."""
+ENERGY_RISE_TOL = 1e-9
+"""Relative rise of mechanical energy allowed per step (round-off only)."""
+
+
+def _sphere_draft(radius, density):
+  """Draft of a floating sphere: π·d²(3R − d)/3 = (ρ_b/ρ_w)·(4/3)πR³, by bisection."""
+  target = density / RHO * 4.0 / 3.0 * math.pi * radius**3
+  lo, hi = 0.0, 2 * radius
+  for _ in range(80):
+    mid = 0.5 * (lo + hi)
+    lo, hi = (mid, hi) if math.pi * mid**2 * (3 * radius - mid) / 3 < target else (lo, mid)
+  return 0.5 * (lo + hi)
+
+
+SHAPES = {
+  # shape: (size, bottom below the centre (m), analytic draft as a function of density)
+  "box": ((0.5, 0.5, 0.2), 0.2, lambda rho: 0.4 * rho / RHO),
+  "cylinder": ((0.5, 0.2), 0.2, lambda rho: 0.4 * rho / RHO),
+  "sphere": ((0.3,), 0.3, lambda rho: _sphere_draft(0.3, rho)),
+}
+
+
+def _run(model, data, seconds):
+  n = int(round(seconds / model.opt.timestep))
+  out = np.empty((n, model.nq))
+  for i in range(n):
+    mujoco.mj_step(model, data)
+    out[i] = data.qpos
+  return out
+
+
+@pytest.mark.parametrize("shape", sorted(SHAPES))
+@pytest.mark.parametrize("density", [250.0, 500.0, 750.0])
+def test_archimedes_draft(floating, shape, density):
+  size, bottom, draft_of = SHAPES[shape]
+  draft = draft_of(density)
+  model, data, _ = floating(box_xml(size, density, pos=(0, 0, bottom - draft - 0.01), timestep=0.005, shape=shape),
+                            points=500)
+  qpos = _run(model, data, 20.0)
+  measured = bottom - qpos[-2000:, 2].mean()
+  assert measured == pytest.approx(draft, rel=DRAFT_RTOL)
+
+
+def test_neutral_buoyancy_fully_submerged(floating):
+  model, data, _ = floating(box_xml((0.4, 0.3, 0.2), RHO, pos=(0, 0, -3.0), timestep=0.002), points=500)
+  acc = []
+  for _ in range(1000):
+    mujoco.mj_step(model, data)
+    acc.append(data.qacc[:3].copy())
+  assert np.linalg.norm(np.mean(acc, axis=0)) < NEUTRAL_ACC_G * G
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("what", ["box", "boat"])
+def test_still_water_drift(floating, what, models_dir):
+  if what == "box":
+    xml = box_xml((0.6, 0.6, 0.3), 500.0, pos=(0, 0, 0.02), timestep=0.002)
+    model, data, hydro = floating(xml, points=500, ocean=mjfloat.Ocean.calm())
+  else:
+    model = mujoco.MjModel.from_xml_path(str(models_dir / "boat.xml"))
+    model.opt.timestep = 0.002
+    hydro = mjfloat.Hydro(model, ocean=mjfloat.Ocean.calm(), points=500).attach()
+    data = mujoco.MjData(model)
+    data.qpos[2] += 0.02  # released from rest 2 cm above its design draft
+  try:
+    body = hydro.bodies[0].body_id
+    start = data.qpos[:2].copy()
+    minutes = 10.0
+    steps = int(minutes * 60 / model.opt.timestep)
+    for _ in range(steps):
+      mujoco.mj_step(model, data)
+    drift = np.linalg.norm(data.xipos[body, :2] - start) / minutes
+    yaw = math.degrees(math.atan2(data.xmat[body, 3], data.xmat[body, 0])) / minutes
+    assert drift <= DRIFT_M_PER_MIN
+    assert abs(yaw) <= YAW_DEG_PER_MIN
+  finally:
+    hydro.detach()
+
+
+def _periods(signal, dt):
+  """Mean period from upward zero crossings of a signal about its mean."""
+  s = signal - signal.mean()
+  up = np.nonzero((s[:-1] < 0) & (s[1:] >= 0))[0]
+  t = up * dt + dt * (-s[up] / (s[up + 1] - s[up]))  # interpolated crossing times
+  return np.diff(t).mean()
+
+
+BARGE = dict(length=4.0, beam=2.0, height=1.0, density=500.0)
+
+
+def _barge(floating, timestep, heave=0.0, roll_deg=0.0):
+  L, B, H, rho_b = BARGE["length"], BARGE["beam"], BARGE["height"], BARGE["density"]
+  draft = H * rho_b / RHO
+  xml = box_xml((L / 2, B / 2, H / 2), rho_b, pos=(0, 0, H / 2 - draft + heave), timestep=timestep)
+  model, data, hydro = floating(xml, points=500, drag=(0.0, 0.0, 0.0), ocean=mjfloat.Ocean.calm())
+  if roll_deg:
+    a = math.radians(roll_deg) / 2
+    data.qpos[3:7] = [math.cos(a), math.sin(a), 0, 0]
+  return model, data, hydro, draft
+
+
+def _added(hydro, data, which, axis):
+  """The model's added mass (kg) or inertia (kg·m²) along a world axis at the current submergence."""
+  key = "hbody_added_trans" if which == "trans" else "hbody_added_rot"
+  mujoco.mj_forward(hydro.model, data)
+  frac = hydro.submerged(data)[0]
+  rot = data.xmat[hydro.bodies[0].body_id].reshape(3, 3)
+  return frac * (rot @ hydro._host[key][0] @ rot.T)[axis, axis]
+
+
+def test_heave_period_matches_waterplane_stiffness(floating):
+  model, data, hydro, draft = _barge(floating, 0.002, heave=0.01)
+  L, B = BARGE["length"], BARGE["beam"]
+  mass = model.body_mass[1]
+  a33 = _added(hydro, data, "trans", 2)
+  expected = 2 * math.pi * math.sqrt((mass + a33) / (RHO * G * L * B))
+  z = _run(model, data, 8.0)[:, 2]
+  assert _periods(z, model.opt.timestep) == pytest.approx(expected, rel=PERIOD_RTOL)
+
+
+def _roll_theory(model, hydro, data, draft):
+  L, B, H = BARGE["length"], BARGE["beam"], BARGE["height"]
+  volume = L * B * draft
+  gm = draft / 2 + B**2 / (12 * draft) - H / 2  # KB + BM − KG
+  ixx = model.body_inertia[1][0]
+  a44 = _added(hydro, data, "rot", 0)
+  return 2 * math.pi * math.sqrt((ixx + a44) / (RHO * G * volume * gm))
+
+
+def _roll_period(floating, dt):
+  model, data, hydro, draft = _barge(floating, dt, roll_deg=2.0)
+  expected = _roll_theory(model, hydro, data, draft)
+  n = int(12.0 / dt)
+  roll = np.empty(n)
+  for i in range(n):
+    mujoco.mj_step(model, data)
+    roll[i] = math.atan2(data.xmat[1, 7], data.xmat[1, 8])
+  hydro.detach()
+  return _periods(roll, dt), expected
+
+
+def test_roll_period_matches_metacentric_height(floating):
+  measured, expected = _roll_period(floating, 0.002)
+  assert measured == pytest.approx(expected, rel=PERIOD_RTOL)
+
+
+def test_small_buoy_follows_a_long_wave(floating):
+  amplitude, wavelength = 0.3, 50.0
+  ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(amplitude, wavelength, steepness=0.0)])
+  radius, rho_b = 0.25, 300.0
+  draft = _sphere_draft(radius, rho_b)
+  xml = box_xml((radius,), rho_b, pos=(0, 0, amplitude + radius - draft), timestep=0.005, shape="sphere")
+  model, data, _ = floating(xml, points=500, ocean=ocean)
+  z = _run(model, data, 40.0)[:, 2]
+  tail = z[len(z) // 2:]
+  heave = 0.5 * (tail.max() - tail.min())
+  assert heave == pytest.approx(amplitude, rel=WAVE_FOLLOW_RTOL)
+
+
+def _mechanical_energy(model, data):
+  """Kinetic energy with the mass matrix the hook built (rigid plus added mass). The body is fully
+  submerged and neutrally buoyant, so gravity's and buoyancy's potentials cancel at every height."""
+  mujoco.mj_forward(model, data)
+  mv = np.zeros(model.nv)
+  mujoco.mj_mulM(model, data, mv, data.qvel)
+  return 0.5 * data.qvel @ mv
+
+
+def test_drag_never_adds_energy(floating):
+  model, data, _ = floating(box_xml((0.5, 0.3, 0.2), RHO, pos=(0, 0, -4.0), timestep=0.002), points=500)
+  data.qvel[:] = [1.5, -0.7, 0.4, 2.0, -1.0, 3.0]
+  energy = [_mechanical_energy(model, data)]
+  for _ in range(int(60.0 / model.opt.timestep)):
+    mujoco.mj_step(model, data)
+    energy.append(_mechanical_energy(model, data))
+  energy = np.array(energy)
+  assert np.all(np.diff(energy) <= ENERGY_RISE_TOL * energy[0])
+  assert energy[-1] < 0.01 * energy[0]
+
+
+def test_draft_and_roll_period_independent_of_timestep(floating):
+  drafts, periods = [], []
+  for dt in (0.001, 0.002, 0.005, 0.01):
+    model, data, hydro, draft = _barge(floating, dt, heave=0.01)
+    z = _run(model, data, 6.0)[:, 2]
+    drafts.append(BARGE["height"] / 2 - z[len(z) // 2:].mean())
+    hydro.detach()
+    periods.append(_roll_period(floating, dt)[0])
+  assert max(drafts) / min(drafts) - 1 < DT_RTOL
+  assert max(periods) / min(periods) - 1 < DT_RTOL
+
+
+def test_same_seed_gives_bit_identical_trajectory(floating):
+  ocean = mjfloat.Ocean.fft(wind_speed=9.0, resolution=64, size=128.0, seed=1)
+  runs = []
+  for _ in range(2):
+    model, data, hydro = floating(box_xml((0.5, 0.5, 0.2), 500.0, timestep=0.005), points=300, seed=4, ocean=ocean)
+    runs.append(_run(model, data, 2.0))
+    hydro.detach()
+  np.testing.assert_array_equal(runs[0], runs[1])
+  model, data, hydro = floating(box_xml((0.5, 0.5, 0.2), 500.0, timestep=0.005), points=300, seed=5, ocean=ocean)
+  other = _run(model, data, 2.0)
+  assert np.abs(other - runs[0]).max() > 1e-6
