@@ -2,7 +2,8 @@
 
 from mjfloat.hydro import Hydro, load
 from mjfloat.ocean import Ocean, water_at
+from mjfloat.rollout import rollout
 from mjfloat.types import FFTOption, GerstnerWave, HydroOption, OceanData, OceanKind
 
-__all__ = ["FFTOption", "GerstnerWave", "Hydro", "HydroOption", "Ocean", "OceanData", "OceanKind", "load", "water_at"]
+__all__ = ["FFTOption", "GerstnerWave", "Hydro", "HydroOption", "Ocean", "OceanData", "OceanKind", "load", "rollout", "water_at"]
 __version__ = "0.1.0"

@@ -106,7 +106,7 @@ _c_trampoline = _PASSIVE(_trampoline)
 class CpuHook:
   """Hydro on every MjData of one MjModel, through the shared trampoline."""
 
-  def __init__(self, hydro):
+  def __init__(self, hydro, world: int = 0):
     global _layout
     if _layout is None:
       _layout = _Layout()
@@ -119,7 +119,8 @@ class CpuHook:
     self.sizes = {"nbody": m.nbody, "nv": m.nv, "nC": m.nC}
     self.device = wp.get_device("cpu")
     self.ws = hydro.workspace(1, self.device)
-    self.offset = hydro.world_offsets(1, self.device)
+    self.world = int(world)
+    self.offset = hydro.world_offsets(self.world + 1, self.device)[self.world:]
     stage = lambda shape, dtype: wp.zeros(shape, dtype=dtype, device=self.device)  # noqa: E731
     self.stage = {
       "xmat": stage((1, m.nbody), wp.mat33),
@@ -140,7 +141,8 @@ class CpuHook:
     self.nan_steps = 0
     self.last_error: BaseException | None = None
     self.commands = hydro.launch(self.ws, time=self.time32, ocean_time=self.time64, timestep=self.timestep,
-                                 qfrc=self.qfrc, world_offset=self.offset, device=self.device, record_cmd=True,
+                                 qfrc=self.qfrc, world_offset=self.offset, world_base=self.world,
+                                 device=self.device, record_cmd=True,
                                  **self.stage)
     self.np = {"time32": self.time32.numpy(), "time64": self.time64.numpy(), "qfrc": self.qfrc.numpy()[0, :m.nv],
                "flags": self.ws.flags.numpy(), "added_diag": self.ws.added_diag.numpy()[0, :m.nv],

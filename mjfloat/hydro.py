@@ -297,20 +297,36 @@ class Hydro:
 
   # -- hooks -----------------------------------------------------------------------------------------------
 
-  def attach(self, m_warp=None):
+  def attach(self, m_warp=None, *, world: int = 0):
     """Installs the hydro forces: on the CPU path (MuJoCo C, every MjData of this model) with no argument,
-    or on a mujoco_warp Model. Returns self, so ``with hydro.attach(): ...`` detaches on exit."""
+    or on a mujoco_warp Model. Returns self, so ``with hydro.attach(): ...`` detaches on exit.
+
+    ``world`` is a global world index: on the CPU path, the batched world whose random stream and sea
+    offset to reproduce; on the GPU path, the index of the model's first world when a batch is sharded
+    over several devices."""
     if m_warp is None:
       from mjfloat import cpu
 
       if self._cpu_hook is None:
-        self._cpu_hook = cpu.CpuHook(self)
+        self._cpu_hook = cpu.CpuHook(self, world)
         self._cpu_hook.install()
     else:
       from mjfloat import warp as warp_hook
 
-      self._warp_hooks.append(warp_hook.WarpHook(self, m_warp))
+      self._warp_hooks.append(warp_hook.WarpHook(self, m_warp, world))
     return self
+
+  def _hook_for_model(self, m_warp):
+    for hook in self._warp_hooks:
+      if hook.m is m_warp:
+        return hook
+    raise ValueError("this hydro is not attached to that mujoco_warp Model")
+
+  def detach_model(self, m_warp):
+    """Removes the hook of one mujoco_warp Model and restores its earlier passive callback."""
+    hook = self._hook_for_model(m_warp)
+    hook.uninstall()
+    self._warp_hooks.remove(hook)
 
   def detach(self):
     """Removes every hook of this Hydro and restores the callbacks that were there before."""

@@ -415,6 +415,24 @@ def _viewer_water(scene: mujoco.MjvScene, ocean: Ocean, t: float, center, grid: 
   return add_water(scene, ocean, t, center, grid=grid)
 
 
+def _aim_free_camera(model: mujoco.MjModel, data: mujoco.MjData, cam: mujoco.MjvCamera, level: float,
+                     name: str = "overview"):
+  """Points the viewer's free (orbiting) camera like the model's ``overview`` camera, if it has one."""
+  cid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, name)
+  if cid < 0:
+    return
+  pos = np.array(data.cam_xpos[cid], float)
+  fwd = -np.array(data.cam_xmat[cid], float).reshape(3, 3)[:, 2]
+  dist = 20.0
+  if fwd[2] < -1e-3:
+    dist = min((level - pos[2]) / fwd[2], 200.0)
+  cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+  cam.lookat[:] = pos + dist * fwd
+  cam.distance = dist
+  cam.azimuth = math.degrees(math.atan2(fwd[1], fwd[0]))
+  cam.elevation = math.degrees(math.asin(max(-1.0, min(1.0, fwd[2]))))
+
+
 def launch_viewer(model: mujoco.MjModel, data: mujoco.MjData, hydro, *, grid: WaterGrid | None = None,
                   fps: float = 30.0, seconds: float | None = None, dry_run: bool = False,
                   control: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None) -> dict:
@@ -453,6 +471,8 @@ def launch_viewer(model: mujoco.MjModel, data: mujoco.MjData, hydro, *, grid: Wa
     raise RuntimeError(f"cannot open the MuJoCo viewer window: {exc}. It needs a display; headless, render "
                        "to a file instead (python -m mjfloat render MODEL -o out.gif)") from exc
   with handle as viewer:
+    with viewer.lock():
+      _aim_free_camera(model, data, viewer.cam, ocean.level)
     t_start = time.perf_counter()
     sim_start = data.time
     while viewer.is_running():

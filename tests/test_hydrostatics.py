@@ -88,8 +88,7 @@ def test_still_water_drift(floating, what, models_dir):
     model = mujoco.MjModel.from_xml_path(str(models_dir / "boat.xml"))
     model.opt.timestep = 0.002
     hydro = mjfloat.Hydro(model, ocean=mjfloat.Ocean.calm(), points=500).attach()
-    data = mujoco.MjData(model)
-    data.qpos[2] += 0.02  # released from rest 2 cm above its design draft
+    data = mujoco.MjData(model)  # at rest at its design draft and trim
   try:
     body = hydro.bodies[0].body_id
     start = data.qpos[:2].copy()

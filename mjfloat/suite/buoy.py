@@ -21,12 +21,14 @@ DEFAULT_TIME_LIMIT = 20.0
 CONTROL_TIMESTEP = 0.05
 HS_RANGE = (1.0, 2.5)
 """Default range of the significant wave height, m."""
-UPRIGHT_ANGLE = math.radians(1.0)
+UPRIGHT_ANGLE = math.radians(2.0)
 """Below this tilt the reward is full."""
-TILT_MARGIN = math.radians(10.0)
+TILT_MARGIN = math.radians(15.0)
 """Beyond it the reward falls (Gaussian) to 0.1 over this angle."""
 START_TILT = math.radians(8.0)
 """Largest initial heel."""
+
+TASK_KEYS = {}
 
 
 def get_model_and_assets():
@@ -49,6 +51,10 @@ class Physics(base.WaterPhysics):
   def up(self) -> np.ndarray:
     """The spar's axis in world coordinates."""
     return self.named.data.xmat["buoy"].reshape(3, 3)[:, 2].copy()
+
+  def gravity_up(self) -> np.ndarray:
+    """The world's up direction in the buoy frame (what an inclinometer on the spar reads)."""
+    return self.named.data.xmat["buoy"].reshape(3, 3)[2, :].copy()
 
   def tilt(self) -> float:
     """Angle of the spar from the vertical, rad."""
@@ -81,7 +87,7 @@ class Stabilise(base.WaterTask):
   def get_observation(self, physics: Physics):
     obs = collections.OrderedDict()
     q, v = physics.mass_state()
-    obs["up"] = physics.up()
+    obs["up"] = physics.gravity_up()
     obs["angular_velocity"] = physics.named.data.sensordata["gyro"].copy()
     obs["mass_position"] = q
     obs["mass_velocity"] = v

@@ -1,11 +1,14 @@
 <mujoco model="buoy">
   <!--
-    Water suite: the spar buoy of models/buoy.xml (r 0.3 m, 4 m long, lead ballast; total 1036.9 kg, design
-    draft 3.70 m) moored by a slack tendon, with an actuated moving mass in the top of the spar.
-    The mass (60 kg) slides on two joints (x, y, +-0.22 m) 0.3 m above the waterline, driven by motors of up to
-    600 N; it is taken out of the spar's own mass, so the total mass and centre of mass match the original
-    (spar remainder 976.883 kg at z = -3.0578 m, inertia about its own centre so the total about the common
-    centre is the original 1459.98 kg m^2).
+    Water suite: a tender variant of the spar buoy of models/buoy.xml (r 0.3 m, 4 m long, total 1036.9 kg, design
+    draft 3.70 m, so the same displaced volume 1.0116 m^3) moored by the same slack tendon, with an actuated
+    moving mass in the top of the spar.
+    The mass (200 kg) slides on two joints (x, y, +-0.22 m) 0.3 m above the waterline, driven by motors of up to
+    800 N. Less lead than the original puts the total centre of mass at z = -2.0 m (KG 1.70 m above the bottom;
+    KB 1.906 m, BM 0.006 m, so GM is about 0.21 m instead of 1.08 m): the buoy is tender, rolls near the wave
+    periods, and the 200 kg mass at 0.22 m can hold about 12 degrees of static heel.
+    The spar without the mass: 836.883 kg at z = -2.5497 m, inertia 1100 kg m^2 about its own centre (about a
+    4 m rod's), 2410 kg m^2 in all about the common centre.
   -->
   <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>
   <include file="./common/visual.xml"/>
@@ -31,19 +34,19 @@
     </body>
     <body name="buoy" pos="0 0 0">
       <freejoint name="root"/>
-      <inertial pos="0 0 -3.0578" mass="976.883" diaginertia="822.639 822.639 50.0276"/>
+      <inertial pos="0 0 -2.5497" mass="836.883" diaginertia="1100 1100 45"/>
       <geom name="spar" type="cylinder" size="0.3 2" pos="0 0 -1.3" material="self"/>
       <geom name="ballast" type="cylinder" size="0.25 0.2" pos="0 0 -3.5" rgba="0.3 0.3 0.3 1"/>
       <geom name="topmark_pole" type="cylinder" size="0.04 0.3" pos="0 0 1" group="1" contype="0" conaffinity="0" rgba="0.2 0.2 0.2 1"/>
       <geom name="topmark" type="sphere" size="0.18" pos="0 0 1.45" group="1" contype="0" conaffinity="0" material="effector"/>
       <site name="fairlead" pos="0 0 -3.7" size="0.05"/>
-      <site name="imu" pos="0 0 -2.8635" size="0.05" rgba="0 0 0 0"/>
+      <site name="imu" pos="0 0 -2.0" size="0.05" rgba="0 0 0 0"/>
       <camera name="track" mode="trackcom" pos="-7 -5 2" xyaxes="0.5812 -0.8137 0 0.1843 0.1316 0.974"/>
       <body name="mass" pos="0 0 0.3">
         <joint name="mass_x" type="slide" axis="1 0 0" range="-0.22 0.22" damping="20" armature="1"/>
         <joint name="mass_y" type="slide" axis="0 1 0" range="-0.22 0.22" damping="20" armature="1"/>
-        <inertial pos="0 0 0" mass="60" diaginertia="0.3 0.3 0.3"/>
-        <geom name="mass" type="cylinder" size="0.07 0.1" group="1" contype="0" conaffinity="0" rgba="0.2 0.2 0.2 1"/>
+        <inertial pos="0 0 0" mass="200" diaginertia="1 1 1"/>
+        <geom name="mass" type="cylinder" size="0.08 0.13" group="1" contype="0" conaffinity="0" rgba="0.2 0.2 0.2 1"/>
       </body>
     </body>
   </worldbody>
@@ -54,8 +57,8 @@
     </spatial>
   </tendon>
   <actuator>
-    <motor name="mass_x" joint="mass_x" gear="600" ctrlrange="-1 1"/>
-    <motor name="mass_y" joint="mass_y" gear="600" ctrlrange="-1 1"/>
+    <motor name="mass_x" joint="mass_x" gear="800" ctrlrange="-1 1"/>
+    <motor name="mass_y" joint="mass_y" gear="800" ctrlrange="-1 1"/>
   </actuator>
   <sensor>
     <gyro name="gyro" site="imu"/>

@@ -18,11 +18,11 @@ SUITE = containers.TaggedTasks()
 
 DEFAULT_TIME_LIMIT = 20.0
 CONTROL_TIMESTEP = 0.025
-HS_RANGE = (0.1, 0.4)
+HS_RANGE = (0.2, 0.6)
 """Default range of the significant wave height, m."""
-CLEARANCE = 0.02
+CLEARANCE = 0.05
 """Mouth height above the local water surface (m) from which the reward is full."""
-CLEARANCE_MARGIN = 0.15
+CLEARANCE_MARGIN = 0.1
 """Below it the reward falls (Gaussian) to 0.1 over this depth, m."""
 POSTURE_SPREAD = 0.25
 """The start posture draws each hinge within this fraction of its range around zero."""

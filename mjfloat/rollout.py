@@ -1,0 +1,125 @@
+"""Batched rollouts on mujoco-warp with hydro, sharded over every given Warp device.
+
+Each device holds its own model, data, hydro hook and captured CUDA graph of ``record_every`` steps; the
+worlds are split in contiguous shards, and each shard's hook is told the global index of its first world,
+so random streams and sea offsets, and therefore the trajectories, do not depend on the number of devices.
+Recorded fields are copied back between graph launches, which is the only host traffic.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import warp as wp
+from tqdm.auto import tqdm
+
+from mjfloat.hydro import Hydro
+
+
+@dataclasses.dataclass
+class _Shard:
+  device: wp.context.Device
+  start: int
+  nworld: int
+  m: object
+  d: object
+  graph: object = None
+
+
+def _devices(devices):
+  if devices is None:
+    return [wp.get_device()]
+  if devices == "all":
+    cuda = wp.get_cuda_devices()
+    return cuda if cuda else [wp.get_device("cpu")]
+  return [wp.get_device(d) for d in devices]
+
+
+def rollout(model: mujoco.MjModel, hydro: Hydro | None, nworld: int, nstep: int, *, data: mujoco.MjData | None = None,
+            ctrl: np.ndarray | None = None, record: tuple[str, ...] = ("qpos",), record_every: int = 1,
+            devices=None, graph: bool = True, progress: bool = True) -> dict[str, np.ndarray]:
+  """Steps ``nworld`` copies of ``model`` (starting from ``data``, or the model's reference state) for
+  ``nstep`` steps with hydro forces, and returns the recorded Data fields.
+
+  Args:
+    model: the ``mujoco.MjModel``.
+    hydro: the ``Hydro`` of that model (None: no water).
+    nworld: number of worlds.
+    nstep: number of steps.
+    data: initial state for every world.
+    ctrl: constant controls, (nu,) or (nworld, nu).
+    record: mujoco_warp Data fields to record, e.g. ("qpos", "qvel", "time").
+    record_every: steps between records (and the length of the captured graph).
+    devices: Warp devices to shard the worlds over: None (the current device), "all" (every CUDA
+      device), or a list.
+    graph: capture and replay a CUDA graph on CUDA devices.
+    progress: show a tqdm progress bar.
+
+  Returns:
+    {field: array of shape (nstep // record_every, nworld, ...)}, plus "flags" (nworld,), the OR of the
+    hydro flags of each world over the run (see ``forces.FLAG_*``).
+  """
+  import mujoco_warp
+
+  if nworld < 1 or nstep < 1 or record_every < 1:
+    raise ValueError(f"nworld, nstep and record_every must be >= 1, got {nworld}, {nstep}, {record_every}")
+  devs = _devices(devices)
+  if len(devs) > nworld:
+    devs = devs[:nworld]
+  data = data if data is not None else mujoco.MjData(model)
+  if data.time == 0 and not np.any(data.qvel):
+    mujoco.mj_forward(model, data)
+  bounds = np.linspace(0, nworld, len(devs) + 1).round().astype(int)
+  shards: list[_Shard] = []
+  for dev, lo, hi in zip(devs, bounds[:-1], bounds[1:]):
+    with wp.ScopedDevice(dev):
+      m = mujoco_warp.put_model(model)
+      d = mujoco_warp.put_data(model, data, nworld=int(hi - lo))
+      if ctrl is not None:
+        c = np.broadcast_to(np.asarray(ctrl, np.float32), (nworld, model.nu))[lo:hi]
+        d.ctrl.assign(np.ascontiguousarray(c))
+      if hydro is not None:
+        hydro.attach(m, world=int(lo))
+      shards.append(_Shard(dev, int(lo), int(hi - lo), m, d))
+  for field in record:
+    if not hasattr(shards[0].d, field):
+      raise ValueError(f"record names '{field}', which mujoco_warp Data does not have")
+  for sh in shards:
+    with wp.ScopedDevice(sh.device):
+      if hydro is not None:
+        hydro._hook_for_model(sh.m).prepare(sh.d)
+      # Warm-up on a scratch copy: compiles every kernel without advancing the recorded worlds.
+      mujoco_warp.step(sh.m, mujoco_warp.put_data(model, data, nworld=sh.nworld))
+      if graph and sh.device.is_cuda:
+        with wp.ScopedCapture(device=sh.device) as cap:
+          for _ in range(record_every):
+            mujoco_warp.step(sh.m, sh.d)
+        sh.graph = cap.graph
+  nrec = nstep // record_every
+  out = {f: [] for f in record}
+  flags = np.zeros(nworld, np.int32)
+  bar = tqdm(total=nrec * record_every, disable=not progress, desc="rollout", unit="step")
+  try:
+    for _ in range(nrec):
+      for sh in shards:
+        with wp.ScopedDevice(sh.device):
+          if sh.graph is not None:
+            wp.capture_launch(sh.graph)
+          else:
+            for _ in range(record_every):
+              mujoco_warp.step(sh.m, sh.d)
+      for f in record:
+        out[f].append(np.concatenate([getattr(sh.d, f).numpy() for sh in shards]))
+      if hydro is not None:
+        flags |= np.concatenate([hydro._hook_for(sh.d).flags(sh.d) for sh in shards]).astype(np.int32)
+      bar.update(record_every)
+  finally:
+    bar.close()
+    if hydro is not None:
+      for sh in shards:
+        hydro.detach_model(sh.m)
+  result = {f: np.stack(v) for f, v in out.items()}
+  result["flags"] = flags
+  return result

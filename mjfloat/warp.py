@@ -1,0 +1,164 @@
+"""The GPU path: hydro inside mujoco-warp through ``m.callback.passive``, for all worlds, on the device.
+
+Every step runs, with no host synchronisation and no readback (so ``mujoco_warp.step`` captures in a CUDA
+graph): the ocean clock from ``d.time``; the FFT refresh (kernels skip snapshots that are current); the
+hydro kernels of ``Hydro.launch`` (the same kernels as the CPU path); the added mass into ``d.M`` and
+``mujoco_warp.factor_m``. Times, seeds and parameters are read from device arrays, never baked in as Python
+floats at capture.
+
+The ocean clock: the FFT sea is one field shared by all worlds, each world seeing it through its seeded
+offset. Its time starts at the largest ``d.time`` on the first call and then advances by the largest
+per-world increase of ``d.time`` since the previous call. Worlds that are reset (time jumps back) do not
+pull the sea back for the others, and repeated calls at one state (RK4 stages, extra forward calls) do not
+move it. Gerstner and calm water are analytic and need no clock: each world uses the same clock too, so
+that all ocean kinds behave alike.
+"""
+
+from __future__ import annotations
+
+import weakref
+
+import warp as wp
+
+wp.set_module_options({"enable_backward": False})
+
+
+@wp.kernel
+def _clock_advance_kernel(
+  time_in: wp.array(dtype=float),
+  started: wp.array(dtype=int),
+  previous_out: wp.array(dtype=float),
+  advance_out: wp.array(dtype=float),
+  first_out: wp.array(dtype=float),
+):
+  world = wp.tid()
+  t = time_in[world]
+  if not wp.isfinite(t):
+    return
+  if started[0] == 0:
+    wp.atomic_max(first_out, 0, t)
+  elif t > previous_out[world]:
+    wp.atomic_max(advance_out, 0, t - previous_out[world])
+  previous_out[world] = t
+
+
+@wp.kernel
+def _clock_commit_kernel(
+  started: wp.array(dtype=int),
+  advance: wp.array(dtype=float),
+  first: wp.array(dtype=float),
+  clock_out: wp.array(dtype=wp.float64),
+):
+  if started[0] == 0:
+    if first[0] > -1e30:
+      clock_out[0] = wp.float64(first[0])
+      started[0] = 1
+  else:
+    clock_out[0] = clock_out[0] + wp.float64(advance[0])
+  advance[0] = 0.0
+  first[0] = -1e38
+
+
+@wp.kernel
+def _add_mass_diagonal_kernel(
+  dof_madr: wp.array(dtype=int), added_diag: wp.array2d(dtype=float), m_out: wp.array2d(dtype=float)
+):
+  world, dof = wp.tid()
+  m_out[world, dof_madr[dof]] += added_diag[world, dof]
+
+
+class _WorldState:
+  """Device buffers of one hook for one nworld."""
+
+  def __init__(self, hydro, nworld: int, world_base: int, device):
+    self.ws = hydro.workspace(nworld, device)
+    self.offsets = hydro.world_offsets(world_base + nworld, device)[world_base:world_base + nworld]
+    self.started = wp.zeros(1, dtype=int, device=device)
+    self.previous = wp.zeros(nworld, dtype=float, device=device)
+    self.advance = wp.zeros(1, dtype=float, device=device)
+    self.first = wp.full(1, -1e38, dtype=float, device=device)
+    self.clock = wp.zeros(1, dtype=wp.float64, device=device)
+
+
+class WarpHook:
+  """Hydro as the passive callback of one mujoco_warp Model (chained after any earlier one).
+
+  Args:
+    hydro: the ``Hydro``.
+    m: the mujoco_warp ``Model`` (from ``mujoco_warp.put_model`` of the same MjModel).
+    world_base: index of this model's first world in a larger batch sharded over devices: random
+      streams and sea offsets follow the global world index, so results do not depend on the sharding.
+  """
+
+  def __init__(self, hydro, m, world_base: int = 0):
+    self.hydro = hydro
+    self.m = m
+    self.world_base = int(world_base)
+    self.device = m.opt.timestep.device
+    if m.nv != hydro.model.nv or m.nbody != hydro.model.nbody:
+      raise ValueError(f"the mujoco_warp Model (nv={m.nv}, nbody={m.nbody}) is not of this Hydro's MjModel "
+                       f"(nv={hydro.model.nv}, nbody={hydro.model.nbody})")
+    self.tables = hydro.tables(self.device)
+    self.states: dict[int, tuple] = {}  # id(Data) -> (weakref to it, _WorldState): own clock and outputs
+    self.previous = m.callback.passive
+    m.callback.passive = self._passive
+
+  def uninstall(self):
+    if self.m.callback.passive == self._passive:
+      self.m.callback.passive = self.previous
+
+  def owns(self, d) -> bool:
+    entry = self.states.get(id(d))
+    return entry is not None and entry[0]() is d
+
+  def prepare(self, d) -> _WorldState:
+    """Allocates this Data's buffers (done by the first step; must happen before capturing a graph)."""
+    if self.owns(d):
+      return self.states[id(d)][1]
+    if self.device.is_cuda and self.device.is_capturing:
+      raise RuntimeError("mjfloat: the hydro buffers for this Data do not exist yet and cannot be allocated "
+                         "during CUDA graph capture; run mujoco_warp.step(m, d) once before capturing")
+    for key in [k for k, (ref, _) in self.states.items() if ref() is None]:
+      del self.states[key]  # Data objects that are gone
+    st = _WorldState(self.hydro, d.time.shape[0], self.world_base, self.device)
+    self.states[id(d)] = (weakref.ref(d), st)
+    return st
+
+  def _passive(self, m, d):
+    if self.previous is not None:
+      self.previous(m, d)
+    st = self.prepare(d)
+    nworld = d.time.shape[0]
+    dev = self.device
+    hydro = self.hydro
+    wp.launch(_clock_advance_kernel, dim=nworld, inputs=[d.time, st.started],
+              outputs=[st.previous, st.advance, st.first], device=dev)
+    wp.launch(_clock_commit_kernel, dim=1, inputs=[st.started, st.advance, st.first], outputs=[st.clock], device=dev)
+    hydro.ocean.refresh_from_clock(st.clock, dev)
+    st.ws.flags.zero_()
+    hydro.launch(st.ws, time=d.time, ocean_time=st.clock, timestep=m.opt.timestep, xmat=d.xmat, xipos=d.xipos,
+                 ximat=d.ximat, subtree_com=d.subtree_com, cvel=d.cvel, cdof=d.cdof, qfrc=d.qfrc_passive,
+                 world_offset=st.offsets, world_base=self.world_base, device=dev)
+    if hydro.option.added_mass and m.nv:
+      import mujoco_warp
+
+      wp.launch(_add_mass_diagonal_kernel, dim=(nworld, m.nv), inputs=[self.tables.dof_madr, st.ws.added_diag],
+                outputs=[d.M], device=dev)
+      mujoco_warp.factor_m(m, d)
+
+  # -- results (these read back; not for use inside a captured graph) -------------------------------------
+
+  def _state(self, d) -> _WorldState:
+    if not self.owns(d):
+      raise ValueError("no hydro evaluation yet for this mujoco_warp Data: step or forward it first")
+    return self.states[id(d)][1]
+
+  def wrench(self, d):
+    return self._state(d).ws.wrench.numpy().reshape(d.time.shape[0], -1, 6).astype("float64")
+
+  def submerged(self, d):
+    return self._state(d).ws.submerged.numpy().astype("float64")
+
+  def flags(self, d):
+    return self._state(d).ws.flags.numpy()
+

@@ -1,0 +1,218 @@
+"""The command line (python -m mjfloat) and the renderer: outputs, the drawn water, bad input."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+import mjfloat
+from mjfloat import __main__ as cli
+from mjfloat import render
+
+ROOT = Path(__file__).resolve().parent.parent
+BOAT = ROOT / "models" / "boat.xml"
+
+BLUE_MARGIN = 40
+"""A pixel is water-blue when its blue channel exceeds red by this much (and green by a quarter of it)."""
+MIN_WATER_FRACTION = 0.5
+"""Fraction of the lower half of the boat's overview picture that must be water-blue with the water drawn."""
+MAX_DRY_FRACTION = 0.2
+"""… and at most this fraction without it (the seabed is sand-coloured): the blue is the drawn water."""
+
+
+def _blue_fraction(img: np.ndarray) -> float:
+  low = img[img.shape[0] // 2:].astype(int)
+  blue = (low[..., 2] > low[..., 0] + BLUE_MARGIN) & (low[..., 2] > low[..., 1] + BLUE_MARGIN // 4)
+  return float(blue.mean())
+
+
+@pytest.fixture(scope="module")
+def gl():
+  """Skips the rendering tests where no OpenGL context can be made (conftest sets MUJOCO_GL=osmesa)."""
+  try:
+    r = mujoco.Renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 8, 8)
+  except Exception as exc:
+    pytest.skip(f"no OpenGL for rendering ({exc}); {render.GL_HELP}")
+  r.close()
+
+
+@pytest.fixture
+def boat():
+  model, hydro = mjfloat.load(BOAT)
+  data = mujoco.MjData(model)
+  yield model, data, hydro
+  hydro.detach()
+
+
+# -- the water drawn is the water the physics uses ---------------------------------------------------------
+
+
+def test_water_triangles_lie_on_the_ocean_surface(boat):
+  model, data, hydro = boat
+  for _ in range(10):
+    mujoco.mj_step(model, data)
+  grid = render.WaterGrid(extent=8.0, n=4, far_cells=0)
+  scene = mujoco.MjvScene(model, maxgeom=grid.triangles)
+  added = render.add_water(scene, hydro.ocean, data.time, center=(1.0, -2.0), grid=grid)
+  assert added == grid.triangles == scene.ngeom == 32
+  pos = np.array([scene.geoms[i].pos for i in range(added)], float)
+  mat = np.array([scene.geoms[i].mat for i in range(added)], float)
+  # every vertex (origin, origin + edge 1, origin + edge 2) is on the surface the hydro forces query
+  for verts in (pos, pos + mat[:, :, 0], pos + mat[:, :, 1]):
+    expected = hydro.ocean.height(verts[:, :2], data.time)
+    np.testing.assert_allclose(verts[:, 2], expected, atol=2e-3)
+  assert np.ptp(pos[:, 2]) > 0.01  # waves, not a flat sheet
+  assert np.all(mat[:, 2, 2] > 0)  # unit normals point up
+  later = render.water_vertices(hydro.ocean, data.time + 1.0, (1.0, -2.0), grid)
+  assert not np.allclose(later[..., 2], render.water_vertices(hydro.ocean, data.time, (1.0, -2.0), grid)[..., 2])
+
+
+def test_water_coarsens_to_fit_the_scene(boat):
+  model, data, hydro = boat
+  grid = render.WaterGrid(extent=8.0, n=8, far_cells=0)
+  scene = mujoco.MjvScene(model, maxgeom=40)
+  with pytest.warns(UserWarning, match="room for 40"):
+    added = render.add_water(scene, hydro.ocean, 0.0, grid=grid)
+  assert 0 < added <= 40
+
+
+def test_rendered_frame_shows_the_water(gl, boat):
+  model, data, hydro = boat
+  for _ in range(20):
+    mujoco.mj_step(model, data)
+  with render.WaterRenderer(model, hydro, 160, 120) as r:
+    wet = r.render(data)
+  with render.WaterRenderer(model, hydro, 160, 120, water=False) as r:
+    dry = r.render(data)
+  assert wet.shape == (120, 160, 3) and wet.dtype == np.uint8
+  assert wet.std() > 5.0  # not blank
+  assert _blue_fraction(wet) > MIN_WATER_FRACTION
+  assert _blue_fraction(dry) < MAX_DRY_FRACTION
+
+
+def test_render_frames_steps_and_records(gl, boat):
+  model, data, hydro = boat
+  frames = render.render_frames(model, data, hydro, steps=40, fps=20, width=64, height=48)
+  assert len(frames) == 4  # one every 10 steps of 5 ms
+  assert data.time == pytest.approx(40 * model.opt.timestep)
+
+
+def test_no_gl_error_says_what_to_install(boat, monkeypatch):
+  model, _, hydro = boat
+
+  def broken(*args, **kwargs):
+    raise mujoco.FatalError("an OpenGL platform library has not been loaded into this process")
+
+  monkeypatch.setattr(mujoco, "Renderer", broken)
+  with pytest.raises(RuntimeError, match=r"MUJOCO_GL=osmesa.*libosmesa6.*MUJOCO_GL=egl"):
+    render.WaterRenderer(model, hydro, 64, 48)
+
+
+def test_save_formats(tmp_path):
+  frame = np.zeros((8, 8, 3), np.uint8)
+  with pytest.raises(ValueError, match=r"'\.jpg'.*\.png, \.gif, \.mp4"):
+    render.save(tmp_path / "x.jpg", [frame])
+  with pytest.raises(ValueError, match="no extension"):
+    render.check_output(tmp_path / "x")
+  with pytest.raises(ValueError, match=r"'\.gif'.*\.png"):
+    render.save_image(tmp_path / "x.gif", frame)
+  assert render.save(tmp_path / "x.png", [frame]).stat().st_size > 0
+  assert render.save_video(tmp_path / "x.gif", [frame, frame + 50], fps=10).stat().st_size > 0
+  try:
+    import imageio_ffmpeg  # noqa: F401
+  except ImportError:
+    with pytest.raises(RuntimeError, match="imageio-ffmpeg.*gif"):
+      render.save_video(tmp_path / "x.mp4", [frame], fps=10)
+
+
+# -- python -m mjfloat ---------------------------------------------------------------------------------------
+
+
+def test_demo_quick_writes_report_pictures_and_plots(gl, tmp_path, capsys):
+  assert cli.main(["demo", "--quick", "--no-progress", "--out", str(tmp_path)]) == 0
+  out = capsys.readouterr().out
+  for text in ("boat *", "buoy", "lifebuoy_1", "draft m", "heave std m", "roll std", "pitch std", "submerged",
+               "steps/s", "real-time factor", "Hs 2."):
+    assert text in out, text
+  for name in ("demo.png", "demo.gif", "heave.png", "drift.png"):
+    assert (tmp_path / name).stat().st_size > 1000, name
+  import imageio.v3 as iio
+
+  picture = iio.imread(tmp_path / "demo.png")
+  assert _blue_fraction(picture) > MIN_WATER_FRACTION
+  assert len(iio.imread(tmp_path / "demo.gif", index=None)) >= 5
+
+
+def test_render_gif(gl, tmp_path, capsys):
+  out = tmp_path / "boat.gif"
+  args = ["render", "boat", "-o", str(out), "--seconds", "0.3", "--fps", "10", "--width", "96", "--height", "64",
+          "--camera", "track", "--hs", "1", "--no-progress"]
+  assert cli.main(args) == 0
+  assert "wrote" in capsys.readouterr().out
+  import imageio.v3 as iio
+
+  frames = iio.imread(out, index=None)
+  assert frames.shape == (3, 64, 96, 3)
+
+
+def test_render_bad_extension(capsys):
+  assert cli.main(["render", "boat", "-o", "out.jpg"]) == 2
+  err = capsys.readouterr().err
+  assert "unsupported output format '.jpg'" in err and ".png, .gif, .mp4" in err
+
+
+def test_render_unknown_camera(capsys, tmp_path):
+  assert cli.main(["render", "boat", "-o", str(tmp_path / "x.png"), "--camera", "nope"]) == 2
+  assert "no camera named 'nope'" in capsys.readouterr().err
+
+
+def test_unknown_model(capsys):
+  assert cli.main(["view", "no/such/model.xml", "--dry-run"]) == 2
+  err = capsys.readouterr().err
+  assert "model file not found: 'no/such/model.xml'" in err and "boat" in err
+
+
+def test_mjcf_error_carries_mujocos_message(tmp_path, capsys):
+  bad = tmp_path / "bad.xml"
+  bad.write_text("<mujoco>\n  <worldbody>\n    <geom type='sphere' size='oops'/>\n  </worldbody>\n</mujoco>\n")
+  assert cli.main(["render", str(bad), "-o", str(tmp_path / "x.png")]) == 2
+  err = capsys.readouterr().err
+  assert "cannot load MJCF" in err and "bad.xml" in err and "line" in err.lower()
+
+
+def test_bad_sea_state_flags(capsys):
+  assert cli.main(["view", "boat", "--dry-run", "--calm", "--hs", "2"]) == 2
+  assert "--calm cannot go with" in capsys.readouterr().err
+
+
+def test_view_dry_run(capsys):
+  assert cli.main(["view", "boat", "--dry-run", "--hs", "1.5", "--points", "100"]) == 0
+  out = capsys.readouterr().out
+  assert "no window opened" in out and "7200 water triangles" in out and "hs=1.5" in out
+  args = cli.build_parser().parse_args(["view", "scene", "--wind-speed", "12", "--calm"])
+  assert args.model == "scene" and args.wind_speed == 12 and args.calm and not args.dry_run
+
+
+def test_bench_runs_each_script(tmp_path, monkeypatch, capsys):
+  monkeypatch.setattr(cli, "BENCHMARKS", tmp_path)
+  assert cli.main(["bench"]) == 0
+  assert "no benchmark scripts" in capsys.readouterr().out
+  (tmp_path / "ok.py").write_text("import sys\nprint('ARGS', sys.argv[1:])\n")
+  (tmp_path / "fails.py").write_text("raise SystemExit(3)\n")
+  monkeypatch.setattr(cli, "ROOT", tmp_path)
+  assert cli.main(["bench", "--quick"]) == 1
+  captured = capsys.readouterr()
+  assert "fails.py: exit 3" in captured.out and "failed: fails.py" in captured.err
+
+
+def test_module_entry_point_errors_without_traceback(tmp_path):
+  env = dict(os.environ, PYTHONPATH=str(ROOT))
+  run = subprocess.run([sys.executable, "-m", "mjfloat", "render", "nosuch", "-o", str(tmp_path / "x.png")],
+                       capture_output=True, text=True, cwd=tmp_path, env=env, timeout=120)
+  assert run.returncode == 2
+  assert "model file not found: 'nosuch'" in run.stderr
+  assert "Traceback" not in run.stderr

@@ -1,0 +1,157 @@
+"""The batched mujoco-warp path: CPU–GPU parity on Warp's CPU device (and on CUDA where there is one),
+per-world isolation, resets, determinism, graph replay and the rollout helper."""
+
+import mujoco
+import mujoco_warp as mjw
+import numpy as np
+import pytest
+import warp as wp
+from conftest import box_xml
+
+import mjfloat
+from mjfloat import forces
+
+PARITY_RTOL = 1e-4
+"""Batched wrench against the CPU path's, relative to the largest component: float32 kinematics of
+mujoco-warp against MuJoCo's float64 (seen: 2e-7)."""
+NWORLD = 4
+
+TWO_BODIES = """<mujoco><option timestep="0.005" density="0" viscosity="0"/><worldbody>
+  <body name="barge" pos="0 0 0.05"><freejoint/><geom name="hull" type="box" size=".6 .4 .2" density="500"/></body>
+  <body name="buoy" pos="3 1 0.1"><freejoint/><geom name="float" type="capsule" size=".15 .3" density="400"/>
+    <body pos="0 0 -.6"><joint type="hinge" axis="1 0 0" damping="2"/><geom name="keel" type="box" size=".05 .05 .2" density="2000"/></body>
+  </body></worldbody></mujoco>"""
+
+requires_cuda = pytest.mark.skipif(not wp.get_cuda_device_count(), reason="needs a CUDA device")
+
+
+def _ocean():
+  return mjfloat.Ocean.fft(wind_speed=8.0, resolution=64, size=128.0, seed=2)
+
+
+def _moving_state(model, ocean, seconds=0.5):
+  """A state with the bodies wet and moving: stepped on the CPU path first."""
+  data = mujoco.MjData(model)
+  with mjfloat.Hydro(model, ocean=ocean, points=200).attach():
+    for _ in range(int(seconds / model.opt.timestep)):
+      mujoco.mj_step(model, data)
+  return data
+
+
+def _cpu_wrench(model, data, ocean, world):
+  with mjfloat.Hydro(model, ocean=ocean, points=200).attach(world=world) as hydro:
+    mujoco.mj_forward(model, data)
+    return hydro.wrench(data)
+
+
+def _parity(device):
+  model = mujoco.MjModel.from_xml_string(TWO_BODIES)
+  ocean = _ocean()
+  data = _moving_state(model, ocean)
+  with wp.ScopedDevice(device):
+    m = mjw.put_model(model)
+    d = mjw.put_data(model, data, nworld=NWORLD)
+    hydro = mjfloat.Hydro(model, ocean=ocean, points=200).attach(m)
+    mjw.forward(m, d)
+    batched = hydro.wrench(d)
+    assert np.all(hydro.flags(d) == 0)
+  for world in range(NWORLD):
+    cpu = _cpu_wrench(model, data, ocean, world)
+    scale = np.abs(cpu).max()
+    np.testing.assert_allclose(batched[world], cpu, rtol=0, atol=PARITY_RTOL * scale)
+  assert np.abs(batched[1] - batched[0]).max() > 1e-3 * np.abs(batched[0]).max()  # worlds see other seas
+
+
+def test_batched_wrench_matches_cpu_path_on_warp_cpu_device():
+  _parity("cpu")
+
+
+@requires_cuda
+def test_batched_wrench_matches_cpu_path_on_cuda():
+  _parity("cuda:0")
+
+
+def _batched(device, nworld=NWORLD, seed=0, poison=None, steps=20):
+  model = mujoco.MjModel.from_xml_string(TWO_BODIES)
+  with wp.ScopedDevice(device):
+    m = mjw.put_model(model)
+    d = mjw.put_data(model, mujoco.MjData(model), nworld=nworld)
+    hydro = mjfloat.Hydro(model, ocean=_ocean(), points=100, seed=seed).attach(m)
+    if poison is not None:
+      qvel = d.qvel.numpy()
+      qvel[poison, 0] = np.nan
+      d.qvel.assign(qvel)
+    for _ in range(steps):
+      mjw.step(m, d)
+    return hydro, d, d.qpos.numpy()
+
+
+def test_a_nan_world_gets_zero_force_and_a_flag_and_leaves_the_others_alone():
+  _, _, clean = _batched("cpu")
+  hydro, d, poisoned = _batched("cpu", poison=2)
+  flags = hydro.flags(d)
+  assert flags[2] & forces.FLAG_NAN_STATE and np.all(flags[[0, 1, 3]] == 0)
+  assert np.all(hydro.wrench(d)[2] == 0.0)
+  np.testing.assert_array_equal(poisoned[[0, 1, 3]], clean[[0, 1, 3]])
+
+
+def test_batched_path_is_deterministic_under_a_seed():
+  _, _, a = _batched("cpu", seed=3)
+  _, _, b = _batched("cpu", seed=3)
+  _, _, c = _batched("cpu", seed=4)
+  np.testing.assert_array_equal(a, b)
+  assert np.abs(a - c).max() > 1e-7
+
+
+def test_reset_worlds_keep_working_and_do_not_move_the_sea_for_others():
+  model = mujoco.MjModel.from_xml_string(TWO_BODIES)
+  with wp.ScopedDevice("cpu"):
+    m = mjw.put_model(model)
+    d = mjw.put_data(model, mujoco.MjData(model), nworld=2)
+    hydro = mjfloat.Hydro(model, ocean=_ocean(), points=100).attach(m)
+    for _ in range(10):
+      mjw.step(m, d)
+    state = hydro._hook_for(d)._state(d)
+    clock = state.clock.numpy()[0]
+    t = d.time.numpy()
+    t[1] = 0.0  # world 1 is reset
+    d.time.assign(t)
+    mjw.step(m, d)
+    assert state.clock.numpy()[0] == pytest.approx(clock + model.opt.timestep, abs=1e-6)
+    assert np.all(hydro.flags(d) == 0)
+    assert np.all(np.abs(hydro.wrench(d)[:, :, 2]).sum(axis=1) > 0)  # both worlds still float
+
+
+def test_rollout_helper_gives_the_same_worlds_however_sharded():
+  model = mujoco.MjModel.from_xml_string(box_xml(pos=(0, 0, 0.1), timestep=0.005))
+  hydro = mjfloat.Hydro(model, ocean=_ocean(), points=100)
+  one = mjfloat.rollout(model, hydro, nworld=4, nstep=20, record=("qpos",), record_every=5, devices=["cpu"],
+                        progress=False)
+  two = mjfloat.rollout(model, hydro, nworld=4, nstep=20, record=("qpos",), record_every=5,
+                        devices=["cpu", "cpu"], progress=False)
+  assert one["qpos"].shape == (4, 4, 7)
+  np.testing.assert_array_equal(one["qpos"], two["qpos"])
+  assert np.all(one["flags"] == 0) and not hydro._warp_hooks
+
+
+@requires_cuda
+def test_graph_replay_equals_eager_steps():
+  model = mujoco.MjModel.from_xml_string(TWO_BODIES)
+  results = []
+  for use_graph in (False, True):
+    with wp.ScopedDevice("cuda:0"):
+      m = mjw.put_model(model)
+      d = mjw.put_data(model, mujoco.MjData(model), nworld=64)
+      hydro = mjfloat.Hydro(model, ocean=_ocean(), points=200).attach(m)
+      mjw.step(m, d)
+      if use_graph:
+        with wp.ScopedCapture() as cap:
+          mjw.step(m, d)
+        for _ in range(30):
+          wp.capture_launch(cap.graph)
+      else:
+        for _ in range(30):
+          mjw.step(m, d)
+      results.append(d.qpos.numpy())
+      hydro.detach()
+  np.testing.assert_array_equal(results[0], results[1])
