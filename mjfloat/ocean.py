@@ -171,29 +171,32 @@ def _spectrum_kernel(
   dirty: wp.array(dtype=int),
   ocean_dt: float,
   n: int,
+  chunk: int,
   # Out:
   spec_out: wp.array2d(dtype=wp.vec2),
 ):
   """h(k,t) = h0(k)·e^{−iωt} + h0*(−k)·e^{iωt} (Tessendorf 2001, eq. 26, waves travelling along +k),
   the choppy displacement D(k) = i·k̂·h (eq. 29) and their time derivatives, packed in pairs of real fields:
-  (η + i·∂η/∂t, Dx + i·Dy, ∂Dx/∂t + i·∂Dy/∂t)."""
-  s, mx, my = wp.tid()
+  (η + i·∂η/∂t, Dx + i·Dy, ∂Dx/∂t + i·∂Dy/∂t). Each thread does ``chunk`` consecutive cells of a row
+  (the whole row on the CPU device, where per-thread overhead dominates; one cell on CUDA)."""
+  s, mx, c = wp.tid()
   if dirty[s] == 0:
     return
   t = wp.float64(slot_index[s]) * wp.float64(ocean_dt)
-  w = omega[mx, my]
-  phase = wp.float64(w) * t
-  phase = phase - wp.float64(2.0 * wp.pi) * wp.floor(phase / wp.float64(2.0 * wp.pi))
-  e = wp.vec2(wp.cos(float(phase)), -wp.sin(float(phase)))  # e^{-iωt}
-  a = _cmul(h0[mx, my], e)
-  b = _cmul(_conj(h0[(n - mx) % n, (n - my) % n]), _conj(e))
-  h = a + b
-  hdot = _times_i(a - b) * (-w)
-  kh = khat[mx, my]
   base = s * 3 * n
-  spec_out[base + mx, my] = h + _times_i(hdot)
-  spec_out[base + n + mx, my] = _times_i(h) * kh[0] + _times_i(_times_i(h)) * kh[1]
-  spec_out[base + 2 * n + mx, my] = _times_i(hdot) * kh[0] + _times_i(_times_i(hdot)) * kh[1]
+  for my in range(c * chunk, (c + 1) * chunk):
+    w = omega[mx, my]
+    phase = wp.float64(w) * t
+    phase = phase - wp.float64(2.0 * wp.pi) * wp.floor(phase / wp.float64(2.0 * wp.pi))
+    e = wp.vec2(wp.cos(float(phase)), -wp.sin(float(phase)))  # e^{-iωt}
+    a = _cmul(h0[mx, my], e)
+    b = _cmul(_conj(h0[(n - mx) % n, (n - my) % n]), _conj(e))
+    h = a + b
+    hdot = _times_i(a - b) * (-w)
+    kh = khat[mx, my]
+    spec_out[base + mx, my] = h + _times_i(hdot)
+    spec_out[base + n + mx, my] = _times_i(h) * kh[0] + _times_i(_times_i(h)) * kh[1]
+    spec_out[base + 2 * n + mx, my] = _times_i(hdot) * kh[0] + _times_i(_times_i(hdot)) * kh[1]
 
 
 @functools.cache
@@ -216,30 +219,38 @@ def _ifft_rows_kernel(n: int):
 
 @wp.kernel
 def _transpose_kernel(
-  src: wp.array2d(dtype=wp.vec2), dirty: wp.array(dtype=int), n: int, dst: wp.array2d(dtype=wp.vec2)
+  src: wp.array2d(dtype=wp.vec2), dirty: wp.array(dtype=int), n: int, chunk: int, dst: wp.array2d(dtype=wp.vec2)
 ):
   """Transposes each N×N field block, between the row pass over k_y and the row pass over k_x. (A tile
   transpose inside the FFT kernel would be one pass less, but tile FFTs of shared tiles do not build on
-  the CPU device.)"""
-  b, i, j = wp.tid()
+  the CPU device.) ``chunk`` cells per thread, as in ``_spectrum_kernel``."""
+  b, i, c = wp.tid()
   if dirty[b // 3] == 0:
     return
-  dst[b * n + j, i] = src[b * n + i, j]
+  for j in range(c * chunk, (c + 1) * chunk):
+    dst[b * n + j, i] = src[b * n + i, j]
 
 
 @wp.kernel
 def _pack_kernel(
-  fields: wp.array2d(dtype=wp.vec2), dirty: wp.array(dtype=int), n: int, grid_out: wp.array3d(dtype=vec6)
+  fields: wp.array2d(dtype=wp.vec2), dirty: wp.array(dtype=int), n: int, chunk: int,
+  grid_out: wp.array3d(dtype=vec6)
 ):
   """grid[s, iy, ix] = (η, Dx, Dy, ∂η/∂t, ∂Dx/∂t, ∂Dy/∂t); the two passes left each field as [iy, ix]."""
-  s, iy, ix = wp.tid()
+  s, iy, c = wp.tid()
   if dirty[s] == 0:
     return
   base = s * 3 * n
-  c1 = fields[base + iy, ix]
-  c2 = fields[base + n + iy, ix]
-  c3 = fields[base + 2 * n + iy, ix]
-  grid_out[s, iy, ix] = vec6(c1[0], c2[0], c2[1], c1[1], c3[0], c3[1])
+  for ix in range(c * chunk, (c + 1) * chunk):
+    c1 = fields[base + iy, ix]
+    c2 = fields[base + n + iy, ix]
+    c3 = fields[base + 2 * n + iy, ix]
+    grid_out[s, iy, ix] = vec6(c1[0], c2[0], c2[1], c1[1], c3[0], c3[1])
+
+
+def _chunk(device, n: int) -> int:
+  """Cells per thread of the elementwise FFT kernels: a whole row on the CPU, one on CUDA."""
+  return n if not device.is_cuda else 1
 
 
 def ifft2(spec: wp.array, out: wp.array, dirty: wp.array, n: int, record_cmd: bool = False):
@@ -253,7 +264,8 @@ def ifft2(spec: wp.array, out: wp.array, dirty: wp.array, n: int, record_cmd: bo
   return [
     wp.launch_tiled(rows, dim=[blocks * n, 1], inputs=[spec, dirty, out], block_dim=block_dim, device=dev,
                     record_cmd=record_cmd),
-    wp.launch(_transpose_kernel, dim=(blocks, n, n), inputs=[out, dirty, n, spec], device=dev, record_cmd=record_cmd),
+    wp.launch(_transpose_kernel, dim=(blocks, n, n // _chunk(dev, n)), inputs=[out, dirty, n, _chunk(dev, n), spec],
+              device=dev, record_cmd=record_cmd),
     wp.launch_tiled(rows, dim=[blocks * n, 1], inputs=[spec, dirty, out], block_dim=block_dim, device=dev,
                     record_cmd=record_cmd),
   ]
@@ -611,11 +623,12 @@ class Ocean:
       n = self.option.resolution
       dev = st.device
       st.commands = [
-        wp.launch(_spectrum_kernel, dim=(2, n, n),
-                  inputs=[st.h0, st.omega, st.khat, st.slot_index, st.dirty, self.option.ocean_dt, n],
+        wp.launch(_spectrum_kernel, dim=(2, n, n // _chunk(dev, n)),
+                  inputs=[st.h0, st.omega, st.khat, st.slot_index, st.dirty, self.option.ocean_dt, n, _chunk(dev, n)],
                   outputs=[st.spec], device=dev, record_cmd=True),
         *ifft2(st.spec, st.spec_t, st.dirty, n, record_cmd=True),
-        wp.launch(_pack_kernel, dim=(2, n, n), inputs=[st.spec_t, st.dirty, n, st.grid], device=dev, record_cmd=True),
+        wp.launch(_pack_kernel, dim=(2, n, n // _chunk(dev, n)), inputs=[st.spec_t, st.dirty, n, _chunk(dev, n), st.grid],
+                  device=dev, record_cmd=True),
       ]
     for cmd in st.commands:
       cmd.launch()

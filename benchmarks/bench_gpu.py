@@ -1,0 +1,87 @@
+"""GPU path benchmark: a bare mujoco-warp step against the step with hydro, the hydro stage alone, and the
+ocean refresh, all captured in CUDA graphs and timed in one run.
+
+  python benchmarks/bench_gpu.py [--quick] [--device cuda:0]
+"""
+
+import argparse
+
+import mujoco
+import mujoco_warp as mjw
+import numpy as np
+import warp as wp
+
+import mjfloat
+from common import load, make_ocean, median_time, report
+from scenes import GPU_SCENES
+
+GRAPH_STEPS = 20
+"""Steps captured per graph launch."""
+
+
+def graph_time(fn, device) -> float:
+  """Seconds per call of ``fn``, replayed GRAPH_STEPS times from one CUDA graph (or eagerly on the CPU)."""
+  fn()
+  if not device.is_cuda:
+    return median_time(lambda: (fn(), wp.synchronize_device(device)), repeats=3)
+  with wp.ScopedCapture(device=device) as cap:
+    for _ in range(GRAPH_STEPS):
+      fn()
+  wp.capture_launch(cap.graph)
+  wp.synchronize_device(device)
+  return median_time(lambda: (wp.capture_launch(cap.graph), wp.synchronize_device(device)), repeats=9) / GRAPH_STEPS
+
+
+def bench(name: str, spec: dict, nworld: int, points: int, device):
+  mjm = load(spec["mjcf"])
+  mjd = mujoco.MjData(mjm)
+  mujoco.mj_forward(mjm, mjd)
+  with wp.ScopedDevice(device):
+    m = mjw.put_model(mjm)
+    d = mjw.put_data(mjm, mjd, nworld=nworld)
+    bare = graph_time(lambda: mjw.step(m, d), device)
+    hydro = mjfloat.Hydro(mjm, ocean=make_ocean(spec["ocean"]), points=points)
+    hydro.attach(m)
+    d = mjw.put_data(mjm, mjd, nworld=nworld)
+    with_hydro = graph_time(lambda: mjw.step(m, d), device)
+    hook = hydro._hook_for_model(m)
+    stage = graph_time(lambda: hook._passive(m, d), device)
+    flags = hook.flags(d)
+    hydro.detach()
+  tag = f"{name}_n{nworld}_p{points}"
+  npts = nworld * sum(b.points for b in hydro.bodies)
+  report(tag, "bare_step_ms", 1e3 * bare, "ms")
+  report(tag, "hydro_step_ms", 1e3 * with_hydro, "ms")
+  report(tag, "hydro_overhead_ratio", (with_hydro - bare) / bare)
+  report(tag, "hydro_stage_ms", 1e3 * stage, "ms")
+  report(tag, "hydro_points_per_s", npts / stage, "points/s")
+  report(tag, "world_steps_per_s", nworld / with_hydro, "world-steps/s")
+  report(tag, "nan_worlds", int(np.count_nonzero(flags)))
+
+
+def refresh(device):
+  for n in (256, 512):
+    ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=n, size=float(n))
+    st = ocean._state(device)
+    st.dirty.assign(np.array([1, 0], np.int32))
+    report(f"ocean_refresh_{n}", "ms", 1e3 * graph_time(lambda: ocean._launch_refresh(st), device), "ms")
+
+
+def main():
+  ap = argparse.ArgumentParser(description=__doc__)
+  ap.add_argument("--quick", action="store_true")
+  ap.add_argument("--device", default="cuda:0" if wp.get_cuda_device_count() else "cpu")
+  args = ap.parse_args()
+  wp.config.quiet = True
+  device = wp.get_device(args.device)
+  print(f"# GPU path benchmark on {device.name} ({device}); graphs of {GRAPH_STEPS} steps")
+  refresh(device)
+  for name, spec in GPU_SCENES.items():
+    sizes = (64,) if args.quick or not device.is_cuda else spec["nworld"]
+    for nworld in sizes:
+      for points in spec["points"][:1] if args.quick else spec["points"]:
+        bench(name, spec, nworld, points, device)
+
+
+if __name__ == "__main__":
+  main()
