@@ -417,17 +417,28 @@ def cmd_render(args) -> int:
     hydro.detach()
 
 
+def benchmark_scripts() -> list[Path]:
+  """The scripts ``bench`` runs: benchmarks/bench_*.py, or, if there are none, every benchmarks/*.py whose
+  name does not start with '_' (helper modules such as common.py sit beside bench_*.py)."""
+  scripts = sorted(BENCHMARKS.glob("bench_*.py"))
+  return scripts or sorted(p for p in BENCHMARKS.glob("*.py") if not p.name.startswith("_"))
+
+
 def cmd_bench(args) -> int:
-  scripts = sorted(p for p in BENCHMARKS.glob("*.py") if not p.name.startswith("_"))
+  scripts = benchmark_scripts()
+  if args.only:
+    scripts = [p for p in scripts if args.only in p.stem]
   if not scripts:
-    print(f"no benchmark scripts in {BENCHMARKS}/ (nothing to run)")
+    what = f" matching '{args.only}'" if args.only else ""
+    print(f"no benchmark scripts{what} in {BENCHMARKS}/ (nothing to run)")
     return 0
   env = dict(os.environ)
   env["PYTHONPATH"] = str(ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
   failed = []
   for script in scripts:
-    cmd = [sys.executable, str(script)] + (["--quick"] if args.quick else [])
-    print(f"== {script.relative_to(ROOT)}{' --quick' if args.quick else ''}", flush=True)
+    extra = ["--quick"] if args.quick else []
+    cmd = [sys.executable, str(script)] + extra
+    print(f"== {' '.join([str(script.relative_to(ROOT))] + extra)}", flush=True)
     t0 = time.perf_counter()
     rc = subprocess.call(cmd, cwd=ROOT, env=env)
     print(f"== {script.name}: exit {rc} in {time.perf_counter() - t0:.1f} s", flush=True)
@@ -497,6 +508,7 @@ def build_parser() -> argparse.ArgumentParser:
 
   p = sub.add_parser("bench", help="run the benchmark scripts in benchmarks/")
   p.add_argument("--quick", action="store_true", help="pass --quick to each script")
+  p.add_argument("--only", metavar="TEXT", help="only the scripts whose name contains TEXT")
   p.set_defaults(func=cmd_bench)
   return parser
 

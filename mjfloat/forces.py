@@ -150,69 +150,63 @@ def submerged_cone(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, h0: float, h1: float, 
 
 
 @wp.func
-def drag_lift(n: wp.vec3, w: wp.vec3, area: float, rho: float, drag_a: float, drag_b: float, lift_c: float) -> wp.vec3:
-  """Drag plus lift on one submerged element, N; see the module docstring for the model."""
+def drag_lift(n: wp.vec3, w: wp.vec3, area: float, rho: float, drag_a: float, drag_b: float, lift_c: float):
+  """Drag plus lift on one submerged element (N), and its drag coefficient k (kg/m) in F_drag = −k·|w|·w;
+  see the module docstring for the model."""
   speed2 = wp.dot(w, w)
   if speed2 <= 1e-20:
-    return wp.vec3(0.0)
+    return wp.vec3(0.0), 0.0
   speed = wp.sqrt(speed2)
   what = w / speed
   cos_a = wp.dot(n, what)
-  q = 0.5 * rho * area * speed2
+  half_rho_area = 0.5 * rho * area
   if cos_a <= 0.0:
-    return what * (-q * drag_b)
-  force = what * (-q * (drag_a * cos_a + drag_b))
+    return w * (-half_rho_area * drag_b * speed), half_rho_area * drag_b
+  k = half_rho_area * (drag_a * cos_a + drag_b)
+  force = w * (-k * speed)
   side = n - what * cos_a
   side_len = wp.length(side)
   if side_len > 1e-9:
     sin_a = wp.sqrt(wp.max(1.0 - cos_a * cos_a, 0.0))
-    force -= side * (q * lift_c * 2.0 * sin_a * cos_a / side_len)
-  return force
-
-
-@wp.func
-def drag_coefficient(n: wp.vec3, w: wp.vec3, area: float, rho: float, drag_a: float, drag_b: float) -> float:
-  """k in F_drag = −k·|w|·w for one element, kg/m."""
-  speed = wp.length(w)
-  if speed <= 1e-10:
-    return 0.0
-  cos_a = wp.dot(n, w) / speed
-  c = drag_b
-  if cos_a > 0.0:
-    c += drag_a * cos_a
-  return 0.5 * rho * area * c
+    force -= side * (half_rho_area * speed2 * lift_c * 2.0 * sin_a * cos_a / side_len)
+  return force, k
 
 
 @wp.func
 def accumulate_damping(acc: acc_t, r: wp.vec3, w: wp.vec3, k: float) -> acc_t:
-  """Adds k·|w|·Jᵀ(I + ŵŵᵀ)J, the tangent damping of F = −k·|w|·w at lever r, to the 21 entries of D.
-  J maps the twist (v, ω) to the point velocity v + ω × r."""
+  """Adds k·|w|·Jᵀ(I + ŵŵᵀ)·J, the tangent damping of F = −k·|w|·w at lever r, to the 21 upper-triangle
+  entries of D. J maps the twist (v, ω) to the point velocity v + ω × r, so JᵀJ = [[I, −[r]×], [[r]×,
+  |r|²I − r·rᵀ]] and Jᵀŵ = (ŵ, r × ŵ)."""
   speed = wp.length(w)
   if k <= 0.0 or speed <= 1e-10:
     return acc
+  s = k * speed
   what = w / speed
-  scale = k * speed
+  rw = wp.cross(r, what)
+  g = wp.spatial_vector(what, rw)
+  r2 = wp.dot(r, r)
+  jj = wp.spatial_matrix()
+  jj[0, 0] = 1.0
+  jj[1, 1] = 1.0
+  jj[2, 2] = 1.0
+  # upper-right block −[r]× (row i linear, column j angular): (e_i)·(e_j × r)
+  jj[0, 4] = r[2]
+  jj[0, 5] = -r[1]
+  jj[1, 3] = -r[2]
+  jj[1, 5] = r[0]
+  jj[2, 3] = r[1]
+  jj[2, 4] = -r[0]
+  for a in range(3):
+    for b in range(a, 3):
+      jj[3 + a, 3 + b] = -r[a] * r[b]
+    jj[3 + a, 3 + a] += r2
   out = acc
   idx = int(DAMPING_BASE)
   for i in range(6):
     for j in range(i, 6):
-      # (JᵀJ)_ij from the columns of J: e_a for a < 3, e_(a−3) × r for a ≥ 3 (as ω × r = −r × ω)
-      ci = _jacobian_column(i, r)
-      cj = _jacobian_column(j, r)
-      out[idx] += scale * (wp.dot(ci, cj) + wp.dot(ci, what) * wp.dot(cj, what))
+      out[idx] += s * (jj[i, j] + g[i] * g[j])
       idx += 1
   return out
-
-
-@wp.func
-def _jacobian_column(a: int, r: wp.vec3) -> wp.vec3:
-  if a < 3:
-    e = wp.vec3(0.0)
-    e[a] = 1.0
-    return e
-  e = wp.vec3(0.0)
-  e[a - 3] = 1.0
-  return wp.cross(e, r)
 
 
 @wp.func
@@ -398,12 +392,12 @@ def body_wrench_kernel(
       if depth > 0.0:
         v_point = lin + wp.cross(ang, p - root_com)
         w = v_point - wp.vec3(water[1], water[2], water[3])
-        fd = drag_lift(n, w, area, rho, drag_a, drag_b, lift_c)
+        fd, k_drag = drag_lift(n, w, area, rho, drag_a, drag_b, lift_c)
         td = wp.cross(r, fd)
         for k in range(3):
           acc[6 + k] += fd[k]
           acc[9 + k] += td[k]
-        acc = accumulate_damping(acc, r, w, drag_coefficient(n, w, area, rho, drag_a, drag_b))
+        acc = accumulate_damping(acc, r, w, k_drag)
 
   total = wp.tile_sum(wp.tile(acc, preserve_type=True))[0]
   if lane != 0:

@@ -34,8 +34,12 @@ PM_ALPHA = 8.1e-3
 PM_BETA = 0.74
 """Shape constant β of the Pierson–Moskowitz spectrum, for wind measured at 19.5 m."""
 
-SEARCH_ITERS = 6
-"""Fixed-point iterations of the choppy height search; the map contracts by λ·|∇D| < 1 each time."""
+SEARCH_ITERS = 8
+"""Most iterations of the choppy height search."""
+
+SEARCH_TOL = 0.02
+"""The choppy search stops after a step shorter than this, m. Newton's error after a step s is of order
+s²·|∇²D| (zero once the label stays in one bilinear cell), so the height is then exact to ~1e-4 m."""
 
 _NO_SNAPSHOT = -(2**30)
 
@@ -277,31 +281,10 @@ def ifft2(spec: wp.array, out: wp.array, dirty: wp.array, n: int, record_cmd: bo
 
 
 @wp.func
-def _grid_bilinear(ocean: OceanData, slot: int, xy: wp.vec2) -> vec6:
-  """Bilinear sample of snapshot ``slot`` at horizontal position xy (periodic in both axes)."""
-  n = ocean.resolution
-  nf = float(n)
-  u = xy[0] * ocean.cells_per_metre
-  v = xy[1] * ocean.cells_per_metre
-  u = u - nf * wp.floor(u / nf)
-  v = v - nf * wp.floor(v / nf)
-  i0 = wp.min(int(wp.floor(u)), n - 1)
-  j0 = wp.min(int(wp.floor(v)), n - 1)
-  fu = u - float(i0)
-  fv = v - float(j0)
-  i1 = (i0 + 1) % n
-  j1 = (j0 + 1) % n
-  g = ocean.grid
-  bottom = g[slot, j0, i0] * (1.0 - fu) + g[slot, j0, i1] * fu
-  top = g[slot, j1, i0] * (1.0 - fu) + g[slot, j1, i1] * fu
-  return bottom * (1.0 - fv) + top * fv
-
-
-@wp.func
-def _fft_state(ocean: OceanData, x0: wp.vec2, t: float) -> vec6:
-  """(η, Dx, Dy) and their time derivatives at surface label x0 and time t: cubic Hermite in time between
-  the two snapshots, with the snapshots' exact derivatives as end slopes; the rates returned are the
-  derivative of that interpolant, so height and velocity stay consistent and continuous across refreshes."""
+def _time_weights(ocean: OceanData, t: float):
+  """The slot holding the earlier snapshot, and the cubic Hermite weights of (p0, ṗ0, p1, ṗ1) for the value
+  and for its time derivative at time t. The snapshots' exact derivatives are the end slopes, and the rate
+  is the derivative of the same interpolant, so height and velocity stay consistent and continuous."""
   ia = ocean.slot_index[0]
   ib = ocean.slot_index[1]
   sa = int(0)
@@ -311,26 +294,82 @@ def _fft_state(ocean: OceanData, x0: wp.vec2, t: float) -> vec6:
     ja = ib
   dt = ocean.ocean_dt
   tau = wp.clamp(t / dt - float(ja), 0.0, 1.0)
-  p0 = _grid_bilinear(ocean, sa, x0)
-  p1 = _grid_bilinear(ocean, 1 - sa, x0)
   t2 = tau * tau
   t3 = t2 * tau
-  h00 = 2.0 * t3 - 3.0 * t2 + 1.0
-  h10 = t3 - 2.0 * t2 + tau
-  h01 = -2.0 * t3 + 3.0 * t2
-  h11 = t3 - t2
-  d00 = 6.0 * t2 - 6.0 * tau
-  d10 = 3.0 * t2 - 4.0 * tau + 1.0
-  d11 = 3.0 * t2 - 2.0 * tau
+  value = wp.vec4(2.0 * t3 - 3.0 * t2 + 1.0, (t3 - 2.0 * t2 + tau) * dt, -2.0 * t3 + 3.0 * t2, (t3 - t2) * dt)
+  d00 = (6.0 * t2 - 6.0 * tau) / dt
+  rate = wp.vec4(d00, 3.0 * t2 - 4.0 * tau + 1.0, -d00, 3.0 * t2 - 2.0 * tau)
+  return sa, value, rate
+
+
+@wp.func
+def _cell(ocean: OceanData, xy: wp.vec2):
+  """Periodic bilinear cell of label xy: corner indices and fractions (in cells)."""
+  n = ocean.resolution
+  nf = float(n)
+  u = xy[0] * ocean.cells_per_metre
+  v = xy[1] * ocean.cells_per_metre
+  u = u - nf * wp.floor(u / nf)
+  v = v - nf * wp.floor(v / nf)
+  i0 = wp.min(int(wp.floor(u)), n - 1)
+  j0 = wp.min(int(wp.floor(v)), n - 1)
+  return i0, j0, (i0 + 1) % n, (j0 + 1) % n, u - float(i0), v - float(j0)
+
+
+@wp.func
+def _fft_sample(ocean: OceanData, sa: int, value: wp.vec4, rate: wp.vec4, xy: wp.vec2) -> vec6:
+  """(η, Dx, Dy, ∂η/∂t, ∂Dx/∂t, ∂Dy/∂t) at label xy: bilinear in space (periodic), Hermite in time."""
+  i0, j0, i1, j1, fu, fv = _cell(ocean, xy)
+  w00 = (1.0 - fu) * (1.0 - fv)
+  w10 = fu * (1.0 - fv)
+  w01 = (1.0 - fu) * fv
+  w11 = fu * fv
+  g = ocean.grid
+  sb = 1 - sa
+  a = g[sa, j0, i0] * w00 + g[sa, j0, i1] * w10 + g[sa, j1, i0] * w01 + g[sa, j1, i1] * w11
+  b = g[sb, j0, i0] * w00 + g[sb, j0, i1] * w10 + g[sb, j1, i0] * w01 + g[sb, j1, i1] * w11
   out = vec6()
   for c in range(3):
-    a = p0[c]
-    b = p1[c]
-    ra = p0[c + 3] * dt
-    rb = p1[c + 3] * dt
-    out[c] = h00 * a + h10 * ra + h01 * b + h11 * rb
-    out[c + 3] = (d00 * a + d10 * ra - d00 * b + d11 * rb) / dt
+    out[c] = value[0] * a[c] + value[1] * a[c + 3] + value[2] * b[c] + value[3] * b[c + 3]
+    out[c + 3] = rate[0] * a[c] + rate[1] * a[c + 3] + rate[2] * b[c] + rate[3] * b[c + 3]
   return out
+
+
+@wp.func
+def _corner_displacement(ocean: OceanData, sa: int, value: wp.vec4, j: int, i: int) -> wp.vec2:
+  """Horizontal displacement D of grid node (i, j), Hermite-blended in time."""
+  a = ocean.grid[sa, j, i]
+  b = ocean.grid[1 - sa, j, i]
+  return wp.vec2(value[0] * a[1] + value[1] * a[4] + value[2] * b[1] + value[3] * b[4],
+                 value[0] * a[2] + value[1] * a[5] + value[2] * b[2] + value[3] * b[5])
+
+
+@wp.func
+def _choppy_label(ocean: OceanData, sa: int, value: wp.vec4, xy: wp.vec2) -> wp.vec2:
+  """The surface label x0 whose displaced position x0 + λ·D(x0) is xy, by Newton's method on the bilinear
+  displacement (its Jacobian I + λ·∇D comes from the same four nodes); converges in 2–3 steps."""
+  lam = ocean.choppiness
+  x0 = xy
+  scale = ocean.cells_per_metre
+  for _ in range(ocean.search_iters):
+    i0, j0, i1, j1, fu, fv = _cell(ocean, x0)
+    d00 = _corner_displacement(ocean, sa, value, j0, i0)
+    d10 = _corner_displacement(ocean, sa, value, j0, i1)
+    d01 = _corner_displacement(ocean, sa, value, j1, i0)
+    d11 = _corner_displacement(ocean, sa, value, j1, i1)
+    d = (d00 * (1.0 - fu) + d10 * fu) * (1.0 - fv) + (d01 * (1.0 - fu) + d11 * fu) * fv
+    ddu = ((d10 - d00) * (1.0 - fv) + (d11 - d01) * fv) * (scale * lam)  # ∂(λD)/∂x
+    ddv = ((d01 - d00) * (1.0 - fu) + (d11 - d10) * fu) * (scale * lam)  # ∂(λD)/∂y
+    residual = x0 + d * lam - xy
+    jac = wp.mat22(1.0 + ddu[0], ddv[0], ddu[1], 1.0 + ddv[1])
+    det = wp.determinant(jac)
+    step = -residual
+    if det > 1e-3:  # else folded or nearly folded: keep the fixed-point step
+      step = -(wp.inverse(jac) * residual)
+    x0 = x0 + step
+    if wp.dot(step, step) < SEARCH_TOL * SEARCH_TOL:
+      break
+  return x0
 
 
 @wp.func
@@ -349,8 +388,9 @@ def water_at(ocean: OceanData, p: wp.vec3, t: float) -> wp.vec4:
   """Water-surface height above horizontal position (p.x, p.y) and water velocity at depth p.z.
 
   Returns (η, u_x, u_y, u_z): η in m, u in m/s. Under choppy displacement the surface point whose displaced
-  position lies over the query is found by the fixed-point search x0 ← x − λ·D(x0), which converges while
-  the surface does not fold (λ·|∇D| < 1). The velocity is the surface particle velocity, decayed below
+  position lies over the query is found by iterative search: the fixed point x0 ← x − λ·D(x0) for Gerstner
+  waves (the paper's search), Newton's method on the bilinear field for the FFT ocean; both converge while
+  the surface does not fold (λ·|∇D| < 1), to SEARCH_TOL. The velocity is the surface particle velocity, decayed below
   the local surface as e^{k·(z − η)} (linear theory with Wheeler 1970 stretching): per component for
   Gerstner waves, with the spectral peak wavenumber for the FFT ocean. Non-finite input gives NaN.
   """
@@ -363,7 +403,10 @@ def water_at(ocean: OceanData, p: wp.vec3, t: float) -> wp.vec4:
   if ocean.kind == 1:
     x0 = xy
     for _ in range(ocean.search_iters):
-      x0 = xy - _gerstner_displacement(ocean, x0, t)
+      step = xy - _gerstner_displacement(ocean, x0, t) - x0
+      x0 = x0 + step
+      if wp.dot(step, step) < 1e-8:  # 0.1 mm: the fixed point contracts linearly, so stop tighter
+        break
     eta = ocean.level
     for i in range(ocean.nwave):
       w = ocean.wave[i]
@@ -378,13 +421,11 @@ def water_at(ocean: OceanData, p: wp.vec3, t: float) -> wp.vec4:
       amp = w[0] * w[2] * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
       u += wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta)) * amp
     return wp.vec4(eta, u[0], u[1], u[2])
-  lam = ocean.choppiness
+  sa, value, rate = _time_weights(ocean, t)
   x0 = xy
-  if lam > 0.0:
-    for _ in range(ocean.search_iters):
-      s = _fft_state(ocean, x0, t)
-      x0 = xy - wp.vec2(s[1], s[2]) * lam
-  s = _fft_state(ocean, x0, t)
+  if ocean.choppiness > 0.0:
+    x0 = _choppy_label(ocean, sa, value, xy)
+  s = _fft_sample(ocean, sa, value, rate, x0)
   eta = ocean.level + s[0]
   decay = wp.exp(ocean.decay * wp.min(p[2] - eta, 0.0))
   return wp.vec4(eta, s[4] * decay, s[5] * decay, s[3] * decay)

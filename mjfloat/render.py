@@ -7,8 +7,11 @@ grid is appended to the abstract scene as flat-shaded, translucent triangles (``
 OSMesa, GLFW) and in ``mujoco.viewer`` (through ``viewer.user_scn``).
 
 The grid is fine (``WaterGrid.extent`` m, ``WaterGrid.n`` cells across) around the point the camera looks
-at, and grows geometrically out to ``WaterGrid.far`` m so that the sea reaches the horizon. Its centre is
-snapped to whole fine cells, so the vertices stay put in the world while a tracking camera moves.
+at, widened for a camera farther away (``WaterGrid.for_distance``: same cell count, larger cells). Its
+centre is snapped to whole fine cells, so the vertices stay put in the world while a tracking camera
+moves. Beyond the patch a ring of cells growing geometrically out to ``WaterGrid.far`` m carries the sea to
+the horizon: it ramps from the patch's edge to the mean water level and is flat there, because cells that
+large would alias the waves. Inside the patch every vertex is on the surface the physics uses.
 
 Functions:
   add_water(scene, ocean, t, center, extent, n): append the surface to an ``MjvScene``.
@@ -41,11 +44,14 @@ VIDEO_FORMATS = (".gif", ".mp4")
 SUPPORTED_FORMATS = IMAGE_FORMATS + VIDEO_FORMATS
 """Output formats of ``save``: a still image or an animation."""
 
-WATER_RGBA = (0.08, 0.30, 0.52, 0.82)
+WATER_RGBA = (0.08, 0.30, 0.52, 0.72)
 """Colour of the water in its troughs (RGBA)."""
 
-CREST_RGBA = (0.30, 0.55, 0.72, 0.88)
+CREST_RGBA = (0.30, 0.55, 0.72, 0.80)
 """Colour of the water on its crests (RGBA): the colour is blended from trough to crest by height."""
+
+PATCH_FIT = 2.5
+"""The fine patch is at least this many times the camera's distance to the point it looks at."""
 
 DEFAULT_MAX_GEOM = 10000
 """Room left in the renderer's scene for the model's own geoms, on top of the water's triangles."""
@@ -78,6 +84,15 @@ class WaterGrid:
     if int(self.far_cells) != self.far_cells or self.far_cells < 0:
       raise ValueError(f"water far_cells must be an integer >= 0, got {self.far_cells}")
 
+  def for_distance(self, distance: float, fit: float = PATCH_FIT) -> "WaterGrid":
+    """This grid with the patch widened, in steps of √2 and with the same cells and triangles, to at least
+    ``fit`` × ``distance`` m: what a camera ``distance`` m from the patch centre sees well."""
+    need = fit * float(distance)
+    if not math.isfinite(need) or need <= self.extent:
+      return self
+    extent = self.extent * 2.0 ** (math.ceil(2.0 * math.log2(need / self.extent)) / 2.0)
+    return dataclasses.replace(self, extent=extent, far=max(self.far, 4.0 * extent))
+
   @property
   def cell(self) -> float:
     """Edge of a fine cell, m."""
@@ -107,16 +122,19 @@ def _axis_offsets(grid: WaterGrid) -> np.ndarray:
 
 def water_vertices(ocean: Ocean, t: float, center=(0.0, 0.0), grid: WaterGrid = WaterGrid()) -> np.ndarray:
   """Surface points on ``grid`` around ``center`` (snapped to whole fine cells) at time ``t``:
-  (m, m, 3) in m, index [iy, ix]; the heights are ``ocean.height`` there, the query the physics uses."""
+  (m, m, 3) in m, index [iy, ix]. On the fine patch the heights are ``ocean.height``, the query the physics
+  uses; the far ring beyond it is at the mean level ``ocean.level``."""
   cell = grid.cell
   cx = round(float(center[0]) / cell) * cell
   cy = round(float(center[1]) / cell) * cell
   off = _axis_offsets(grid)
   xx, yy = np.meshgrid(off + cx, off + cy)
-  if ocean.kind == OceanKind.CALM:  # flat: no query needed
-    zz = np.full(xx.shape, ocean.level)
-  else:
-    zz = ocean.height(np.stack([xx.ravel(), yy.ravel()], axis=1), float(t)).reshape(xx.shape)
+  zz = np.full(xx.shape, float(ocean.level))
+  if ocean.kind != OceanKind.CALM:
+    inner = np.flatnonzero(np.abs(off) <= 0.5 * grid.extent * (1.0 + 1e-9))
+    block = np.ix_(inner, inner)
+    pts = np.stack([xx[block].ravel(), yy[block].ravel()], axis=1)
+    zz[block] = ocean.height(pts, float(t)).reshape(len(inner), len(inner))
   return np.stack([xx, yy, zz], axis=-1)
 
 
@@ -176,17 +194,21 @@ def add_water(scene: mujoco.MjvScene, ocean: Ocean, t: float, center=(0.0, 0.0),
   return len(origin)
 
 
-def view_center(scene: mujoco.MjvScene, level: float = 0.0, max_distance: float = 60.0) -> np.ndarray:
-  """Where the scene's camera looks on the water plane z = ``level``: (x, y), m. Looking up or far away,
-  the point ``max_distance`` m ahead of the camera, projected."""
+def _scene_camera(scene: mujoco.MjvScene) -> tuple[np.ndarray, np.ndarray]:
   cams = [scene.camera[0], scene.camera[1]] if scene.stereo else [scene.camera[0]]
   pos = np.mean([np.asarray(c.pos, float) for c in cams], axis=0)
   fwd = np.mean([np.asarray(c.forward, float) for c in cams], axis=0)
-  fwd /= max(np.linalg.norm(fwd), 1e-12)
+  return pos, fwd / max(np.linalg.norm(fwd), 1e-12)
+
+
+def view_point(scene: mujoco.MjvScene, level: float = 0.0, max_distance: float = 300.0) -> tuple[np.ndarray, float]:
+  """Where the scene's camera (after ``mjv_updateScene``) looks on the water plane z = ``level``, and how
+  far that is: ((x, y) m, distance m). Looking up or far away, the point ``max_distance`` m ahead."""
+  pos, fwd = _scene_camera(scene)
   dist = max_distance
   if fwd[2] < -1e-6:
     dist = min((level - pos[2]) / fwd[2], max_distance)
-  return (pos + dist * fwd)[:2]
+  return (pos + dist * fwd)[:2], float(dist)
 
 
 def gl_error(exc: BaseException) -> RuntimeError:
@@ -269,8 +291,11 @@ class WaterRenderer:
     self.renderer.update_scene(data, cam)
     if self.water:
       if center is None:
-        center = view_center(self.scene, self.ocean.level, 0.5 * self.grid.extent)
-      add_water(self.scene, self.ocean, data.time, center, grid=self.grid)
+        center, dist = view_point(self.scene, self.ocean.level)
+      else:
+        pos, _ = _scene_camera(self.scene)
+        dist = float(np.linalg.norm(pos - np.array([center[0], center[1], self.ocean.level])))
+      add_water(self.scene, self.ocean, data.time, center, grid=self.grid.for_distance(dist))
     return self.renderer.render()
 
   def close(self):
@@ -438,7 +463,7 @@ def launch_viewer(model: mujoco.MjModel, data: mujoco.MjData, hydro, *, grid: Wa
                   control: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None) -> dict:
   """Runs the simulation in ``mujoco.viewer.launch_passive`` in real time, with the water in ``user_scn``
   refreshed ``fps`` times a second around the viewer camera's look-at point, until the window closes (or
-  ``seconds`` of simulated time have passed). ``dry_run`` builds the same water scene and steps one frame
+  ``seconds`` of simulated time have passed). The patch widens as the camera zooms out. ``dry_run`` builds the same water scene and steps one frame
   without opening a window. Returns {"steps", "sim_time", "water_triangles"}."""
   ocean = _as_ocean(hydro)
   grid = grid or WaterGrid()
@@ -458,7 +483,7 @@ def launch_viewer(model: mujoco.MjModel, data: mujoco.MjData, hydro, *, grid: Wa
     scene = mujoco.MjvScene(model, maxgeom=grid.triangles)
     advance(frame_steps)
     center = data.subtree_com[0][:2] if model.nbody > 1 else (0.0, 0.0)
-    stats["water_triangles"] = _viewer_water(scene, ocean, data.time, center, grid)
+    stats["water_triangles"] = _viewer_water(scene, ocean, data.time, center, grid.for_distance(model.stat.extent))
     stats["sim_time"] = float(data.time)
     return stats
 
@@ -480,7 +505,8 @@ def launch_viewer(model: mujoco.MjModel, data: mujoco.MjData, hydro, *, grid: Wa
         break
       advance(frame_steps)
       with viewer.lock():
-        stats["water_triangles"] = _viewer_water(viewer.user_scn, ocean, data.time, viewer.cam.lookat[:2], grid)
+        stats["water_triangles"] = _viewer_water(viewer.user_scn, ocean, data.time, viewer.cam.lookat[:2],
+                                                 grid.for_distance(viewer.cam.distance))
       viewer.sync()
       lag = (data.time - sim_start) - (time.perf_counter() - t_start)
       if lag > 0:

@@ -8,13 +8,15 @@ Hydro and the dm_control Physics:
   there, the old Hydro is detached and a new one is built and attached for the new model before the first
   ``mj_forward``, so the hook always belongs to the model actually stepped. ``copy(share_model=True)``
   shares the model, so it shares (and does not own) the original's Hydro: the CPU hook already serves
-  every MjData of that model.
+  every MjData of that model. An unpickled physics floats on calm water until ``set_ocean`` (the pickled
+  state is dm_control's, the MjData only).
 """
 
 from __future__ import annotations
 
 import math
 import numbers
+import sys
 
 import mujoco as mj
 import numpy as np
@@ -55,8 +57,10 @@ COMMON_KEYS = {
 }
 
 DEFAULT_RESOLUTION = 64
-MIN_SIZE = 16.0
+MIN_SIZE = 4.0
 MAX_SIZE = 1024.0
+WATER_DEVICE = "cpu"
+"""Warp device of the tasks' water queries: the CPU hook's, so no GPU is touched."""
 PATCH_WAVELENGTHS = 3.0
 """The default FFT patch spans about this many peak wavelengths (rounded up to a power of two)."""
 
@@ -71,8 +75,10 @@ def _range(name: str, value, low: float, high: float):
     pair = (float(value), float(value))
   else:
     try:
+      if isinstance(value, (str, bytes)):
+        raise TypeError
       pair = tuple(float(v) for v in value)
-    except TypeError:
+    except (TypeError, ValueError):
       raise ValueError(f"sea-state keyword {name!r} must be a number or a (low, high) pair, got {value!r}") from None
     if len(pair) != 2 or pair[0] > pair[1]:
       raise ValueError(f"sea-state keyword {name!r} must be a number or a (low, high) pair, got {value!r}")
@@ -100,7 +106,7 @@ class SeaState:
     if self.calm and ("hs" in kwargs or "wind_speed" in kwargs):
       raise ValueError("'calm' sea takes no 'hs' or 'wind_speed'")
     if "wind_speed" in kwargs:
-      self.key, self.amount = "wind_speed", _range("wind_speed", kwargs["wind_speed"], 0.5, 40.0)
+      self.key, self.amount = "wind_speed", _range("wind_speed", kwargs["wind_speed"], 0.5, 30.0)
     else:
       self.key, self.amount = "hs", _range("hs", kwargs.get("hs", hs_range), 0.02, 15.0)
     direction = kwargs.get("wind_direction")
@@ -260,6 +266,13 @@ class WaterPhysics(mujoco.Physics):
     new._reload_from_data(new_data)  # pylint: disable=protected-access
     return new
 
+  def free_rendering(self):
+    """Frees the OpenGL and MuJoCo rendering contexts now (the next render makes new ones). Leaving them to
+    interpreter exit makes dm_control's OSMesa/EGL clean-up fail noisily."""
+    with self._contexts_lock:
+      if self._contexts:
+        self._free_rendering_contexts()
+
   def free(self):
     self.detach_hydro()
     super().free()
@@ -274,11 +287,11 @@ class WaterPhysics(mujoco.Physics):
 
   def water_height(self, xy) -> np.ndarray:
     """Height of the water surface above the horizontal points ``xy`` (n, 2) now, m."""
-    return self.ocean.height(np.asarray(xy, float).reshape(-1, 2), self.data.time)
+    return self.ocean.height(np.asarray(xy, float).reshape(-1, 2), self.data.time, device=WATER_DEVICE)
 
   def water_velocity(self, xyz) -> np.ndarray:
     """Water velocity at the points ``xyz`` (n, 3) now, m/s."""
-    return self.ocean.velocity(np.asarray(xyz, float).reshape(-1, 3), self.data.time)
+    return self.ocean.velocity(np.asarray(xyz, float).reshape(-1, 3), self.data.time, device=WATER_DEVICE)
 
   def yaw(self, body: str) -> float:
     """Heading of a body's x axis in the horizontal plane, rad."""
@@ -291,7 +304,9 @@ class WaterPhysics(mujoco.Physics):
 
 
 class Environment(control.Environment):
-  """``control.Environment`` that detaches its physics' Hydro on ``close()`` (and when collected).
+  """``control.Environment`` that detaches its physics' Hydro on ``close()`` and frees its rendering
+  contexts; when collected unclosed, it detaches the Hydro too, unless its physics lives on elsewhere
+  (``physics = suite.load(...).physics`` keeps floating: the physics detaches when it is collected).
 
   A closed environment may still be reset: the next episode attaches the Hydro again."""
 
@@ -299,11 +314,15 @@ class Environment(control.Environment):
     physics = getattr(self, "_physics", None)
     if isinstance(physics, WaterPhysics):
       physics.detach_hydro()
+      physics.free_rendering()
     super().close()
 
   def __del__(self):
     try:
-      self.close()
+      physics = getattr(self, "_physics", None)
+      # References: this attribute, the local name and getrefcount's argument; more means it is used elsewhere.
+      if isinstance(physics, WaterPhysics) and sys.getrefcount(physics) <= 3:
+        physics.detach_hydro()
     except Exception:  # noqa: BLE001  (interpreter shutdown)
       pass
 

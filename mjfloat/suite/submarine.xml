@@ -23,7 +23,7 @@
     <light name="sun" directional="true" pos="0 0 100" dir="0.3 0.2 -1" diffuse="0.8 0.8 0.75" castshadow="false"/>
     <geom name="seabed" type="plane" pos="0 0 -30" size="200 200 1" material="seabed"/>
     <geom name="water" type="plane" pos="0 0 0" size="200 200 1" material="water" contype="0" conaffinity="0" group="2"/>
-    <camera name="overview" pos="-16 -14 0" xyaxes="0.6585 -0.7526 0 0.1723 0.1508 0.9734"/>
+    <camera name="overview" pos="-16 -14 -3" xyaxes="0.6585 -0.7526 0 0.1723 0.1508 0.9734"/>
     <body name="target" mocap="true" pos="0 0 -5">
       <geom name="target" type="box" size="5 2 0.01" material="target" contype="0" conaffinity="0" group="1"/>
     </body>
