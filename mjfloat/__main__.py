@@ -269,6 +269,8 @@ def _demo(args, path, model, data, hydro, seconds, gif, png, out) -> int:
   xyz = np.array(samples["xyz"])
   eta = np.array(samples["eta"])
   # Unwrapped, so a body that rolls through ±180° (a tumbling ring) does not jump by 360°.
+  tumbled = np.any(np.abs(np.array(samples["roll"])) > 90.0, axis=0) | np.any(np.abs(np.array(samples["pitch"])) > 80.0,
+                                                                           axis=0)
   roll = np.unwrap(np.array(samples["roll"]), period=360.0, axis=0)
   pitch = np.array(samples["pitch"])
   draft, sub = np.array(samples["draft"]), np.array(samples["sub"])
@@ -277,7 +279,8 @@ def _demo(args, path, model, data, hydro, seconds, gif, png, out) -> int:
   for i, b in enumerate(bodies):
     mark = " *" if i == main else ""
     print(f"{(b.name or str(b.body_id)) + mark:<14}{draft[:, i].mean():>9.3f}{xyz[:, i, 2].std():>13.3f}"
-          f"{roll[:, i].std():>12.2f}{pitch[:, i].std():>13.2f}{sub[:, i].mean():>11.3f}")
+          f"{roll[:, i].std():>12.2f}{pitch[:, i].std():>13.2f}{sub[:, i].mean():>11.3f}"
+          f"{'  tumbled (|roll| > 90° or |pitch| > 80°)' if tumbled[i] else ''}")
   print(f"(* main body; draft: mean depth of the lowest point below the local surface; submerged: mean fraction "
         f"of the volume)")
   if ocean.kind != OceanKind.CALM:

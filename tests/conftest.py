@@ -1,8 +1,10 @@
 """Shared test setup: every Warp kernel runs on Warp's CPU device, so the suite runs without a GPU."""
 
+import ctypes.util
 import os
 
-os.environ.setdefault("MUJOCO_GL", "osmesa")
+if ctypes.util.find_library("OSMesa"):  # headless rendering here; GPU machines without it leave GL alone
+  os.environ.setdefault("MUJOCO_GL", "osmesa")
 
 import warp as wp
 

@@ -40,12 +40,18 @@ def gl():
   r.close()
 
 
-@pytest.fixture
-def boat():
+@pytest.fixture(scope="module")
+def boat_model():
   model, hydro = mjfloat.load(BOAT)
-  data = mujoco.MjData(model)
-  yield model, data, hydro
+  yield model, hydro
   hydro.detach()
+
+
+@pytest.fixture
+def boat(boat_model):
+  """The boat with its hydro attached, and a fresh MjData for each test."""
+  model, hydro = boat_model
+  return model, mujoco.MjData(model), hydro
 
 
 # -- the water drawn is the water the physics uses ---------------------------------------------------------
@@ -201,12 +207,15 @@ def test_bench_runs_each_script(tmp_path, monkeypatch, capsys):
   monkeypatch.setattr(cli, "BENCHMARKS", tmp_path)
   assert cli.main(["bench"]) == 0
   assert "no benchmark scripts" in capsys.readouterr().out
-  (tmp_path / "ok.py").write_text("import sys\nprint('ARGS', sys.argv[1:])\n")
-  (tmp_path / "fails.py").write_text("raise SystemExit(3)\n")
+  (tmp_path / "bench_ok.py").write_text("import sys\nassert sys.argv[1:] == ['--quick']\n")
+  (tmp_path / "bench_fails.py").write_text("raise SystemExit(3)\n")
+  (tmp_path / "common.py").write_text("raise SystemExit('a helper module must not run')\n")
   monkeypatch.setattr(cli, "ROOT", tmp_path)
   assert cli.main(["bench", "--quick"]) == 1
   captured = capsys.readouterr()
-  assert "fails.py: exit 3" in captured.out and "failed: fails.py" in captured.err
+  assert "bench_ok.py: exit 0" in captured.out and "bench_fails.py: exit 3" in captured.out
+  assert "common.py" not in captured.out and "failed: bench_fails.py" in captured.err
+  assert cli.main(["bench", "--quick", "--only", "ok"]) == 0
 
 
 def test_module_entry_point_errors_without_traceback(tmp_path):

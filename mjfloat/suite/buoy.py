@@ -28,8 +28,6 @@ TILT_MARGIN = math.radians(15.0)
 START_TILT = math.radians(8.0)
 """Largest initial heel."""
 
-TASK_KEYS = {}
-
 
 def get_model_and_assets():
   return common.read_model("buoy.xml"), common.ASSETS

@@ -16,13 +16,16 @@ from mjfloat.suite import base, common
 
 SUITE = containers.TaggedTasks()
 
-DEFAULT_TIME_LIMIT = 30.0
+DEFAULT_TIME_LIMIT = 40.0
 CONTROL_TIMESTEP = 0.1
 HS_RANGE = (0.5, 2.0)
 """Default range of the significant wave height, m."""
-START_DEPTH = (3.0, 8.0)
+START_DEPTH = (4.0, 8.0)
 """Depth of the hull axis at the start, m."""
-TARGET_DEPTH = (4.0, 12.0)
+TARGET_OFFSET = (1.5, 4.0)
+"""The target is this much deeper or shallower than the start, m ..."""
+TARGET_DEPTH = (3.0, 12.0)
+"""... and within this range of depths, m."""
 DEPTH_TOLERANCE = 0.3
 """Within this depth error (m) the depth term is full."""
 DEPTH_MARGIN = 3.0
@@ -74,10 +77,15 @@ class DepthHold(base.WaterTask):
 
   def initialize_state(self, physics: Physics):
     qpos = physics.named.data.qpos["root"]
-    qpos[:3] = [0.0, 0.0, -self.random.uniform(*START_DEPTH)]
+    start = self.random.uniform(*START_DEPTH)
+    qpos[:3] = [0.0, 0.0, -start]
     qpos[3:] = base.quat_yaw(self.random.uniform(-math.pi, math.pi))
     physics.named.data.qvel["root"][:] = 0.0
-    physics.named.data.mocap_pos["target"] = [0.0, 0.0, -self.random.uniform(*TARGET_DEPTH)]
+    offset = self.random.uniform(*TARGET_OFFSET) * self.random.choice([-1.0, 1.0])
+    target = start + offset
+    if not TARGET_DEPTH[0] <= target <= TARGET_DEPTH[1]:
+      target = start - offset
+    physics.named.data.mocap_pos["target"] = [0.0, 0.0, -target]
 
   def after_step(self, physics: Physics):
     # The depth marker follows the submarine horizontally.

@@ -47,10 +47,6 @@ def airway(**kwargs):
 
 class Physics(base.WaterPhysics):
 
-  def hinge_names(self) -> list[str]:
-    return [self.model.id2name(i, "joint") for i in range(self.model.njnt)
-            if self.model.jnt_type[i] == 3]  # mjJNT_HINGE
-
   def mouth_clearance(self) -> float:
     """Height of the mouth above the water surface over it, m (negative: under water)."""
     mouth = self.named.data.site_xpos["mouth"]
