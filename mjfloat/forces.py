@@ -41,6 +41,8 @@ Added mass: the body's equivalent ellipsoid (same volume covariance) carries Lam
 free surface a half-submerged body keeps half its deep added mass: the high-frequency limit). Each dof gets
 the diagonal of Jᵀ·M_a·J added to its mass-matrix entry inside the callback, which also refactors the mass
 matrix, so it is a function of the current state and acts implicitly. Off-diagonal couplings are dropped.
+In waves the water accelerates too: the Morison inertia term M_a·a_water (Morison et al. 1950), with a_water
+at the COM, is added as a force, so that added mass resists the acceleration relative to the water.
 """
 
 from __future__ import annotations
@@ -48,11 +50,11 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from mjfloat.ocean import water_at
+from mjfloat.ocean import water_acceleration_at, water_at
 from mjfloat.sampling import step_key, stream_seed, surface_point
 from mjfloat.types import OceanData
 
-wp.set_module_options({"enable_backward": False})
+wp.set_module_options({"enable_backward": False, "max_unroll": 64})  # unrolled 6×6 loops stay in registers
 
 acc_t = wp.types.vector(length=40, dtype=float)
 """Per-lane sums: random-point pressure force (0:3) and torque (3:6), drag and lift force (6:9) and torque
@@ -201,11 +203,10 @@ def accumulate_damping(acc: acc_t, r: wp.vec3, w: wp.vec3, k: float) -> acc_t:
       jj[3 + a, 3 + b] = -r[a] * r[b]
     jj[3 + a, 3 + a] += r2
   out = acc
-  idx = int(DAMPING_BASE)
   for i in range(6):
-    for j in range(i, 6):
-      out[idx] += s * (jj[i, j] + g[i] * g[j])
-      idx += 1
+    for j in range(6):  # constant bounds: unrolled, so every index below is a compile-time constant
+      if j >= i:
+        out[DAMPING_BASE + i * 6 - (i * (i - 1)) // 2 + j - i] += s * (jj[i, j] + g[i] * g[j])
   return out
 
 
@@ -213,12 +214,11 @@ def accumulate_damping(acc: acc_t, r: wp.vec3, w: wp.vec3, k: float) -> acc_t:
 def implicit_drag_wrench(total: acc_t, w: wp.spatial_vector, mass: wp.mat33, inertia: wp.mat33, dt: float):
   """M·(M + h·D)⁻¹·W by a 6×6 Cholesky solve; M = diag(mass, inertia) about the COM."""
   a = wp.spatial_matrix()
-  idx = int(DAMPING_BASE)
   for i in range(6):
-    for j in range(i, 6):
-      a[i, j] = dt * total[idx]
-      a[j, i] = a[i, j]
-      idx += 1
+    for j in range(6):
+      if j >= i:
+        a[i, j] = dt * total[DAMPING_BASE + i * 6 - (i * (i - 1)) // 2 + j - i]
+        a[j, i] = a[i, j]
   for i in range(3):
     for j in range(3):
       a[i, j] += mass[i, j]
@@ -273,9 +273,10 @@ def water_plane_kernel(
   xipos_in: wp.array2d(dtype=wp.vec3),
   # Data out:
   plane_out: wp.array2d(dtype=wp.vec4),
+  water_accel_out: wp.array2d(dtype=wp.vec3),
 ):
   """The plane fitted to the water at each body: (η at the COM, ∂η/∂x, ∂η/∂y) by central differences over
-  the body's horizontal reach."""
+  the body's horizontal reach; and the water's acceleration at the COM."""
   world, hb = wp.tid()
   com = xipos_in[world, hbody_body[hb]]
   off = world_offset[world % world_offset.shape[0]]
@@ -286,6 +287,7 @@ def water_plane_kernel(
   ex = water_at(ocean, p + wp.vec3(r, 0.0, 0.0), t)[0] - water_at(ocean, p - wp.vec3(r, 0.0, 0.0), t)[0]
   ey = water_at(ocean, p + wp.vec3(0.0, r, 0.0), t)[0] - water_at(ocean, p - wp.vec3(0.0, r, 0.0), t)[0]
   plane_out[world, hb] = wp.vec4(centre[0], ex / (2.0 * r), ey / (2.0 * r), 0.0)
+  water_accel_out[world, hb] = water_acceleration_at(ocean, p, t)
 
 
 @wp.kernel
@@ -304,7 +306,7 @@ def body_wrench_kernel(
   tri_normal: wp.array(dtype=wp.vec3),
   tri_cdf: wp.array(dtype=float),
   slot_stratum: wp.array(dtype=wp.vec2i),
-  stratum_tri: wp.array(dtype=wp.vec2i),
+  slot_tris: wp.array(dtype=wp.vec2i),
   stratum_share: wp.array(dtype=wp.vec2),
   world_offset: wp.array(dtype=wp.vec2),
   ocean: OceanData,
@@ -326,6 +328,7 @@ def body_wrench_kernel(
   subtree_com_in: wp.array2d(dtype=wp.vec3),
   cvel_in: wp.array2d(dtype=wp.spatial_vector),
   plane_in: wp.array2d(dtype=wp.vec4),
+  water_accel_in: wp.array2d(dtype=wp.vec3),
   # Data out:
   wrench_out: wp.array2d(dtype=wp.spatial_vector),
   submerged_out: wp.array2d(dtype=float),
@@ -376,7 +379,7 @@ def body_wrench_kernel(
     slot_range = hbody_slot[hb]
     stream = stream_seed(seed, world + world_base, step_key(float(time_in[world % time_in.shape[0]]), dt))
     for slot in range(slot_range[0] + lane, slot_range[1], lanes):
-      tri, r_body, area = surface_point(tri_vert, tri_cdf, slot_stratum, stratum_tri, stratum_share, stream, slot)
+      tri, r_body, area = surface_point(tri_vert, tri_cdf, slot_stratum, slot_tris, stratum_share, stream, slot)
       r = rot * r_body
       n = rot * tri_normal[tri]
       p = com + r
@@ -425,7 +428,8 @@ def body_wrench_kernel(
     ri = ximat_in[world, body]
     inertia = ri * wp.diag(body_inertia[body]) * wp.transpose(ri) + am_r
     w_drag = implicit_drag_wrench(total, w_drag, wp.identity(3, dtype=float) * body_mass[body] + am_t, inertia, dt)
-  force = plane_force + wp.vec3(total[0], total[1], total[2]) + wp.spatial_top(w_drag)
+  morison = am_t * water_accel_in[world, hb]  # added mass follows the water's acceleration
+  force = plane_force + morison + wp.vec3(total[0], total[1], total[2]) + wp.spatial_top(w_drag)
   torque = wp.cross(buoyancy_centre, plane_force) + wp.vec3(total[3], total[4], total[5]) + wp.spatial_bottom(w_drag)
   if not (_finite3(force) and _finite3(torque)):
     force = wp.vec3(0.0)

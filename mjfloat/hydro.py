@@ -59,7 +59,7 @@ class _DeviceTables:
 
   def __init__(self, host: dict, device):
     types = {
-      "hbody_tri": wp.vec2i, "hbody_slot": wp.vec2i, "slot_stratum": wp.vec2i, "stratum_tri": wp.vec2i,
+      "hbody_tri": wp.vec2i, "hbody_slot": wp.vec2i, "slot_stratum": wp.vec2i, "slot_tris": wp.vec2i,
       "hbody_added_trans": wp.mat33, "hbody_added_rot": wp.mat33, "tri_vert": wp.mat33,
       "tri_normal": wp.vec3, "body_inertia": wp.vec3, "stratum_share": wp.vec2,
     }
@@ -73,6 +73,7 @@ class Workspace:
 
   Attributes:
     plane: (nworld, nhbody) fitted water plane (η m, ∂η/∂x, ∂η/∂y, 0).
+    water_accel: (nworld, nhbody) water acceleration at each COM, m/s².
     wrench: (nworld, nbody) hydro (force N, torque N·m) at each COM, world frame; zero for other bodies.
     submerged: (nworld, nhbody) submerged volume fraction.
     added_trans, added_rot: (nworld, nhbody) world-frame added mass (kg) and inertia (kg·m²), scaled.
@@ -83,6 +84,7 @@ class Workspace:
   def __init__(self, nworld: int, nbody: int, nhbody: int, nv: int, device):
     z = lambda shape, dtype: wp.zeros(shape, dtype=dtype, device=device)  # noqa: E731
     self.plane = z((nworld, nhbody), wp.vec4)
+    self.water_accel = z((nworld, nhbody), wp.vec3)
     self.wrench = z((nworld, nbody), wp.spatial_vector)
     self.submerged = z((nworld, nhbody), float)
     self.added_trans = z((nworld, nhbody), wp.mat33)
@@ -175,7 +177,7 @@ class Hydro:
     for s in self.surfaces:
       by_body.setdefault(s.body_id, []).append(s)
     tri_vert, tri_normal, tri_cdf = [], [], []
-    slot_stratum, stratum_tri, stratum_share = [], [], []
+    slot_stratum, slot_tris, stratum_share = [], [], []
     hbody = {k: [] for k in ("body", "tri", "slot", "volume", "reach", "added_trans", "added_rot")}
     self.bodies: list[BodyInfo] = []
     ntri = nslot = 0
@@ -191,13 +193,14 @@ class Hydro:
         tri_area = 0.5 * np.linalg.norm(cross, axis=1)
         cdf = np.cumsum(tri_area) / tri_area.sum()
         cdf[-1] = 1.0
+        cdf = cdf.astype(np.float32)
         tri_vert.append(tris)
         tri_normal.append(cross / (2.0 * tri_area[:, None]))
         tri_cdf.append(cdf)
-        stratum = len(stratum_tri)
-        stratum_tri.append((ntri, ntri + len(tris)))
+        stratum = len(stratum_share)
         stratum_share.append((1.0 / count, s.area / count))
         slot_stratum += [(stratum, j) for j in range(count)]
+        slot_tris.append(sampling.slot_triangle_spans(cdf, ntri, int(count)))
         ntri += len(tris)
         nslot += int(count)
       all_tris = np.concatenate([s.triangles for s in geoms])
@@ -232,7 +235,7 @@ class Hydro:
       "dof_bodyid": i32(model.dof_bodyid) if model.nv else np.zeros(1, np.int32), "dof_madr": madr,
       "tri_vert": f32(np.concatenate(tri_vert)), "tri_normal": f32(np.concatenate(tri_normal)),
       "tri_cdf": f32(np.concatenate(tri_cdf)), "slot_stratum": i32(slot_stratum),
-      "stratum_tri": i32(stratum_tri), "stratum_share": f32(stratum_share),
+      "slot_tris": i32(np.concatenate(slot_tris)), "stratum_share": f32(stratum_share),
     }
 
   def tables(self, device=None) -> _DeviceTables:
@@ -276,14 +279,14 @@ class Hydro:
     cmds = [
       wp.launch(forces.water_plane_kernel, dim=(nworld, self.nhbody),
                 inputs=[tab.hbody_body, tab.hbody_reach, world_offset, ocean, ocean_time, xipos],
-                outputs=[ws.plane], device=device, record_cmd=record_cmd),
+                outputs=[ws.plane, ws.water_accel], device=device, record_cmd=record_cmd),
       wp.launch_tiled(
         forces.body_wrench_kernel, dim=(nworld, self.nhbody),
         inputs=[tab.hbody_body, tab.hbody_tri, tab.hbody_slot, tab.hbody_volume, tab.hbody_added_trans,
                 tab.hbody_added_rot, tab.body_rootid, tab.body_mass, tab.body_inertia, tab.tri_vert, tab.tri_normal,
-                tab.tri_cdf, tab.slot_stratum, tab.stratum_tri, tab.stratum_share, world_offset, ocean, opt.density,
+                tab.tri_cdf, tab.slot_stratum, tab.slot_tris, tab.stratum_share, world_offset, ocean, opt.density,
                 self.gravity, opt.drag_a, opt.drag_b, opt.lift_c, opt.seed, world_base, int(opt.implicit_drag),
-                timestep, time, ocean_time, xmat, xipos, ximat, subtree_com, cvel, ws.plane],
+                timestep, time, ocean_time, xmat, xipos, ximat, subtree_com, cvel, ws.plane, ws.water_accel],
         outputs=[ws.wrench, ws.submerged, ws.added_trans, ws.added_rot, ws.flags],
         block_dim=CUDA_BLOCK_DIM if device.is_cuda else 1, device=device, record_cmd=record_cmd),
     ]

@@ -299,7 +299,9 @@ def _time_weights(ocean: OceanData, t: float):
   value = wp.vec4(2.0 * t3 - 3.0 * t2 + 1.0, (t3 - 2.0 * t2 + tau) * dt, -2.0 * t3 + 3.0 * t2, (t3 - t2) * dt)
   d00 = (6.0 * t2 - 6.0 * tau) / dt
   rate = wp.vec4(d00, 3.0 * t2 - 4.0 * tau + 1.0, -d00, 3.0 * t2 - 2.0 * tau)
-  return sa, value, rate
+  a00 = (12.0 * tau - 6.0) / (dt * dt)
+  accel = wp.vec4(a00, (6.0 * tau - 4.0) / dt, -a00, (6.0 * tau - 2.0) / dt)
+  return sa, value, rate, accel
 
 
 @wp.func
@@ -421,7 +423,7 @@ def water_at(ocean: OceanData, p: wp.vec3, t: float) -> wp.vec4:
       amp = w[0] * w[2] * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
       u += wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta)) * amp
     return wp.vec4(eta, u[0], u[1], u[2])
-  sa, value, rate = _time_weights(ocean, t)
+  sa, value, rate, accel = _time_weights(ocean, t)
   x0 = xy
   if ocean.choppiness > 0.0:
     x0 = _choppy_label(ocean, sa, value, xy)
@@ -431,10 +433,63 @@ def water_at(ocean: OceanData, p: wp.vec3, t: float) -> wp.vec4:
   return wp.vec4(eta, s[4] * decay, s[5] * decay, s[3] * decay)
 
 
+@wp.func
+def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: float) -> wp.vec3:
+  """Acceleration ∂u/∂t of the water at p, m/s²: the time derivative of ``water_at``'s velocity, i.e. the
+  surface particle's acceleration (the second derivative of the same Hermite interpolant for the FFT ocean;
+  analytic for Gerstner waves) decayed with depth as the velocity is, plus the change of that decay as the
+  surface rises and falls. The added-mass (Morison) force M_a·a needs it, so that added mass resists the body's
+  acceleration relative to the water, not to the world."""
+  if ocean.kind == 0 or not (wp.isfinite(p[0]) and wp.isfinite(p[1]) and wp.isfinite(p[2]) and wp.isfinite(t)):
+    return wp.vec3(0.0)
+  xy = wp.vec2(p[0], p[1])
+  water = water_at(ocean, p, t)
+  if ocean.kind == 1:
+    x0 = xy
+    for _ in range(ocean.search_iters):
+      step = xy - _gerstner_displacement(ocean, x0, t) - x0
+      x0 = x0 + step
+      if wp.dot(step, step) < 1e-8:
+        break
+    below = float(p[2] < water[0])
+    eta_rate = float(0.0)
+    for i in range(ocean.nwave):
+      w = ocean.wave[i]
+      dq = ocean.wave_dir[i]
+      eta_rate += w[0] * w[2] * wp.sin(w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - w[2] * t + w[3])
+    a = wp.vec3(0.0)
+    for i in range(ocean.nwave):
+      w = ocean.wave[i]
+      dq = ocean.wave_dir[i]
+      theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - w[2] * t + w[3]
+      amp = w[0] * w[2] * wp.exp(w[1] * wp.min(p[2] - water[0], 0.0))
+      orbit = wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta))
+      turn = wp.vec3(dq[0] * wp.sin(theta), dq[1] * wp.sin(theta), -wp.cos(theta))
+      a += (turn * w[2] - orbit * (below * w[1] * eta_rate)) * amp
+    return a
+  sa, value, rate, accel = _time_weights(ocean, t)
+  x0 = xy
+  if ocean.choppiness > 0.0:
+    x0 = _choppy_label(ocean, sa, value, xy)
+  second = _fft_sample(ocean, sa, accel, accel, x0)  # rows 0–2: the Hermite second derivatives
+  first = _fft_sample(ocean, sa, value, rate, x0)
+  below = float(p[2] < water[0])
+  surface_accel = wp.vec3(second[1], second[2], second[0])
+  surface_vel = wp.vec3(first[4], first[5], first[3])
+  decay = wp.exp(ocean.decay * wp.min(p[2] - water[0], 0.0))
+  return (surface_accel - surface_vel * (below * ocean.decay * first[3])) * decay
+
+
 @wp.kernel
 def _query_kernel(ocean: OceanData, points: wp.array(dtype=wp.vec3), t: float, out: wp.array(dtype=wp.vec4)):
   i = wp.tid()
   out[i] = water_at(ocean, points[i], t)
+
+
+@wp.kernel
+def _accel_kernel(ocean: OceanData, points: wp.array(dtype=wp.vec3), t: float, out: wp.array(dtype=wp.vec3)):
+  i = wp.tid()
+  out[i] = water_acceleration_at(ocean, points[i], t)
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -715,6 +770,19 @@ class Ocean:
     self.refresh(t, device)
     out = wp.empty(len(pts), dtype=wp.vec4, device=device)
     wp.launch(_query_kernel, dim=len(pts), inputs=[self.data(device), wp.array(pts, dtype=wp.vec3, device=device), t],
+              outputs=[out], device=device)
+    return out.numpy()
+
+  def acceleration(self, xyz, t: float, device=None) -> np.ndarray:
+    """Water acceleration at points ``xyz`` (n, 3) in m, at time ``t`` in s: (n, 3) in m/s²."""
+    t = float(t)
+    if not math.isfinite(t):
+      raise ValueError(f"t must be a finite time in seconds, got {t}")
+    pts = np.ascontiguousarray(np.asarray(xyz, dtype=np.float32).reshape(-1, 3))
+    device = wp.get_device(device)
+    self.refresh(t, device)
+    out = wp.empty(len(pts), dtype=wp.vec3, device=device)
+    wp.launch(_accel_kernel, dim=len(pts), inputs=[self.data(device), wp.array(pts, dtype=wp.vec3, device=device), t],
               outputs=[out], device=device)
     return out.numpy()
 

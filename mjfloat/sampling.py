@@ -2,9 +2,9 @@
 
 Each floating geom is a stratum with its own point budget (its area share of the body's points, but at
 least ``min_points_per_geom``), so small parts such as fins are sampled on every step. Within a stratum,
-point j of P draws u ∈ [j/P, (j+1)/P) on the area CDF of the stratum's triangles (jittered systematic
-sampling): every triangle receives its area share of points, ⌊P·A_i/A⌋ or one more, on every step. The point
-is then uniform within its triangle (√u barycentric coordinates; Turk 1990, *Graphics Gems*), so each
+point j of P takes u = (j + U)/P on the area CDF of the stratum's triangles, with one uniform U per stratum
+and step (systematic sampling, e.g. Cochran 1977, *Sampling Techniques*, ch. 8): every triangle receives its
+area share of points, ⌊P·A_i/A⌋ or one more, on every step. The point is then uniform within its triangle (√u barycentric coordinates; Turk 1990, *Graphics Gems*), so each
 point stands for A_stratum/P of surface and the estimate of any surface integral is unbiased.
 
 The random stream is a pure function of (seed, world, step key, point): the callback may run several
@@ -45,19 +45,23 @@ def surface_point(
   tri_vert: wp.array(dtype=wp.mat33),
   tri_cdf: wp.array(dtype=float),
   slot_stratum: wp.array(dtype=wp.vec2i),
-  stratum_tri: wp.array(dtype=wp.vec2i),
+  slot_tris: wp.array(dtype=wp.vec2i),
   stratum_share: wp.array(dtype=wp.vec2),
   stream: int,
   slot: int,
 ):
   """The random surface point of ``slot`` in stream ``stream``: (triangle index, point in the body frame m,
-  area it stands for m²). ``slot_stratum[slot]`` = (stratum, rank j); ``stratum_share`` = (1/P, A/P)."""
-  rng = wp.rand_init(stream, slot)  # owned here: every draw below advances this one state
+  area it stands for m²). ``slot_stratum[slot]`` = (stratum, rank j); ``slot_tris[slot]`` = the triangles
+  whose CDF interval meets [j/P, (j+1)/P), so the search is short; ``stratum_share`` = (1/P, A/P)."""
   sr = slot_stratum[slot]
-  st = stratum_tri[sr[0]]
+  # One offset U per stratum and step (systematic sampling): u_j = (j + U)/P, so each triangle gets
+  # ⌊P·A_i/A⌋ or ⌈P·A_i/A⌉ points every step.
+  offset_rng = wp.rand_init(stream, -1 - sr[0])
+  u = (float(sr[1]) + wp.randf(offset_rng)) * stratum_share[sr[0]][0]
+  rng = wp.rand_init(stream, slot)  # owned here: the draws below advance this one state
+  span = slot_tris[slot]
   share = stratum_share[sr[0]]
-  u = (float(sr[1]) + wp.randf(rng)) * share[0]
-  tri = lower_bound(tri_cdf, st[0], st[1], u)
+  tri = lower_bound(tri_cdf, span[0], span[1], u)
   v = tri_vert[tri]
   r1 = wp.randf(rng)
   r2 = wp.randf(rng)
@@ -80,6 +84,16 @@ def stream_seed(seed: int, world: int, step_key: int) -> int:
 def step_key(time: float, timestep: float) -> int:
   """Integer key of a simulation instant, in quarter time steps: distinct for every step and RK4 stage."""
   return int(wp.floor(time / timestep * 4.0 + 0.5))
+
+
+def slot_triangle_spans(cdf: np.ndarray, first: int, count: int) -> np.ndarray:
+  """For each of ``count`` strata points of a stratum whose triangles start at ``first`` with area CDF
+  ``cdf`` (float32, last entry 1): the [lo, hi) triangle range that u ∈ [j/P, (j+1)/P) can fall in."""
+  edges = np.arange(count + 1, dtype=np.float32) / np.float32(count)  # u of slot j lies in [edges_j, edges_j+1)
+  idx = np.minimum(np.searchsorted(cdf, edges, side="left"), len(cdf) - 1)
+  lo = np.maximum(idx[:-1] - 1, 0)  # one triangle of slack each side for float32 rounding of u
+  hi = np.minimum(idx[1:] + 2, len(cdf))
+  return np.stack([first + lo, first + hi], axis=1)
 
 
 def stratum_budgets(areas: np.ndarray, points: int, min_points: int) -> np.ndarray:

@@ -169,6 +169,21 @@ def test_vertical_velocity_is_the_time_derivative_of_height(t):
   assert np.linalg.norm(w - fd) / np.linalg.norm(fd) < RATE_RTOL
 
 
+@pytest.mark.parametrize("kind", ["fft", "gerstner"])
+def test_water_acceleration_is_the_time_derivative_of_velocity(kind):
+  if kind == "fft":
+    ocean = mjfloat.Ocean.fft(wind_speed=9.0, resolution=64, size=256.0, choppiness=0.0, seed=5)
+  else:
+    ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(0.5, 40.0, 20.0, 0.3, 0.0),
+                                    mjfloat.GerstnerWave(0.2, 13.0, 110.0, 1.0, 0.0)])
+  rng = np.random.default_rng(6)
+  xyz = np.concatenate([rng.uniform(0, 256, (300, 2)), rng.uniform(-3.0, -0.5, (300, 1))], 1)
+  t, h = 4.33, 1e-3
+  fd = (ocean.velocity(xyz, t + h) - ocean.velocity(xyz, t - h)) / (2 * h)
+  acc = ocean.acceleration(xyz, t)
+  assert np.linalg.norm(acc - fd) / np.linalg.norm(fd) < RATE_RTOL
+
+
 def test_heights_are_continuous_across_refreshes():
   ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
   xy = np.random.default_rng(2).uniform(0, 256, (500, 2))
