@@ -304,6 +304,7 @@ def body_wrench_kernel(
   body_inertia: wp.array(dtype=wp.vec3),
   tri_vert: wp.array(dtype=wp.mat33),
   tri_normal: wp.array(dtype=wp.vec3),
+  tri_cone: wp.array(dtype=wp.vec4),
   tri_cdf: wp.array(dtype=float),
   slot_stratum: wp.array(dtype=wp.vec2i),
   slot_tris: wp.array(dtype=wp.vec2i),
@@ -360,20 +361,36 @@ def body_wrench_kernel(
 
   if ok:
     # Submerged volume under the water plane and its moment, from the apex o on the plane above the COM.
-    # Positions are relative to the COM (tables are stored so): no large world coordinates cancel here.
+    # Done in the body frame, with positions relative to the COM (the tables are stored so): the plane's
+    # depth h(v) = apex_z − α·v is three dot products per triangle, and a fully wet triangle's cone,
+    # V = (a·(b×c) − o·(a×b + b×c + c×a))/6, comes from its precomputed terms.
     apex = wp.vec3(0.0, 0.0, plane[0] - com[2])
+    rot_t = wp.transpose(rot)
+    alpha = rot_t * wp.vec3(-plane[1], -plane[2], 1.0)
+    apex_body = rot_t * apex
+    volume_body = float(0.0)
+    moment_body = wp.vec3(0.0)
     tri_range = hbody_tri[hb]
     for tri in range(tri_range[0] + lane, tri_range[1], lanes):
       v = tri_vert[tri]
-      p0 = rot * v[0]
-      p1 = rot * v[1]
-      p2 = rot * v[2]
-      h0 = plane[1] * p0[0] + plane[2] * p0[1] - (p0[2] - apex[2])
-      h1 = plane[1] * p1[0] + plane[2] * p1[1] - (p1[2] - apex[2])
-      h2 = plane[1] * p2[0] + plane[2] * p2[1] - (p2[2] - apex[2])
-      cone = submerged_cone(p0 - apex, p1 - apex, p2 - apex, h0, h1, h2)
-      for k in range(4):
-        acc[12 + k] += cone[k]
+      h0 = apex[2] - wp.dot(alpha, v[0])
+      h1 = apex[2] - wp.dot(alpha, v[1])
+      h2 = apex[2] - wp.dot(alpha, v[2])
+      if h0 <= 0.0 and h1 <= 0.0 and h2 <= 0.0:
+        continue
+      if h0 > 0.0 and h1 > 0.0 and h2 > 0.0:
+        cone = tri_cone[tri]
+        vol = cone[3] - wp.dot(apex_body, wp.vec3(cone[0], cone[1], cone[2]))
+        volume_body += vol
+        moment_body += (v[0] + v[1] + v[2] - apex_body * 3.0) * (vol / 4.0)
+      else:
+        part = submerged_cone(v[0] - apex_body, v[1] - apex_body, v[2] - apex_body, h0, h1, h2)
+        volume_body += part[0]
+        moment_body += wp.vec3(part[1], part[2], part[3])
+    moment_world = rot * moment_body
+    acc[12] += volume_body
+    for k in range(3):
+      acc[13 + k] += moment_world[k]
 
     # Random points: the wave-minus-plane pressure, drag and lift.
     slot_range = hbody_slot[hb]

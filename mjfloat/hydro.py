@@ -61,7 +61,7 @@ class _DeviceTables:
     types = {
       "hbody_tri": wp.vec2i, "hbody_slot": wp.vec2i, "slot_stratum": wp.vec2i, "slot_tris": wp.vec2i,
       "hbody_added_trans": wp.mat33, "hbody_added_rot": wp.mat33, "tri_vert": wp.mat33,
-      "tri_normal": wp.vec3, "body_inertia": wp.vec3, "stratum_share": wp.vec2,
+      "tri_normal": wp.vec3, "tri_cone": wp.vec4, "body_inertia": wp.vec3, "stratum_share": wp.vec2,
     }
     for name, value in host.items():
       dtype = types.get(name, int if value.dtype.kind in "iu" else float)
@@ -234,6 +234,7 @@ class Hydro:
       "body_inertia": f32(model.body_inertia), "body_subtreenum": subtreenum,
       "dof_bodyid": i32(model.dof_bodyid) if model.nv else np.zeros(1, np.int32), "dof_madr": madr,
       "tri_vert": f32(np.concatenate(tri_vert)), "tri_normal": f32(np.concatenate(tri_normal)),
+      "tri_cone": f32(_cone_terms(np.concatenate(tri_vert))),
       "tri_cdf": f32(np.concatenate(tri_cdf)), "slot_stratum": i32(slot_stratum),
       "slot_tris": i32(np.concatenate(slot_tris)), "stratum_share": f32(stratum_share),
     }
@@ -284,7 +285,7 @@ class Hydro:
         forces.body_wrench_kernel, dim=(nworld, self.nhbody),
         inputs=[tab.hbody_body, tab.hbody_tri, tab.hbody_slot, tab.hbody_volume, tab.hbody_added_trans,
                 tab.hbody_added_rot, tab.body_rootid, tab.body_mass, tab.body_inertia, tab.tri_vert, tab.tri_normal,
-                tab.tri_cdf, tab.slot_stratum, tab.slot_tris, tab.stratum_share, world_offset, ocean, opt.density,
+                tab.tri_cone, tab.tri_cdf, tab.slot_stratum, tab.slot_tris, tab.stratum_share, world_offset, ocean, opt.density,
                 self.gravity, opt.drag_a, opt.drag_b, opt.lift_c, opt.seed, world_base, int(opt.implicit_drag),
                 timestep, time, ocean_time, xmat, xipos, ximat, subtree_com, cvel, ws.plane, ws.water_accel],
         outputs=[ws.wrench, ws.submerged, ws.added_trans, ws.added_rot, ws.flags],
@@ -375,6 +376,15 @@ class Hydro:
       lines.append(f"{b.name or b.body_id:<16}{len(b.geoms):>6}{b.triangles:>7}{b.points:>8}{b.area:>10.3f}"
                    f"{b.volume:>11.4f}{ratio:>15.3f}")
     return "\n".join(lines)
+
+
+def _cone_terms(tris: np.ndarray) -> np.ndarray:
+  """Per triangle (a×b + b×c + c×a)/6 and a·(b×c)/6: the cone from apex o over abc has volume
+  a·(b×c)/6 − o·(a×b + b×c + c×a)/6 (``forces.body_wrench_kernel``)."""
+  a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
+  n = (np.cross(a, b) + np.cross(b, c) + np.cross(c, a)) / 6.0
+  v0 = np.einsum("ij,ij->i", a, np.cross(b, c)) / 6.0
+  return np.concatenate([n, v0[:, None]], axis=1)
 
 
 def load(path: str, attach: bool = True, **overrides) -> tuple[mujoco.MjModel, Hydro]:

@@ -35,11 +35,11 @@ PM_BETA = 0.74
 """Shape constant β of the Pierson–Moskowitz spectrum, for wind measured at 19.5 m."""
 
 SEARCH_ITERS = 8
-"""Most iterations of the choppy height search."""
+"""Most fixed-point iterations of the Gerstner height search (stopped once the label moves < 0.1 mm)."""
 
-SEARCH_TOL = 0.02
-"""The choppy search stops after a step shorter than this, m. Newton's error after a step s is of order
-s²·|∇²D| (zero once the label stays in one bilinear cell), so the height is then exact to ~1e-4 m."""
+NEWTON_ITERS = 3
+"""Newton iterations of the FFT height search. Newton on the bilinear field is exact once the label stays
+in one cell; from the query point, the first step lands within λ·|∇D|·|D| of it (cm), so three suffice."""
 
 _NO_SNAPSHOT = -(2**30)
 
@@ -349,11 +349,11 @@ def _corner_displacement(ocean: OceanData, sa: int, value: wp.vec4, j: int, i: i
 @wp.func
 def _choppy_label(ocean: OceanData, sa: int, value: wp.vec4, xy: wp.vec2) -> wp.vec2:
   """The surface label x0 whose displaced position x0 + λ·D(x0) is xy, by Newton's method on the bilinear
-  displacement (its Jacobian I + λ·∇D comes from the same four nodes); converges in 2–3 steps."""
+  displacement (its Jacobian I + λ·∇D comes from the same four nodes)."""
   lam = ocean.choppiness
   x0 = xy
   scale = ocean.cells_per_metre
-  for _ in range(ocean.search_iters):
+  for _ in range(NEWTON_ITERS):  # a fixed count: the result is continuous in xy (no early-exit jumps)
     i0, j0, i1, j1, fu, fv = _cell(ocean, x0)
     d00 = _corner_displacement(ocean, sa, value, j0, i0)
     d10 = _corner_displacement(ocean, sa, value, j0, i1)
@@ -369,8 +369,6 @@ def _choppy_label(ocean: OceanData, sa: int, value: wp.vec4, xy: wp.vec2) -> wp.
     if det > 1e-3:  # else folded or nearly folded: keep the fixed-point step
       step = -(wp.inverse(jac) * residual)
     x0 = x0 + step
-    if wp.dot(step, step) < SEARCH_TOL * SEARCH_TOL:
-      break
   return x0
 
 
@@ -392,7 +390,7 @@ def water_at(ocean: OceanData, p: wp.vec3, t: float) -> wp.vec4:
   Returns (η, u_x, u_y, u_z): η in m, u in m/s. Under choppy displacement the surface point whose displaced
   position lies over the query is found by iterative search: the fixed point x0 ← x − λ·D(x0) for Gerstner
   waves (the paper's search), Newton's method on the bilinear field for the FFT ocean; both converge while
-  the surface does not fold (λ·|∇D| < 1), to SEARCH_TOL. The velocity is the surface particle velocity, decayed below
+  the surface does not fold (λ·|∇D| < 1). The velocity is the surface particle velocity, decayed below
   the local surface as e^{k·(z − η)} (linear theory with Wheeler 1970 stretching): per component for
   Gerstner waves, with the spectral peak wavenumber for the FFT ocean. Non-finite input gives NaN.
   """
@@ -438,7 +436,8 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: float) -> wp.vec3:
   """Acceleration ∂u/∂t of the water at p, m/s²: the time derivative of ``water_at``'s velocity, i.e. the
   surface particle's acceleration (the second derivative of the same Hermite interpolant for the FFT ocean;
   analytic for Gerstner waves) decayed with depth as the velocity is, plus the change of that decay as the
-  surface rises and falls. The added-mass (Morison) force M_a·a needs it, so that added mass resists the body's
+  surface rises and falls. Between FFT snapshots it is linear in time; at a snapshot it may jump by
+  O((ω·ocean_dt)²) of itself, as the interpolant is C¹. The added-mass (Morison) force M_a·a needs it, so that added mass resists the body's
   acceleration relative to the water, not to the world."""
   if ocean.kind == 0 or not (wp.isfinite(p[0]) and wp.isfinite(p[1]) and wp.isfinite(p[2]) and wp.isfinite(t)):
     return wp.vec3(0.0)

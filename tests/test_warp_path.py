@@ -29,8 +29,10 @@ def _ocean():
   return mjfloat.Ocean.fft(wind_speed=8.0, resolution=64, size=128.0, seed=2)
 
 
-def _moving_state(model, ocean, seconds=0.5):
-  """A state with the bodies wet and moving: stepped on the CPU path first."""
+def _moving_state(model, ocean, seconds=0.52):
+  """A state with the bodies wet and moving: stepped on the CPU path first. Its time lies between two FFT
+  snapshots: at a snapshot time the water acceleration (second derivative of a C¹ interpolant) jumps, and
+  float32 and float64 clocks may fall on either side."""
   data = mujoco.MjData(model)
   with mjfloat.Hydro(model, ocean=ocean, points=200).attach():
     for _ in range(int(seconds / model.opt.timestep)):
