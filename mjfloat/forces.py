@@ -42,7 +42,9 @@ free surface a half-submerged body keeps half its deep added mass: the high-freq
 the diagonal of Jᵀ·M_a·J added to its mass-matrix entry inside the callback, which also refactors the mass
 matrix, so it is a function of the current state and acts implicitly. Off-diagonal couplings are dropped.
 In waves the water accelerates too: the Morison inertia term M_a·a_water (Morison et al. 1950), with a_water
-at the COM, is added as a force, so that added mass resists the acceleration relative to the water.
+at the COM, is added as a force, so that added mass resists the acceleration relative to the water. As the
+body enters the water its added mass grows; the momentum that mass takes, −ḟ·M_a·v_rel (von Kármán 1929,
+water entry), is applied too, so a growing mass matrix never adds kinetic energy.
 """
 
 from __future__ import annotations
@@ -56,10 +58,11 @@ from mjfloat.types import OceanData
 
 wp.set_module_options({"enable_backward": False, "max_unroll": 64})  # unrolled 6×6 loops stay in registers
 
-acc_t = wp.types.vector(length=40, dtype=float)
+acc_t = wp.types.vector(length=44, dtype=float)
 """Per-lane sums: random-point pressure force (0:3) and torque (3:6), drag and lift force (6:9) and torque
 (9:12), submerged volume under the water plane (12) and its first moment (13:16), the 21 entries of the
-upper triangle of the 6×6 drag damping D, row by row (16:37), spare (37:40)."""
+upper triangle of the 6×6 drag damping D, row by row (16:37), the wet surface's ∫n dA (37:40) and
+∫r × n dA about the COM (40:43), spare (43)."""
 
 DAMPING_BASE = 16
 
@@ -111,12 +114,20 @@ def ellipsoid_added_mass(axes: np.ndarray, density: float) -> tuple[np.ndarray, 
 # ----------------------------------------------------------------------------------------------------------
 
 
+wet_t = wp.types.vector(length=8, dtype=float)
+"""Of a wet part of a triangle, relative to an apex: cone volume, its first moment (3), wet area, its first
+moment (3)."""
+
+
 @wp.func
-def _cone_moments(a: wp.vec3, b: wp.vec3, c: wp.vec3) -> wp.vec4:
-  """(volume, first moment) of the tetrahedron from the origin to triangle abc: V = a·(b × c)/6, V·(a+b+c)/4."""
+def _cone_moments(a: wp.vec3, b: wp.vec3, c: wp.vec3) -> wet_t:
+  """The tetrahedron from the origin to triangle abc, V = a·(b × c)/6 and V·(a+b+c)/4, and the triangle's
+  area A and A·(a+b+c)/3."""
   v = wp.dot(a, wp.cross(b, c)) / 6.0
   m = (a + b + c) * (v / 4.0)
-  return wp.vec4(v, m[0], m[1], m[2])
+  area = 0.5 * wp.length(wp.cross(b - a, c - a))
+  ma = (a + b + c) * (area / 3.0)
+  return wet_t(v, m[0], m[1], m[2], area, ma[0], ma[1], ma[2])
 
 
 @wp.func
@@ -125,13 +136,13 @@ def _edge_zero(pa: wp.vec3, pb: wp.vec3, ha: float, hb: float) -> wp.vec3:
 
 
 @wp.func
-def submerged_cone(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, h0: float, h1: float, h2: float) -> wp.vec4:
-  """(volume m³, first moment m⁴) of the cone from the origin over the part of triangle p0p1p2 where the
-  linear depth h is positive. With the origin on the water plane, the cones of a closed surface sum to the
-  submerged volume and its moment: the waterplane cap lies in a plane through the apex and adds nothing."""
+def submerged_cone(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, h0: float, h1: float, h2: float) -> wet_t:
+  """``wet_t`` of the part of triangle p0p1p2 where the linear depth h is positive, with the cone from the
+  origin. With the origin on the water plane, the cones of a closed surface sum to the submerged volume and
+  its moment: the waterplane cap lies in a plane through the apex and adds nothing."""
   n_wet = int(h0 > 0.0) + int(h1 > 0.0) + int(h2 > 0.0)
   if n_wet == 0:
-    return wp.vec4(0.0)
+    return wet_t()
   if n_wet == 3:
     return _cone_moments(p0, p1, p2)
   # Rotate (keeping orientation) so that vertex a is the odd one out.
@@ -275,8 +286,8 @@ def water_plane_kernel(
   plane_out: wp.array2d(dtype=wp.vec4),
   water_accel_out: wp.array2d(dtype=wp.vec3),
 ):
-  """The plane fitted to the water at each body: (η at the COM, ∂η/∂x, ∂η/∂y) by central differences over
-  the body's horizontal reach; and the water's acceleration at the COM."""
+  """The plane fitted to the water at each body: (η at the COM, ∂η/∂x, ∂η/∂y by central differences over
+  the body's horizontal reach, ∂η/∂t of the surface there); and the water's acceleration at the COM."""
   world, hb = wp.tid()
   com = xipos_in[world, hbody_body[hb]]
   off = world_offset[world % world_offset.shape[0]]
@@ -286,7 +297,8 @@ def water_plane_kernel(
   r = hbody_reach[hb]
   ex = water_at(ocean, p + wp.vec3(r, 0.0, 0.0), t)[0] - water_at(ocean, p - wp.vec3(r, 0.0, 0.0), t)[0]
   ey = water_at(ocean, p + wp.vec3(0.0, r, 0.0), t)[0] - water_at(ocean, p - wp.vec3(0.0, r, 0.0), t)[0]
-  plane_out[world, hb] = wp.vec4(centre[0], ex / (2.0 * r), ey / (2.0 * r), 0.0)
+  rise = water_at(ocean, wp.vec3(p[0], p[1], centre[0] + 1.0), t)[3]  # above the surface: no decay
+  plane_out[world, hb] = wp.vec4(centre[0], ex / (2.0 * r), ey / (2.0 * r), rise)
   water_accel_out[world, hb] = water_acceleration_at(ocean, p, t)
 
 
@@ -368,8 +380,11 @@ def body_wrench_kernel(
     rot_t = wp.transpose(rot)
     alpha = rot_t * wp.vec3(-plane[1], -plane[2], 1.0)
     apex_body = rot_t * apex
+    # Also the wet surface's ∫n dA and ∫r × n dA, which give the rate of change of the submerged volume.
     volume_body = float(0.0)
     moment_body = wp.vec3(0.0)
+    wet_n = wp.vec3(0.0)
+    wet_rn = wp.vec3(0.0)
     tri_range = hbody_tri[hb]
     for tri in range(tri_range[0] + lane, tri_range[1], lanes):
       v = tri_vert[tri]
@@ -378,19 +393,30 @@ def body_wrench_kernel(
       h2 = apex[2] - wp.dot(alpha, v[2])
       if h0 <= 0.0 and h1 <= 0.0 and h2 <= 0.0:
         continue
+      n_body = tri_normal[tri]
       if h0 > 0.0 and h1 > 0.0 and h2 > 0.0:
         cone = tri_cone[tri]
         vol = cone[3] - wp.dot(apex_body, wp.vec3(cone[0], cone[1], cone[2]))
+        centre = (v[0] + v[1] + v[2]) / 3.0
         volume_body += vol
-        moment_body += (v[0] + v[1] + v[2] - apex_body * 3.0) * (vol / 4.0)
+        moment_body += (centre - apex_body) * (0.75 * vol)
+        area = 0.5 * wp.dot(n_body, wp.cross(v[1] - v[0], v[2] - v[0]))
+        wet_n += n_body * area
+        wet_rn += wp.cross(centre, n_body) * area
       else:
         part = submerged_cone(v[0] - apex_body, v[1] - apex_body, v[2] - apex_body, h0, h1, h2)
         volume_body += part[0]
         moment_body += wp.vec3(part[1], part[2], part[3])
+        wet_n += n_body * part[4]
+        wet_rn += wp.cross(wp.vec3(part[5], part[6], part[7]) + apex_body * part[4], n_body)
     moment_world = rot * moment_body
+    wet_n = rot * wet_n
+    wet_rn = rot * wet_rn
     acc[12] += volume_body
     for k in range(3):
       acc[13 + k] += moment_world[k]
+      acc[37 + k] += wet_n[k]
+      acc[40 + k] += wet_rn[k]
 
     # Random points: the wave-minus-plane pressure, drag and lift.
     slot_range = hbody_slot[hb]
@@ -446,8 +472,20 @@ def body_wrench_kernel(
     inertia = ri * wp.diag(body_inertia[body]) * wp.transpose(ri) + am_r
     w_drag = implicit_drag_wrench(total, w_drag, wp.identity(3, dtype=float) * body_mass[body] + am_t, inertia, dt)
   morison = am_t * water_accel_in[world, hb]  # added mass follows the water's acceleration
-  force = plane_force + morison + wp.vec3(total[0], total[1], total[2]) + wp.spatial_top(w_drag)
-  torque = wp.cross(buoyancy_centre, plane_force) + wp.vec3(total[3], total[4], total[5]) + wp.spatial_bottom(w_drag)
+  # Water entry: the submerged fraction grows at ḟ = (v_rel·∫n dA + ω·∫r×n dA)/V (Reynolds transport over
+  # the waterplane), and the added mass it gains must be brought up to speed: −ḟ·M_a·v_rel (von Kármán
+  # 1929). Keeping the velocity while the mass matrix grows would otherwise add energy every wave.
+  v_rel = lin + wp.cross(ang, com - root_com) - wp.vec3(0.0, 0.0, plane[3])
+  frac_rate = (wp.dot(v_rel, wp.vec3(total[37], total[38], total[39]))
+               + wp.dot(ang, wp.vec3(total[40], total[41], total[42]))) / hbody_volume[hb]
+  entry = wp.max(frac_rate, 0.0)
+  full_t = rot * hbody_added_trans[hb] * wp.transpose(rot)
+  full_r = rot * hbody_added_rot[hb] * wp.transpose(rot)
+  slam_force = full_t * v_rel * (-entry)
+  slam_torque = full_r * ang * (-entry)
+  force = plane_force + morison + slam_force + wp.vec3(total[0], total[1], total[2]) + wp.spatial_top(w_drag)
+  torque = (wp.cross(buoyancy_centre, plane_force) + slam_torque + wp.vec3(total[3], total[4], total[5])
+            + wp.spatial_bottom(w_drag))
   if not (_finite3(force) and _finite3(torque)):
     force = wp.vec3(0.0)
     torque = wp.vec3(0.0)

@@ -72,7 +72,7 @@ class Workspace:
   """Per-world scratch and outputs of one evaluation, on one device.
 
   Attributes:
-    plane: (nworld, nhbody) fitted water plane (η m, ∂η/∂x, ∂η/∂y, 0).
+    plane: (nworld, nhbody) fitted water plane (η m, ∂η/∂x, ∂η/∂y, ∂η/∂t m/s).
     water_accel: (nworld, nhbody) water acceleration at each COM, m/s².
     wrench: (nworld, nbody) hydro (force N, torque N·m) at each COM, world frame; zero for other bodies.
     submerged: (nworld, nhbody) submerged volume fraction.
