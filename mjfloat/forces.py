@@ -49,6 +49,8 @@ water entry), is applied too, so a growing mass matrix never adds kinetic energy
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import warp as wp
 
@@ -77,13 +79,18 @@ FLAG_NAN_FORCE = 2
 # ----------------------------------------------------------------------------------------------------------
 
 
+@functools.cache
+def _gauss_legendre_unit(nodes: int) -> tuple[np.ndarray, np.ndarray]:
+  """Gauss–Legendre nodes and weights on [0, 1] (computed once: leggauss is slow)."""
+  u, w = np.polynomial.legendre.leggauss(nodes)
+  return 0.5 * (u + 1.0), 0.5 * w
+
+
 def lamb_integrals(axes: np.ndarray, nodes: int = 400) -> np.ndarray:
   """α_i = a1·a2·a3 ∫₀^∞ dλ / ((a_i² + λ)·Δ(λ)), Δ = √Π(a_j² + λ) (Lamb 1932, §373); Σα_i = 2."""
   a2 = np.asarray(axes, float) ** 2
   scale = a2.mean()
-  u, w = np.polynomial.legendre.leggauss(nodes)
-  u = 0.5 * (u + 1.0)
-  w = 0.5 * w
+  u, w = _gauss_legendre_unit(nodes)
   lam = scale * u / (1.0 - u)
   dlam = scale / (1.0 - u) ** 2
   delta = np.sqrt(np.prod(a2[:, None] + lam[None, :], axis=0))

@@ -228,3 +228,18 @@ def test_same_seed_gives_bit_identical_trajectory(floating):
   model, data, hydro = floating(box_xml((0.5, 0.5, 0.2), 500.0, timestep=0.005), points=300, seed=5, ocean=ocean)
   other = _run(model, data, 2.0)
   assert np.abs(other - runs[0]).max() > 1e-6
+
+
+LAMB_RTOL = 1e-3
+"""Added-mass coefficients against Lamb's (1932, §373) tabulated values."""
+
+
+def test_added_mass_coefficients_match_lamb():
+  from mjfloat import forces
+
+  sphere, spin = forces.ellipsoid_added_mass(np.array([1.0, 1.0, 1.0]), 1000.0)
+  np.testing.assert_allclose(sphere / (1000.0 * 4 / 3 * np.pi), 0.5, rtol=LAMB_RTOL)  # k = 1/2
+  assert np.all(spin == 0.0)
+  prolate, _ = forces.ellipsoid_added_mass(np.array([2.0, 1.0, 1.0]), 1000.0)
+  # 2:1 prolate spheroid: k1 = 0.210 along, k2 = 0.704 across (Lamb's table)
+  np.testing.assert_allclose(prolate / (1000.0 * 4 / 3 * np.pi * 2), [0.2100, 0.7042, 0.7042], rtol=LAMB_RTOL)

@@ -1,0 +1,812 @@
+"""Reliability: an abuse table of bad input, extreme states, sea states, bodies and time steps, plus callback
+hygiene (memory, caches, attach cycles) and seed statistics.
+
+Every row of a table is a ``Case`` (id, what, expected) and ends in a clear error (a ValueError whose message
+names the field, geom or parameter) or in stable physics (qpos/qvel finite, no MuJoCo reset, no hydro flag,
+no callback error, no hang). Rows that mjfloat gets wrong today carry the bug and run as strict xfails: they
+count as tried, not passed, and start failing (XPASS) once the bug is fixed."""
+
+import dataclasses
+import gc
+import math
+import os
+import struct
+import warnings
+
+import mujoco
+import numpy as np
+import pytest
+from conftest import box_xml
+
+import mjfloat
+from mjfloat import forces
+
+RHO = 1025.0
+G = 9.81
+
+ARCHIMEDES_RTOL = 0.03
+"""Mean draft of a floating mesh box (1 m and 1 mm) against Archimedes."""
+DRAFT_ATOL = 2e-3
+"""Mean floating height of a 1 m box (sliver mesh, foam, far from the origin) against Archimedes, m."""
+FAR_DRAFT_ATOL = 1e-3
+"""Floating height 1e6 m from the origin against the same box at the origin, m (float32 positions there: 6 cm)."""
+DEEP_BUOYANCY_RTOL = 1e-3
+"""Vertical hydro force 1000 m down against ρ·g·V."""
+DEEP_HORIZONTAL_CALM = 1e-6
+"""Horizontal force 1000 m down in calm water, as a fraction of ρ·g·V."""
+SURFACE_BAND = 2.0
+"""A floating body's COM stays within this of the local water surface, m."""
+SEABED_Z = -10.0
+"""Height of the seabed plane that the steel box sinks to, m."""
+SEABED_REST_ATOL = 0.02
+"""Resting height of the steel box on the seabed against its half height, m (contact penetration)."""
+FOAM_REST_SPEED = 0.1
+"""Mean speed of a foam box over the last second after its drop, m/s."""
+SPEED_OVERSHOOT = 1.01
+"""A body thrown into the water never moves faster than this times its entry speed."""
+HUGE_SPEED = 1e4
+"""The absurd speed of the velocity abuse cases, m/s."""
+OVERFLOW_SPEED = 1e20
+"""A speed whose drag (ρ·v²·A) overflows float32 in the kernels, m/s."""
+HUGE_SPEED_SETTLED = 10.0
+"""Speed of the box shot into the water at HUGE_SPEED after 1 s, m/s."""
+LATE_TIME_DISTINCT = 0.9
+"""At a late simulation time, the fraction of consecutive steps whose ocean surface or random points differ."""
+MEMORY_WARMUP_STEPS = 20_000
+MEMORY_STEPS = 100_000
+MEMORY_GROWTH_MB = 20.0
+"""Resident memory growth allowed over MEMORY_STEPS after the warm-up (mujoco's memory_leak_test spirit)."""
+CHURN_DATAS = 2000
+"""Short-lived MjData made, stepped once and dropped."""
+CHURN_GROWTH_MB = 20.0
+ATTACH_CYCLES = 8
+"""Model + Hydro + attach + step + detach cycles (each Hydro build costs ~0.25 s, see reliability.md)."""
+ATTACH_GROWTH_MB = 20.0
+SEED_SECONDS = 20.0
+"""Simulated time of each seed run on the FFT sea, s."""
+SEED_DRAFT_ATOL = 1e-3
+"""Mean draft over SEED_SECONDS across hydro seeds 0..3 (same sea), m; seen: 4e-5 m."""
+OCEAN_SEED_DRAFT_ATOL = 1e-2
+"""Mean draft over SEED_SECONDS across ocean seeds 0..3 (different seas of the same Hs), m; seen: 4e-3 m."""
+SEEDS = (0, 1, 2, 3)
+
+RESET_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                  mujoco.mjtWarning.mjWARN_BADQACC)
+"""MuJoCo warnings after which mj_step resets the data: a NaN or divergence that would otherwise be hidden."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Case:
+  """One row of an abuse table: ``data`` is the input, ``bug`` a known mjfloat bug (then a strict xfail)."""
+
+  id: str
+  what: str
+  expected: str
+  data: object = None
+  bug: str | None = None
+
+
+def rows(cases):
+  return [pytest.param(c, id=c.id, marks=[pytest.mark.xfail(strict=True, reason=c.bug)] if c.bug else [])
+          for c in cases]
+
+
+def mujoco_resets(data) -> int:
+  return sum(int(data.warning[w].number) for w in RESET_WARNINGS)
+
+
+def assert_healthy(data, hydro):
+  """No NaN in MuJoCo's state, no reset that hid one, and the hydro callback neither failed nor flagged."""
+  assert np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
+  assert mujoco_resets(data) == 0
+  hook = hydro._cpu_hook
+  assert hook.errors == 0, hook.last_error
+  assert hook.nan_steps == 0
+
+
+def steps_for(model, seconds) -> int:
+  return int(round(seconds / model.opt.timestep))
+
+
+def run(model, data, seconds, every=None, sample=None):
+  """Steps for ``seconds``; calls ``sample(i)`` every ``every`` steps."""
+  for i in range(steps_for(model, seconds)):
+    mujoco.mj_step(model, data)
+    if every and i % every == 0:
+      sample(i)
+
+
+def surface_at(ocean, data, body=1) -> float:
+  return float(ocean.height(data.xipos[body:body + 1, :2], data.time)[0])
+
+
+def sea(hs, resolution=128, seed=0):
+  """An FFT sea of significant height ``hs`` on a patch of at least twice its peak wavelength."""
+  with warnings.catch_warnings():
+    warnings.simplefilter("ignore")  # the probe's default patch may be too small: it only gives Tp
+    tp = mjfloat.Ocean.fft(hs=hs, resolution=64).peak_period
+  size = max(256.0, 2.0 * G * tp**2 / (2.0 * math.pi))
+  return mjfloat.Ocean.fft(hs=hs, size=size, resolution=resolution, seed=seed)
+
+
+# ------------------------------------------------------------------------------------------------------------
+# Configuration: mjfloat/ custom fields in inline MJCF
+# ------------------------------------------------------------------------------------------------------------
+
+
+def custom_xml(custom: str) -> str:
+  return box_xml().replace("<worldbody>", f"<custom>{custom}</custom><worldbody>")
+
+
+FFT = '<text name="mjfloat/ocean" data="fft"/>'
+GERSTNER = '<text name="mjfloat/ocean" data="gerstner"/>'
+
+CONFIG_CASES = [
+  Case("points_negative", "points -5", "ValueError naming points", '<numeric name="mjfloat/points" data="-5"/>',),
+  Case("points_zero", "points 0", "ValueError naming points", '<numeric name="mjfloat/points" data="0"/>'),
+  Case("points_fractional", "points 2.5", "ValueError naming mjfloat/points",
+       '<numeric name="mjfloat/points" data="2.5"/>'),
+  Case("points_huge", "points 1e7", "ValueError naming points", '<numeric name="mjfloat/points" data="1e7"/>'),
+  Case("points_three_numbers", "points of size 3", "ValueError naming mjfloat/points",
+       '<numeric name="mjfloat/points" size="3"/>'),
+  Case("points_not_a_number", "points 'abc'", "MuJoCo's XML ValueError", '<numeric name="mjfloat/points" data="abc"/>'),
+  Case("unknown_numeric_key", "<numeric mjfloat/foo>", "ValueError naming mjfloat/foo",
+       '<numeric name="mjfloat/foo" data="1"/>'),
+  Case("unknown_text_key", "<text mjfloat/foo>", "ValueError naming mjfloat/foo", '<text name="mjfloat/foo" data="1"/>'),
+  Case("ocean_lava", "ocean 'lava'", "ValueError naming mjfloat/ocean", '<text name="mjfloat/ocean" data="lava"/>'),
+  Case("ocean_upper_case", "ocean 'FFT'", "ValueError naming mjfloat/ocean", '<text name="mjfloat/ocean" data="FFT"/>'),
+  Case("numeric_given_as_text", "<text mjfloat/points>", "ValueError: must be <numeric>",
+       '<text name="mjfloat/points" data="500"/>'),
+  Case("text_given_as_numeric", "<numeric mjfloat/ocean>", "ValueError: must be <text>",
+       '<numeric name="mjfloat/ocean" data="1"/>'),
+  Case("drag_two_numbers", "drag '1 0.1'", "ValueError naming mjfloat/drag", '<numeric name="mjfloat/drag" data="1 0.1"/>'),
+  Case("drag_four_numbers", "drag of size 4", "ValueError naming mjfloat/drag",
+       '<numeric name="mjfloat/drag" data="1 0.1 1" size="4"/>'),
+  Case("drag_negative", "drag b -0.1", "ValueError naming drag_b", '<numeric name="mjfloat/drag" data="1 -0.1 1"/>'),
+  Case("density_zero", "density 0", "ValueError naming density", '<numeric name="mjfloat/density" data="0"/>'),
+  Case("density_negative", "density -1025", "ValueError naming density",
+       '<numeric name="mjfloat/density" data="-1025"/>'),
+  Case("geoms_missing", "geoms 'hull keel', no keel", "ValueError naming geom 'keel'",
+       '<text name="mjfloat/geoms" data="hull keel"/>'),
+  Case("geoms_empty", "geoms ''", "MuJoCo's XML ValueError", '<text name="mjfloat/geoms" data=""/>'),
+  Case("groups_without_geoms", "groups 7, no geom in it", "ValueError: no floating geoms",
+       '<numeric name="mjfloat/groups" data="7"/>'),
+  Case("fft_resolution_100", "fft at resolution 100", "ValueError naming resolution",
+       FFT + '<numeric name="mjfloat/resolution" data="100"/>'),
+  Case("hs_50", "hs 50 m", "ValueError naming hs", '<numeric name="mjfloat/hs" data="50"/>'),
+  Case("wind_zero", "wind_speed 0", "ValueError naming wind_speed", '<numeric name="mjfloat/wind_speed" data="0"/>'),
+  Case("seed_negative", "seed -1", "ValueError naming seed", '<numeric name="mjfloat/seed" data="-1"/>'),
+  Case("ocean_seed_negative", "ocean_seed -1", "ValueError naming seed",
+       FFT + '<numeric name="mjfloat/ocean_seed" data="-1"/>'),
+  Case("fft_size_zero", "size 0", "ValueError naming size", FFT + '<numeric name="mjfloat/size" data="0"/>'),
+  Case("ocean_dt_zero", "ocean_dt 0", "ValueError naming ocean_dt", FFT + '<numeric name="mjfloat/ocean_dt" data="0"/>'),
+  Case("choppiness_5", "choppiness 5", "ValueError naming choppiness",
+       FFT + '<numeric name="mjfloat/choppiness" data="5"/>'),
+  Case("spectrum_unknown", "spectrum 'bretschneider'", "ValueError naming spectrum",
+       FFT + '<text name="mjfloat/spectrum" data="bretschneider"/>'),
+  Case("gerstner_without_waves", "gerstner, no waves", "ValueError naming mjfloat/waves", GERSTNER),
+  Case("gerstner_four_numbers", "gerstner wave of 4 numbers", "ValueError naming mjfloat/waves",
+       GERSTNER + '<numeric name="mjfloat/waves" data="1 10 0 0"/>'),
+  Case("gerstner_breaking", "gerstner A 5 m on λ 10 m", "ValueError: too steep",
+       GERSTNER + '<numeric name="mjfloat/waves" data="5 10 0 0 0.5"/>'),
+  Case("level_1e5", "level 1e5 m", "ValueError naming level", '<numeric name="mjfloat/level" data="1e5"/>'),
+  Case("min_points_zero", "min_points_per_geom 0", "ValueError naming min_points_per_geom",
+       '<numeric name="mjfloat/min_points_per_geom" data="0"/>'),
+  Case("points_per_area_negative", "points_per_area -1", "ValueError naming points_per_area",
+       '<numeric name="mjfloat/points_per_area" data="-1"/>'),
+  # Silently accepted today:
+  Case("added_mass_not_boolean", "added_mass 0.5", "ValueError naming mjfloat/added_mass",
+       '<numeric name="mjfloat/added_mass" data="0.5"/>',
+       bug="mjcf.read_custom takes any number for added_mass (bool(0.5), bool(-3) are True)"),
+  Case("groups_fractional", "groups 0.5", "ValueError naming mjfloat/groups",
+       '<numeric name="mjfloat/groups" data="0.5"/>',
+       bug="groups is not in INT_KEYS: floating_geoms truncates 0.5 to group 0 silently"),
+  Case("hs_and_wind_speed", "hs 2 and wind_speed 10", "ValueError: give either, as Ocean.fft does",
+       '<numeric name="mjfloat/hs" data="2"/><numeric name="mjfloat/wind_speed" data="10"/>',
+       bug="ocean_from_config uses hs and drops wind_speed silently; Ocean.fft raises for both"),
+  Case("fft_field_on_calm_ocean", "ocean 'calm' with hs 3", "ValueError: hs needs an FFT ocean",
+       '<text name="mjfloat/ocean" data="calm"/><numeric name="mjfloat/hs" data="3"/>',
+       bug="ocean_from_config ignores FFT fields (hs, resolution, size, ...) on a calm or gerstner ocean"),
+]
+
+CONFIG_ERRORS = {
+  "points_negative": r"points must be an int in \[1, 1000000\], got -5",
+  "points_zero": r"points must be an int in \[1, 1000000\], got 0",
+  "points_fractional": r"custom field 'mjfloat/points' must be an integer .*got 2\.5",
+  "points_huge": r"points must be an int in \[1, 1000000\], got 10000000",
+  "points_three_numbers": r"custom field 'mjfloat/points' needs 1 number\(s\).*got 3",
+  "points_not_a_number": r"XML Error: bad format in attribute 'data'",
+  "unknown_numeric_key": r"unknown custom field 'mjfloat/foo'",
+  "unknown_text_key": r"unknown custom field 'mjfloat/foo'",
+  "ocean_lava": r"custom field 'mjfloat/ocean' must be one of .*got 'lava'",
+  "ocean_upper_case": r"custom field 'mjfloat/ocean' must be one of .*got 'FFT'",
+  "numeric_given_as_text": r"custom field 'mjfloat/points' must be a <numeric> element",
+  "text_given_as_numeric": r"custom field 'mjfloat/ocean' must be a <text> element",
+  "drag_two_numbers": r"custom field 'mjfloat/drag' needs 3 number\(s\).*got 2",
+  "drag_four_numbers": r"custom field 'mjfloat/drag' needs 3 number\(s\).*got 4",
+  "drag_negative": r"drag_b must be in \[0\.0, 100\.0\], got -0\.1",
+  "density_zero": r"density must be in \[1\.0, 20000\.0\], got 0\.0",
+  "density_negative": r"density must be in \[1\.0, 20000\.0\], got -1025\.0",
+  "geoms_missing": r"mjfloat/geoms names geom 'keel', which the model does not have; geoms: \['hull'\]",
+  "geoms_empty": r"XML Error: text field cannot be empty",
+  "groups_without_geoms": r"the model has no floating geoms",
+  "fft_resolution_100": r"resolution must be a power of two in \[64, 1024\], got 100",
+  "hs_50": r"hs must be in \[0\.01, 30\.0\], got 50\.0",
+  "wind_zero": r"wind_speed must be > 0",
+  "seed_negative": r"seed must be a non-negative int, got -1",
+  "ocean_seed_negative": r"seed must be a non-negative int, got -1",
+  "fft_size_zero": r"size must be > 0, got 0\.0",
+  "ocean_dt_zero": r"ocean_dt must be in \[0\.0001, 10\.0\], got 0\.0",
+  "choppiness_5": r"choppiness must be in \[0\.0, 2\.0\], got 5\.0",
+  "spectrum_unknown": r"spectrum must be one of .*got 'bretschneider'",
+  "gerstner_without_waves": r"custom field 'mjfloat/waves' needs 5 numbers per wave",
+  "gerstner_four_numbers": r"custom field 'mjfloat/waves' needs 5 numbers per wave",
+  "gerstner_breaking": r"GerstnerWave amplitude 5\.0 m is too steep for wavelength 10\.0 m",
+  "level_1e5": r"level must be in \[-10000\.0, 10000\.0\], got 100000\.0",
+  "min_points_zero": r"min_points_per_geom must be an int in \[1, 10000\], got 0",
+  "points_per_area_negative": r"points_per_area must be in \[0\.0, 1000000\.0\], got -1\.0",
+  "added_mass_not_boolean": r"mjfloat/added_mass",
+  "groups_fractional": r"mjfloat/groups",
+  "hs_and_wind_speed": r"give either wind_speed or hs, not both",
+  "fft_field_on_calm_ocean": r"mjfloat/hs",
+}
+
+
+@pytest.mark.parametrize("case", rows(CONFIG_CASES))
+def test_configuration(case):
+  with pytest.raises(ValueError, match=CONFIG_ERRORS[case.id]):
+    mjfloat.Hydro(mujoco.MjModel.from_xml_string(custom_xml(case.data)))
+
+
+# ------------------------------------------------------------------------------------------------------------
+# Meshes: small OBJ/STL files written into tmp_path
+# ------------------------------------------------------------------------------------------------------------
+
+BOX_HALF = (0.5, 0.5, 0.2)
+"""Half sizes of the mesh box, m: flat, so that it floats upright at 500 kg/m³."""
+BOX_DENSITY = 500.0
+BOX_VERTS = [(x, y, z) for x in (-BOX_HALF[0], BOX_HALF[0]) for y in (-BOX_HALF[1], BOX_HALF[1])
+             for z in (-BOX_HALF[2], BOX_HALF[2])]
+BOX_FACES = [(0, 1, 3), (0, 3, 2), (4, 6, 7), (4, 7, 5), (0, 4, 5), (0, 5, 1), (2, 3, 7), (2, 7, 6),
+             (0, 2, 6), (0, 6, 4), (1, 5, 7), (1, 7, 3)]
+
+
+def write_mesh(path, verts, faces):
+  if str(path).endswith(".stl"):
+    with open(path, "wb") as f:
+      f.write(b"\0" * 80 + struct.pack("<I", len(faces)))
+      for tri in faces:
+        f.write(struct.pack("<3f", 0.0, 0.0, 0.0))
+        for i in tri:
+          f.write(struct.pack("<3f", *verts[i]))
+        f.write(b"\0\0")
+  else:
+    with open(path, "w") as f:
+      f.writelines(f"v {x:.9g} {y:.9g} {z:.9g}\n" for x, y, z in verts)
+      f.writelines(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in faces)
+
+
+def sliver_box():
+  """The box with the edge v0–v1 split at its midpoint m: the triangle (v0, m, v1) has zero area, and the
+  neighbouring face is re-triangulated through m, so the surface stays closed."""
+  mid = len(BOX_VERTS)
+  faces = [f for f in BOX_FACES if f != (0, 5, 1)] + [(mid, 0, 5), (1, mid, 5), (0, mid, 1)]
+  return BOX_VERTS + [(-BOX_HALF[0], -BOX_HALF[1], 0.0)], faces
+
+
+MESHES = {
+  "closed": (BOX_VERTS, BOX_FACES),
+  "open": (BOX_VERTS, BOX_FACES[:-2]),  # no top (z = +0.2) face
+  "inverted": (BOX_VERTS, [f[::-1] for f in BOX_FACES]),
+  "one_face_flipped": (BOX_VERTS, BOX_FACES[:-1] + [BOX_FACES[-1][::-1]]),
+  "sliver": sliver_box(),
+  "repeated_vertex": (BOX_VERTS, BOX_FACES + [(0, 0, 1)]),
+  "single_triangle": ([(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)], [(0, 1, 2)]),
+  "flat_sheet": ([(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (1.0, 1.0, 0.0), (0.0, 1.0, 0.0)], [(0, 1, 2), (0, 2, 3)]),
+  # Two boxes that share one vertical edge (and its two vertices): four triangles meet on that edge.
+  "bowtie": (BOX_VERTS + [(x + 1.0, y + 1.0, z) for x, y, z in BOX_VERTS[2:]],
+             BOX_FACES + [tuple({0: 6, 1: 7}.get(i, i + 6) for i in f) for f in BOX_FACES]),
+}
+EXPLICIT_INERTIAL = '<inertial pos="0 0 0" mass="80" diaginertia="8 8 13"/>'
+
+
+def mesh_xml(file, meshdir, scale=1.0, mesh_attrs="", inertial="", timestep=0.005):
+  compiler = f'<compiler meshdir="{meshdir}"/>' if meshdir else ""
+  return f"""<mujoco>{compiler}<option timestep="{timestep}" density="0" viscosity="0"/>
+  <asset><mesh name="m" file="{file}" scale="{scale} {scale} {scale}" {mesh_attrs}/></asset>
+  <worldbody><body name="float"><freejoint/>{inertial}
+  <geom name="hull" type="mesh" mesh="m" density="{BOX_DENSITY}"/></body></worldbody></mujoco>"""
+
+
+def check_floats_at_archimedes(model, data, hydro, scale=1.0, seconds=3.0, rtol=ARCHIMEDES_RTOL):
+  top, height = BOX_HALF[2] * scale, 2 * BOX_HALF[2] * scale
+  z = []
+  run(model, data, seconds, every=1, sample=lambda i: z.append(data.qpos[2]))
+  assert_healthy(data, hydro)
+  draft = top - np.mean(z[-len(z) // 5:])
+  assert draft == pytest.approx(height * BOX_DENSITY / RHO, rel=rtol)
+
+
+def check_finite(model, data, hydro, seconds=1.0):
+  run(model, data, seconds)
+  assert_healthy(data, hydro)
+
+
+MESH_CASES = [
+  Case("closed_obj", "closed box OBJ (control)", "floats at its Archimedes draft",
+       dict(mesh="closed", check=check_floats_at_archimedes)),
+  Case("closed_stl", "closed box STL, vertices repeated per face", "welded; floats at its Archimedes draft",
+       dict(mesh="closed", fmt="stl", check=check_floats_at_archimedes)),
+  Case("open", "box missing one face", "ValueError: geom 'hull' open", dict(mesh="open", error=r"geom 'hull': the mesh is open \(4 boundary edges\)")),
+  Case("open_shell_inertia", "open box, inertia='shell'", "ValueError: geom 'hull' open",
+       dict(mesh="open", mesh_attrs='inertia="shell"', error=r"geom 'hull': the mesh is open")),
+  Case("open_explicit_inertial", "open box, explicit <inertial>", "ValueError: geom 'hull' open",
+       dict(mesh="open", inertial=EXPLICIT_INERTIAL, error=r"geom 'hull': the mesh is open")),
+  Case("open_allowed", "open box with allow_open=True", "stable (buoyancy wrong by design)",
+       dict(mesh="open", inertial=EXPLICIT_INERTIAL, hydro=dict(allow_open=True), check=check_finite)),
+  Case("inverted_obj", "every face reversed (MuJoCo compiles it)", "ValueError: geom 'hull' inside-out",
+       dict(mesh="inverted", error=r"geom 'hull': the mesh is inside-out \(signed volume -0\.4 m³ <= 0\)")),
+  Case("inverted_stl", "every face reversed, STL", "ValueError: geom 'hull' inside-out",
+       dict(mesh="inverted", fmt="stl", error=r"geom 'hull': the mesh is inside-out")),
+  Case("one_face_flipped", "one triangle wound the wrong way", "ValueError: geom 'hull' inconsistently wound",
+       dict(mesh="one_face_flipped", error=r"geom 'hull': 3 edges are used twice in the same direction")),
+  Case("bowtie", "two boxes sharing an edge", "ValueError: geom 'hull' non-manifold",
+       dict(mesh="bowtie", error=r"geom 'hull': .*non-manifold")),
+  Case("sliver", "closed box plus a zero-area sliver triangle", "warns 'dropped 1'; floats at its draft",
+       dict(mesh="sliver", warns=r"geom 'hull': dropped 1 degenerate \(zero-area\) triangles",
+            check=check_floats_at_archimedes)),
+  Case("sliver_stl", "the same, STL", "warns 'dropped 1'; floats at its draft",
+       dict(mesh="sliver", fmt="stl", warns=r"geom 'hull': dropped 1 degenerate", check=check_floats_at_archimedes)),
+  Case("repeated_vertex", "closed box plus a face (v0, v0, v1)", "warns 'dropped 1'; floats at its draft",
+       dict(mesh="repeated_vertex", warns=r"geom 'hull': dropped 1 degenerate", check=check_floats_at_archimedes)),
+  Case("single_triangle", "one triangle", "MuJoCo's ValueError (at least 4 vertices)",
+       dict(mesh="single_triangle", error=r"at least 4 vertices required")),
+  Case("single_triangle_shell", "one triangle, inertia='shell'", "MuJoCo's ValueError (at least 4 vertices)",
+       dict(mesh="single_triangle", mesh_attrs='inertia="shell"', error=r"at least 4 vertices required")),
+  Case("flat_sheet", "two coplanar triangles", "MuJoCo's ValueError (coplanar vertices)",
+       dict(mesh="flat_sheet", inertial=EXPLICIT_INERTIAL, error=r"mesh 'm' has coplanar vertices")),
+  Case("scale_1e-3", "closed box scaled by 1e-3 (1 mm)", "floats at its Archimedes draft within 3%",
+       dict(mesh="closed", scale=1e-3, timestep=0.002, check=lambda m, d, h: check_floats_at_archimedes(m, d, h, 1e-3))),
+  Case("scale_1e3", "closed box scaled by 1e3 (1 km)", "stays finite",
+       dict(mesh="closed", scale=1e3, absolute=True, check=check_finite)),
+]
+
+
+@pytest.mark.parametrize("case", rows(MESH_CASES))
+def test_meshes(case, tmp_path, floating):
+  spec = case.data
+  verts, faces = MESHES[spec["mesh"]]
+  name = f"{spec['mesh']}.{spec.get('fmt', 'obj')}"
+  write_mesh(tmp_path / name, verts, faces)
+  file, meshdir = (tmp_path / name, None) if spec.get("absolute") else (name, tmp_path)
+  xml = mesh_xml(file, meshdir, spec.get("scale", 1.0), spec.get("mesh_attrs", ""), spec.get("inertial", ""),
+                 spec.get("timestep", 0.005))
+  kwargs = dict(points=200, **spec.get("hydro", {}))
+  if "error" in spec:
+    with pytest.raises(ValueError, match=spec["error"]):
+      mjfloat.Hydro(mujoco.MjModel.from_xml_string(xml), **kwargs)
+    return
+  if "warns" in spec:
+    with pytest.warns(UserWarning, match=spec["warns"]):
+      model, data, hydro = floating(xml, **kwargs)
+  else:
+    model, data, hydro = floating(xml, **kwargs)
+  spec["check"](model, data, hydro)
+
+
+# ------------------------------------------------------------------------------------------------------------
+# States: NaN, inf, absurd speeds, far away, airborne, deep, odd times
+# ------------------------------------------------------------------------------------------------------------
+
+STATE_BOX = (0.5, 0.5, 0.25)
+"""Half sizes of the state-abuse box (500 kg/m³, 1 × 1 × 0.5 m), m."""
+STATE_VOLUME = 8 * np.prod(STATE_BOX)
+
+
+def state_box(floating, pos=(0.0, 0.0, 0.0), ocean=None, timestep=0.005, points=200):
+  return floating(box_xml(STATE_BOX, 500.0, pos=pos, timestep=timestep), ocean=ocean, points=points)
+
+
+def fft_sea():
+  return mjfloat.Ocean.fft(hs=2.0, size=256.0, resolution=128)
+
+
+def nan_in_step(field, index):
+  def check(floating):
+    model, data, hydro = state_box(floating)
+    getattr(data, field)[index] = np.nan
+    mujoco.mj_step(model, data)  # MuJoCo sees it first, warns and resets
+    assert data.warning[mujoco.mjtWarning.mjWARN_BADQPOS if field == "qpos" else mujoco.mjtWarning.mjWARN_BADQVEL].number == 1
+    run(model, data, 1.0)
+    assert np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
+    assert hydro._cpu_hook.errors == 0 and hydro.flags(data) == 0
+  return check
+
+
+def non_finite_in_forward(field, index, value, ocean=None):
+  def check(floating):
+    model, data, hydro = state_box(floating, ocean=ocean() if ocean else None)
+    getattr(data, field)[index] = value
+    with pytest.warns(RuntimeWarning, match="non-finite state"):
+      mujoco.mj_forward(model, data)
+    assert hydro.flags(data) & forces.FLAG_NAN_STATE
+    assert np.all(hydro.wrench(data) == 0.0) and hydro._cpu_hook.errors == 0
+    mujoco.mj_step(model, data)  # MuJoCo resets the bad state (time is left alone: reset it here)
+    data.time = 0.0
+    run(model, data, 0.5)
+    assert np.all(np.isfinite(data.qpos)) and hydro.flags(data) == 0
+  return check
+
+
+def nan_time(floating):
+  ocean = fft_sea()
+  eta0 = float(ocean.height(np.zeros((1, 2)), 0.0)[0])
+  model, data, hydro = state_box(floating, pos=(0.0, 0.0, eta0), ocean=ocean)
+  data.time = np.nan
+  with pytest.warns(RuntimeWarning, match="non-finite state"):
+    mujoco.mj_forward(model, data)
+  assert hydro.flags(data) & forces.FLAG_NAN_STATE
+  assert np.all(hydro.wrench(data) == 0.0) and hydro._cpu_hook.errors == 0
+  data.time = 0.0
+  mujoco.mj_forward(model, data)
+  assert hydro.flags(data) == 0 and hydro.wrench(data)[1, 2] > 0
+
+
+def shot_down(floating):
+  model, data, hydro = state_box(floating)
+  data.qvel[2] = -HUGE_SPEED
+  speeds = []
+  run(model, data, 1.0, every=1, sample=lambda i: speeds.append(np.linalg.norm(data.qvel[:3])))
+  assert_healthy(data, hydro)
+  assert max(speeds) < HUGE_SPEED and speeds[-1] < HUGE_SPEED_SETTLED
+
+
+def skimming(floating):
+  """Sideways at the surface at 1e4 m/s: one step in the water spins the box up (~500 rad/s at 3e3 m/s), then
+  it flies; MuJoCo's explicit Euler cannot integrate that free tumble and may reset the data (it does so
+  without mjfloat for the same spin). What must hold: hydro raises no flag and fails no call, the water slows
+  the box, and MuJoCo's state never holds a NaN."""
+  model, data, hydro = state_box(floating)
+  data.qvel[0] = HUGE_SPEED
+  mujoco.mj_step(model, data)
+  assert np.linalg.norm(data.qvel[:3]) < HUGE_SPEED
+  for _ in range(steps_for(model, 0.5)):
+    mujoco.mj_step(model, data)
+    assert np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
+  assert hydro._cpu_hook.errors == 0 and hydro._cpu_hook.nan_steps == 0
+
+
+def overflow_speed(floating):
+  model, data, hydro = state_box(floating)
+  data.qvel[2] = -OVERFLOW_SPEED
+  with pytest.warns(RuntimeWarning, match=r"non-finite state or force .*flags 2"):
+    mujoco.mj_forward(model, data)
+  assert hydro.flags(data) == forces.FLAG_NAN_FORCE
+  assert np.all(hydro.wrench(data) == 0.0)
+
+
+def float_height(floating, x, ocean=None, seconds=8.0):
+  model, data, hydro = state_box(floating, pos=(x, 0.0, 0.0), ocean=ocean)
+  z = []
+  run(model, data, seconds, every=1, sample=lambda i: z.append(data.qpos[2]))
+  assert_healthy(data, hydro)
+  return np.mean(z[-steps_for(model, 2.0):]), model, data, hydro
+
+
+def far_calm(floating):
+  here, *_ = float_height(floating, 0.0)
+  far, *_ = float_height(floating, 1e6)
+  assert here == pytest.approx(STATE_BOX[2] - 2 * STATE_BOX[2] * 500.0 / RHO, abs=DRAFT_ATOL)
+  assert far == pytest.approx(here, abs=FAR_DRAFT_ATOL)
+
+
+def far_fft(floating):
+  ocean = fft_sea()
+  x = 1e6
+  eta0 = float(ocean.height(np.array([[x, 0.0]]), 0.0)[0])
+  model, data, hydro = state_box(floating, pos=(x, 0.0, eta0), ocean=ocean)
+  gap = []
+  run(model, data, 8.0, every=20, sample=lambda i: gap.append(data.xipos[1, 2] - surface_at(ocean, data)))
+  assert_healthy(data, hydro)
+  assert np.max(np.abs(gap)) < SURFACE_BAND
+
+
+def airborne(floating):
+  model, data, hydro = state_box(floating, pos=(0.0, 0.0, 100.0), ocean=fft_sea())
+  data.qvel[:] = [3.0, -2.0, -1.0, 0.5, 0.2, 0.1]
+  mujoco.mj_forward(model, data)
+  assert np.all(hydro.wrench(data) == 0.0) and hydro.submerged(data)[0] == 0.0 and hydro.flags(data) == 0
+
+
+def deep(ocean_factory, horizontal_tol):
+  def check(floating):
+    ocean = ocean_factory()
+    model, data, hydro = state_box(floating, pos=(0.0, 0.0, -1000.0), ocean=ocean)
+    mujoco.mj_forward(model, data)
+    wrench = hydro.wrench(data)[1]
+    weight = RHO * G * STATE_VOLUME
+    assert wrench[2] == pytest.approx(weight, rel=DEEP_BUOYANCY_RTOL)
+    assert hydro.submerged(data)[0] == 1.0 and hydro.flags(data) == 0
+    if horizontal_tol is not None:
+      assert np.all(np.abs(wrench[:2]) <= horizontal_tol * weight)
+    run(model, data, 0.5)
+    assert_healthy(data, hydro)
+  return check
+
+
+def negative_time(floating):
+  model, data, hydro = state_box(floating, ocean=fft_sea())
+  data.time = -5.0
+  run(model, data, 2.0)
+  assert_healthy(data, hydro)
+
+
+def late_time(start):
+  """The sea and the random points must keep changing from step to step at a late simulation time."""
+  def check(floating):
+    ocean = fft_sea()
+    model, data, hydro = state_box(floating, ocean=ocean, points=50)
+    data.qvel[:] = [1.0, 0.5, 0.0, 0.0, 0.0, 0.3]
+    heights, wrenches = [], []
+    for k in range(20):
+      data.time = start + k * model.opt.timestep
+      mujoco.mj_forward(model, data)
+      heights.append(float(ocean.height(np.zeros((1, 2)), data.time)[0]))
+      wrenches.append(tuple(hydro.wrench(data)[1]))
+    assert hydro._cpu_hook.errors == 0, hydro._cpu_hook.last_error
+    assert len(set(heights)) >= LATE_TIME_DISTINCT * len(heights)
+    assert len(set(wrenches)) >= LATE_TIME_DISTINCT * len(wrenches)
+  return check
+
+
+STATE_CASES = [
+  Case("nan_qvel_step", "NaN in qvel, then mj_step", "MuJoCo resets; finite; no hydro flag", nan_in_step("qvel", 0)),
+  Case("nan_qpos_step", "NaN in qpos, then mj_step", "MuJoCo resets; finite; no hydro flag", nan_in_step("qpos", 2)),
+  Case("inf_qvel_forward", "inf in qvel, mj_forward", "FLAG_NAN_STATE, zero wrench, recovers",
+       non_finite_in_forward("qvel", 3, np.inf)),
+  Case("nan_quaternion_forward", "NaN quaternion, mj_forward", "FLAG_NAN_STATE, zero wrench, recovers",
+       non_finite_in_forward("qpos", 4, np.nan)),
+  Case("nan_qvel_forward_fft", "NaN in qvel on an FFT sea", "FLAG_NAN_STATE, zero wrench, recovers",
+       non_finite_in_forward("qvel", 0, np.nan, fft_sea)),
+  Case("nan_time_fft", "data.time = NaN on an FFT sea", "FLAG_NAN_STATE, zero wrench, no callback error",
+       nan_time),
+  Case("shot_down_1e4", "1e4 m/s straight into calm water", "healthy; < 10 m/s after 1 s", shot_down),
+  Case("skimming_1e4", "1e4 m/s sideways at the surface", "finite; slowed; no hydro flag", skimming),
+  Case("overflow_1e20", "1e20 m/s (float32 drag overflows)", "FLAG_NAN_FORCE, zero wrench", overflow_speed),
+  Case("far_calm_1e6", "x = 1e6 m, calm", "floats at the height it has at x = 0", far_calm),
+  Case("far_fft_1e6", "x = 1e6 m on an FFT sea (periodic patch)", "healthy; within 2 m of the surface", far_fft),
+  Case("airborne_100m", "100 m up, moving, FFT sea", "zero wrench, submerged 0", airborne),
+  Case("deep_calm_1000m", "−1000 m, calm", "Fz = ρgV within 1e-3, no horizontal force",
+       deep(mjfloat.Ocean.calm, DEEP_HORIZONTAL_CALM)),
+  Case("deep_fft_1000m", "−1000 m, FFT sea", "Fz = ρgV within 1e-3", deep(fft_sea, None)),
+  Case("negative_time_fft", "data.time = −5 s on an FFT sea", "healthy", negative_time),
+  Case("time_1e4s_fft", "t = 1e4 s (2.8 h) on an FFT sea", "sea and random points change every step",
+       late_time(1e4)),
+  Case("time_1e5s_fft", "t = 1e5 s (28 h) on an FFT sea", "sea and random points change every step",
+       late_time(1e5),
+       bug="float32 time: water_at/_time_weights get t as float32 (tau = t/dt − j loses 1/16) and step_key(time32) "
+           "repeats keys, so consecutive 5 ms steps share the same sea and the same random points"),
+  Case("time_3e8s_fft", "t = 3e8 s (9.5 years, e.g. an epoch clock) on an FFT sea", "hydro still evaluates",
+       late_time(3e8),
+       bug="Ocean.refresh: floor(t/ocean_dt) > 2^31 overflows the int32 slot_index (OverflowError); the CPU hook "
+           "swallows it, warns once and adds no force, so bodies sink (2.1e5 s at ocean_dt 1e-4)"),
+]
+
+
+@pytest.mark.parametrize("case", rows(STATE_CASES))
+def test_states(case, floating):
+  case.data(floating)
+
+
+# ------------------------------------------------------------------------------------------------------------
+# Sea states: Hs 0 to 15 m
+# ------------------------------------------------------------------------------------------------------------
+
+SEA_SECONDS = 30.0
+"""Simulated time of each sea state, s."""
+
+SEA_CASES = [Case("hs_0_calm", "Hs 0: Ocean.calm()", "healthy; floats", 0.0)] + [
+  Case(f"hs_{hs:g}", f"Hs {hs:g} m FFT, patch >= 2 peak wavelengths", "healthy; within 2 m of the surface", hs)
+  for hs in (0.5, 2.0, 5.0, 10.0, 15.0)]
+
+
+@pytest.mark.parametrize("case", rows(SEA_CASES))
+def test_sea_states(case, floating):
+  ocean = sea(case.data) if case.data else mjfloat.Ocean.calm()
+  eta0 = float(ocean.height(np.zeros((1, 2)), 0.0)[0])
+  model, data, hydro = state_box(floating, pos=(0.0, 0.0, eta0), ocean=ocean)
+  gap = []
+  run(model, data, SEA_SECONDS, every=20, sample=lambda i: gap.append(data.xipos[1, 2] - surface_at(ocean, data)))
+  assert_healthy(data, hydro)
+  assert np.max(np.abs(gap)) < SURFACE_BAND
+
+
+def test_zero_hs_fft_is_refused_with_a_pointer_to_calm():
+  with pytest.raises(ValueError, match=r"hs must be in \[0\.01, 30\.0\], got 0\.0"):
+    mjfloat.Ocean.fft(hs=0.0)
+
+
+# ------------------------------------------------------------------------------------------------------------
+# Bodies: very light foam and steel
+# ------------------------------------------------------------------------------------------------------------
+
+DROP_HEIGHT = 1.0
+"""Height of the box bottom above calm water at release, m."""
+SEABED = f'<geom name="seabed" type="plane" size="50 50 1" pos="0 0 {SEABED_Z}"/>'
+
+BODY_CASES = [
+  Case("foam_15", "15 kg/m³ foam dropped from 1 m", "healthy; never faster than entry; floats at its draft", 15.0),
+  Case("foam_30", "30 kg/m³ foam dropped from 1 m", "healthy; never faster than entry; floats at its draft", 30.0),
+  Case("steel_7800", "7800 kg/m³ steel dropped from 1 m", "healthy; rests on the seabed at z = −10; Fz = ρgV", 7800.0),
+]
+
+
+@pytest.mark.parametrize("case", rows(BODY_CASES))
+def test_bodies(case, floating):
+  density = case.data
+  half = STATE_BOX[2]
+  model, data, hydro = floating(box_xml(STATE_BOX, density, pos=(0.0, 0.0, DROP_HEIGHT + half), extra=SEABED),
+                                points=200)
+  speeds = []
+  run(model, data, 8.0, every=1, sample=lambda i: speeds.append(np.linalg.norm(data.qvel[:3])))
+  assert_healthy(data, hydro)
+  if density < RHO:
+    assert max(speeds) <= SPEED_OVERSHOOT * math.sqrt(2 * G * DROP_HEIGHT)
+    assert np.mean(speeds[-steps_for(model, 1.0):]) < FOAM_REST_SPEED
+    assert data.qpos[2] == pytest.approx(half - 2 * half * density / RHO, abs=DRAFT_ATOL)
+  else:
+    assert data.qpos[2] == pytest.approx(SEABED_Z + half, abs=SEABED_REST_ATOL)
+    mujoco.mj_forward(model, data)
+    assert hydro.wrench(data)[1, 2] == pytest.approx(RHO * G * STATE_VOLUME, rel=DEEP_BUOYANCY_RTOL)
+
+
+# ------------------------------------------------------------------------------------------------------------
+# Time steps: the boat on an FFT sea from 0.5 to 20 ms
+# ------------------------------------------------------------------------------------------------------------
+
+DT_SECONDS = 6.0
+"""Simulated time of each time step case, s."""
+
+DT_CASES = [Case(f"dt_{1e3 * dt:g}ms", f"boat at dt = {1e3 * dt:g} ms on Hs 2 m", "healthy; COM within 2 m of the surface", dt)
+            for dt in (0.0005, 0.001, 0.005, 0.01, 0.02)]
+
+
+@pytest.mark.parametrize("case", rows(DT_CASES))
+def test_time_steps(case, models_dir):
+  ocean = fft_sea()
+  model = mujoco.MjModel.from_xml_path(str(models_dir / "boat.xml"))
+  model.opt.timestep = case.data
+  with mjfloat.Hydro(model, ocean=ocean, seed=0).attach() as hydro:
+    data = mujoco.MjData(model)
+    gap = []
+    run(model, data, DT_SECONDS, every=steps_for(model, 0.1),
+        sample=lambda i: gap.append(data.xipos[1, 2] - surface_at(ocean, data)))
+    assert_healthy(data, hydro)
+    assert np.max(np.abs(gap)) < SURFACE_BAND
+
+
+@pytest.mark.xfail(strict=True, reason="CpuHook copies model.opt.timestep once at attach(): after a later change "
+                                       "step_key and the implicit drag use the old dt (here 5 ms for 0.5 ms steps)")
+def test_timestep_changed_after_attach_still_draws_new_points_every_step(floating):
+  model, data, hydro = state_box(floating, points=50)
+  model.opt.timestep = 0.0005
+  data.qvel[:] = [1.0, 0.5, 0.0, 0.0, 0.0, 0.3]
+  wrenches = set()
+  for k in range(20):
+    data.time = k * model.opt.timestep
+    mujoco.mj_forward(model, data)
+    wrenches.add(tuple(hydro.wrench(data)[1]))
+  assert len(wrenches) == 20
+
+
+# ------------------------------------------------------------------------------------------------------------
+# Callback hygiene: memory, caches, attach cycles
+# ------------------------------------------------------------------------------------------------------------
+
+
+def rss_mb() -> float:
+  with open("/proc/self/statm") as f:
+    return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def test_memory_does_not_grow_over_1e5_steps(floating):
+  model, data, _ = floating(box_xml(pos=(0.0, 0.0, 0.05)), points=50)
+  for _ in range(MEMORY_WARMUP_STEPS):
+    mujoco.mj_step(model, data)
+  before = rss_mb()
+  for _ in range(MEMORY_STEPS):
+    mujoco.mj_step(model, data)
+  assert rss_mb() - before < MEMORY_GROWTH_MB
+  assert np.all(np.isfinite(data.qpos))
+
+
+def test_short_lived_mjdata_do_not_pile_up(floating):
+  from mjfloat import cpu
+
+  model, _, hydro = floating(box_xml(pos=(0.0, 0.0, 0.05)), points=50)
+  mujoco.mj_step(model, mujoco.MjData(model))
+  gc.collect()
+  before = rss_mb()
+  for _ in range(CHURN_DATAS):
+    mujoco.mj_step(model, mujoco.MjData(model))
+  gc.collect()
+  assert rss_mb() - before < CHURN_GROWTH_MB
+  hook = hydro._cpu_hook
+  assert len(hook.views) <= cpu._VIEW_CACHE and len(hook.results) <= cpu._VIEW_CACHE
+
+
+@pytest.mark.xfail(strict=True, reason="CpuHook.results is keyed by the MjData address only: a new MjData that "
+                                       "reuses a freed one's address gets the old one's wrench, not an error")
+def test_a_new_mjdata_at_a_reused_address_has_no_stale_results(floating):
+  model, _, hydro = floating(box_xml(pos=(0.0, 0.0, 0.0)), points=50)
+  old = mujoco.MjData(model)
+  mujoco.mj_forward(model, old)
+  assert hydro.wrench(old)[1, 2] > 0
+  address = old._address
+  del old
+  gc.collect()
+  new = mujoco.MjData(model)
+  if new._address != address:
+    pytest.skip("the allocator did not reuse the address")  # an xfail(strict) reads a skip as a skip
+  with pytest.raises(ValueError, match="no hydro evaluation yet"):
+    hydro.wrench(new)
+
+
+def test_attach_detach_cycles_leave_nothing_behind():
+  from mjfloat import cpu
+
+  before_cb = mujoco.get_mjcb_passive()
+  before = None
+  for i in range(ATTACH_CYCLES):
+    model = mujoco.MjModel.from_xml_string(box_xml(pos=(0.0, 0.0, 0.05)))
+    hydro = mjfloat.Hydro(model, points=50).attach()
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data)
+    assert hydro.wrench(data)[1, 2] > 0
+    hydro.detach()
+    del model, data, hydro
+    gc.collect()
+    if i == 0:
+      before = rss_mb()
+  assert rss_mb() - before < ATTACH_GROWTH_MB
+  assert not cpu._registry and mujoco.get_mjcb_passive() is before_cb
+
+
+# ------------------------------------------------------------------------------------------------------------
+# Seeds: different seeds, statistically equal results
+# ------------------------------------------------------------------------------------------------------------
+
+
+def mean_draft(floating, ocean, seed):
+  """Mean submerged depth (submerged fraction × height) of the state box over SEED_SECONDS, and its z(t)."""
+  eta0 = float(ocean.height(np.zeros((1, 2)), 0.0)[0])
+  model, data, hydro = floating(box_xml(STATE_BOX, 500.0, pos=(0.0, 0.0, eta0)), ocean=ocean, points=50, seed=seed)
+  z, sub = [], []
+
+  def sample(i):
+    z.append(data.qpos[2])
+    sub.append(hydro.submerged(data)[0])
+
+  run(model, data, SEED_SECONDS, every=1, sample=sample)
+  assert_healthy(data, hydro)
+  hydro.detach()
+  settle = steps_for(model, 2.0)
+  return 2 * STATE_BOX[2] * np.mean(sub[settle:]), np.array(z)
+
+
+def test_hydro_seeds_give_equal_statistics_and_different_trajectories(floating):
+  ocean = mjfloat.Ocean.fft(hs=1.0, size=128.0, resolution=64)
+  results = [mean_draft(floating, ocean, seed) for seed in SEEDS]
+  drafts = [d for d, _ in results]
+  assert np.ptp(drafts) < SEED_DRAFT_ATOL
+  for _, z in results[1:]:
+    assert not np.array_equal(z, results[0][1])
+
+
+def test_ocean_seeds_give_equal_statistics_and_different_trajectories(floating):
+  results = [mean_draft(floating, mjfloat.Ocean.fft(hs=1.0, size=128.0, resolution=64, seed=s), 0) for s in SEEDS]
+  drafts = [d for d, _ in results]
+  assert np.ptp(drafts) < OCEAN_SEED_DRAFT_ATOL
+  assert np.all(np.abs(np.array(drafts) - 2 * STATE_BOX[2] * 500.0 / RHO) < OCEAN_SEED_DRAFT_ATOL)
+  for _, z in results[1:]:
+    assert np.max(np.abs(z - results[0][1])) > SEED_DRAFT_ATOL
