@@ -116,7 +116,7 @@ def main():
   report("soak_cpu", "hydro_flags_or", flags_seen)
   report("soak_cpu", "hydro_flagged_steps", flagged_steps)
   report("soak_cpu", "hydro_callback_errors", hook.errors)
-  com = data.xipos[[b.body_id for b in hydro.bodies]]
+  com = data.xipos[[b.body_id for b in hydro.bodies]]  # at the end of the run: every body still near the surface
   report("soak_cpu", "max_abs_com_z_m", float(np.abs(com[:, 2]).max()), "m")
   hydro.detach()
 

@@ -140,13 +140,18 @@ class CpuHook:
     self.errors = 0
     self.nan_steps = 0
     self.last_error: BaseException | None = None
-    self.commands = hydro.launch(self.ws, time=self.time32, ocean_time=self.time64, timestep=self.timestep,
-                                 qfrc=self.qfrc, world_offset=self.offset, world_base=self.world,
-                                 device=self.device, record_cmd=True,
-                                 **self.stage)
+    self._record()
     self.np = {"time32": self.time32.numpy(), "time64": self.time64.numpy(), "qfrc": self.qfrc.numpy()[0, :m.nv],
                "flags": self.ws.flags.numpy(), "added_diag": self.ws.added_diag.numpy()[0, :m.nv],
                "wrench": self.ws.wrench.numpy()[0], "submerged": self.ws.submerged.numpy()[0]}
+
+  def _record(self):
+    """Records the kernel launches on the staging arrays (replayed every call: no argument packing), for
+    the ocean in use; ``hydro.ocean`` may be replaced between steps, which records them again."""
+    self.ocean = self.hydro.ocean
+    self.commands = self.hydro.launch(self.ws, time=self.time32, ocean_time=self.time64, timestep=self.timestep,
+                                      qfrc=self.qfrc, world_offset=self.offset, world_base=self.world,
+                                      device=self.device, record_cmd=True, **self.stage)
 
   # -- installation ----------------------------------------------------------------------------------------
 
@@ -211,6 +216,8 @@ class CpuHook:
     a = self.np
     a["time32"][0] = a["time64"][0] = t
     hydro = self.hydro
+    if hydro.ocean is not self.ocean:
+      self._record()
     if np.isfinite(t):
       hydro.ocean.refresh(t, self.device)
     a["qfrc"][:] = 0.0

@@ -213,3 +213,13 @@ def test_lifejacket_wearer_is_stable_at_10ms(models_dir):
       mujoco.mj_step(model, data)
     assert np.all(np.isfinite(data.qpos)) and np.abs(data.qvel).max() < 20.0
     assert abs(data.xipos[1, 2]) < 1.0
+
+
+def test_replacing_the_ocean_takes_effect_at_the_next_step(floating):
+  model, data, hydro = floating(box_xml((0.5, 0.5, 0.2), 500.0, pos=(0, 0, 0.0)))
+  mujoco.mj_forward(model, data)
+  calm = hydro.wrench(data)[1, 2]
+  hydro.ocean = mjfloat.Ocean.calm(level=0.1)
+  mujoco.mj_forward(model, data)
+  raised = hydro.wrench(data)[1, 2]
+  assert raised == pytest.approx(calm + 1025.0 * 9.81 * 1.0 * 1.0 * 0.1, rel=1e-4)  # 0.1 m more of a 1×1 m box
