@@ -319,17 +319,27 @@ def _cell(ocean: OceanData, xy: wp.vec2):
 
 
 @wp.func
-def _fft_sample(ocean: OceanData, sa: int, value: wp.vec4, rate: wp.vec4, xy: wp.vec2) -> vec6:
-  """(η, Dx, Dy, ∂η/∂t, ∂Dx/∂t, ∂Dy/∂t) at label xy: bilinear in space (periodic), Hermite in time."""
+def _fft_sample(ocean: OceanData, blended: bool, sa: int, value: wp.vec4, rate: wp.vec4, xy: wp.vec2) -> vec6:
+  """(η, Dx, Dy, ∂η/∂t, ∂Dx/∂t, ∂Dy/∂t) at label xy: bilinear in space (periodic), Hermite in time: from
+  the pre-blended grid ``now`` if ``blended`` (the weights are then unused), else from the two snapshots.
+  Both are linear in the node values, so they agree to round-off."""
   i0, j0, i1, j1, fu, fv = _cell(ocean, xy)
   w00 = (1.0 - fu) * (1.0 - fv)
   w10 = fu * (1.0 - fv)
   w01 = (1.0 - fu) * fv
   w11 = fu * fv
+  if blended:
+    g = ocean.now
+    return g[j0, i0] * w00 + g[j0, i1] * w10 + g[j1, i0] * w01 + g[j1, i1] * w11
   g = ocean.grid
   sb = 1 - sa
   a = g[sa, j0, i0] * w00 + g[sa, j0, i1] * w10 + g[sa, j1, i0] * w01 + g[sa, j1, i1] * w11
   b = g[sb, j0, i0] * w00 + g[sb, j0, i1] * w10 + g[sb, j1, i0] * w01 + g[sb, j1, i1] * w11
+  return _hermite(a, b, value, rate)
+
+
+@wp.func
+def _hermite(a: vec6, b: vec6, value: wp.vec4, rate: wp.vec4) -> vec6:
   out = vec6()
   for c in range(3):
     out[c] = value[0] * a[c] + value[1] * a[c + 3] + value[2] * b[c] + value[3] * b[c + 3]
@@ -338,8 +348,10 @@ def _fft_sample(ocean: OceanData, sa: int, value: wp.vec4, rate: wp.vec4, xy: wp
 
 
 @wp.func
-def _corner_displacement(ocean: OceanData, sa: int, value: wp.vec4, j: int, i: int) -> wp.vec2:
-  """Horizontal displacement D of grid node (i, j), Hermite-blended in time."""
+def _corner_displacement(ocean: OceanData, blended: bool, sa: int, value: wp.vec4, j: int, i: int) -> wp.vec2:
+  """Horizontal displacement D of grid node (i, j) at the query time."""
+  if blended:
+    return ocean.now_d[j, i]
   a = ocean.grid[sa, j, i]
   b = ocean.grid[1 - sa, j, i]
   return wp.vec2(value[0] * a[1] + value[1] * a[4] + value[2] * b[1] + value[3] * b[4],
@@ -347,7 +359,7 @@ def _corner_displacement(ocean: OceanData, sa: int, value: wp.vec4, j: int, i: i
 
 
 @wp.func
-def _choppy_label(ocean: OceanData, sa: int, value: wp.vec4, xy: wp.vec2) -> wp.vec2:
+def _choppy_label(ocean: OceanData, blended: bool, sa: int, value: wp.vec4, xy: wp.vec2) -> wp.vec2:
   """The surface label x0 whose displaced position x0 + λ·D(x0) is xy, by Newton's method on the bilinear
   displacement (its Jacobian I + λ·∇D comes from the same four nodes)."""
   lam = ocean.choppiness
@@ -355,10 +367,10 @@ def _choppy_label(ocean: OceanData, sa: int, value: wp.vec4, xy: wp.vec2) -> wp.
   scale = ocean.cells_per_metre
   for _ in range(NEWTON_ITERS):  # a fixed count: the result is continuous in xy (no early-exit jumps)
     i0, j0, i1, j1, fu, fv = _cell(ocean, x0)
-    d00 = _corner_displacement(ocean, sa, value, j0, i0)
-    d10 = _corner_displacement(ocean, sa, value, j0, i1)
-    d01 = _corner_displacement(ocean, sa, value, j1, i0)
-    d11 = _corner_displacement(ocean, sa, value, j1, i1)
+    d00 = _corner_displacement(ocean, blended, sa, value, j0, i0)
+    d10 = _corner_displacement(ocean, blended, sa, value, j0, i1)
+    d01 = _corner_displacement(ocean, blended, sa, value, j1, i0)
+    d11 = _corner_displacement(ocean, blended, sa, value, j1, i1)
     d = (d00 * (1.0 - fu) + d10 * fu) * (1.0 - fv) + (d01 * (1.0 - fu) + d11 * fu) * fv
     ddu = ((d10 - d00) * (1.0 - fv) + (d11 - d01) * fv) * (scale * lam)  # ∂(λD)/∂x
     ddv = ((d01 - d00) * (1.0 - fu) + (d11 - d10) * fu) * (scale * lam)  # ∂(λD)/∂y
@@ -422,10 +434,11 @@ def water_at(ocean: OceanData, p: wp.vec3, t: float) -> wp.vec4:
       u += wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta)) * amp
     return wp.vec4(eta, u[0], u[1], u[2])
   sa, value, rate, accel = _time_weights(ocean, t)
+  blended = t == ocean.now_time[0]
   x0 = xy
   if ocean.choppiness > 0.0:
-    x0 = _choppy_label(ocean, sa, value, xy)
-  s = _fft_sample(ocean, sa, value, rate, x0)
+    x0 = _choppy_label(ocean, blended, sa, value, xy)
+  s = _fft_sample(ocean, blended, sa, value, rate, x0)
   eta = ocean.level + s[0]
   decay = wp.exp(ocean.decay * wp.min(p[2] - eta, 0.0))
   return wp.vec4(eta, s[4] * decay, s[5] * decay, s[3] * decay)
@@ -469,14 +482,30 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: float) -> wp.vec3:
   sa, value, rate, accel = _time_weights(ocean, t)
   x0 = xy
   if ocean.choppiness > 0.0:
-    x0 = _choppy_label(ocean, sa, value, xy)
-  second = _fft_sample(ocean, sa, accel, accel, x0)  # rows 0–2: the Hermite second derivatives
-  first = _fft_sample(ocean, sa, value, rate, x0)
+    x0 = _choppy_label(ocean, False, sa, value, xy)
+  second = _fft_sample(ocean, False, sa, accel, accel, x0)  # rows 0–2: the Hermite second derivatives
+  first = _fft_sample(ocean, False, sa, value, rate, x0)
   below = float(p[2] < water[0])
   surface_accel = wp.vec3(second[1], second[2], second[0])
   surface_vel = wp.vec3(first[4], first[5], first[3])
   decay = wp.exp(ocean.decay * wp.min(p[2] - water[0], 0.0))
   return (surface_accel - surface_vel * (below * ocean.decay * first[3])) * decay
+
+
+@wp.kernel
+def _blend_kernel(ocean: OceanData, clock: wp.array(dtype=wp.float64), chunk: int,
+                  now_out: wp.array2d(dtype=vec6), now_d_out: wp.array2d(dtype=wp.vec2),
+                  now_time_out: wp.array(dtype=float)):
+  """Blends the two snapshots to the clock's time, once per step for every query of that step."""
+  j, c = wp.tid()
+  t = float(clock[0])
+  sa, value, rate, accel = _time_weights(ocean, t)
+  for i in range(c * chunk, (c + 1) * chunk):
+    v = _hermite(ocean.grid[sa, j, i], ocean.grid[1 - sa, j, i], value, rate)
+    now_out[j, i] = v
+    now_d_out[j, i] = wp.vec2(v[1], v[2])
+  if j == 0 and c == 0:
+    now_time_out[0] = t
 
 
 @wp.kernel
@@ -507,6 +536,9 @@ class _FFTDeviceState:
     self.spec = wp.zeros((6 * n, n), dtype=wp.vec2, device=device)
     self.spec_t = wp.zeros((6 * n, n), dtype=wp.vec2, device=device)
     self.grid = wp.zeros((2, n, n), dtype=vec6, device=device)
+    self.now = wp.zeros((n, n), dtype=vec6, device=device)
+    self.now_d = wp.zeros((n, n), dtype=wp.vec2, device=device)
+    self.now_time = wp.full(1, float("nan"), dtype=float, device=device)
     self.slot_index = wp.array([_NO_SNAPSHOT, _NO_SNAPSHOT + 1], dtype=int, device=device)
     self.dirty = wp.ones(2, dtype=int, device=device)
     self.clock = wp.zeros(1, dtype=wp.float64, device=device)
@@ -702,6 +734,7 @@ class Ocean:
       d.ocean_dt = self.option.ocean_dt
       d.choppiness = self.option.choppiness
       d.decay = self.peak_wavenumber
+      d.now, d.now_d, d.now_time = st.now, st.now_d, st.now_time
     else:
       d.grid = wp.zeros((2, 1, 1), dtype=vec6, device=device)
       d.slot_index = wp.zeros(2, dtype=int, device=device)
@@ -710,6 +743,9 @@ class Ocean:
       d.ocean_dt = 1.0
       d.choppiness = 0.0
       d.decay = 0.0
+      d.now = wp.zeros((1, 1), dtype=vec6, device=device)
+      d.now_d = wp.zeros((1, 1), dtype=wp.vec2, device=device)
+      d.now_time = wp.full(1, float("nan"), dtype=float, device=device)
     self._data[key] = d
     return d
 
@@ -742,13 +778,15 @@ class Ocean:
       return
     dirty = [int(st.host_slots is None or st.host_slots[s] != need[s]) for s in range(2)]
     st.host_slots = need
+    st.now_time.fill_(float("nan"))  # the blended grid is of other snapshots now
     st.slot_index.assign(np.array(need, dtype=np.int32))
     st.dirty.assign(np.array(dirty, dtype=np.int32))
     self._launch_refresh(st)
 
   def refresh_from_clock(self, clock: wp.array, device=None):
     """Device-driven refresh from ``clock`` (a one-element float64 array, s): no host sync, graph-capturable.
-    Slots already current are skipped inside the kernels."""
+    Slots already current are skipped inside the kernels; then both are blended to the clock's time, so
+    queries at that time read one grid instead of two."""
     if self.kind != OceanKind.FFT:
       return
     st = self._state(device)
@@ -756,6 +794,9 @@ class Ocean:
     wp.launch(_plan_kernel, dim=2, inputs=[clock, self.option.ocean_dt], outputs=[st.slot_index, st.dirty],
               device=st.device)
     self._launch_refresh(st)
+    n = self.option.resolution
+    wp.launch(_blend_kernel, dim=(n, n // _chunk(st.device, n)), inputs=[self.data(st.device), clock, _chunk(st.device, n)],
+              outputs=[st.now, st.now_d, st.now_time], device=st.device)
 
   # -- Python queries --------------------------------------------------------------------------------------
 

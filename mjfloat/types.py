@@ -186,6 +186,10 @@ class OceanData:
     choppiness: λ, scale of the horizontal displacement.
     decay: wavenumber of the e^{k·(z − η)} velocity decay with depth, rad/m.
     search_iters: fixed-point iterations of the choppy height search.
+    now: the two snapshots blended to time ``now_time[0]`` (same layout as one grid slot): one read per
+      node instead of two, for the device-driven path whose queries all share one clock.
+    now_d: the horizontal displacement of ``now`` alone, for the height search.
+    now_time: time of ``now``, s (NaN when not current).
   """
 
   kind: int
@@ -201,3 +205,6 @@ class OceanData:
   choppiness: float
   decay: float
   search_iters: int
+  now: wp.array2d(dtype=vec6)
+  now_d: wp.array2d(dtype=wp.vec2)
+  now_time: wp.array(dtype=float)

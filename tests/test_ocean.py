@@ -257,3 +257,23 @@ def test_nan_position_gives_nan_not_a_crash():
   ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=64)
   out = ocean.height(np.array([[np.nan, 0.0], [1e12, -1e12]]), 1.0)
   assert np.isnan(out[0]) and np.isfinite(out[1])
+
+
+BLEND_ATOL = 1e-5
+"""Queries through the pre-blended grid (device-driven path) against the two-snapshot path, m."""
+
+
+def test_pre_blended_grid_gives_the_same_water():
+  ocean = mjfloat.Ocean.fft(wind_speed=11.0, resolution=64, size=128.0, seed=9)
+  xyz = np.random.default_rng(7).uniform(-50, 50, (500, 3))
+  t = 7.37
+  ocean.refresh(t)
+  two_slot = ocean.query(xyz, t)
+  clock = wp.array([t], dtype=wp.float64)
+  ocean.refresh_from_clock(clock)
+  st = ocean._state("cpu")
+  assert st.now_time.numpy()[0] == np.float32(t)
+  out = wp.empty(len(xyz), dtype=wp.vec4)
+  wp.launch(ocean_mod._query_kernel, dim=len(xyz), inputs=[ocean.data("cpu"), wp.array(xyz.astype(np.float32), dtype=wp.vec3),
+                                                            t], outputs=[out])
+  np.testing.assert_allclose(out.numpy(), two_slot, atol=BLEND_ATOL)

@@ -50,6 +50,8 @@ OVERFLOW_SPEED = 1e20
 """A speed whose drag (ρ·v²·A) overflows float32 in the kernels, m/s."""
 HUGE_SPEED_SETTLED = 10.0
 """Speed of the box shot into the water at HUGE_SPEED after 1 s, m/s."""
+LATE_TIME_DEPTH = -3.0
+"""Depth of the moving box of the late-time cases, m: fully under Hs 2 m waves, so every point is wet."""
 LATE_TIME_DISTINCT = 0.9
 """At a late simulation time, the fraction of consecutive steps whose ocean surface or random points differ."""
 MEMORY_WARMUP_STEPS = 20_000
@@ -69,6 +71,11 @@ SEED_DRAFT_ATOL = 1e-3
 OCEAN_SEED_DRAFT_ATOL = 1e-2
 """Mean draft over SEED_SECONDS across ocean seeds 0..3 (different seas of the same Hs), m; seen: 4e-3 m."""
 SEEDS = (0, 1, 2, 3)
+SEED_SAMPLE_EVERY = 5
+"""Steps between samples of the seed runs."""
+
+SLAM_BUG = ("the water-entry force −ḟ·M_a·v_rel (b2934c8) is explicit and unbounded: once h·ḟ·M_a > m + f·M_a "
+            "it reverses the entry velocity and amplifies it (energy grows)")
 
 RESET_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                   mujoco.mjtWarning.mjWARN_BADQACC)
@@ -545,7 +552,7 @@ def late_time(start):
   """The sea and the random points must keep changing from step to step at a late simulation time."""
   def check(floating):
     ocean = fft_sea()
-    model, data, hydro = state_box(floating, ocean=ocean, points=50)
+    model, data, hydro = state_box(floating, pos=(0.0, 0.0, LATE_TIME_DEPTH), ocean=ocean, points=50)
     data.qvel[:] = [1.0, 0.5, 0.0, 0.0, 0.0, 0.3]
     heights, wrenches = [], []
     for k in range(20):
@@ -570,7 +577,8 @@ STATE_CASES = [
        non_finite_in_forward("qvel", 0, np.nan, fft_sea)),
   Case("nan_time_fft", "data.time = NaN on an FFT sea", "FLAG_NAN_STATE, zero wrench, no callback error",
        nan_time),
-  Case("shot_down_1e4", "1e4 m/s straight into calm water", "healthy; < 10 m/s after 1 s", shot_down),
+  Case("shot_down_1e4", "1e4 m/s straight down, half in calm water", "healthy; slowed; < 10 m/s after 1 s",
+       shot_down, bug=SLAM_BUG),
   Case("skimming_1e4", "1e4 m/s sideways at the surface", "finite; slowed; no hydro flag", skimming),
   Case("overflow_1e20", "1e20 m/s (float32 drag overflows)", "FLAG_NAN_FORCE, zero wrench", overflow_speed),
   Case("far_calm_1e6", "x = 1e6 m, calm", "floats at the height it has at x = 0", far_calm),
@@ -635,23 +643,33 @@ DROP_HEIGHT = 1.0
 SEABED = f'<geom name="seabed" type="plane" size="50 50 1" pos="0 0 {SEABED_Z}"/>'
 
 BODY_CASES = [
-  Case("foam_15", "15 kg/m³ foam dropped from 1 m", "healthy; never faster than entry; floats at its draft", 15.0),
-  Case("foam_30", "30 kg/m³ foam dropped from 1 m", "healthy; never faster than entry; floats at its draft", 30.0),
-  Case("steel_7800", "7800 kg/m³ steel dropped from 1 m", "healthy; rests on the seabed at z = −10; Fz = ρgV", 7800.0),
+  Case("foam_15", "15 kg/m³ foam box dropped from 1 m", "healthy; never faster than entry; floats at its draft",
+       dict(density=15.0)),
+  Case("foam_30", "30 kg/m³ foam box dropped from 1 m", "healthy; never faster than entry; floats at its draft",
+       dict(density=30.0)),
+  Case("steel_7800", "7800 kg/m³ steel box dropped from 1 m", "healthy; rests on the seabed at z = −10; Fz = ρgV",
+       dict(density=7800.0)),
+  Case("foam_plate_30_dt10", "5 cm plate of 30 kg/m³ foam dropped from 1 m, dt 10 ms",
+       "healthy; never faster than entry; floats at its draft", dict(density=30.0, half=0.025, timestep=0.01),
+       bug=SLAM_BUG),
+  Case("plate_100_dt5", "2 cm plate of 100 kg/m³ dropped from 0.46 m (3 m/s), dt 5 ms",
+       "healthy; never faster than entry; floats at its draft", dict(density=100.0, half=0.01, drop=0.46),
+       bug=SLAM_BUG),
 ]
 
 
 @pytest.mark.parametrize("case", rows(BODY_CASES))
 def test_bodies(case, floating):
-  density = case.data
-  half = STATE_BOX[2]
-  model, data, hydro = floating(box_xml(STATE_BOX, density, pos=(0.0, 0.0, DROP_HEIGHT + half), extra=SEABED),
-                                points=200)
+  spec = dict(half=STATE_BOX[2], timestep=0.005, drop=DROP_HEIGHT) | case.data
+  density, half, drop = spec["density"], spec["half"], spec["drop"]
+  size = (STATE_BOX[0], STATE_BOX[1], half)
+  model, data, hydro = floating(box_xml(size, density, pos=(0.0, 0.0, drop + half), timestep=spec["timestep"],
+                                        extra=SEABED), points=200)
   speeds = []
   run(model, data, 8.0, every=1, sample=lambda i: speeds.append(np.linalg.norm(data.qvel[:3])))
   assert_healthy(data, hydro)
   if density < RHO:
-    assert max(speeds) <= SPEED_OVERSHOOT * math.sqrt(2 * G * DROP_HEIGHT)
+    assert max(speeds) <= SPEED_OVERSHOOT * math.sqrt(2 * G * drop)
     assert np.mean(speeds[-steps_for(model, 1.0):]) < FOAM_REST_SPEED
     assert data.qpos[2] == pytest.approx(half - 2 * half * density / RHO, abs=DRAFT_ATOL)
   else:
@@ -787,10 +805,10 @@ def mean_draft(floating, ocean, seed):
     z.append(data.qpos[2])
     sub.append(hydro.submerged(data)[0])
 
-  run(model, data, SEED_SECONDS, every=1, sample=sample)
+  run(model, data, SEED_SECONDS, every=SEED_SAMPLE_EVERY, sample=sample)
   assert_healthy(data, hydro)
   hydro.detach()
-  settle = steps_for(model, 2.0)
+  settle = steps_for(model, 2.0) // SEED_SAMPLE_EVERY
   return 2 * STATE_BOX[2] * np.mean(sub[settle:]), np.array(z)
 
 

@@ -124,16 +124,26 @@ def test_reset_worlds_keep_working_and_do_not_move_the_sea_for_others():
     assert np.all(np.abs(hydro.wrench(d)[:, :, 2]).sum(axis=1) > 0)  # both worlds still float
 
 
-def test_rollout_helper_gives_the_same_worlds_however_sharded():
+def _sharding(device):
   model = mujoco.MjModel.from_xml_string(box_xml(pos=(0, 0, 0.1), timestep=0.005))
   hydro = mjfloat.Hydro(model, ocean=_ocean(), points=100)
-  one = mjfloat.rollout(model, hydro, nworld=4, nstep=20, record=("qpos",), record_every=5, devices=["cpu"],
+  one = mjfloat.rollout(model, hydro, nworld=4, nstep=20, record=("qpos",), record_every=5, devices=[device],
                         progress=False)
   two = mjfloat.rollout(model, hydro, nworld=4, nstep=20, record=("qpos",), record_every=5,
-                        devices=["cpu", "cpu"], progress=False)
+                        devices=[device, device], progress=False)
   assert one["qpos"].shape == (4, 4, 7)
   np.testing.assert_array_equal(one["qpos"], two["qpos"])
   assert np.all(one["flags"] == 0) and not hydro._warp_hooks
+
+
+def test_rollout_helper_gives_the_same_worlds_however_sharded():
+  """Shards carry their global world index: one device or two, each world's trajectory is the same."""
+  _sharding("cpu")
+
+
+@requires_cuda
+def test_rollout_sharding_with_graphs_on_cuda():
+  _sharding("cuda:0")
 
 
 @requires_cuda
