@@ -281,8 +281,8 @@ def _demo(args, path, model, data, hydro, seconds, gif, png, out) -> int:
     print(f"{(b.name or str(b.body_id)) + mark:<14}{draft[:, i].mean():>9.3f}{xyz[:, i, 2].std():>13.3f}"
           f"{roll[:, i].std():>12.2f}{pitch[:, i].std():>13.2f}{sub[:, i].mean():>11.3f}"
           f"{'  tumbled (|roll| > 90° or |pitch| > 80°)' if tumbled[i] else ''}")
-  print(f"(* main body; draft: mean depth of the lowest point below the local surface; submerged: mean fraction "
-        f"of the volume)")
+  print("(* main body; draft: mean depth of the lowest point below the local surface; submerged: mean fraction "
+        "of the volume)")
   if ocean.kind != OceanKind.CALM:
     print(f"ocean Hs {ocean.hs:.2f} m (4·std of the elevation met by the main body over {t[-1]:.0f} s: "
           f"{4 * eta[:, main].std():.2f} m)")

@@ -26,7 +26,6 @@ import mujoco
 import numpy as np
 import warp as wp
 
-from mjfloat import forces
 
 _PASSIVE = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
 

@@ -800,31 +800,25 @@ class Ocean:
 
   # -- Python queries --------------------------------------------------------------------------------------
 
-  def query(self, xyz, t: float, device=None) -> np.ndarray:
-    """(η, u_x, u_y, u_z) of ``water_at`` for points ``xyz`` of shape (n, 3) in m at time ``t`` in s."""
+  def _launch_points(self, kernel, dtype, xyz, t: float, device) -> np.ndarray:
     t = float(t)
     if not math.isfinite(t):
       raise ValueError(f"t must be a finite time in seconds, got {t}")
     pts = np.ascontiguousarray(np.asarray(xyz, dtype=np.float32).reshape(-1, 3))
     device = wp.get_device(device)
     self.refresh(t, device)
-    out = wp.empty(len(pts), dtype=wp.vec4, device=device)
-    wp.launch(_query_kernel, dim=len(pts), inputs=[self.data(device), wp.array(pts, dtype=wp.vec3, device=device), t],
+    out = wp.empty(len(pts), dtype=dtype, device=device)
+    wp.launch(kernel, dim=len(pts), inputs=[self.data(device), wp.array(pts, dtype=wp.vec3, device=device), t],
               outputs=[out], device=device)
     return out.numpy()
 
+  def query(self, xyz, t: float, device=None) -> np.ndarray:
+    """(η, u_x, u_y, u_z) of ``water_at`` for points ``xyz`` of shape (n, 3) in m at time ``t`` in s."""
+    return self._launch_points(_query_kernel, wp.vec4, xyz, t, device)
+
   def acceleration(self, xyz, t: float, device=None) -> np.ndarray:
     """Water acceleration at points ``xyz`` (n, 3) in m, at time ``t`` in s: (n, 3) in m/s²."""
-    t = float(t)
-    if not math.isfinite(t):
-      raise ValueError(f"t must be a finite time in seconds, got {t}")
-    pts = np.ascontiguousarray(np.asarray(xyz, dtype=np.float32).reshape(-1, 3))
-    device = wp.get_device(device)
-    self.refresh(t, device)
-    out = wp.empty(len(pts), dtype=wp.vec3, device=device)
-    wp.launch(_accel_kernel, dim=len(pts), inputs=[self.data(device), wp.array(pts, dtype=wp.vec3, device=device), t],
-              outputs=[out], device=device)
-    return out.numpy()
+    return self._launch_points(_accel_kernel, wp.vec3, xyz, t, device)
 
   def height(self, xy, t: float, device=None) -> np.ndarray:
     """Water-surface height above each horizontal point ``xy`` (n, 2) in m, at time ``t`` in s: (n,) in m."""

@@ -5,7 +5,6 @@ import copy
 import importlib
 import ctypes
 import threading
-import warnings
 
 import mujoco
 import mujoco.rollout

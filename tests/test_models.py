@@ -28,31 +28,37 @@ SETTLE_DRAFT_RTOL = 0.02
 """Time-averaged draft in calm water, after settling, against the design draft."""
 SETTLE_LIFT = 0.05
 """Bodies start this fraction of their draft above the design pose, and must settle back."""
-SETTLE_SECONDS = 10.0
-SETTLE_AVERAGE_SECONDS = 5.0
-"""The draft is averaged over the last this many seconds of the settling run."""
+SETTLE_SECONDS = 15.0
+"""Length of the settling run."""
+SETTLE_AVERAGE_SECONDS = 10.0
+"""The draft is averaged over the last this many seconds of it (the spar buoy's heave is lightly damped:
+this spans several of its periods)."""
 SUB_SECONDS = 20.0
-SUB_DRIFT_M = 0.05
+"""Length of the submarine's run."""
+SUB_DRIFT_M = 0.01
 """Largest vertical excursion of the neutrally buoyant submarine in calm water over SUB_SECONDS."""
 
 SWIMMER_POINTS = 150
 """Surface points per swimmer body (13 bodies) in the lifejacket runs."""
 SWIM_SECONDS = {"calm": 30.0, "moderate": 50.0}
+"""Length of each swimmer run from the face-down start (the sea varies more: a longer record)."""
 SWIM_SETTLE_SECONDS = 20.0
 """Statistics are taken from this time on, after the turn from the face-down start."""
 MOUTH_ABOVE_MIN = {"calm": 0.95, "moderate": 0.75}
-"""With the jacket: fraction of time the mouth is above the local water surface (measured 1.00 and 0.90)."""
+"""With the jacket: fraction of time the mouth is above the local water surface (measured 1.00 and 0.92; in
+the sea 10 s windows range from 0.76 to 1.00). The jacket was revised for this: models/README.md."""
 FACE_UP_MIN = 0.9
 """With the jacket: fraction of time the chest normal (torso +x) points up (measured 1.00 in both)."""
 NO_JACKET_MOUTH_ABOVE_MAX = 0.1
 """Without the jacket: fraction of time the mouth is above water (measured 0.00 in both)."""
 SUBMERGED_GAP = 0.1
 """Without the jacket the mean submerged fraction is higher by at least this (measured 0.99 against 0.76)."""
-SEAS = {"calm": lambda: mjfloat.Ocean.calm(), "moderate": lambda: mjfloat.Ocean.fft(hs=1.0, size=256.0, resolution=128)}
+SEAS = {"calm": mjfloat.Ocean.calm, "moderate": lambda: mjfloat.Ocean.fft(hs=1.0, size=256.0, resolution=128)}
+"""Calm water, and a moderate sea (Hs 1 m, ocean seed 0)."""
 
 FLEET_MIN_BODIES = 20
 FLEET_SECONDS = 10.0
-FLEET_MAX_HEIGHT_M = 20.0
+FLEET_MAX_HEIGHT_M = 10.0
 """After FLEET_SECONDS on its sea every body of the fleet is within this of the mean surface."""
 
 # Written claims per design: (mass kg, displaced volume at equilibrium m³, design draft m). The draft is the

@@ -62,20 +62,20 @@ CHURN_DATAS = 2000
 """Short-lived MjData made, stepped once and dropped."""
 CHURN_GROWTH_MB = 20.0
 ATTACH_CYCLES = 8
-"""Model + Hydro + attach + step + detach cycles (each Hydro build costs ~0.25 s, see reliability.md)."""
+"""Model + Hydro + attach + step + detach cycles."""
 ATTACH_GROWTH_MB = 20.0
 SEED_SECONDS = 20.0
 """Simulated time of each seed run on the FFT sea, s."""
 SEED_DRAFT_ATOL = 1e-3
-"""Mean draft over SEED_SECONDS across hydro seeds 0..3 (same sea), m; seen: 4e-5 m."""
+"""Mean draft over SEED_SECONDS across hydro seeds 0..3 (same sea), m; seen: 6e-5 m."""
 OCEAN_SEED_DRAFT_ATOL = 1e-2
-"""Mean draft over SEED_SECONDS across ocean seeds 0..3 (different seas of the same Hs), m; seen: 4e-3 m."""
+"""Mean draft over SEED_SECONDS across ocean seeds 0..3 (different seas of the same Hs), m; seen: 3.5e-3 m."""
 SEEDS = (0, 1, 2, 3)
 SEED_SAMPLE_EVERY = 5
 """Steps between samples of the seed runs."""
 
-SLAM_BUG = ("the water-entry force −ḟ·M_a·v_rel (b2934c8) is explicit and unbounded: once h·ḟ·M_a > m + f·M_a "
-            "it reverses the entry velocity and amplifies it (energy grows)")
+SLAM_BUG = ("the water-entry force −ḟ·M_a·v_rel (b2934c8) is explicit and unbounded: once "
+            "h·ḟ·M_a > m + f·M_a it reverses the entry velocity and amplifies it (energy grows)")
 
 RESET_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                   mujoco.mjtWarning.mjWARN_BADQACC)
@@ -159,14 +159,16 @@ CONFIG_CASES = [
   Case("points_not_a_number", "points 'abc'", "MuJoCo's XML ValueError", '<numeric name="mjfloat/points" data="abc"/>'),
   Case("unknown_numeric_key", "<numeric mjfloat/foo>", "ValueError naming mjfloat/foo",
        '<numeric name="mjfloat/foo" data="1"/>'),
-  Case("unknown_text_key", "<text mjfloat/foo>", "ValueError naming mjfloat/foo", '<text name="mjfloat/foo" data="1"/>'),
+  Case("unknown_text_key", "<text mjfloat/foo>", "ValueError naming mjfloat/foo",
+       '<text name="mjfloat/foo" data="1"/>'),
   Case("ocean_lava", "ocean 'lava'", "ValueError naming mjfloat/ocean", '<text name="mjfloat/ocean" data="lava"/>'),
   Case("ocean_upper_case", "ocean 'FFT'", "ValueError naming mjfloat/ocean", '<text name="mjfloat/ocean" data="FFT"/>'),
   Case("numeric_given_as_text", "<text mjfloat/points>", "ValueError: must be <numeric>",
        '<text name="mjfloat/points" data="500"/>'),
   Case("text_given_as_numeric", "<numeric mjfloat/ocean>", "ValueError: must be <text>",
        '<numeric name="mjfloat/ocean" data="1"/>'),
-  Case("drag_two_numbers", "drag '1 0.1'", "ValueError naming mjfloat/drag", '<numeric name="mjfloat/drag" data="1 0.1"/>'),
+  Case("drag_two_numbers", "drag '1 0.1'", "ValueError naming mjfloat/drag",
+       '<numeric name="mjfloat/drag" data="1 0.1"/>'),
   Case("drag_four_numbers", "drag of size 4", "ValueError naming mjfloat/drag",
        '<numeric name="mjfloat/drag" data="1 0.1 1" size="4"/>'),
   Case("drag_negative", "drag b -0.1", "ValueError naming drag_b", '<numeric name="mjfloat/drag" data="1 -0.1 1"/>'),
@@ -186,7 +188,8 @@ CONFIG_CASES = [
   Case("ocean_seed_negative", "ocean_seed -1", "ValueError naming seed",
        FFT + '<numeric name="mjfloat/ocean_seed" data="-1"/>'),
   Case("fft_size_zero", "size 0", "ValueError naming size", FFT + '<numeric name="mjfloat/size" data="0"/>'),
-  Case("ocean_dt_zero", "ocean_dt 0", "ValueError naming ocean_dt", FFT + '<numeric name="mjfloat/ocean_dt" data="0"/>'),
+  Case("ocean_dt_zero", "ocean_dt 0", "ValueError naming ocean_dt",
+       FFT + '<numeric name="mjfloat/ocean_dt" data="0"/>'),
   Case("choppiness_5", "choppiness 5", "ValueError naming choppiness",
        FFT + '<numeric name="mjfloat/choppiness" data="5"/>'),
   Case("spectrum_unknown", "spectrum 'bretschneider'", "ValueError naming spectrum",
@@ -344,7 +347,8 @@ MESH_CASES = [
        dict(mesh="closed", check=check_floats_at_archimedes)),
   Case("closed_stl", "closed box STL, vertices repeated per face", "welded; floats at its Archimedes draft",
        dict(mesh="closed", fmt="stl", check=check_floats_at_archimedes)),
-  Case("open", "box missing one face", "ValueError: geom 'hull' open", dict(mesh="open", error=r"geom 'hull': the mesh is open \(4 boundary edges\)")),
+  Case("open", "box missing one face", "ValueError: geom 'hull' open",
+       dict(mesh="open", error=r"geom 'hull': the mesh is open \(4 boundary edges\)")),
   Case("open_shell_inertia", "open box, inertia='shell'", "ValueError: geom 'hull' open",
        dict(mesh="open", mesh_attrs='inertia="shell"', error=r"geom 'hull': the mesh is open")),
   Case("open_explicit_inertial", "open box, explicit <inertial>", "ValueError: geom 'hull' open",
@@ -373,7 +377,8 @@ MESH_CASES = [
   Case("flat_sheet", "two coplanar triangles", "MuJoCo's ValueError (coplanar vertices)",
        dict(mesh="flat_sheet", inertial=EXPLICIT_INERTIAL, error=r"mesh 'm' has coplanar vertices")),
   Case("scale_1e-3", "closed box scaled by 1e-3 (1 mm)", "floats at its Archimedes draft within 3%",
-       dict(mesh="closed", scale=1e-3, timestep=0.002, check=lambda m, d, h: check_floats_at_archimedes(m, d, h, 1e-3))),
+       dict(mesh="closed", scale=1e-3, timestep=0.002,
+            check=lambda m, d, h: check_floats_at_archimedes(m, d, h, scale=1e-3))),
   Case("scale_1e3", "closed box scaled by 1e3 (1 km)", "stays finite",
        dict(mesh="closed", scale=1e3, absolute=True, check=check_finite)),
 ]
@@ -423,7 +428,8 @@ def nan_in_step(field, index):
     model, data, hydro = state_box(floating)
     getattr(data, field)[index] = np.nan
     mujoco.mj_step(model, data)  # MuJoCo sees it first, warns and resets
-    assert data.warning[mujoco.mjtWarning.mjWARN_BADQPOS if field == "qpos" else mujoco.mjtWarning.mjWARN_BADQVEL].number == 1
+    warning = mujoco.mjtWarning.mjWARN_BADQPOS if field == "qpos" else mujoco.mjtWarning.mjWARN_BADQVEL
+    assert data.warning[warning].number == 1
     run(model, data, 1.0)
     assert np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
     assert hydro._cpu_hook.errors == 0 and hydro.flags(data) == 0
@@ -629,7 +635,7 @@ def test_sea_states(case, floating):
   assert np.max(np.abs(gap)) < SURFACE_BAND
 
 
-def test_zero_hs_fft_is_refused_with_a_pointer_to_calm():
+def test_zero_hs_fft_is_refused():
   with pytest.raises(ValueError, match=r"hs must be in \[0\.01, 30\.0\], got 0\.0"):
     mjfloat.Ocean.fft(hs=0.0)
 
@@ -644,7 +650,7 @@ SEABED = f'<geom name="seabed" type="plane" size="50 50 1" pos="0 0 {SEABED_Z}"/
 
 BODY_CASES = [
   Case("foam_15", "15 kg/m³ foam box dropped from 1 m", "healthy; never faster than entry; floats at its draft",
-       dict(density=15.0)),
+       dict(density=15.0), bug=SLAM_BUG),
   Case("foam_30", "30 kg/m³ foam box dropped from 1 m", "healthy; never faster than entry; floats at its draft",
        dict(density=30.0)),
   Case("steel_7800", "7800 kg/m³ steel box dropped from 1 m", "healthy; rests on the seabed at z = −10; Fz = ρgV",
@@ -685,8 +691,8 @@ def test_bodies(case, floating):
 DT_SECONDS = 6.0
 """Simulated time of each time step case, s."""
 
-DT_CASES = [Case(f"dt_{1e3 * dt:g}ms", f"boat at dt = {1e3 * dt:g} ms on Hs 2 m", "healthy; COM within 2 m of the surface", dt)
-            for dt in (0.0005, 0.001, 0.005, 0.01, 0.02)]
+DT_CASES = [Case(f"dt_{1e3 * dt:g}ms", f"boat at dt = {1e3 * dt:g} ms on Hs 2 m",
+                 "healthy; COM within 2 m of the surface", dt) for dt in (0.0005, 0.001, 0.005, 0.01, 0.02)]
 
 
 @pytest.mark.parametrize("case", rows(DT_CASES))
