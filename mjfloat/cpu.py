@@ -129,7 +129,6 @@ class CpuHook:
     }
     # On the CPU device .numpy() is a view of the same memory: the copies below land in the kernels' inputs.
     self.stage_np = {k: v.numpy().reshape(v.shape[1], -1) for k, v in self.stage.items()}
-    self.time32 = wp.zeros(1, dtype=float, device=self.device)
     self.time64 = wp.zeros(1, dtype=wp.float64, device=self.device)
     self.timestep = wp.array([m.opt.timestep], dtype=float, device=self.device)
     self.qfrc = wp.zeros((1, max(m.nv, 1)), dtype=float, device=self.device)
@@ -140,7 +139,7 @@ class CpuHook:
     self.nan_steps = 0
     self.last_error: BaseException | None = None
     self._record()
-    self.np = {"time32": self.time32.numpy(), "time64": self.time64.numpy(), "qfrc": self.qfrc.numpy()[0, :m.nv],
+    self.np = {"time64": self.time64.numpy(), "timestep": self.timestep.numpy(), "qfrc": self.qfrc.numpy()[0, :m.nv],
                "flags": self.ws.flags.numpy(), "added_diag": self.ws.added_diag.numpy()[0, :m.nv],
                "wrench": self.ws.wrench.numpy()[0], "submerged": self.ws.submerged.numpy()[0]}
 
@@ -148,7 +147,7 @@ class CpuHook:
     """Records the kernel launches on the staging arrays (replayed every call: no argument packing), for
     the ocean in use; ``hydro.ocean`` may be replaced between steps, which records them again."""
     self.ocean = self.hydro.ocean
-    self.commands = self.hydro.launch(self.ws, time=self.time32, ocean_time=self.time64, timestep=self.timestep,
+    self.commands = self.hydro.launch(self.ws, ocean_time=self.time64, timestep=self.timestep,
                                       qfrc=self.qfrc, world_offset=self.offset, world_base=self.world,
                                       device=self.device, record_cmd=True, **self.stage)
 
@@ -180,10 +179,15 @@ class CpuHook:
 
   # -- evaluation ------------------------------------------------------------------------------------------
 
-  def _views(self, d_ptr: int) -> dict:
+  def _key(self, d_ptr: int) -> tuple:
+    """Identity of a live mjData: its address and its array pointers. A new MjData that reuses both the
+    address and the buffer of a freed one is indistinguishable here: until its first evaluation,
+    ``wrench`` returns its predecessor's last result."""
     offs = _layout.offsets
-    ptrs = tuple(ctypes.c_void_p.from_address(d_ptr + offs[name]).value for name in _FIELDS)
-    key = (d_ptr, ptrs)
+    return d_ptr, tuple(ctypes.c_void_p.from_address(d_ptr + offs[name]).value for name in _FIELDS)
+
+  def _views(self, key: tuple) -> dict:
+    ptrs = key[1]
     views = self.views.get(key)
     if views is None:
       views = {}
@@ -207,13 +211,15 @@ class CpuHook:
         warnings.warn(f"mjfloat hydro callback failed and added no force this step: {exc!r}", RuntimeWarning)
 
   def _evaluate(self, m_ptr: int, d_ptr: int):
-    views = self._views(d_ptr)
+    key = self._key(d_ptr)
+    views = self._views(key)
     t = ctypes.c_double.from_address(d_ptr + _layout.offsets["time"]).value
     for name, arr in self.stage_np.items():
       if len(views[name]):
         np.copyto(arr, views[name])
     a = self.np
-    a["time32"][0] = a["time64"][0] = t
+    a["time64"][0] = t
+    a["timestep"][0] = self.model.opt.timestep  # the user may change it after attach()
     hydro = self.hydro
     if hydro.ocean is not self.ocean:
       self._record()
@@ -234,8 +240,8 @@ class CpuHook:
       if hydro.option.added_mass:
         views["M"][self.madr, 0] += a["added_diag"]
         self.lib.mj_factorM(m_ptr, d_ptr)
-    self.results[d_ptr] = (a["wrench"].copy(), a["submerged"].copy(), flags)
-    self.results.move_to_end(d_ptr)
+    self.results[key] = (a["wrench"].copy(), a["submerged"].copy(), flags)
+    self.results.move_to_end(key)
     while len(self.results) > _VIEW_CACHE:
       self.results.popitem(last=False)
 
@@ -243,7 +249,7 @@ class CpuHook:
 
   def _result(self, data: mujoco.MjData):
     try:
-      return self.results[data._address]
+      return self.results[self._key(data._address)]
     except KeyError:
       raise ValueError("no hydro evaluation yet for this MjData: call mujoco.mj_forward or mj_step first") from None
 

@@ -229,18 +229,21 @@ def accumulate_damping(acc: acc_t, r: wp.vec3, w: wp.vec3, k: float) -> acc_t:
 
 
 @wp.func
-def implicit_drag_wrench(total: acc_t, w: wp.spatial_vector, mass: wp.mat33, inertia: wp.mat33, dt: float):
-  """M·(M + h·D)⁻¹·W by a 6×6 Cholesky solve; M = diag(mass, inertia) about the COM."""
+def implicit_drag_wrench(total: acc_t, w: wp.spatial_vector, mass: wp.mat33, inertia: wp.mat33, dt: float,
+                         use_drag: int, extra_t: wp.mat33, extra_r: wp.mat33):
+  """M·(M + h·D)⁻¹·W by a 6×6 Cholesky solve; M = diag(mass, inertia) about the COM, D the points' drag
+  damping (if ``use_drag``) plus the damping blocks diag(extra_t, extra_r)."""
   a = wp.spatial_matrix()
-  for i in range(6):
-    for j in range(6):
-      if j >= i:
-        a[i, j] = dt * total[DAMPING_BASE + i * 6 - (i * (i - 1)) // 2 + j - i]
-        a[j, i] = a[i, j]
+  if use_drag != 0:
+    for i in range(6):
+      for j in range(6):
+        if j >= i:
+          a[i, j] = dt * total[DAMPING_BASE + i * 6 - (i * (i - 1)) // 2 + j - i]
+          a[j, i] = a[i, j]
   for i in range(3):
     for j in range(3):
-      a[i, j] += mass[i, j]
-      a[i + 3, j + 3] += inertia[i, j]
+      a[i, j] += mass[i, j] + dt * extra_t[i, j]
+      a[i + 3, j + 3] += inertia[i, j] + dt * extra_r[i, j]
   # Cholesky A = L·Lᵀ in place (lower triangle), then two triangular solves.
   for j in range(6):
     d = a[j, j]
@@ -298,7 +301,7 @@ def water_plane_kernel(
   world, hb = wp.tid()
   com = xipos_in[world, hbody_body[hb]]
   off = world_offset[world % world_offset.shape[0]]
-  t = float(ocean_time_in[world % ocean_time_in.shape[0]])
+  t = ocean_time_in[world % ocean_time_in.shape[0]]
   p = wp.vec3(com[0] + off[0], com[1] + off[1], com[2])
   centre = water_at(ocean, p, t)
   r = hbody_reach[hb]
@@ -340,7 +343,6 @@ def body_wrench_kernel(
   implicit_drag: int,
   timestep_in: wp.array(dtype=float),
   # Data in:
-  time_in: wp.array(dtype=float),
   ocean_time_in: wp.array(dtype=wp.float64),
   xmat_in: wp.array2d(dtype=wp.mat33),
   xipos_in: wp.array2d(dtype=wp.vec3),
@@ -373,7 +375,7 @@ def body_wrench_kernel(
   for i in range(3):
     ok = ok and _finite3(rot[i])
   off = world_offset[world % world_offset.shape[0]]
-  t_ocean = float(ocean_time_in[world % ocean_time_in.shape[0]])
+  t_ocean = ocean_time_in[world % ocean_time_in.shape[0]]
   dt = timestep_in[world % timestep_in.shape[0]]
   rho_g = rho * gravity
   acc = acc_t()
@@ -427,7 +429,7 @@ def body_wrench_kernel(
 
     # Random points: the wave-minus-plane pressure, drag and lift.
     slot_range = hbody_slot[hb]
-    stream = stream_seed(seed, world + world_base, step_key(float(time_in[world % time_in.shape[0]]), dt))
+    stream = stream_seed(seed, world + world_base, step_key(t_ocean, dt))
     for slot in range(slot_range[0] + lane, slot_range[1], lanes):
       tri, r_body, area = surface_point(tri_vert, tri_cdf, slot_stratum, slot_tris, stratum_share, stream, slot)
       r = rot * r_body
@@ -473,26 +475,25 @@ def body_wrench_kernel(
   am_t = rot * hbody_added_trans[hb] * wp.transpose(rot) * frac
   am_r = rot * hbody_added_rot[hb] * wp.transpose(rot) * frac
 
-  w_drag = wp.spatial_vector(wp.vec3(total[6], total[7], total[8]), wp.vec3(total[9], total[10], total[11]))
-  if implicit_drag != 0:
-    ri = ximat_in[world, body]
-    inertia = ri * wp.diag(body_inertia[body]) * wp.transpose(ri) + am_r
-    w_drag = implicit_drag_wrench(total, w_drag, wp.identity(3, dtype=float) * body_mass[body] + am_t, inertia, dt)
-  morison = am_t * water_accel_in[world, hb]  # added mass follows the water's acceleration
   # Water entry: the submerged fraction grows at ḟ = (v_rel·∫n dA + ω·∫r×n dA)/V (Reynolds transport over
   # the waterplane), and the added mass it gains must be brought up to speed: −ḟ·M_a·v_rel (von Kármán
-  # 1929). Keeping the velocity while the mass matrix grows would otherwise add energy every wave.
+  # 1929). Keeping the velocity while the mass matrix grows would otherwise add energy every wave. It is a
+  # damping, ḟ·M_a, so it is taken implicitly with the drag: it slows the entry, never reverses it.
   v_rel = lin + wp.cross(ang, com - root_com) - wp.vec3(0.0, 0.0, plane[3])
   frac_rate = (wp.dot(v_rel, wp.vec3(total[37], total[38], total[39]))
                + wp.dot(ang, wp.vec3(total[40], total[41], total[42]))) / hbody_volume[hb]
   entry = wp.max(frac_rate, 0.0)
-  full_t = rot * hbody_added_trans[hb] * wp.transpose(rot)
-  full_r = rot * hbody_added_rot[hb] * wp.transpose(rot)
-  slam_force = full_t * v_rel * (-entry)
-  slam_torque = full_r * ang * (-entry)
-  force = plane_force + morison + slam_force + wp.vec3(total[0], total[1], total[2]) + wp.spatial_top(w_drag)
-  torque = (wp.cross(buoyancy_centre, plane_force) + slam_torque + wp.vec3(total[3], total[4], total[5])
-            + wp.spatial_bottom(w_drag))
+  slam_t = rot * hbody_added_trans[hb] * wp.transpose(rot) * entry
+  slam_r = rot * hbody_added_rot[hb] * wp.transpose(rot) * entry
+  w_vel = wp.spatial_vector(wp.vec3(total[6], total[7], total[8]) - slam_t * v_rel,
+                            wp.vec3(total[9], total[10], total[11]) - slam_r * ang)
+  ri = ximat_in[world, body]
+  inertia = ri * wp.diag(body_inertia[body]) * wp.transpose(ri) + am_r
+  w_vel = implicit_drag_wrench(total, w_vel, wp.identity(3, dtype=float) * body_mass[body] + am_t, inertia, dt,
+                               implicit_drag, slam_t, slam_r)
+  morison = am_t * water_accel_in[world, hb]  # added mass follows the water's acceleration
+  force = plane_force + morison + wp.vec3(total[0], total[1], total[2]) + wp.spatial_top(w_vel)
+  torque = wp.cross(buoyancy_centre, plane_force) + wp.vec3(total[3], total[4], total[5]) + wp.spatial_bottom(w_vel)
   if not (_finite3(force) and _finite3(torque)):
     force = wp.vec3(0.0)
     torque = wp.vec3(0.0)

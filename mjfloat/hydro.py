@@ -266,7 +266,7 @@ class Hydro:
 
   # -- evaluation ------------------------------------------------------------------------------------------
 
-  def launch(self, ws: Workspace, *, time, ocean_time, timestep, xmat, xipos, ximat, subtree_com, cvel,
+  def launch(self, ws: Workspace, *, ocean_time, timestep, xmat, xipos, ximat, subtree_com, cvel,
              cdof, qfrc, world_offset, world_base: int = 0, device=None, record_cmd: bool = False):
     """Launches the hydro kernels for every world of the state arrays, adding Jᵀ·wrench into ``qfrc``
     and writing the workspace (``ws.flags`` must be zero on entry). No host synchronisation: capturable in
@@ -287,7 +287,7 @@ class Hydro:
                 tab.hbody_added_rot, tab.body_rootid, tab.body_mass, tab.body_inertia, tab.tri_vert, tab.tri_normal,
                 tab.tri_cone, tab.tri_cdf, tab.slot_stratum, tab.slot_tris, tab.stratum_share, world_offset, ocean, opt.density,
                 self.gravity, opt.drag_a, opt.drag_b, opt.lift_c, opt.seed, world_base, int(opt.implicit_drag),
-                timestep, time, ocean_time, xmat, xipos, ximat, subtree_com, cvel, ws.plane, ws.water_accel],
+                timestep, ocean_time, xmat, xipos, ximat, subtree_com, cvel, ws.plane, ws.water_accel],
         outputs=[ws.wrench, ws.submerged, ws.added_trans, ws.added_rot, ws.flags],
         block_dim=CUDA_BLOCK_DIM if device.is_cuda else 1, device=device, record_cmd=record_cmd),
     ]

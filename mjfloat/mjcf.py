@@ -15,7 +15,6 @@ Python arguments to ``mjfloat.Hydro`` or ``mjfloat.load`` override the file.
 
 from __future__ import annotations
 
-import math
 
 import mujoco
 import numpy as np
@@ -52,6 +51,8 @@ TEXT_KEYS = {
   "spectrum": "pierson_moskowitz | jonswap",
 }
 OCEAN_KINDS = ("calm", "fft", "gerstner")
+FFT_KEYS = ("wind_speed", "hs", "wind_direction", "resolution", "size", "choppiness", "ocean_seed", "ocean_dt",
+            "spectrum")
 INT_KEYS = ("points", "min_points_per_geom", "seed", "resolution", "ocean_seed")
 
 
@@ -79,9 +80,13 @@ def read_custom(model: mujoco.MjModel) -> dict:
       raise ValueError(f"custom field '{name}' needs {count} number(s) ({what}), got {len(values)}: {values.tolist()}")
     if not np.all(np.isfinite(values)):
       raise ValueError(f"custom field '{name}' must be finite ({what}), got {values.tolist()}")
+    if key in INT_KEYS or key == "groups":
+      if np.any(values != np.floor(values)):
+        got = values[0] if len(values) == 1 else values.tolist()
+        raise ValueError(f"custom field '{name}' must be an integer ({what}), got {got}")
+    if key == "added_mass" and values[0] not in (0.0, 1.0):
+      raise ValueError(f"custom field '{name}' must be 0 or 1 ({what}), got {values[0]}")
     if key in INT_KEYS:
-      if values[0] != math.floor(values[0]):
-        raise ValueError(f"custom field '{name}' must be an integer ({what}), got {values[0]}")
       out[key] = int(values[0])
     elif count == 1:
       out[key] = float(values[0])
@@ -99,6 +104,13 @@ def read_custom(model: mujoco.MjModel) -> dict:
     out[key] = bytes(model.text_data[adr:adr + size]).split(b"\0")[0].decode()
   if "ocean" in out and out["ocean"] not in OCEAN_KINDS:
     raise ValueError(f"custom field 'mjfloat/ocean' must be one of {OCEAN_KINDS}, got '{out['ocean']}'")
+  if "hs" in out and "wind_speed" in out:
+    raise ValueError("custom fields 'mjfloat/hs' and 'mjfloat/wind_speed' both set the sea state; keep one")
+  kind = out.get("ocean", "fft" if ("wind_speed" in out or "hs" in out) else "calm")
+  stray = sorted(k for k in FFT_KEYS if k in out) if kind != "fft" else []
+  if stray:
+    raise ValueError(f"custom fields {['mjfloat/' + k for k in stray]} are FFT ocean parameters, but the ocean "
+                     f"is '{kind}'; set <text name=\"mjfloat/ocean\" data=\"fft\"/> or remove them")
   return out
 
 

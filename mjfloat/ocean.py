@@ -41,7 +41,9 @@ NEWTON_ITERS = 3
 """Newton iterations of the FFT height search. Newton on the bilinear field is exact once the label stays
 in one cell; from the query point, the first step lands within λ·|∇D|·|D| of it (cm), so three suffice."""
 
-_NO_SNAPSHOT = -(2**30)
+_NO_SNAPSHOT = -(2**62)
+MAX_SNAPSHOT = 2**52
+"""Largest snapshot index |t/ocean_dt| (int64 on the device, and exact in float64 arithmetic)."""
 
 wp.set_module_options({"enable_backward": False})
 
@@ -146,21 +148,22 @@ def _times_i(a: wp.vec2) -> wp.vec2:
 def _plan_kernel(
   # In:
   clock: wp.array(dtype=wp.float64),
-  ocean_dt: float,
+  ocean_dt: wp.float64,
   # Out:
-  slot_index_out: wp.array(dtype=int),
+  slot_index_out: wp.array(dtype=wp.int64),
   dirty_out: wp.array(dtype=int),
 ):
   """Chooses the snapshots j and j+1 that bracket the clock; marks the slots that must be recomputed."""
   s = wp.tid()
   t = clock[0]
-  if not wp.isfinite(t):
+  jf = wp.floor(t / ocean_dt)
+  if not wp.isfinite(t) or wp.abs(jf) > wp.float64(MAX_SNAPSHOT):  # out of range: keep the last snapshots
     dirty_out[s] = 0
     return
-  j = int(wp.floor(t / wp.float64(ocean_dt)))
+  j = wp.int64(jf)
   need = j
-  if ((j % 2) + 2) % 2 != s:
-    need = j + 1
+  if int(((j % wp.int64(2)) + wp.int64(2)) % wp.int64(2)) != s:
+    need = j + wp.int64(1)
   dirty_out[s] = int(slot_index_out[s] != need)
   slot_index_out[s] = need
 
@@ -171,9 +174,9 @@ def _spectrum_kernel(
   h0: wp.array2d(dtype=wp.vec2),
   omega: wp.array2d(dtype=float),
   khat: wp.array2d(dtype=wp.vec2),
-  slot_index: wp.array(dtype=int),
+  slot_index: wp.array(dtype=wp.int64),
   dirty: wp.array(dtype=int),
-  ocean_dt: float,
+  ocean_dt: wp.float64,
   n: int,
   chunk: int,
   # Out:
@@ -186,7 +189,7 @@ def _spectrum_kernel(
   s, mx, c = wp.tid()
   if dirty[s] == 0:
     return
-  t = wp.float64(slot_index[s]) * wp.float64(ocean_dt)
+  t = wp.float64(slot_index[s]) * ocean_dt
   base = s * 3 * n
   for my in range(c * chunk, (c + 1) * chunk):
     w = omega[mx, my]
@@ -281,7 +284,7 @@ def ifft2(spec: wp.array, out: wp.array, dirty: wp.array, n: int, record_cmd: bo
 
 
 @wp.func
-def _time_weights(ocean: OceanData, t: float):
+def _time_weights(ocean: OceanData, t: wp.float64):
   """The slot holding the earlier snapshot, and the cubic Hermite weights of (p0, ṗ0, p1, ṗ1) for the value
   and for its time derivative at time t. The snapshots' exact derivatives are the end slopes, and the rate
   is the derivative of the same interpolant, so height and velocity stay consistent and continuous."""
@@ -292,8 +295,8 @@ def _time_weights(ocean: OceanData, t: float):
   if ib < ia:
     sa = 1
     ja = ib
-  dt = ocean.ocean_dt
-  tau = wp.clamp(t / dt - float(ja), 0.0, 1.0)
+  tau = wp.clamp(float(t / ocean.ocean_dt - wp.float64(ja)), 0.0, 1.0)  # float64: exact at any time
+  dt = float(ocean.ocean_dt)
   t2 = tau * tau
   t3 = t2 * tau
   value = wp.vec4(2.0 * t3 - 3.0 * t2 + 1.0, (t3 - 2.0 * t2 + tau) * dt, -2.0 * t3 + 3.0 * t2, (t3 - t2) * dt)
@@ -385,18 +388,25 @@ def _choppy_label(ocean: OceanData, blended: bool, sa: int, value: wp.vec4, xy: 
 
 
 @wp.func
-def _gerstner_displacement(ocean: OceanData, x0: wp.vec2, t: float) -> wp.vec2:
+def _phase(omega: float, t: wp.float64) -> float:
+  """ω·t reduced modulo 2π in float64, rad: Gerstner phases stay exact after days of simulated time."""
+  phase = wp.float64(omega) * t
+  return float(phase - wp.float64(2.0 * wp.pi) * wp.floor(phase / wp.float64(2.0 * wp.pi)))
+
+
+@wp.func
+def _gerstner_displacement(ocean: OceanData, x0: wp.vec2, t: wp.float64) -> wp.vec2:
   d = wp.vec2(0.0)
   for i in range(ocean.nwave):
     w = ocean.wave[i]
     dq = ocean.wave_dir[i]
-    theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - w[2] * t + w[3]
+    theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - _phase(w[2], t) + w[3]
     d -= wp.vec2(dq[0], dq[1]) * (dq[2] * w[0] * wp.sin(theta))
   return d
 
 
 @wp.func
-def water_at(ocean: OceanData, p: wp.vec3, t: float) -> wp.vec4:
+def water_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec4:
   """Water-surface height above horizontal position (p.x, p.y) and water velocity at depth p.z.
 
   Returns (η, u_x, u_y, u_z): η in m, u in m/s. Under choppy displacement the surface point whose displaced
@@ -423,13 +433,13 @@ def water_at(ocean: OceanData, p: wp.vec3, t: float) -> wp.vec4:
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
-      theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - w[2] * t + w[3]
+      theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - _phase(w[2], t) + w[3]
       eta += w[0] * wp.cos(theta)
     u = wp.vec3(0.0)
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
-      theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - w[2] * t + w[3]
+      theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - _phase(w[2], t) + w[3]
       amp = w[0] * w[2] * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
       u += wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta)) * amp
     return wp.vec4(eta, u[0], u[1], u[2])
@@ -445,7 +455,7 @@ def water_at(ocean: OceanData, p: wp.vec3, t: float) -> wp.vec4:
 
 
 @wp.func
-def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: float) -> wp.vec3:
+def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec3:
   """Acceleration ∂u/∂t of the water at p, m/s²: the time derivative of ``water_at``'s velocity, i.e. the
   surface particle's acceleration (the second derivative of the same Hermite interpolant for the FFT ocean;
   analytic for Gerstner waves) decayed with depth as the velocity is, plus the change of that decay as the
@@ -468,12 +478,12 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: float) -> wp.vec3:
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
-      eta_rate += w[0] * w[2] * wp.sin(w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - w[2] * t + w[3])
+      eta_rate += w[0] * w[2] * wp.sin(w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - _phase(w[2], t) + w[3])
     a = wp.vec3(0.0)
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
-      theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - w[2] * t + w[3]
+      theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - _phase(w[2], t) + w[3]
       amp = w[0] * w[2] * wp.exp(w[1] * wp.min(p[2] - water[0], 0.0))
       orbit = wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta))
       turn = wp.vec3(dq[0] * wp.sin(theta), dq[1] * wp.sin(theta), -wp.cos(theta))
@@ -495,10 +505,10 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: float) -> wp.vec3:
 @wp.kernel
 def _blend_kernel(ocean: OceanData, clock: wp.array(dtype=wp.float64), chunk: int,
                   now_out: wp.array2d(dtype=vec6), now_d_out: wp.array2d(dtype=wp.vec2),
-                  now_time_out: wp.array(dtype=float)):
+                  now_time_out: wp.array(dtype=wp.float64)):
   """Blends the two snapshots to the clock's time, once per step for every query of that step."""
   j, c = wp.tid()
-  t = float(clock[0])
+  t = clock[0]
   sa, value, rate, accel = _time_weights(ocean, t)
   for i in range(c * chunk, (c + 1) * chunk):
     v = _hermite(ocean.grid[sa, j, i], ocean.grid[1 - sa, j, i], value, rate)
@@ -509,13 +519,13 @@ def _blend_kernel(ocean: OceanData, clock: wp.array(dtype=wp.float64), chunk: in
 
 
 @wp.kernel
-def _query_kernel(ocean: OceanData, points: wp.array(dtype=wp.vec3), t: float, out: wp.array(dtype=wp.vec4)):
+def _query_kernel(ocean: OceanData, points: wp.array(dtype=wp.vec3), t: wp.float64, out: wp.array(dtype=wp.vec4)):
   i = wp.tid()
   out[i] = water_at(ocean, points[i], t)
 
 
 @wp.kernel
-def _accel_kernel(ocean: OceanData, points: wp.array(dtype=wp.vec3), t: float, out: wp.array(dtype=wp.vec3)):
+def _accel_kernel(ocean: OceanData, points: wp.array(dtype=wp.vec3), t: wp.float64, out: wp.array(dtype=wp.vec3)):
   i = wp.tid()
   out[i] = water_acceleration_at(ocean, points[i], t)
 
@@ -538,8 +548,8 @@ class _FFTDeviceState:
     self.grid = wp.zeros((2, n, n), dtype=vec6, device=device)
     self.now = wp.zeros((n, n), dtype=vec6, device=device)
     self.now_d = wp.zeros((n, n), dtype=wp.vec2, device=device)
-    self.now_time = wp.full(1, float("nan"), dtype=float, device=device)
-    self.slot_index = wp.array([_NO_SNAPSHOT, _NO_SNAPSHOT + 1], dtype=int, device=device)
+    self.now_time = wp.full(1, float("nan"), dtype=wp.float64, device=device)
+    self.slot_index = wp.array([_NO_SNAPSHOT, _NO_SNAPSHOT + 1], dtype=wp.int64, device=device)
     self.dirty = wp.ones(2, dtype=int, device=device)
     self.clock = wp.zeros(1, dtype=wp.float64, device=device)
     self.host_slots = [_NO_SNAPSHOT, _NO_SNAPSHOT + 1]  # mirror for host-driven refreshes; None if unknown
@@ -737,7 +747,7 @@ class Ocean:
       d.now, d.now_d, d.now_time = st.now, st.now_d, st.now_time
     else:
       d.grid = wp.zeros((2, 1, 1), dtype=vec6, device=device)
-      d.slot_index = wp.zeros(2, dtype=int, device=device)
+      d.slot_index = wp.zeros(2, dtype=wp.int64, device=device)
       d.resolution = 1
       d.cells_per_metre = 1.0
       d.ocean_dt = 1.0
@@ -745,7 +755,7 @@ class Ocean:
       d.decay = 0.0
       d.now = wp.zeros((1, 1), dtype=vec6, device=device)
       d.now_d = wp.zeros((1, 1), dtype=wp.vec2, device=device)
-      d.now_time = wp.full(1, float("nan"), dtype=float, device=device)
+      d.now_time = wp.full(1, float("nan"), dtype=wp.float64, device=device)
     self._data[key] = d
     return d
 
@@ -773,13 +783,16 @@ class Ocean:
       raise ValueError(f"t must be a finite time in seconds, got {t}")
     st = self._state(device)
     j = math.floor(t / self.option.ocean_dt)
+    if abs(j) > MAX_SNAPSHOT:
+      raise ValueError(f"t = {t} s is beyond this FFT ocean's time range, ±ocean_dt·{MAX_SNAPSHOT} = "
+                       f"±{self.option.ocean_dt * MAX_SNAPSHOT:.3g} s; use a larger ocean_dt or restart the clock")
     need = [j if j % 2 == s else j + 1 for s in range(2)]
     if st.host_slots == need:
       return
     dirty = [int(st.host_slots is None or st.host_slots[s] != need[s]) for s in range(2)]
     st.host_slots = need
     st.now_time.fill_(float("nan"))  # the blended grid is of other snapshots now
-    st.slot_index.assign(np.array(need, dtype=np.int32))
+    st.slot_index.assign(np.array(need, dtype=np.int64))
     st.dirty.assign(np.array(dirty, dtype=np.int32))
     self._launch_refresh(st)
 

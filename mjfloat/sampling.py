@@ -81,9 +81,11 @@ def stream_seed(seed: int, world: int, step_key: int) -> int:
 
 
 @wp.func
-def step_key(time: float, timestep: float) -> int:
-  """Integer key of a simulation instant, in quarter time steps: distinct for every step and RK4 stage."""
-  return int(wp.floor(time / timestep * 4.0 + 0.5))
+def step_key(time: wp.float64, timestep: float) -> int:
+  """Integer key of a simulation instant, in quarter time steps: distinct for every step and RK4 stage
+  (computed in float64, wrapping after 2³¹ quarter steps)."""
+  key = wp.floor(time / wp.float64(timestep) * wp.float64(4.0) + wp.float64(0.5))
+  return int(key - wp.float64(2147483648.0) * wp.floor(key / wp.float64(2147483648.0)))
 
 
 def slot_triangle_spans(cdf: np.ndarray, first: int, count: int) -> np.ndarray:

@@ -198,13 +198,13 @@ class OceanData:
   wave: wp.array(dtype=wp.vec4)
   wave_dir: wp.array(dtype=wp.vec3)
   grid: wp.array3d(dtype=vec6)
-  slot_index: wp.array(dtype=int)
+  slot_index: wp.array(dtype=wp.int64)
   resolution: int
   cells_per_metre: float
-  ocean_dt: float
+  ocean_dt: wp.float64
   choppiness: float
   decay: float
   search_iters: int
   now: wp.array2d(dtype=vec6)
   now_d: wp.array2d(dtype=wp.vec2)
-  now_time: wp.array(dtype=float)
+  now_time: wp.array(dtype=wp.float64)

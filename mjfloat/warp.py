@@ -136,7 +136,7 @@ class WarpHook:
     wp.launch(_clock_commit_kernel, dim=1, inputs=[st.started, st.advance, st.first], outputs=[st.clock], device=dev)
     hydro.ocean.refresh_from_clock(st.clock, dev)
     st.ws.flags.zero_()
-    hydro.launch(st.ws, time=d.time, ocean_time=st.clock, timestep=m.opt.timestep, xmat=d.xmat, xipos=d.xipos,
+    hydro.launch(st.ws, ocean_time=st.clock, timestep=m.opt.timestep, xmat=d.xmat, xipos=d.xipos,
                  ximat=d.ximat, subtree_com=d.subtree_com, cvel=d.cvel, cdof=d.cdof, qfrc=d.qfrc_passive,
                  world_offset=st.offsets, world_base=self.world_base, device=dev)
     if hydro.option.added_mass and m.nv:

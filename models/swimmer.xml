@@ -4,12 +4,12 @@
     Articulated capsule human, 1.75 m; segment masses and inertias from geom densities (MuJoCo computes them;
     this is the one model without explicit <inertial> elements). Densities kg/m^3: head 1050, neck 1040, chest 950, abdomen 1000, pelvis 1000, thigh 1030, shin 1050, foot 1080, upper_arm 1040, forearm 1060, hand 1080.
     Body without jacket: 76.51 kg, volume 0.07574 m^3, mean density 1010.1 kg/m^3.
-    Lifejacket (geoms jacket_*): closed-cell foam 70 kg/m^3, volume 0.02598 m^3, mass 1.82 kg,
-    net buoyancy (1025-70)*g*V = 243 N; front chest pads + bib in front of the chest, collar around
-    the neck and behind the head: the buoyancy in front of the chest turns the wearer face-up.
+    Lifejacket (geoms jacket_*): closed-cell foam 70 kg/m^3, volume 0.02456 m^3, mass 1.72 kg,
+    net buoyancy (1025-70)*g*V = 230 N; front chest pads + bib well in front of the chest, collar
+    behind the head: the buoyancy in front of the chest turns the wearer face-up, the collar holds the mouth clear.
     Hydrostatic convention: buoyant volume = sum over all geoms (all float) of each geom's submerged volume.
     Start pose: lying face-down (prone), horizontal, at the height where buoyancy equals weight.
-    swimmer: total mass 78.327 kg, displaced volume at equilibrium 0.07642 m^3 (of 0.10172 m^3 total), design draft 0.276 m
+    swimmer: total mass 78.228 kg, displaced volume at equilibrium 0.07632 m^3 (of 0.10030 m^3 total), design draft 0.325 m
   -->
   <compiler angle="radian" meshdir="meshes" autolimits="true" inertiafromgeom="true"/>
   <option timestep="0.005" density="0" viscosity="0"/>
@@ -41,19 +41,17 @@
     <light name="sun" directional="true" pos="0 0 100" dir="0.3 0.2 -1" diffuse="0.8 0.8 0.75" castshadow="false"/>
     <geom name="seabed" type="plane" pos="0 0 -30" size="50 50 1" material="seabed" conaffinity="1"/>
     <camera name="overview" pos="-1.5 -4 2" xyaxes="0.9701 -0.2425 0 0.1059 0.4234 0.8997"/>
-    <body name="torso" pos="0 0 -0.0257" quat="0.707107 0 0.707107 0">
+    <body name="torso" pos="0 0 -0.03" quat="0.707107 0 0.707107 0">
       <freejoint/>
       <camera name="track" mode="trackcom" pos="-3 -3 2.2" xyaxes="0.7071 -0.7071 0 0.3 0.3 0.9055"/>
       <geom name="chest_upper" type="capsule" size="0.105" density="950" fromto="0 -0.075 0.07 0 0.075 0.07"/>
       <geom name="chest_lower" type="capsule" size="0.1" density="950" fromto="0 -0.07 -0.07 0 0.07 -0.07"/>
       <geom name="neck" type="capsule" size="0.05" density="1040" fromto="0 0 0.17 0.005 0 0.24"/>
       <geom name="head" type="sphere" size="0.102" density="1050" pos="0.01 0 0.345"/>
-      <geom name="jacket_front_right" type="ellipsoid" size="0.085 0.105 0.2" density="70" pos="0.165 -0.085 -0.01" class="foam"/>
-      <geom name="jacket_front_left" type="ellipsoid" size="0.085 0.105 0.2" density="70" pos="0.165 0.085 -0.01" class="foam"/>
-      <geom name="jacket_bib" type="capsule" size="0.06" density="70" fromto="0.15 -0.08 0.19 0.15 0.08 0.19" class="foam"/>
-      <geom name="jacket_collar_right" type="capsule" size="0.055" density="70" fromto="0.1 -0.115 0.17 -0.07 -0.115 0.27" class="foam"/>
-      <geom name="jacket_collar_left" type="capsule" size="0.055" density="70" fromto="0.1 0.115 0.17 -0.07 0.115 0.27" class="foam"/>
-      <geom name="jacket_collar_back" type="capsule" size="0.06" density="70" fromto="-0.115 -0.1 0.26 -0.115 0.1 0.26" class="foam"/>
+      <geom name="jacket_front_right" type="ellipsoid" size="0.09 0.1 0.21" density="70" pos="0.205 -0.09 0.01" class="foam"/>
+      <geom name="jacket_front_left" type="ellipsoid" size="0.09 0.1 0.21" density="70" pos="0.205 0.09 0.01" class="foam"/>
+      <geom name="jacket_bib" type="capsule" size="0.06" density="70" fromto="0.17 -0.08 0.2 0.17 0.08 0.2" class="foam"/>
+      <geom name="jacket_collar_back" type="capsule" size="0.075" density="70" fromto="-0.14 -0.12 0.28 -0.14 0.12 0.28" class="foam"/>
       <site name="mouth" pos="0.105 0 0.3" size="0.015" rgba="1 0 0 1"/>
       <body name="abdomen" pos="0 0 -0.15">
         <joint name="abdomen_z" axis="0 0 1" range="-0.7 0.7"/>

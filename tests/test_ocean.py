@@ -272,7 +272,7 @@ def test_pre_blended_grid_gives_the_same_water():
   clock = wp.array([t], dtype=wp.float64)
   ocean.refresh_from_clock(clock)
   st = ocean._state("cpu")
-  assert st.now_time.numpy()[0] == np.float32(t)
+  assert st.now_time.numpy()[0] == t
   out = wp.empty(len(xyz), dtype=wp.vec4)
   wp.launch(ocean_mod._query_kernel, dim=len(xyz), inputs=[ocean.data("cpu"), wp.array(xyz.astype(np.float32), dtype=wp.vec3),
                                                             t], outputs=[out])

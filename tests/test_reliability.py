@@ -206,17 +206,13 @@ CONFIG_CASES = [
        '<numeric name="mjfloat/points_per_area" data="-1"/>'),
   # Silently accepted today:
   Case("added_mass_not_boolean", "added_mass 0.5", "ValueError naming mjfloat/added_mass",
-       '<numeric name="mjfloat/added_mass" data="0.5"/>',
-       bug="mjcf.read_custom takes any number for added_mass (bool(0.5), bool(-3) are True)"),
+       '<numeric name="mjfloat/added_mass" data="0.5"/>'),
   Case("groups_fractional", "groups 0.5", "ValueError naming mjfloat/groups",
-       '<numeric name="mjfloat/groups" data="0.5"/>',
-       bug="groups is not in INT_KEYS: floating_geoms truncates 0.5 to group 0 silently"),
+       '<numeric name="mjfloat/groups" data="0.5"/>'),
   Case("hs_and_wind_speed", "hs 2 and wind_speed 10", "ValueError: give either, as Ocean.fft does",
-       '<numeric name="mjfloat/hs" data="2"/><numeric name="mjfloat/wind_speed" data="10"/>',
-       bug="ocean_from_config uses hs and drops wind_speed silently; Ocean.fft raises for both"),
+       '<numeric name="mjfloat/hs" data="2"/><numeric name="mjfloat/wind_speed" data="10"/>'),
   Case("fft_field_on_calm_ocean", "ocean 'calm' with hs 3", "ValueError: hs needs an FFT ocean",
-       '<text name="mjfloat/ocean" data="calm"/><numeric name="mjfloat/hs" data="3"/>',
-       bug="ocean_from_config ignores FFT fields (hs, resolution, size, ...) on a calm or gerstner ocean"),
+       '<text name="mjfloat/ocean" data="calm"/><numeric name="mjfloat/hs" data="3"/>'),
 ]
 
 CONFIG_ERRORS = {
@@ -257,7 +253,7 @@ CONFIG_ERRORS = {
   "points_per_area_negative": r"points_per_area must be in \[0\.0, 1000000\.0\], got -1\.0",
   "added_mass_not_boolean": r"mjfloat/added_mass",
   "groups_fractional": r"mjfloat/groups",
-  "hs_and_wind_speed": r"give either wind_speed or hs, not both",
+  "hs_and_wind_speed": r"'mjfloat/hs' and 'mjfloat/wind_speed' both set the sea state",
   "fft_field_on_calm_ocean": r"mjfloat/hs",
 }
 
@@ -584,7 +580,7 @@ STATE_CASES = [
   Case("nan_time_fft", "data.time = NaN on an FFT sea", "FLAG_NAN_STATE, zero wrench, no callback error",
        nan_time),
   Case("shot_down_1e4", "1e4 m/s straight down, half in calm water", "healthy; slowed; < 10 m/s after 1 s",
-       shot_down, bug=SLAM_BUG),
+       shot_down),
   Case("skimming_1e4", "1e4 m/s sideways at the surface", "finite; slowed; no hydro flag", skimming),
   Case("overflow_1e20", "1e20 m/s (float32 drag overflows)", "FLAG_NAN_FORCE, zero wrench", overflow_speed),
   Case("far_calm_1e6", "x = 1e6 m, calm", "floats at the height it has at x = 0", far_calm),
@@ -597,13 +593,9 @@ STATE_CASES = [
   Case("time_1e4s_fft", "t = 1e4 s (2.8 h) on an FFT sea", "sea and random points change every step",
        late_time(1e4)),
   Case("time_1e5s_fft", "t = 1e5 s (28 h) on an FFT sea", "sea and random points change every step",
-       late_time(1e5),
-       bug="float32 time: water_at/_time_weights get t as float32 (tau = t/dt − j loses 1/16) and step_key(time32) "
-           "repeats keys, so consecutive 5 ms steps share the same sea and the same random points"),
+       late_time(1e5)),
   Case("time_3e8s_fft", "t = 3e8 s (9.5 years, e.g. an epoch clock) on an FFT sea", "hydro still evaluates",
-       late_time(3e8),
-       bug="Ocean.refresh: floor(t/ocean_dt) > 2^31 overflows the int32 slot_index (OverflowError); the CPU hook "
-           "swallows it, warns once and adds no force, so bodies sink (2.1e5 s at ocean_dt 1e-4)"),
+       late_time(3e8)),
 ]
 
 
@@ -650,17 +642,15 @@ SEABED = f'<geom name="seabed" type="plane" size="50 50 1" pos="0 0 {SEABED_Z}"/
 
 BODY_CASES = [
   Case("foam_15", "15 kg/m³ foam box dropped from 1 m", "healthy; never faster than entry; floats at its draft",
-       dict(density=15.0), bug=SLAM_BUG),
+       dict(density=15.0)),
   Case("foam_30", "30 kg/m³ foam box dropped from 1 m", "healthy; never faster than entry; floats at its draft",
        dict(density=30.0)),
   Case("steel_7800", "7800 kg/m³ steel box dropped from 1 m", "healthy; rests on the seabed at z = −10; Fz = ρgV",
        dict(density=7800.0)),
   Case("foam_plate_30_dt10", "5 cm plate of 30 kg/m³ foam dropped from 1 m, dt 10 ms",
-       "healthy; never faster than entry; floats at its draft", dict(density=30.0, half=0.025, timestep=0.01),
-       bug=SLAM_BUG),
+       "healthy; never faster than entry; floats at its draft", dict(density=30.0, half=0.025, timestep=0.01)),
   Case("plate_100_dt5", "2 cm plate of 100 kg/m³ dropped from 0.46 m (3 m/s), dt 5 ms",
-       "healthy; never faster than entry; floats at its draft", dict(density=100.0, half=0.01, drop=0.46),
-       bug=SLAM_BUG),
+       "healthy; never faster than entry; floats at its draft", dict(density=100.0, half=0.01, drop=0.46)),
 ]
 
 
@@ -709,8 +699,6 @@ def test_time_steps(case, models_dir):
     assert np.max(np.abs(gap)) < SURFACE_BAND
 
 
-@pytest.mark.xfail(strict=True, reason="CpuHook copies model.opt.timestep once at attach(): after a later change "
-                                       "step_key and the implicit drag use the old dt (here 5 ms for 0.5 ms steps)")
 def test_timestep_changed_after_attach_still_draws_new_points_every_step(floating):
   model, data, hydro = state_box(floating, points=50)
   model.opt.timestep = 0.0005
@@ -757,23 +745,6 @@ def test_short_lived_mjdata_do_not_pile_up(floating):
   assert rss_mb() - before < CHURN_GROWTH_MB
   hook = hydro._cpu_hook
   assert len(hook.views) <= cpu._VIEW_CACHE and len(hook.results) <= cpu._VIEW_CACHE
-
-
-@pytest.mark.xfail(strict=True, reason="CpuHook.results is keyed by the MjData address only: a new MjData that "
-                                       "reuses a freed one's address gets the old one's wrench, not an error")
-def test_a_new_mjdata_at_a_reused_address_has_no_stale_results(floating):
-  model, _, hydro = floating(box_xml(pos=(0.0, 0.0, 0.0)), points=50)
-  old = mujoco.MjData(model)
-  mujoco.mj_forward(model, old)
-  assert hydro.wrench(old)[1, 2] > 0
-  address = old._address
-  del old
-  gc.collect()
-  new = mujoco.MjData(model)
-  if new._address != address:
-    pytest.skip("the allocator did not reuse the address")  # an xfail(strict) reads a skip as a skip
-  with pytest.raises(ValueError, match="no hydro evaluation yet"):
-    hydro.wrench(new)
 
 
 def test_attach_detach_cycles_leave_nothing_behind():

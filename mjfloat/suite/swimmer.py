@@ -26,7 +26,7 @@ CLEARANCE_MARGIN = 0.1
 """Below it the reward falls (Gaussian) to 0.1 over this depth, m."""
 POSTURE_SPREAD = 0.25
 """The start posture draws each hinge within this fraction of its range around zero."""
-DESIGN_HEIGHT = -0.0257
+DESIGN_HEIGHT = -0.0300
 """Height of the torso frame in the model's floating pose, m."""
 
 

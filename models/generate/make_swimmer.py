@@ -54,13 +54,15 @@ def build(jacket=True):
       ("head", "sphere", dict(size=[0.102], pos=[0.01, 0, 1.645]), DENS["head"]),
   ]
   if jacket:
+    # Most of the foam sits well in front of the chest (the pads' inner faces 1 cm off the chest): face-down
+    # it is under the chest and makes that pose strongly unstable in roll. The collar is behind the head
+    # only: face-up it is under the head and holds the mouth clear; face-down it is out of the water. No
+    # foam beside the neck, where it would straddle the waterline face-down and steady that pose.
     torso_geoms += [
-        ("jacket_front_right", "ellipsoid", dict(size=[0.085, 0.105, 0.20], pos=[0.165, -0.085, 1.29]), FOAM),
-        ("jacket_front_left", "ellipsoid", dict(size=[0.085, 0.105, 0.20], pos=[0.165, 0.085, 1.29]), FOAM),
-        ("jacket_bib", "capsule", dict(size=[0.06], fromto=[0.15, -0.08, 1.49, 0.15, 0.08, 1.49]), FOAM),
-        ("jacket_collar_right", "capsule", dict(size=[0.055], fromto=[0.10, -0.115, 1.47, -0.07, -0.115, 1.57]), FOAM),
-        ("jacket_collar_left", "capsule", dict(size=[0.055], fromto=[0.10, 0.115, 1.47, -0.07, 0.115, 1.57]), FOAM),
-        ("jacket_collar_back", "capsule", dict(size=[0.06], fromto=[-0.115, -0.10, 1.56, -0.115, 0.10, 1.56]), FOAM),
+        ("jacket_front_right", "ellipsoid", dict(size=[0.09, 0.10, 0.21], pos=[0.205, -0.09, 1.31]), FOAM),
+        ("jacket_front_left", "ellipsoid", dict(size=[0.09, 0.10, 0.21], pos=[0.205, 0.09, 1.31]), FOAM),
+        ("jacket_bib", "capsule", dict(size=[0.06], fromto=[0.17, -0.08, 1.50, 0.17, 0.08, 1.50]), FOAM),
+        ("jacket_collar_back", "capsule", dict(size=[0.075], fromto=[-0.14, -0.12, 1.58, -0.14, 0.12, 1.58]), FOAM),
     ]
   body("torso", None, [0, 0, 1.30], geoms=torso_geoms)
   body("abdomen", "torso", [0, 0, 1.15],
@@ -203,8 +205,8 @@ def write(jacket):
   if jacket:
     header += [
         f"Lifejacket (geoms jacket_*): closed-cell foam {FOAM:g} kg/m^3, volume {foam:.5f} m^3, mass {jm:.2f} kg,",
-        f"net buoyancy (1025-{FOAM:g})*g*V = {(RHO - FOAM) * 9.81 * foam:.0f} N; front chest pads + bib in front of the chest, collar around",
-        "the neck and behind the head: the buoyancy in front of the chest turns the wearer face-up.",
+        f"net buoyancy (1025-{FOAM:g})*g*V = {(RHO - FOAM) * 9.81 * foam:.0f} N; front chest pads + bib well in front of the chest, collar",
+        "behind the head: the buoyancy in front of the chest turns the wearer face-up, the collar holds the mouth clear.",
     ]
   header += [
       "Hydrostatic convention: buoyant volume = sum over all geoms (all float) of each geom's submerged volume.",
