@@ -19,6 +19,7 @@ def _example(name: str):
   ("boat_in_storm", ["hs=4", "heave (COM z)", "roll:", "pitch:", "submerged volume fraction"]),
   ("moored_buoy", ["excursion from above the anchor", "mooring length", "limit 27.40 m", "mooring tension"]),
   ("person_overboard", ["with jacket", "no jacket", "calm", "Hs 1.5 m", "mouth above", "face-up"]),
+  ("batched_rollout", ["4 boats x 100 steps", "heave std", "worlds with hydro flags: 0; finite: True"]),
 ])
 def test_example_quick(name, expected, capsys):
   assert _example(name).main(["--quick"]) == 0
