@@ -55,7 +55,7 @@ def main():
   ap = argparse.ArgumentParser(description=__doc__)
   ap.add_argument("--quick", action="store_true")
   args = ap.parse_args()
-  wp.config.quiet = True
+  wp.config.log_level = wp.LOG_WARNING  # no module-load chatter (wp.config.quiet is a no-op in Warp 1.19)
   print("# CPU path benchmark (Warp CPU device, one core)")
   spec = CPU_SCENES["boxes"]
   for kind in ("calm", "fft"):

@@ -72,7 +72,7 @@ def main():
   ap.add_argument("--quick", action="store_true")
   ap.add_argument("--device", default="cuda:0" if wp.get_cuda_device_count() else "cpu")
   args = ap.parse_args()
-  wp.config.quiet = True
+  wp.config.log_level = wp.LOG_WARNING  # no module-load chatter (wp.config.quiet is a no-op in Warp 1.19)
   device = wp.get_device(args.device)
   print(f"# GPU path benchmark on {device.name} ({device}); graphs of {GRAPH_STEPS} steps")
   refresh(device)

@@ -59,7 +59,7 @@ def main():
   ap.add_argument("--device", default="cpu")
   ap.add_argument("--quick", action="store_true")
   args = ap.parse_args()
-  wp.config.quiet = True
+  wp.config.log_level = wp.LOG_WARNING  # no module-load chatter (wp.config.quiet is a no-op in Warp 1.19)
   device = wp.get_device(args.device)
   tag = "cuda" if device.is_cuda else "cpu"
   print(f"# ocean benchmark on {device.name} ({device})")

@@ -20,7 +20,7 @@ def main():
   ap = argparse.ArgumentParser(description=__doc__)
   ap.add_argument("--nworld", type=int, default=8192)
   args = ap.parse_args()
-  wp.config.quiet = True
+  wp.config.log_level = wp.LOG_WARNING  # no module-load chatter (wp.config.quiet is a no-op in Warp 1.19)
   spec = GPU_SCENES["boat"]
   mjm = load(spec["mjcf"])
   mjd = mujoco.MjData(mjm)

@@ -31,7 +31,7 @@ def main():
   ap = argparse.ArgumentParser(description=__doc__)
   ap.add_argument("--quick", action="store_true")
   args = ap.parse_args()
-  wp.config.quiet = True
+  wp.config.log_level = wp.LOG_WARNING  # no module-load chatter (wp.config.quiet is a no-op in Warp 1.19)
   worst = 0.0
   for shape, (size, bottom, draft_of) in hs.SHAPES.items():
     for rho in (250.0, 500.0, 750.0):

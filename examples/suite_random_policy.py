@@ -39,7 +39,7 @@ def main(argv=None):
   parser.add_argument("--calm", action="store_true", help="flat water")
   parser.add_argument("--quick", action="store_true", help="1 episode of 5 s per task, 100 hydro points")
   args = parser.parse_args(argv)
-  wp.config.quiet = True
+  wp.config.log_level = wp.LOG_WARNING  # no module-load chatter (wp.config.quiet is a no-op in Warp 1.19)
   wp.init()
   wp.set_device("cpu")
   from mjfloat import suite

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+import warp as wp
 
 from mjfloat import mjcf
 from mjfloat.hydro import Hydro
@@ -519,6 +520,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
   parser = build_parser()
   args = parser.parse_args(argv)
+  wp.config.log_level = wp.LOG_WARNING  # the report, not Warp's module-load lines
   try:
     return int(args.func(args) or 0)
   except CliError as exc:

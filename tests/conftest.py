@@ -8,7 +8,7 @@ if ctypes.util.find_library("OSMesa"):  # headless rendering here; GPU machines 
 
 import warp as wp
 
-wp.config.quiet = True
+wp.config.log_level = wp.LOG_WARNING  # no module-load chatter (wp.config.quiet is a no-op in Warp 1.19)
 wp.init()
 wp.set_device("cpu")
 
