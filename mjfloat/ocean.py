@@ -409,6 +409,7 @@ def _gerstner_displacement(ocean: OceanData, x0: wp.vec2, t: wp.float64) -> wp.v
 def water_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec4:
   """Water-surface height above horizontal position (p.x, p.y) and water velocity at depth p.z.
 
+  ``t`` is float64 seconds, so the sea keeps moving step by step after days of simulated time.
   Returns (η, u_x, u_y, u_z): η in m, u in m/s. Under choppy displacement the surface point whose displaced
   position lies over the query is found by iterative search: the fixed point x0 ← x − λ·D(x0) for Gerstner
   waves (the paper's search), Newton's method on the bilinear field for the FFT ocean; both converge while
