@@ -44,7 +44,8 @@ matrix, so it is a function of the current state and acts implicitly. Off-diagon
 In waves the water accelerates too: the Morison inertia term M_a·a_water (Morison et al. 1950), with a_water
 at the COM, is added as a force, so that added mass resists the acceleration relative to the water. As the
 body enters the water its added mass grows; the momentum that mass takes, −ḟ·M_a·v_rel (von Kármán 1929,
-water entry), is applied too, so a growing mass matrix never adds kinetic energy.
+water entry), is applied too, so a growing mass matrix never adds kinetic energy. It is a damping, ḟ·M_a,
+and goes through the same backward-Euler step as the drag, so it can slow an entry but not reverse it.
 """
 
 from __future__ import annotations
