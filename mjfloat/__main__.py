@@ -2,7 +2,7 @@
 
   demo                 float the default scene (models/scene.xml) on its ocean; report, picture, GIF, plots
   view MODEL           the interactive MuJoCo viewer with the water drawn (needs a display; --dry-run without)
-  render MODEL -o F    headless picture (.png) or animation (.gif, .mp4 with imageio-ffmpeg)
+  render MODEL -o F    headless picture (.png) or animation (.gif, .mp4)
   bench                run the scripts in benchmarks/ (with --quick if given)
 
 MODEL is the path of an MJCF file, or the name of a bundled model (``boat`` for models/boat.xml).
@@ -497,8 +497,7 @@ def build_parser() -> argparse.ArgumentParser:
   p.set_defaults(func=cmd_view)
 
   p = sub.add_parser("render", help="headless picture or animation",
-                     description="Simulates MODEL and writes a .png (the last frame), .gif or .mp4 (needs "
-                                 "imageio-ffmpeg).")
+                     description="Simulates MODEL and writes a .png (the last frame), .gif or .mp4 (H.264).")
   p.add_argument("model", help="MJCF file or bundled model name")
   p.add_argument("-o", "--output", required=True, help="output file: .png, .gif or .mp4")
   p.add_argument("--seconds", type=float, default=4.0, help="simulated seconds (default 4)")

@@ -17,7 +17,7 @@ Functions:
   add_water(scene, ocean, t, center, extent, n): append the surface to an ``MjvScene``.
   WaterRenderer(model, ocean_or_hydro, width, height): offscreen frames with water.
   render_frames(model, data, hydro, steps, fps, camera, width, height): step and record.
-  save_image / save_video / save: write .png, .gif or .mp4 (mp4 needs imageio-ffmpeg).
+  save_image / save_video / save: write .png, .gif or .mp4 (H.264 through imageio-ffmpeg's bundled ffmpeg).
   launch_viewer(model, data, hydro): the passive MuJoCo viewer with live water.
 """
 
@@ -396,7 +396,7 @@ def save_image(path, frame: np.ndarray) -> Path:
 
 
 def save_video(path, frames: Sequence[np.ndarray], fps: float = 30.0) -> Path:
-  """Writes frames as an animated GIF (looping) or, with imageio-ffmpeg installed, an MP4; returns the path."""
+  """Writes frames as an animated GIF (looping) or an H.264 MP4; returns the path."""
   path = Path(path)
   ext = path.suffix.lower()
   if ext not in VIDEO_FORMATS:
@@ -416,7 +416,10 @@ def save_video(path, frames: Sequence[np.ndarray], fps: float = 30.0) -> Path:
     _need_ffmpeg()
     import imageio
 
-    with imageio.get_writer(path, fps=fps, codec="libx264", macro_block_size=1) as writer:
+    # H.264 in yuv420p needs even dimensions: repeat the last row/column rather than let ffmpeg fail.
+    pad = ((0, 0), (0, stack.shape[1] % 2), (0, stack.shape[2] % 2), (0, 0))
+    stack = np.pad(stack, pad, mode="edge")
+    with imageio.get_writer(path, fps=fps, codec="libx264", macro_block_size=1, ffmpeg_log_level="error") as writer:
       for f in stack:
         writer.append_data(f)
   return path

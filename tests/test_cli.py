@@ -1,5 +1,6 @@
 """The command line (python -m mjfloat) and the renderer: outputs, the drawn water, bad input."""
 
+import ctypes.util
 import os
 import subprocess
 import sys
@@ -22,6 +23,8 @@ MIN_WATER_FRACTION = 0.5
 """Fraction of the lower half of the boat's overview picture that must be water-blue with the water drawn."""
 MAX_DRY_FRACTION = 0.2
 """… and at most this fraction without it (the seabed is sand-coloured): the blue is the drawn water."""
+EGL_TIMEOUT = 300
+"""Seconds the EGL render subprocess may take (it imports Warp and loads cached kernels)."""
 
 
 def _blue_fraction(img: np.ndarray) -> float:
@@ -128,11 +131,31 @@ def test_save_formats(tmp_path):
     render.save_image(tmp_path / "x.gif", frame)
   assert render.save(tmp_path / "x.png", [frame]).stat().st_size > 0
   assert render.save_video(tmp_path / "x.gif", [frame, frame + 50], fps=10).stat().st_size > 0
-  try:
-    import imageio_ffmpeg  # noqa: F401
-  except ImportError:
-    with pytest.raises(RuntimeError, match="imageio-ffmpeg.*gif"):
-      render.save_video(tmp_path / "x.mp4", [frame], fps=10)
+
+
+def test_mp4_without_ffmpeg_says_what_to_install(tmp_path, monkeypatch):
+  monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # import fails as if it were not installed
+  with pytest.raises(RuntimeError, match="pip install imageio-ffmpeg.*gif"):
+    render.save_video(tmp_path / "x.mp4", [np.zeros((8, 8, 3), np.uint8)], fps=10)
+
+
+MP4_COLOUR_TOLERANCE = 12
+"""Largest per-channel difference, 0–255, between a flat frame and its H.264 decode (chroma subsampling)."""
+
+
+@pytest.mark.parametrize("shape", [(48, 64), (47, 63)], ids=["even", "odd"])
+def test_mp4_round_trip(tmp_path, shape):
+  """Frames come back in number, size and colour; odd sizes are padded by one row/column for yuv420p."""
+  import imageio.v3 as iio
+
+  colours = [(200, 40, 40), (40, 200, 40), (40, 40, 200), (220, 220, 30)]
+  frames = [np.broadcast_to(np.array(c, np.uint8), (*shape, 3)) for c in colours]
+  path = render.save_video(tmp_path / "x.mp4", frames, fps=8)
+  back = iio.imread(path, index=None, plugin="FFMPEG")
+  even = tuple(s + s % 2 for s in shape)
+  assert back.shape == (len(colours), *even, 3)
+  for got, want in zip(back, colours):
+    assert np.abs(got[shape[0] // 2, shape[1] // 2].astype(int) - want).max() <= MP4_COLOUR_TOLERANCE
 
 
 # -- python -m mjfloat ---------------------------------------------------------------------------------------
@@ -163,6 +186,39 @@ def test_render_gif(gl, tmp_path, capsys):
 
   frames = iio.imread(out, index=None)
   assert frames.shape == (3, 64, 96, 3)
+
+
+def test_render_mp4(gl, tmp_path, capsys):
+  out = tmp_path / "boat.mp4"
+  args = ["render", "boat", "-o", str(out), "--seconds", "0.5", "--fps", "10", "--width", "96", "--height", "64",
+          "--hs", "1", "--no-progress"]
+  assert cli.main(args) == 0
+  import imageio.v3 as iio
+
+  frames = iio.imread(out, index=None, plugin="FFMPEG")
+  assert frames.shape == (5, 64, 96, 3)
+  assert _blue_fraction(frames[-1]) > MIN_WATER_FRACTION
+
+
+@pytest.mark.skipif(ctypes.util.find_library("EGL") is None,
+                    reason="no libEGL (Debian: libegl1 libegl-mesa0, as README's test command installs)")
+def test_render_through_egl(tmp_path):
+  """The EGL backend, which headless GPU machines use, renders the same picture path. Here it runs on
+  Mesa's software EGL device; on a GPU machine the same code gets NVIDIA's EGL."""
+  out = tmp_path / "boat.png"
+  env = {**os.environ, "MUJOCO_GL": "egl"}
+  env.pop("PYOPENGL_PLATFORM", None)  # MuJoCo sets it from MUJOCO_GL; an inherited 'osmesa' would conflict
+  code = ("import sys; from mjfloat import __main__ as cli; "
+          "r = cli.main(['render', 'boat', '-o', sys.argv[1], '--seconds', '0.1', '--width', '96', "
+          "'--height', '64', '--no-progress']); "
+          "assert 'mujoco.egl' in sys.modules and 'mujoco.osmesa' not in sys.modules, sorted(sys.modules); "
+          "sys.exit(r)")
+  run = subprocess.run([sys.executable, "-c", code, str(out)], env=env, capture_output=True, text=True,
+                       timeout=EGL_TIMEOUT)
+  assert run.returncode == 0, run.stderr[-2000:]
+  import imageio.v3 as iio
+
+  assert _blue_fraction(iio.imread(out)) > MIN_WATER_FRACTION
 
 
 def test_render_bad_extension(capsys):
