@@ -309,16 +309,19 @@ def _time_weights(ocean: OceanData, t: wp.float64):
 
 @wp.func
 def _cell(ocean: OceanData, xy: wp.vec2):
-  """Periodic bilinear cell of label xy: corner indices and fractions (in cells)."""
+  """Periodic bilinear cell of label xy: corner indices and fractions (in cells). N is a power of two, so
+  1/N is exact and the wrap is a mask: the same result as dividing and taking the remainder, without the
+  divisions that dominated a query on the CPU."""
   n = ocean.resolution
   nf = float(n)
+  inv_n = 1.0 / nf
   u = xy[0] * ocean.cells_per_metre
   v = xy[1] * ocean.cells_per_metre
-  u = u - nf * wp.floor(u / nf)
-  v = v - nf * wp.floor(v / nf)
+  u = u - nf * wp.floor(u * inv_n)
+  v = v - nf * wp.floor(v * inv_n)
   i0 = wp.min(int(wp.floor(u)), n - 1)
   j0 = wp.min(int(wp.floor(v)), n - 1)
-  return i0, j0, (i0 + 1) % n, (j0 + 1) % n, u - float(i0), v - float(j0)
+  return i0, j0, (i0 + 1) & (n - 1), (j0 + 1) & (n - 1), u - float(i0), v - float(j0)
 
 
 @wp.func

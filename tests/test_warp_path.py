@@ -97,12 +97,22 @@ def test_a_nan_world_gets_zero_force_and_a_flag_and_leaves_the_others_alone():
   np.testing.assert_array_equal(poisoned[[0, 1, 3]], clean[[0, 1, 3]])
 
 
-def test_batched_path_is_deterministic_under_a_seed():
-  _, _, a = _batched("cpu", seed=3)
-  _, _, b = _batched("cpu", seed=3)
-  _, _, c = _batched("cpu", seed=4)
+def _determinism(device):
+  _, _, a = _batched(device, seed=3)
+  _, _, b = _batched(device, seed=3)
+  _, _, c = _batched(device, seed=4)
   np.testing.assert_array_equal(a, b)
   assert np.abs(a - c).max() > 1e-7
+
+
+def test_batched_path_is_deterministic_under_a_seed():
+  _determinism("cpu")
+
+
+@requires_cuda
+def test_batched_path_is_deterministic_under_a_seed_on_cuda():
+  """The hydro kernels use no float atomics and a fixed-order block sum, so CUDA is bit-reproducible too."""
+  _determinism("cuda:0")
 
 
 def test_reset_worlds_keep_working_and_do_not_move_the_sea_for_others():
