@@ -1,7 +1,9 @@
 """Ocean benchmark: FFT refresh time per snapshot and height+velocity query throughput.
 
   python benchmarks/bench_ocean.py [--device cpu|cuda] [--quick]
-On CUDA the refresh and the queries are captured in a CUDA graph and replayed.
+On CUDA the refresh and the queries are captured in a CUDA graph and replayed. On the CPU it also splits the
+256² refresh by stage, times numpy's FFT (pocketfft) on the same three complex transforms as a reference
+for what a tuned FFT library costs on this core, and times queries without the choppy height search.
 """
 
 import argparse
@@ -31,10 +33,32 @@ def refresh_time(n: int, device) -> float:
   return median_time(lambda: (run(), wp.synchronize_device(device)), repeats=5, inner=3)
 
 
-def query_rate(kind: str, n_points: int, device) -> float:
+STAGES = ("spectrum", "ifft_rows_ky", "transpose", "ifft_rows_kx", "pack")
+"""The recorded launches of one refresh, in order (``Ocean._launch_refresh``)."""
+
+
+def refresh_stage_times(n: int, device) -> dict:
+  """Seconds per stage of one snapshot's refresh on ``device`` (not graph-captured: CPU use)."""
+  ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=n, size=float(n))
+  st = ocean._state(device)
+  st.dirty.assign(np.array([1, 0], np.int32))
+  ocean._launch_refresh(st)
+  assert len(st.commands) == len(STAGES)
+  return {name: median_time(lambda: (cmd.launch(), wp.synchronize_device(device)), repeats=5, inner=5)
+          for name, cmd in zip(STAGES, st.commands)}
+
+
+def numpy_ifft2_time(n: int) -> float:
+  """Seconds for numpy's inverse 2-D FFT of three complex64 N×N fields, the transforms of one refresh."""
+  rng = np.random.default_rng(0)
+  fields = (rng.standard_normal((3, n, n)) + 1j * rng.standard_normal((3, n, n))).astype(np.complex64)
+  return median_time(lambda: np.fft.ifft2(fields), repeats=5, inner=3)
+
+
+def query_rate(kind: str, n_points: int, device, choppiness: float = 1.0) -> float:
   """Height+velocity queries (``water_at``) per second."""
   if kind == "fft":
-    ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=256, size=256.0)
+    ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=256, size=256.0, choppiness=choppiness)
     ocean.refresh(3.0, device)
   else:
     ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(0.5, 40.0, 0.0), mjfloat.GerstnerWave(0.2, 15.0, 50.0, 1.0)])
@@ -68,6 +92,12 @@ def main():
   npts = QUERY_POINTS[tag] // (20 if args.quick else 1)
   for kind in ("fft", "gerstner"):
     report(f"ocean_{tag}", f"query_{kind}_points_per_s", query_rate(kind, npts, device), "points/s")
+  if not device.is_cuda:
+    report(f"ocean_{tag}", "query_fft_no_choppy_search_points_per_s", query_rate("fft", npts, device, 0.0),
+           "points/s")
+    for name, seconds in refresh_stage_times(256, device).items():
+      report(f"ocean_{tag}", f"refresh_256_{name}_ms", 1e3 * seconds, "ms")
+    report(f"ocean_{tag}", "numpy_ifft2_3x256_reference_ms", 1e3 * numpy_ifft2_time(256), "ms")
 
 
 if __name__ == "__main__":
