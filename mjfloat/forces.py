@@ -329,9 +329,13 @@ def body_wrench_kernel(
   tri_normal: wp.array(dtype=wp.vec3),
   tri_cone: wp.array(dtype=wp.vec4),
   tri_cdf: wp.array(dtype=float),
+  tri_exposed: wp.array(dtype=float),
   slot_stratum: wp.array(dtype=wp.vec2i),
   slot_tris: wp.array(dtype=wp.vec2i),
   stratum_share: wp.array(dtype=wp.vec2),
+  hbody_cell: wp.array(dtype=wp.vec2i),
+  cell: wp.array(dtype=wp.vec4),
+  cell_height: wp.array(dtype=float),
   world_offset: wp.array(dtype=wp.vec2),
   ocean: OceanData,
   rho: float,
@@ -410,15 +414,30 @@ def body_wrench_kernel(
         centre = (v[0] + v[1] + v[2]) / 3.0
         volume_body += vol
         moment_body += (centre - apex_body) * (0.75 * vol)
-        area = 0.5 * wp.dot(n_body, wp.cross(v[1] - v[0], v[2] - v[0]))
+        area = 0.5 * wp.dot(n_body, wp.cross(v[1] - v[0], v[2] - v[0])) * tri_exposed[tri]
         wet_n += n_body * area
         wet_rn += wp.cross(centre, n_body) * area
       else:
         part = submerged_cone(v[0] - apex_body, v[1] - apex_body, v[2] - apex_body, h0, h1, h2)
         volume_body += part[0]
         moment_body += wp.vec3(part[1], part[2], part[3])
-        wet_n += n_body * part[4]
-        wet_rn += wp.cross(wp.vec3(part[5], part[6], part[7]) + apex_body * part[4], n_body)
+        exposed = tri_exposed[tri]
+        wet_n += n_body * (part[4] * exposed)
+        wet_rn += wp.cross(wp.vec3(part[5], part[6], part[7]) + apex_body * part[4], n_body) * exposed
+    # Volume shared by geoms of the body was counted by each of their surfaces: take off the cells' wet
+    # part, as a cell of height l whose centre lies at depth h is wet by clamp(h/l + ½, 0, 1).
+    # Summed apart, then taken off once: many small terms off a large float32 sum would lose their low bits.
+    cell_range = hbody_cell[hb]
+    shared_volume = float(0.0)
+    shared_moment = wp.vec3(0.0)
+    for q in range(cell_range[0] + lane, cell_range[1], lanes):
+      c = cell[q]
+      r_cell = wp.vec3(c[0], c[1], c[2])
+      wet = c[3] * wp.clamp((apex[2] - wp.dot(alpha, r_cell)) / cell_height[q] + 0.5, 0.0, 1.0)
+      shared_volume += wet
+      shared_moment += (r_cell - apex_body) * wet
+    volume_body -= shared_volume
+    moment_body -= shared_moment
     moment_world = rot * moment_body
     wet_n = rot * wet_n
     wet_rn = rot * wet_rn
@@ -448,7 +467,7 @@ def body_wrench_kernel(
       if depth > 0.0:
         v_point = lin + wp.cross(ang, p - root_com)
         w = v_point - wp.vec3(water[1], water[2], water[3])
-        fd, k_drag = drag_lift(n, w, area, rho, drag_a, drag_b, lift_c)
+        fd, k_drag = drag_lift(n, w, area * tri_exposed[tri], rho, drag_a, drag_b, lift_c)  # none inside
         td = wp.cross(r, fd)
         for k in range(3):
           acc[6 + k] += fd[k]

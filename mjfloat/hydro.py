@@ -41,6 +41,7 @@ class BodyInfo:
     triangles: triangles of its surface.
     added_mass: Lamb added mass along the equivalent ellipsoid's axes when fully submerged, kg.
     added_inertia: Lamb added inertia about those axes, kg·m².
+    overlap: volume shared by its geoms, counted once in ``volume``, m³ (0 for one geom).
   """
 
   body_id: int
@@ -52,6 +53,7 @@ class BodyInfo:
   triangles: int
   added_mass: np.ndarray
   added_inertia: np.ndarray
+  overlap: float = 0.0
 
 
 class _DeviceTables:
@@ -62,6 +64,7 @@ class _DeviceTables:
       "hbody_tri": wp.vec2i, "hbody_slot": wp.vec2i, "slot_stratum": wp.vec2i, "slot_tris": wp.vec2i,
       "hbody_added_trans": wp.mat33, "hbody_added_rot": wp.mat33, "tri_vert": wp.mat33,
       "tri_normal": wp.vec3, "tri_cone": wp.vec4, "body_inertia": wp.vec3, "stratum_share": wp.vec2,
+      "hbody_cell": wp.vec2i, "cell": wp.vec4,
     }
     for name, value in host.items():
       dtype = types.get(name, int if value.dtype.kind in "iu" else float)
@@ -112,6 +115,7 @@ class Hydro:
     added_mass: add the ellipsoid added mass (default True).
     implicit_drag: treat drag implicitly per body, stable at any time step (default True).
     world_offsets: on the batched path, a seeded per-world offset into the sea (default True).
+    overlap: "union" (default): volume shared by geoms of one body displaces once; "sum": each geom its own.
     allow_open: accept open meshes (their buoyancy is then wrong).
   """
 
@@ -119,15 +123,15 @@ class Hydro:
                seed: int | None = None, *, density: float | None = None, drag=None, geoms=None, groups=None,
                points_per_area: float | None = None, min_points_per_geom: int | None = None,
                added_mass: bool | None = None, implicit_drag: bool | None = None, world_offsets: bool | None = None,
-               allow_open: bool = False):
+               overlap: str | None = None, allow_open: bool = False):
     if not isinstance(model, mujoco.MjModel):
       raise ValueError(f"Hydro needs a mujoco.MjModel, got {type(model).__name__}")
     cfg = mjcf.read_custom(model)
     args = {"points": points, "seed": seed, "density": density, "points_per_area": points_per_area,
             "min_points_per_geom": min_points_per_geom, "added_mass": added_mass, "implicit_drag": implicit_drag,
-            "world_offsets": world_offsets}
+            "world_offsets": world_offsets, "overlap": overlap}
     opt = {}
-    for key in ("points", "seed", "density", "points_per_area", "min_points_per_geom"):
+    for key in ("points", "seed", "density", "points_per_area", "min_points_per_geom", "overlap"):
       if args[key] is not None:
         opt[key] = args[key]
       elif key in cfg:
@@ -162,6 +166,7 @@ class Hydro:
     names = geoms if geoms is not None else (None if groups is not None else cfg.get("geoms"))
     groups = groups if groups is not None else cfg.get("groups")
     self.geom_ids = mjcf.floating_geoms(model, names, groups)
+    self.allow_open = bool(allow_open)
     self.surfaces = [surface.geom_surface(model, gid, allow_open) for gid in self.geom_ids]
     self._host = self._build_tables()
     self._devices: dict[str, _DeviceTables] = {}
@@ -176,19 +181,27 @@ class Hydro:
     by_body: dict[int, list[surface.GeomSurface]] = {}
     for s in self.surfaces:
       by_body.setdefault(s.body_id, []).append(s)
-    tri_vert, tri_normal, tri_cdf = [], [], []
+    tri_vert, tri_normal, tri_cdf, tri_exposed = [], [], [], []
     slot_stratum, slot_tris, stratum_share = [], [], []
-    hbody = {k: [] for k in ("body", "tri", "slot", "volume", "reach", "added_trans", "added_rot")}
+    cells, cell_height = [], []
+    hbody = {k: [] for k in ("body", "tri", "slot", "cell", "volume", "reach", "added_trans", "added_rot")}
     self.bodies: list[BodyInfo] = []
-    ntri = nslot = 0
+    ntri = nslot = ncell = 0
+    rng = np.random.default_rng(0)  # load-time geometry only: the same tables whatever the hydro seed
     for body_id in sorted(by_body):
       geoms = by_body[body_id]
+      union = len(geoms) > 1 and opt.overlap == "union" and not self.allow_open  # open: no inside
+      if union:
+        body_cells, exposed = surface.union_tables(geoms, rng)
+      else:
+        body_cells, exposed = np.zeros((0, 4)), [np.ones(len(s.triangles)) for s in geoms]
       areas = np.array([s.area for s in geoms])
       budget = opt.points if opt.points_per_area <= 0 else max(1, round(opt.points_per_area * areas.sum()))
       counts = sampling.stratum_budgets(areas, budget, opt.min_points_per_geom)
       tri0, slot0 = ntri, nslot
-      for s, count in zip(geoms, counts):
+      for s, count, fraction in zip(geoms, counts, exposed):
         tris = s.triangles - model.body_ipos[body_id]  # relative to the body's COM, in the body frame
+        tri_exposed.append(fraction)
         cross = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
         tri_area = 0.5 * np.linalg.norm(cross, axis=1)
         cdf = np.cumsum(tri_area) / tri_area.sum()
@@ -204,7 +217,12 @@ class Hydro:
         ntri += len(tris)
         nslot += int(count)
       all_tris = np.concatenate([s.triangles for s in geoms])
-      volume, _, _ = surface.solid_moments(all_tris)
+      overlap = float(body_cells[:, 3].sum())
+      volume = surface.solid_moments(all_tris)[0] - overlap
+      cells.append(np.column_stack([body_cells[:, :3] - model.body_ipos[body_id], body_cells[:, 3]]))
+      cell_height.append(np.cbrt(body_cells[:, 3]))
+      hbody["cell"].append((ncell, ncell + len(body_cells)))
+      ncell += len(body_cells)
       _, semi, axes = surface.equivalent_ellipsoid(all_tris)
       am, ai = forces.ellipsoid_added_mass(semi, opt.density) if opt.added_mass else (np.zeros(3), np.zeros(3))
       # Horizontal reach of the plane fit: the body's extent about its COM, in any orientation.
@@ -217,7 +235,7 @@ class Hydro:
       hbody["added_trans"].append(axes @ np.diag(am) @ axes.T)
       hbody["added_rot"].append(axes @ np.diag(ai) @ axes.T)
       self.bodies.append(BodyInfo(body_id, model.body(body_id).name, [s.geom_id for s in geoms], volume,
-                                  float(areas.sum()), nslot - slot0, ntri - tri0, am, ai))
+                                  float(areas.sum()), nslot - slot0, ntri - tri0, am, ai, overlap))
     subtreenum = np.ones(model.nbody, np.int32)
     for b in range(model.nbody - 1, 0, -1):  # bodies are in depth-first order: children after parents
       subtreenum[model.body_parentid[b]] += subtreenum[b]
@@ -228,6 +246,11 @@ class Hydro:
     i32 = lambda x: np.asarray(x, np.int32)  # noqa: E731
     return {
       "hbody_body": i32(hbody["body"]), "hbody_tri": i32(hbody["tri"]), "hbody_slot": i32(hbody["slot"]),
+      "hbody_cell": i32(hbody["cell"]),
+      # one unused row where no body has overlaps: Warp arrays of these tables are never empty
+      "cell": f32(np.concatenate(cells + [np.zeros((1, 4))])),
+      "cell_height": f32(np.concatenate(cell_height + [np.ones(1)])),
+      "tri_exposed": f32(np.concatenate(tri_exposed)),
       "hbody_volume": f32(hbody["volume"]), "hbody_reach": f32(hbody["reach"]),
       "hbody_added_trans": f32(hbody["added_trans"]), "hbody_added_rot": f32(hbody["added_rot"]),
       "body_hbody": body_hbody, "body_rootid": i32(model.body_rootid), "body_mass": f32(model.body_mass),
@@ -285,7 +308,8 @@ class Hydro:
         forces.body_wrench_kernel, dim=(nworld, self.nhbody),
         inputs=[tab.hbody_body, tab.hbody_tri, tab.hbody_slot, tab.hbody_volume, tab.hbody_added_trans,
                 tab.hbody_added_rot, tab.body_rootid, tab.body_mass, tab.body_inertia, tab.tri_vert, tab.tri_normal,
-                tab.tri_cone, tab.tri_cdf, tab.slot_stratum, tab.slot_tris, tab.stratum_share, world_offset, ocean, opt.density,
+                tab.tri_cone, tab.tri_cdf, tab.tri_exposed, tab.slot_stratum, tab.slot_tris, tab.stratum_share,
+                tab.hbody_cell, tab.cell, tab.cell_height, world_offset, ocean, opt.density,
                 self.gravity, opt.drag_a, opt.drag_b, opt.lift_c, opt.seed, world_base, int(opt.implicit_drag),
                 timestep, ocean_time, xmat, xipos, ximat, subtree_com, cvel, ws.plane, ws.water_accel],
         outputs=[ws.wrench, ws.submerged, ws.added_trans, ws.added_rot, ws.flags],

@@ -4,6 +4,12 @@ Every floating geom becomes a closed, outward-oriented triangle set in its body'
 is checked: manifold edges (each edge shared by exactly two triangles, with opposite orientation) and a
 positive signed volume. Degenerate triangles are dropped and counted. The per-body tables then give the
 geometric properties the force model needs: area, volume, centroid, and the equivalent ellipsoid.
+
+Geoms of one body may overlap (a capsule humanoid's torso, fins set into a hull). Each stays a closed
+surface, so that the pressure integral keeps no horizontal residual on calm water, and the union is
+recovered from two load-time tables: the overlap solid as small volume cells (their submerged volume is
+taken off the buoyant volume at run time, so a volume inside k geoms counts once, not k times), and each
+triangle's exposed area fraction (the part inside another geom is wetted by no flow, so it takes no drag).
 """
 
 from __future__ import annotations
@@ -20,6 +26,19 @@ SPHERE_SUBDIVISIONS = 2
 
 CIRCLE_SEGMENTS = 32
 """Segments around a cylinder or capsule."""
+
+OVERLAP_CELLS = 512
+"""Cells of the grid laid over the box shared by two overlapping geoms of one body (see ``overlap_cells``)."""
+
+UNION_RESOLUTION = 1e-3
+"""A triangle that another geom's surface crosses is split in four until its edges are shorter than this
+fraction of the body's size, for the covered area and the shared volume (see ``covered_surface``)."""
+
+GENERIC_NUDGE = 1e-6
+"""Offset between geoms of one body, as a fraction of its size, that puts aligned geoms in general position."""
+
+TILE_POINTS = 256
+"""Query points per horizontal tile in ``points_inside`` (each tile tests only the triangles over it)."""
 
 DEGENERATE_AREA = 1e-12
 """A triangle whose area is below this fraction of its geom's squared size is dropped as degenerate."""
@@ -271,3 +290,236 @@ def equivalent_ellipsoid(tris: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
   _, centroid, cov = solid_moments(tris)
   eigval, eigvec = np.linalg.eigh(cov)
   return centroid, np.sqrt(5.0 * np.maximum(eigval, 1e-12)), eigvec
+
+
+def _bounds(tris: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+  return tris.min(axis=(0, 1)), tris.max(axis=(0, 1))
+
+
+def points_inside(points: np.ndarray, tris: np.ndarray, chunk_elems: int = 2_000_000) -> np.ndarray:
+  """Whether each of ``points`` (m, 3) lies inside the closed triangles ``tris`` (n, 3, 3): the parity of
+  the crossings of the vertical ray up from the point (Jordan curve theorem). Only triangles whose
+  horizontal bounds hold a point can be crossed by its ray, so the points are taken in horizontal tiles
+  and each tile tests only the triangles over it."""
+  points = np.asarray(points, float)
+  inside = np.zeros(len(points), bool)
+  if not len(points):
+    return inside
+  # Points on a grid (cell centres, split triangles) can put the ray exactly through edges of axis-aligned
+  # or symmetric meshes, where the crossing would count twice: move them off by a tiny irrational step.
+  scale = float(np.ptp(tris.reshape(-1, 3), axis=0).max())
+  points = points + np.array([0.7548776662466927, 0.5698402909980532, 0.0]) * (1e-7 * scale)
+  a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
+  area2 = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+  keep = np.abs(area2) > 1e-18 * scale**2  # vertical triangles: a vertical ray never crosses them
+  a, b, c, area2 = a[keep], b[keep], c[keep], area2[keep]
+  tmin, tmax = np.minimum(np.minimum(a, b), c)[:, :2], np.maximum(np.maximum(a, b), c)[:, :2]
+  lo, hi = points[:, :2].min(0), points[:, :2].max(0)
+  tiles = int(np.clip(np.sqrt(len(points) / TILE_POINTS), 1, 64))
+  cell = np.clip(((points[:, :2] - lo) / np.maximum(hi - lo, 1e-30) * tiles).astype(int), 0, tiles - 1)
+  tile_of = cell[:, 0] * tiles + cell[:, 1]
+  order = np.argsort(tile_of, kind="stable")
+  bounds = np.searchsorted(tile_of[order], np.arange(tiles * tiles + 1))
+  for t in range(tiles * tiles):
+    idx = order[bounds[t]:bounds[t + 1]]
+    if not len(idx):
+      continue
+    pts = points[idx]
+    plo, phi = pts[:, :2].min(0), pts[:, :2].max(0)
+    near = np.flatnonzero(np.all((tmax >= plo) & (tmin <= phi), axis=1))
+    if not len(near):
+      continue
+    ta, tb, tc, ar = a[near], b[near], c[near], area2[near]
+    step = max(1, chunk_elems // len(near))
+    for s0 in range(0, len(idx), step):
+      q = pts[s0:s0 + step, None, :]
+      # barycentric coordinates of the point's projection in each projected triangle
+      wb = ((q[..., 0] - ta[:, 0]) * (tc[:, 1] - ta[:, 1]) - (q[..., 1] - ta[:, 1]) * (tc[:, 0] - ta[:, 0])) / ar
+      wc = ((tb[:, 0] - ta[:, 0]) * (q[..., 1] - ta[:, 1]) - (tb[:, 1] - ta[:, 1]) * (q[..., 0] - ta[:, 0])) / ar
+      wa = 1.0 - wb - wc
+      over = (wa >= 0) & (wb >= 0) & (wc >= 0)
+      z = wa * ta[:, 2] + wb * tb[:, 2] + wc * tc[:, 2]
+      inside[idx[s0:s0 + step]] = (np.sum(over & (z > q[..., 2]), axis=1) % 2) == 1
+  return inside
+
+
+def overlap_cells(geoms: list[GeomSurface], rng: np.random.Generator, cells: int = OVERLAP_CELLS) -> np.ndarray:
+  """Volume cells of the solid shared by geoms of one body: (k, 4) rows of a point (body frame, m) and the
+  volume it stands for (m³). For every pair whose boxes meet, a grid of about ``cells`` cells is laid
+  over the shared box with one jittered point per cell (stratified sampling); a point inside both geoms
+  is kept. A point inside k geoms is counted k times by the closed surfaces and is drawn by all k(k−1)/2
+  pairs, so it carries 2/k of its cell: the cells sum to the excess volume Σ V_geom − V_union in
+  expectation."""
+  out = []
+  boxes = [_bounds(g.triangles) for g in geoms]
+  for i in range(len(geoms)):
+    for j in range(i + 1, len(geoms)):
+      lo, hi = np.maximum(boxes[i][0], boxes[j][0]), np.minimum(boxes[i][1], boxes[j][1])
+      extent = hi - lo
+      if np.any(extent <= 0.0):
+        continue
+      side = (np.prod(extent) / cells) ** (1.0 / 3.0)
+      counts = np.maximum(1, np.round(extent / side)).astype(int)
+      size = extent / counts
+      grid = np.stack(np.meshgrid(*(np.arange(n) for n in counts), indexing="ij"), -1).reshape(-1, 3)
+      points = lo + (grid + rng.random(grid.shape)) * size
+      first, second = sorted((i, j), key=lambda g: len(geoms[g].triangles))  # the cheaper test first
+      points = points[points_inside(points, geoms[first].triangles)]
+      points = points[points_inside(points, geoms[second].triangles)]
+      if not len(points):
+        continue
+      multiplicity = np.full(len(points), 2.0)
+      for k, g in enumerate(geoms):
+        if k not in (i, j):
+          multiplicity += points_inside(points, g.triangles)
+      out.append(np.column_stack([points, np.prod(size) * 2.0 / multiplicity]))
+  return np.concatenate(out) if out else np.zeros((0, 4))
+
+
+def _segments_cross(a: np.ndarray, b: np.ndarray, tri: np.ndarray) -> np.ndarray:
+  """Whether segment a[k]–b[k] crosses triangle tri[k] (Möller & Trumbore 1997, ray–triangle, clipped to
+  the segment); segments parallel to the plane count as not crossing."""
+  e1, e2, d = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0], b - a
+  p = np.cross(d, e2)
+  det = np.einsum("ij,ij->i", e1, p)
+  ok = np.abs(det) > 1e-30
+  inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+  s = a - tri[:, 0]
+  u = np.einsum("ij,ij->i", s, p) * inv
+  q = np.cross(s, e1)
+  v = np.einsum("ij,ij->i", d, q) * inv
+  w = np.einsum("ij,ij->i", e2, q) * inv
+  return ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (w >= 0) & (w <= 1)
+
+
+def _meeting_pairs(a: np.ndarray, b: np.ndarray, chunk_pairs: int = 4_000_000) -> tuple[np.ndarray, np.ndarray]:
+  """Index pairs (i, j) of triangles a[i], b[j] whose bounding boxes meet."""
+  if not len(a) or not len(b):
+    return np.zeros(0, int), np.zeros(0, int)
+  alo, ahi, blo, bhi = a.min(1), a.max(1), b.min(1), b.max(1)
+  step = max(1, chunk_pairs // len(b))
+  out_i, out_j = [], []
+  for start in range(0, len(a), step):
+    meet = np.all((ahi[start:start + step, None] >= blo[None]) & (alo[start:start + step, None] <= bhi[None]), axis=2)
+    i, j = np.nonzero(meet)
+    out_i.append(i + start)
+    out_j.append(j)
+  return np.concatenate(out_i), np.concatenate(out_j)
+
+
+def _triangles_meet(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+  """Whether triangles a[k] and b[k] intersect: iff an edge of one crosses the other."""
+  hit = np.zeros(len(a), bool)
+  for e in range(3):
+    hit |= _segments_cross(a[:, e], a[:, (e + 1) % 3], b)
+    hit |= _segments_cross(b[:, e], b[:, (e + 1) % 3], a)
+  return hit
+
+
+def _covered(points: np.ndarray, others: list[np.ndarray]) -> np.ndarray:
+  """Whether each point is inside at least one of the closed triangle sets ``others``."""
+  inside = np.zeros(len(points), bool)
+  for tris in others:
+    rest = ~inside
+    if rest.any():
+      inside[rest] = points_inside(points[rest], tris)
+  return inside
+
+
+def covered_surface(tris: np.ndarray, others: list[np.ndarray], origin: np.ndarray, finest: float):
+  """The part of the closed surface ``tris`` (n, 3, 3), outward, that lies inside any of the closed sets
+  ``others``: per triangle its covered area (m²), and over all of it ∫(x − o)·n dA/3 (m³) and
+  ∫(x − o)((x − o)·n) dA/4 (m⁴) about ``origin``. Summed over every geom of a body these are the volume
+  the geoms share in excess of their union, Σ V_i − V_union, and its first moment (by the divergence
+  theorem, applied to each geom and to the union, whose boundary is the uncovered surface). Triangles that
+  another surface crosses are split in four until their edges are shorter than ``finest`` (m); every other
+  piece is wholly in or out and is classified by its centroid, as are the finest pieces."""
+  n_tri = len(tris)
+  covered_area = np.zeros(n_tri)
+  volume = 0.0
+  moment = np.zeros(3)
+  if not n_tri or not others:
+    return covered_area, volume, moment
+  normal = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+  normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+  all_others = np.concatenate(others)
+  lo, hi = all_others.min((0, 1)), all_others.max((0, 1))
+  near = np.all((tris.max(1) >= lo) & (tris.min(1) <= hi), axis=1)  # the rest is uncovered
+  piece, owner = tris[near], np.flatnonzero(near)
+  # Candidate pairs (piece, other triangle) with meeting boxes; a piece's children can only meet the
+  # triangles their parent met, so the pairs are inherited level by level and the search stays local.
+  pair_piece, pair_other = _meeting_pairs(piece, all_others)
+  while len(piece):
+    edge = np.linalg.norm(piece - np.roll(piece, 1, axis=1), axis=2).max(axis=1)
+    coarse = edge[pair_piece] > finest
+    pair_piece, pair_other = pair_piece[coarse], pair_other[coarse]
+    hit = _triangles_meet(piece[pair_piece], all_others[pair_other])
+    pair_piece, pair_other = pair_piece[hit], pair_other[hit]
+    split = np.zeros(len(piece), bool)
+    split[pair_piece] = True
+    whole = ~split
+    if whole.any():
+      p, o = piece[whole], owner[whole]
+      inside = _covered(p.mean(axis=1), others)
+      p, o = p[inside], o[inside]
+      area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+      np.add.at(covered_area, o, area)
+      v = p - origin
+      nrm = normal[o]
+      volume += float(np.sum(area * np.einsum("ij,ij->i", v.mean(axis=1), nrm)) / 3.0)
+      # ∫ x xᵀ dA over a triangle = area/12 · (Σ v vᵀ + (Σ v)(Σ v)ᵀ), then times n
+      total = v.sum(axis=1)
+      second_n = (np.einsum("ikj,ik->ij", v, np.einsum("ikj,ij->ik", v, nrm))
+                  + total * np.einsum("ij,ij->i", total, nrm)[:, None])
+      moment += (area[:, None] * second_n).sum(axis=0) / 12.0 / 4.0
+    # split the crossed pieces in four; children inherit their parent's crossing pairs
+    parents = np.flatnonzero(split)
+    new_index = np.full(len(piece), -1)
+    new_index[parents] = np.arange(len(parents))
+    p = piece[parents]
+    m01, m12, m20 = (p[:, 0] + p[:, 1]) / 2, (p[:, 1] + p[:, 2]) / 2, (p[:, 2] + p[:, 0]) / 2
+    piece = np.concatenate([np.stack(t, axis=1) for t in ((p[:, 0], m01, m20), (m01, p[:, 1], m12),
+                                                          (m20, m12, p[:, 2]), (m01, m12, m20))])
+    owner = np.tile(owner[parents], 4)
+    k = new_index[pair_piece]
+    pair_piece = np.concatenate([k + c * len(parents) for c in range(4)])
+    pair_other = np.tile(pair_other, 4)
+    keep = np.all((piece[pair_piece].max(1) >= all_others[pair_other].min(1))
+                  & (piece[pair_piece].min(1) <= all_others[pair_other].max(1)), axis=1)
+    pair_piece, pair_other = pair_piece[keep], pair_other[keep]
+  return covered_area, volume, moment
+
+
+def union_tables(geoms: list[GeomSurface], rng: np.random.Generator):
+  """Load-time tables that make the geoms of one body act as their union: (cells (k, 4), exposed): the
+  volume cells of ``overlap_cells``, rescaled and shifted to the excess volume and centroid that
+  ``covered_surface`` integrates over the covered surface, and per geom each triangle's exposed area
+  fraction (the rest lies inside another geom of the body)."""
+  # Aligned geoms (boxes side by side, flush faces) share planes, edges and vertices, where "inside" and
+  # "crosses" are undecidable. Moved apart by ~1e-6 of the body's size along an irrational direction, each
+  # geom by its own amount, they are in general position: of two coincident faces facing the same way one
+  # then lies just inside the other geom (covered) and one just outside (kept), so the union keeps one.
+  lo = np.min([g.triangles.min(axis=(0, 1)) for g in geoms], axis=0)
+  hi = np.max([g.triangles.max(axis=(0, 1)) for g in geoms], axis=0)
+  nudge = GENERIC_NUDGE * float(np.max(hi - lo)) * np.array([0.7548776662466927, 0.5698402909980532, 0.3183098861837907])
+  sets = [g.triangles + (k + 1) * nudge for k, g in enumerate(geoms)]
+  geoms = [dataclasses.replace(g, triangles=t) for g, t in zip(geoms, sets)]
+  cells = overlap_cells(geoms, rng)
+  origin = cells[:, :3].mean(axis=0) if len(cells) else np.mean([t.mean(axis=(0, 1)) for t in sets], axis=0)
+  finest = UNION_RESOLUTION * float(np.max(hi - lo))
+  exposed, excess, moment = [], 0.0, np.zeros(3)
+  for i, tris in enumerate(sets):
+    covered_area, vol, mom = covered_surface(tris, [t for j, t in enumerate(sets) if j != i], origin, finest)
+    area = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
+    exposed.append(np.clip(1.0 - covered_area / area, 0.0, 1.0))
+    excess += vol
+    moment += mom
+  if excess <= 0.0:
+    return np.zeros((0, 4)), exposed
+  centre = origin + moment / excess
+  if not len(cells):  # smaller than the grid: one cell at its centroid
+    return np.array([[*centre, excess]]), exposed
+  weight = cells[:, 3] / cells[:, 3].sum()
+  cells[:, :3] += centre - weight @ cells[:, :3]
+  cells[:, 3] = weight * excess
+  return cells, exposed

@@ -25,6 +25,9 @@ class OceanKind(enum.IntEnum):
 SPECTRA = ("pierson_moskowitz", "jonswap")
 """Spectrum names accepted by ``Ocean.fft``."""
 
+OVERLAP_RULES = ("union", "sum")
+"""How the buoyant volume of a body treats geoms that overlap (``HydroOption.overlap``)."""
+
 
 def _check_finite(name: str, value: float) -> float:
   value = float(value)
@@ -141,6 +144,9 @@ class HydroOption:
       that explicit steps stay stable (see ``forces``).
     world_offsets: on the batched path, give each world a seeded offset in the sea.
     seed: seed of the per-step random surface points.
+    overlap: "union": volume shared by geoms of one body displaces water once, and surface inside another
+      geom takes no drag (the solid's real displacement); "sum": each geom displaces its own volume, which
+      matches MuJoCo's masses from geom densities (summed over geoms, so overlaps count twice there too).
   """
 
   density: float = 1025.0
@@ -154,6 +160,7 @@ class HydroOption:
   implicit_drag: bool = True
   world_offsets: bool = True
   seed: int = 0
+  overlap: str = "union"
 
   def __post_init__(self):
     check_range("density", self.density, 1.0, 2e4)
@@ -166,6 +173,8 @@ class HydroOption:
       raise ValueError(f"min_points_per_geom must be an int in [1, 10000], got {self.min_points_per_geom!r}")
     if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
       raise ValueError(f"seed must be a non-negative int, got {self.seed!r}")
+    if self.overlap not in OVERLAP_RULES:
+      raise ValueError(f"overlap must be one of {OVERLAP_RULES}, got {self.overlap!r}")
 
 
 @wp.struct

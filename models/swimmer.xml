@@ -7,7 +7,9 @@
     Lifejacket (geoms jacket_*): closed-cell foam 70 kg/m^3, volume 0.02456 m^3, mass 1.72 kg,
     net buoyancy (1025-70)*g*V = 230 N; front chest pads + bib well in front of the chest, collar
     behind the head: the buoyancy in front of the chest turns the wearer face-up, the collar holds the mouth clear.
-    Hydrostatic convention: buoyant volume = sum over all geoms (all float) of each geom's submerged volume.
+    Hydrostatic convention: buoyant volume = sum over all geoms (all float) of each geom's submerged volume
+    (mjfloat/overlap = sum): MuJoCo sums the geom masses the same way, so every segment keeps the density
+    ratio to water its geom densities give, even where its capsules overlap.
     Start pose: lying face-down (prone), horizontal, at the height where buoyancy equals weight.
     swimmer: total mass 78.228 kg, displaced volume at equilibrium 0.07632 m^3 (of 0.10030 m^3 total), design draft 0.325 m
   -->
@@ -18,6 +20,7 @@
     <numeric name="mjfloat/points" data="120"/>
     <numeric name="mjfloat/density" data="1025"/>
     <text name="mjfloat/ocean" data="calm"/>
+    <text name="mjfloat/overlap" data="sum"/>
   </custom>
   <visual>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5"/>

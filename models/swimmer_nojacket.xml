@@ -4,7 +4,9 @@
     Articulated capsule human, 1.75 m; segment masses and inertias from geom densities (MuJoCo computes them;
     this is the one model without explicit <inertial> elements). Densities kg/m^3: head 1050, neck 1040, chest 950, abdomen 1000, pelvis 1000, thigh 1030, shin 1050, foot 1080, upper_arm 1040, forearm 1060, hand 1080.
     Body without jacket: 76.51 kg, volume 0.07574 m^3, mean density 1010.1 kg/m^3.
-    Hydrostatic convention: buoyant volume = sum over all geoms (all float) of each geom's submerged volume.
+    Hydrostatic convention: buoyant volume = sum over all geoms (all float) of each geom's submerged volume
+    (mjfloat/overlap = sum): MuJoCo sums the geom masses the same way, so every segment keeps the density
+    ratio to water its geom densities give, even where its capsules overlap.
     Start pose: lying face-down (prone), horizontal, at the height where buoyancy equals weight.
     swimmer_nojacket: total mass 76.509 kg, displaced volume at equilibrium 0.07464 m^3 (of 0.07574 m^3 total), design draft 0.297 m
   -->
@@ -15,6 +17,7 @@
     <numeric name="mjfloat/points" data="120"/>
     <numeric name="mjfloat/density" data="1025"/>
     <text name="mjfloat/ocean" data="calm"/>
+    <text name="mjfloat/overlap" data="sum"/>
   </custom>
   <visual>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5"/>

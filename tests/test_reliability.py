@@ -204,6 +204,8 @@ CONFIG_CASES = [
        '<numeric name="mjfloat/min_points_per_geom" data="0"/>'),
   Case("points_per_area_negative", "points_per_area -1", "ValueError naming points_per_area",
        '<numeric name="mjfloat/points_per_area" data="-1"/>'),
+  Case("overlap_unknown", "overlap 'merge'", "ValueError naming mjfloat/overlap",
+       '<text name="mjfloat/overlap" data="merge"/>'),
   # Silently accepted today:
   Case("added_mass_not_boolean", "added_mass 0.5", "ValueError naming mjfloat/added_mass",
        '<numeric name="mjfloat/added_mass" data="0.5"/>'),
@@ -251,6 +253,7 @@ CONFIG_ERRORS = {
   "level_1e5": r"level must be in \[-10000\.0, 10000\.0\], got 100000\.0",
   "min_points_zero": r"min_points_per_geom must be an int in \[1, 10000\], got 0",
   "points_per_area_negative": r"points_per_area must be in \[0\.0, 1000000\.0\], got -1\.0",
+  "overlap_unknown": r"custom field 'mjfloat/overlap' must be one of \('union', 'sum'\), got 'merge'",
   "added_mass_not_boolean": r"mjfloat/added_mass",
   "groups_fractional": r"mjfloat/groups",
   "hs_and_wind_speed": r"'mjfloat/hs' and 'mjfloat/wind_speed' both set the sea state",

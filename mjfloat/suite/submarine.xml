@@ -1,6 +1,6 @@
 <mujoco model="submarine">
   <!--
-    Water suite: the neutrally buoyant submarine of models/submarine.xml (L 8 m, D 1 m, 5218.5 kg; centre of
+    Water suite: the neutrally buoyant submarine of models/submarine.xml (L 8 m, D 1 m, 5190.2 kg; centre of
     mass 5 cm below the centre of buoyancy) with a target-depth marker, named cameras and sensors.
     Actuators: thrust along +x up to 1000 N; dive_planes: vertical force at the stern up to 500 N;
     rudder: lateral force at the stern up to 500 N.
@@ -29,7 +29,7 @@
     </body>
     <body name="submarine" pos="0 0 -5">
       <freejoint name="root"/>
-      <inertial pos="0.4622 0 -0.0308" mass="5218.544" fullinertia="701.8604 18319.8027 18204.9693 0 -21.7476 0"/>
+      <inertial pos="0.4536 0 -0.0302" mass="5190.244" fullinertia="696.5905 18160.519 18050.6271 -0.0027 -39.0344 0.0005"/>
       <geom name="hull" type="mesh" mesh="submarine_hull" material="self"/>
       <geom name="sail" type="box" size="0.5 0.1 0.35" pos="1 0 0.8" material="self"/>
       <geom name="fin_port" type="box" size="0.2 0.25 0.02" pos="-3.3 0.4 0" material="dark"/>

@@ -16,6 +16,8 @@
     <numeric name="mjfloat/points" data="120"/>
     <numeric name="mjfloat/density" data="1025"/>
     <text name="mjfloat/ocean" data="calm"/>
+    <!-- overlapping capsules: each geom displaces its own volume, as MuJoCo sums their masses -->
+    <text name="mjfloat/overlap" data="sum"/>
   </custom>
   <default>
     <joint damping="3" stiffness="1" armature="0.02" limited="true"/>

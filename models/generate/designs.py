@@ -45,6 +45,7 @@ class Body:
     self.inertia = None  # diag (3,)
     self.notes = []
     self.children_xml = ""
+    self.shared_volume = 0.0  # volume its floating geoms share, m^3 (the union displaces it once)
 
   def geom(self, name, type, size=None, pos=(0, 0, 0), quat=(1, 0, 0, 0), mesh=None, float_=True, **extra):
     self.geoms.append(dict(name=name, type=type, size=size, pos=np.asarray(pos, float),
@@ -138,6 +139,7 @@ class Body:
 
   def summary(self):
     v, _ = self.submerged()
+    v -= self.shared_volume  # set only where geoms overlap, all of it under water (the submarine)
     return dict(name=self.name, mass=self.mass, volume=v, total_volume=self.total_volume(), draft=self.draft())
 
 
@@ -397,7 +399,7 @@ def primitive(name, kind, size, density, xy=(0, 0), yaw=0.0, tilt=None, rgba="0.
 # ====================================================================================================
 # submarine
 
-SUB = dict(L=8.0, D=1.0, com_drop=0.05, depth=5.0)
+SUB = dict(L=8.0, D=1.0, com_drop=0.05, depth=5.0, overlap_grid=0.01)  # grid of the shared volume, m
 
 
 def submarine(name="submarine", depth=SUB["depth"], track=True):
@@ -413,8 +415,12 @@ def submarine(name="submarine", depth=SUB["depth"], track=True):
   b.geom("sonar", "ellipsoid", size=[0.3, 0.18, 0.14], pos=[3.2, 0, -0.45], rgba="0.2 0.2 0.2 1")
   ms = b.meshes()
   props = [hydro.mass_properties(V, F) for V, F in ms]
-  V = sum(p[0] for p in props)
-  cb = sum(p[0] * p[1] for p in props) / V
+  # the union displaces: sail, fins and dome are set into the hull, so take the shared volume off once
+  ov_p, ov_v = hydro.overlap_solid(ms, SUB["overlap_grid"])
+  b.shared_volume = float(ov_v.sum())
+  V_sum = sum(p[0] for p in props)
+  V = V_sum - ov_v.sum()
+  cb = (sum(p[0] * p[1] for p in props) - ov_v @ ov_p) / V
   b.mass = RHO * V
   b.com = cb - [0, 0, SUB["com_drop"]]
   # inertia: the displaced shape at uniform density (ballast ~ the hull shell), about the centre of mass
@@ -422,6 +428,8 @@ def submarine(name="submarine", depth=SUB["depth"], track=True):
   for v, c, Ic in props:
     d = c - b.com
     I += RHO * (Ic + v * (np.dot(d, d) * np.eye(3) - np.outer(d, d)))
+  d = ov_p - b.com
+  I -= RHO * (np.einsum("k,kj,kj->", ov_v, d, d) * np.eye(3) - np.einsum("k,ki,kj->ij", ov_v, d, d))
   b.full_inertia = I
   b.inertia = np.diag(I)
   b.pos = np.array([0, 0, -depth])
@@ -429,9 +437,12 @@ def submarine(name="submarine", depth=SUB["depth"], track=True):
   b.sites.append(f'<site name="stern" pos="{xf} 0 0" size="0.06" rgba="0 0.5 1 1"/>')
   if track:
     b.cameras.append(track_camera((-12, -8, 3)))
+  b.volume_note = (f"Displaced volume (fully submerged), the union of the floating geoms: {V_sum:.4f} m^3 summed less "
+                   f"{ov_v.sum():.4f} m^3 shared (1 cm grid) = {V:.4f} m^3")
   b.notes = [
       f"{name}: hull of revolution L={SUB['L']:g} m D={SUB['D']:g} m (ellipsoidal nose, cylinder, conical tail), sail, 4 stern fins, sonar dome.",
-      f"Displaced volume (fully submerged, sum over floating geoms) {V:.4f} m^3 -> neutral buoyancy mass = 1025*V = {b.mass:.1f} kg.",
+      b.volume_note + ",",
+      f"-> neutral buoyancy mass = 1025*V = {b.mass:.1f} kg.",
       f"Centre of buoyancy {fmt(cb, 4)}; centre of mass {SUB['com_drop']} m below it (keel ballast): {fmt(b.com, 4)}.",
       f"Inertia: the displaced shape at uniform density about the centre of mass. Start pose: hull axis {depth:g} m below the surface.",
   ]
@@ -510,3 +521,23 @@ def unique_assets(bodies):
         seen.add(line)
         out.append(line)
   return "\n".join(out)
+
+
+def ballast_to_mjfloat(b, path):
+  """Sets a fully submerged body's mass to rho times the union volume mjfloat computes for the model at
+  `path` (inertia scaled with it). Neutral buoyancy is an unstable balance: this generator's and mjfloat's
+  tessellations of the primitives and estimates of the shared volume differ by ~1e-5 of the volume, which
+  a neutral submarine would feel as a slow sink or rise. Returns that relative difference."""
+  import mujoco
+
+  import mjfloat
+
+  union = mjfloat.Hydro(mujoco.MjModel.from_xml_path(path)).bodies[0].volume
+  ratio = RHO * union / b.mass
+  b.mass *= ratio
+  b.inertia = b.inertia * ratio
+  b.full_inertia = b.full_inertia * ratio
+  b.shared_volume += b.total_volume() - b.shared_volume - union  # summary: the union mjfloat displaces
+  b.notes[2] = (f"-> neutral buoyancy mass = 1025 * {union:.5f} m^3 (mjfloat's union volume, {100 * (ratio - 1):+.4f}% from "
+                f"the grid) = {b.mass:.1f} kg.")
+  return ratio - 1.0

@@ -3,9 +3,11 @@
 Triangle meshes are (V, F): V float (n, 3) vertices, F int (m, 3) faces, counter-clockwise seen from
 outside (outward normals, positive signed volume).
 
-The hydrostatic convention of all models: the buoyant volume of a body is the SUM over its floating
-geoms of each geom's own submerged volume (that is what integrating the pressure over every geom's
-closed surface gives), so small overlaps between geoms are counted twice, on purpose.
+Hydrostatic convention: the buoyant volume of a body is the volume of the UNION of its floating geoms,
+mjfloat's default (`mjfloat/overlap` = union). `overlap_solid` gives the volume that overlapping geoms
+share, by a regular grid, independently of mjfloat's own estimate. The swimmers keep the sum convention
+(each geom displaces its own volume) because MuJoCo computes their segment masses from geom densities,
+summed over overlapping geoms in the same way; their MJCF says so with `mjfloat/overlap` = sum.
 """
 
 from __future__ import annotations
@@ -187,6 +189,51 @@ def submerged_many(meshes, level=0.0):
     vt += v
     m += v * c
   return vt, (m / vt if vt > 0 else m)
+
+
+def inside_mesh(points, V, F):
+  """Whether each point lies inside the closed mesh: parity of crossings of the ray towards +z."""
+  P = np.asarray(points, float)
+  T = np.asarray(V, float)[np.asarray(F, int)]
+  lo, hi = P[:, :2].min(0), P[:, :2].max(0)
+  T = T[np.all((T[:, :, :2].max(1) >= lo) & (T[:, :, :2].min(1) <= hi), axis=1)]
+  a, b, c = T[:, 0], T[:, 1], T[:, 2]
+  det = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])
+  ok = np.abs(det) > 1e-18
+  a, b, c, det = a[ok], b[ok], c[ok], det[ok]
+  out = np.zeros(len(P), bool)
+  step = max(1, 1_000_000 // max(len(a), 1))
+  for s in range(0, len(P), step):
+    q = P[s:s + step, None]
+    u = ((q[..., 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (q[..., 1] - a[:, 1])) / det
+    v = ((b[:, 0] - a[:, 0]) * (q[..., 1] - a[:, 1]) - (q[..., 0] - a[:, 0]) * (b[:, 1] - a[:, 1])) / det
+    hit = (u >= 0) & (v >= 0) & (u + v <= 1) & (a[:, 2] + u * (b[:, 2] - a[:, 2]) + v * (c[:, 2] - a[:, 2]) > q[..., 2])
+    out[s:s + step] = hit.sum(1) % 2 == 1
+  return out
+
+
+def overlap_solid(meshes, spacing):
+  """The volume shared by closed meshes (sum of their volumes minus the union's) as grid cells: returns
+  (points (k, 3), volumes (k,)), cell centres of a regular grid of `spacing` over each pair's common box
+  that lie inside both, each weighted 2/m for a point inside m of the meshes (drawn by m(m-1)/2 pairs,
+  counted m - 1 times too many)."""
+  boxes = [(np.asarray(V).min(0), np.asarray(V).max(0)) for V, _ in meshes]
+  pts, vols = [], []
+  for i in range(len(meshes)):
+    for j in range(i + 1, len(meshes)):
+      lo, hi = np.maximum(boxes[i][0], boxes[j][0]), np.minimum(boxes[i][1], boxes[j][1])
+      if np.any(hi <= lo):
+        continue
+      axes = [np.arange(l + spacing / 2, h, spacing) for l, h in zip(lo, hi)]
+      P = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+      P = P[inside_mesh(P, *meshes[i])]
+      P = P[inside_mesh(P, *meshes[j])]
+      m = 2 + sum(inside_mesh(P, *meshes[k]).astype(int) for k in range(len(meshes)) if k not in (i, j))
+      pts.append(P)
+      vols.append(spacing ** 3 * 2.0 / m)
+  if not pts:
+    return np.zeros((0, 3)), np.zeros(0)
+  return np.concatenate(pts), np.concatenate(vols)
 
 
 def equilibrium_shift(meshes, volume, lo=-50.0, hi=50.0, iters=80):

@@ -209,12 +209,15 @@ def write(jacket):
         "behind the head: the buoyancy in front of the chest turns the wearer face-up, the collar holds the mouth clear.",
     ]
   header += [
-      "Hydrostatic convention: buoyant volume = sum over all geoms (all float) of each geom's submerged volume.",
+      "Hydrostatic convention: buoyant volume = sum over all geoms (all float) of each geom's submerged volume",
+      "(mjfloat/overlap = sum): MuJoCo sums the geom masses the same way, so every segment keeps the density",
+      "ratio to water its geom densities give, even where its capsules overlap.",
       "Start pose: lying face-down (prone), horizontal, at the height where buoyancy equals weight.",
       summary,
   ]
   nbody = sum(1 for _ in B)
-  custom = [("numeric", "points", 120), ("numeric", "density", 1025), ("text", "ocean", "calm")]
+  custom = [("numeric", "points", 120), ("numeric", "density", 1025), ("text", "ocean", "calm"),
+            ("text", "overlap", "sum")]
   lines = [f'<mujoco model="{name}">', "  <!--"] + [f"    {h}" for h in header] + ["  -->"]
   lines += [
       '  <compiler angle="radian" meshdir="meshes" autolimits="true" inertiafromgeom="true"/>',
