@@ -14,6 +14,12 @@ only to round-off. The estimate stays unbiased, and it is exact on calm water, w
 p = p_plane: no random drift of a body at rest. (Control variates: e.g. Glasserman 2003, *Monte Carlo
 Methods in Financial Engineering*, §4.1.)
 
+Overlapping geoms of one body (``surface.union_tables``): each geom's closed surface is integrated as
+above, and the volume the geoms share, held as small cells, is taken off by each cell's wet part, a cell of
+height l at depth h below the plane being wet by clamp(h/l + ½, 0, 1); the body then displaces its union.
+Covered surface (inside another geom of the body) takes no drag or lift: each element's area is scaled by
+its triangle's exposed fraction.
+
 Drag and lift per submerged element (the seed paper's model): with w = v_point − u_water the element's
 velocity through the water and α the angle between its outward normal n and w,
 
