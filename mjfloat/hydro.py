@@ -394,11 +394,12 @@ class Hydro:
     return self._hook_for(data).flags(data)
 
   def summary(self) -> str:
-    lines = [f"{'body':<16}{'geoms':>6}{'tris':>7}{'points':>8}{'area m²':>10}{'volume m³':>11}{'buoyancy/mass':>15}"]
+    lines = [f"{'body':<16}{'geoms':>6}{'tris':>7}{'points':>8}{'area m²':>10}{'volume m³':>11}{'shared m³':>11}"
+             f"{'buoyancy/mass':>15}"]
     for b in self.bodies:
       ratio = self.option.density * b.volume / max(self.model.body_subtreemass[b.body_id], 1e-12)
       lines.append(f"{b.name or b.body_id:<16}{len(b.geoms):>6}{b.triangles:>7}{b.points:>8}{b.area:>10.3f}"
-                   f"{b.volume:>11.4f}{ratio:>15.3f}")
+                   f"{b.volume:>11.4f}{b.overlap:>11.4f}{ratio:>15.3f}")
     return "\n".join(lines)
 
 
