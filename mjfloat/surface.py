@@ -34,6 +34,10 @@ UNION_RESOLUTION = 1e-3
 """A triangle that another geom's surface crosses is split in four until its edges are shorter than this
 fraction of the body's size, for the covered area and the shared volume (see ``covered_surface``)."""
 
+SHARED_VOLUME_FLOOR = 1e-5
+"""Shared volume below this fraction of the geoms' volume is taken as none: geoms that only touch, moved
+into general position (GENERIC_NUDGE), overlap by a sliver of that order."""
+
 GENERIC_NUDGE = 1e-6
 """Offset between geoms of one body, as a fraction of its size, that puts aligned geoms in general position."""
 
@@ -343,6 +347,23 @@ def points_inside(points: np.ndarray, tris: np.ndarray, chunk_elems: int = 2_000
   return inside
 
 
+def _grid_counts(extent: np.ndarray, cells: int) -> np.ndarray:
+  """Cells per axis of a grid of about ``cells`` near-cubic cells over a box of ``extent`` (m); an axis
+  thinner than a cell gets one, and the others share the count (no blow-up for flat boxes)."""
+  counts = np.ones(3, int)
+  free = np.ones(3, bool)
+  for _ in range(3):
+    side = (np.prod(extent[free]) / cells) ** (1.0 / free.sum())
+    thin = free & (extent < side)
+    if not thin.any():
+      counts[free] = np.maximum(1, np.round(extent[free] / side)).astype(int)
+      break
+    free &= ~thin
+    if not free.any():
+      break
+  return counts
+
+
 def overlap_cells(geoms: list[GeomSurface], rng: np.random.Generator, cells: int = OVERLAP_CELLS) -> np.ndarray:
   """Volume cells of the solid shared by geoms of one body: (k, 4) rows of a point (body frame, m) and the
   volume it stands for (m³). For every pair whose boxes meet, a grid of about ``cells`` cells is laid
@@ -358,8 +379,7 @@ def overlap_cells(geoms: list[GeomSurface], rng: np.random.Generator, cells: int
       extent = hi - lo
       if np.any(extent <= 0.0):
         continue
-      side = (np.prod(extent) / cells) ** (1.0 / 3.0)
-      counts = np.maximum(1, np.round(extent / side)).astype(int)
+      counts = _grid_counts(extent, cells)
       size = extent / counts
       grid = np.stack(np.meshgrid(*(np.arange(n) for n in counts), indexing="ij"), -1).reshape(-1, 3)
       points = lo + (grid + rng.random(grid.shape)) * size
@@ -514,7 +534,7 @@ def union_tables(geoms: list[GeomSurface], rng: np.random.Generator):
     exposed.append(np.clip(1.0 - covered_area / area, 0.0, 1.0))
     excess += vol
     moment += mom
-  if excess <= 0.0:
+  if excess <= SHARED_VOLUME_FLOOR * sum(g.volume for g in geoms):  # none, or geoms that only touch
     return np.zeros((0, 4)), exposed
   centre = origin + moment / excess
   if not len(cells):  # smaller than the grid: one cell at its centroid

@@ -87,6 +87,14 @@ def test_a_geom_inside_another_is_not_wetted_and_adds_no_volume():
   assert cells[:, 3].sum() == pytest.approx(inner.volume, rel=SHARED_VOLUME_RTOL)
 
 
+def test_geoms_that_only_touch_share_no_volume():
+  """A spar on its ballast, face to face: no shared volume and no cells (a flat box must not blow up)."""
+  spar, ballast = _box(np.array([0, 0, 1.0]), [0.3, 0.3, 1.0]), _box(np.array([0, 0, -0.2]), [0.25, 0.25, 0.2])
+  cells, exposed = surface.union_tables([spar, ballast], np.random.default_rng(0))
+  assert len(cells) == 0
+  assert all(np.all((e >= 0) & (e <= 1)) for e in exposed)
+
+
 def test_partly_covered_triangles_keep_their_outside_share():
   """Two boxes side by side, overlapping by 0.2 m of 1 m along x: the covered end faces are inside, and
   the long faces are exposed over the part outside the other box."""
