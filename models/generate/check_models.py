@@ -30,9 +30,10 @@ import hydro  # noqa: E402
 
 MODELS = os.path.dirname(HERE)
 KNOWN_KEYS = {"geoms": "text", "points": "numeric", "density": "numeric", "ocean": "text", "wind_speed": "numeric",
-              "waves": "numeric"}
+              "waves": "numeric", "overlap": "text"}
 OCEANS = {"calm", "fft", "gerstner"}
 MAX_TRIS = 4000
+OVERLAP_GRID = 0.01  # m, grid of the volume that a body's geoms share (hydro.overlap_solid)
 
 failures = []
 
@@ -173,6 +174,11 @@ def check_model(path):
     geoms = [g for g in floating if model.geom_bodyid[g] in sub]
     meshes = [geom_mesh_world(model, data, g) for g in geoms]
     vol, cb = hydro.submerged_many(meshes)
+    if len(meshes) > 1 and cu.get("mjfloat/overlap", ("text", "union"))[1] != "sum":  # the union displaces
+      ov_p, ov_v = hydro.overlap_solid(meshes, OVERLAP_GRID)
+      wet = ov_p[:, 2] < 0.0
+      cb = (cb * vol - ov_v[wet] @ ov_p[wet]) / (vol - ov_v[wet].sum())
+      vol -= ov_v[wet].sum()
     tot_vol = sum(hydro.signed_volume(V, F) for V, F in meshes)
     mass = model.body_subtreemass[b]
     err = (rho * vol - mass) / mass
