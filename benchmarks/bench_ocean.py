@@ -17,13 +17,19 @@ from common import median_time, report
 from scenes import OCEAN_SIZES, QUERY_POINTS
 
 
-def refresh_time(n: int, device) -> float:
-  """Seconds to recompute one FFT snapshot (spectrum, two tile-FFT passes, packing) on ``device``."""
+def _one_slot_refresh(n: int, device):
+  """An N² FFT ocean on ``device`` whose refresh recomputes exactly one of its two snapshots, run once."""
   ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=n, size=float(n))
   st = ocean._state(device)
-  st.dirty.assign(np.array([1, 0], np.int32))  # exactly one of the two slots
+  st.dirty.assign(np.array([1, 0], np.int32))
+  ocean._launch_refresh(st)
+  return ocean, st
+
+
+def refresh_time(n: int, device) -> float:
+  """Seconds to recompute one FFT snapshot (spectrum, two tile-FFT passes, packing) on ``device``."""
+  ocean, st = _one_slot_refresh(n, device)
   run = lambda: ocean._launch_refresh(st)  # noqa: E731
-  run()
   if device.is_cuda:
     with wp.ScopedCapture(device=device) as cap:
       for _ in range(20):
@@ -39,10 +45,7 @@ STAGES = ("spectrum", "ifft_rows_ky", "transpose", "ifft_rows_kx", "pack")
 
 def refresh_stage_times(n: int, device) -> dict:
   """Seconds per stage of one snapshot's refresh on ``device`` (not graph-captured: CPU use)."""
-  ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=n, size=float(n))
-  st = ocean._state(device)
-  st.dirty.assign(np.array([1, 0], np.int32))
-  ocean._launch_refresh(st)
+  _, st = _one_slot_refresh(n, device)
   assert len(st.commands) == len(STAGES)
   return {name: median_time(lambda: (cmd.launch(), wp.synchronize_device(device)), repeats=5, inner=5)
           for name, cmd in zip(STAGES, st.commands)}

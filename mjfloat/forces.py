@@ -414,20 +414,20 @@ def body_wrench_kernel(
       if h0 <= 0.0 and h1 <= 0.0 and h2 <= 0.0:
         continue
       n_body = tri_normal[tri]
+      exposed = tri_exposed[tri]
       if h0 > 0.0 and h1 > 0.0 and h2 > 0.0:
         cone = tri_cone[tri]
         vol = cone[3] - wp.dot(apex_body, wp.vec3(cone[0], cone[1], cone[2]))
         centre = (v[0] + v[1] + v[2]) / 3.0
         volume_body += vol
         moment_body += (centre - apex_body) * (0.75 * vol)
-        area = 0.5 * wp.dot(n_body, wp.cross(v[1] - v[0], v[2] - v[0])) * tri_exposed[tri]
+        area = 0.5 * wp.dot(n_body, wp.cross(v[1] - v[0], v[2] - v[0])) * exposed
         wet_n += n_body * area
         wet_rn += wp.cross(centre, n_body) * area
       else:
         part = submerged_cone(v[0] - apex_body, v[1] - apex_body, v[2] - apex_body, h0, h1, h2)
         volume_body += part[0]
         moment_body += wp.vec3(part[1], part[2], part[3])
-        exposed = tri_exposed[tri]
         wet_n += n_body * (part[4] * exposed)
         wet_rn += wp.cross(wp.vec3(part[5], part[6], part[7]) + apex_body * part[4], n_body) * exposed
     # Volume shared by geoms of the body was counted by each of their surfaces: take off the cells' wet

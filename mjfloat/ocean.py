@@ -310,8 +310,8 @@ def _time_weights(ocean: OceanData, t: wp.float64):
 @wp.func
 def _cell(ocean: OceanData, xy: wp.vec2):
   """Periodic bilinear cell of label xy: corner indices and fractions (in cells). N is a power of two, so
-  1/N is exact and the wrap is a mask: the same result as dividing and taking the remainder, without the
-  divisions that dominated a query on the CPU."""
+  1/N is exact and the wrap is a mask: the same result as dividing and taking the remainder, without two
+  divisions and two remainders per lookup."""
   n = ocean.resolution
   nf = float(n)
   inv_n = 1.0 / nf

@@ -41,6 +41,10 @@ into general position (GENERIC_NUDGE), overlap by a sliver of that order."""
 GENERIC_NUDGE = 1e-6
 """Offset between geoms of one body, as a fraction of its size, that puts aligned geoms in general position."""
 
+GENERIC_DIRECTION = np.array([0.7548776662466927, 0.5698402909980532, 0.3183098861837907])
+"""A direction with irrational components, along which grid-aligned points and geoms are moved off the
+planes, edges and vertices of axis-aligned or symmetric meshes."""
+
 TILE_POINTS = 256
 """Query points per horizontal tile in ``points_inside`` (each tile tests only the triangles over it)."""
 
@@ -312,7 +316,7 @@ def points_inside(points: np.ndarray, tris: np.ndarray, chunk_elems: int = 2_000
   # Points on a grid (cell centres, split triangles) can put the ray exactly through edges of axis-aligned
   # or symmetric meshes, where the crossing would count twice: move them off by a tiny irrational step.
   scale = float(np.ptp(tris.reshape(-1, 3), axis=0).max())
-  points = points + np.array([0.7548776662466927, 0.5698402909980532, 0.0]) * (1e-7 * scale)
+  points = points + GENERIC_DIRECTION * np.array([1.0, 1.0, 0.0]) * (1e-7 * scale)  # horizontal: only the ray matters
   a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
   area2 = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
   keep = np.abs(area2) > 1e-18 * scale**2  # vertical triangles: a vertical ray never crosses them
@@ -519,9 +523,9 @@ def union_tables(geoms: list[GeomSurface], rng: np.random.Generator):
   # "crosses" are undecidable. Moved apart by ~1e-6 of the body's size along an irrational direction, each
   # geom by its own amount, they are in general position: of two coincident faces facing the same way one
   # then lies just inside the other geom (covered) and one just outside (kept), so the union keeps one.
-  lo = np.min([g.triangles.min(axis=(0, 1)) for g in geoms], axis=0)
-  hi = np.max([g.triangles.max(axis=(0, 1)) for g in geoms], axis=0)
-  nudge = GENERIC_NUDGE * float(np.max(hi - lo)) * np.array([0.7548776662466927, 0.5698402909980532, 0.3183098861837907])
+  bounds = [_bounds(g.triangles) for g in geoms]
+  lo, hi = np.min([b[0] for b in bounds], axis=0), np.max([b[1] for b in bounds], axis=0)
+  nudge = GENERIC_NUDGE * float(np.max(hi - lo)) * GENERIC_DIRECTION
   sets = [g.triangles + (k + 1) * nudge for k, g in enumerate(geoms)]
   geoms = [dataclasses.replace(g, triangles=t) for g, t in zip(geoms, sets)]
   cells = overlap_cells(geoms, rng)

@@ -437,11 +437,10 @@ def submarine(name="submarine", depth=SUB["depth"], track=True):
   b.sites.append(f'<site name="stern" pos="{xf} 0 0" size="0.06" rgba="0 0.5 1 1"/>')
   if track:
     b.cameras.append(track_camera((-12, -8, 3)))
-  b.volume_note = (f"Displaced volume (fully submerged), the union of the floating geoms: {V_sum:.4f} m^3 summed less "
-                   f"{ov_v.sum():.4f} m^3 shared (1 cm grid) = {V:.4f} m^3")
   b.notes = [
       f"{name}: hull of revolution L={SUB['L']:g} m D={SUB['D']:g} m (ellipsoidal nose, cylinder, conical tail), sail, 4 stern fins, sonar dome.",
-      b.volume_note + ",",
+      f"Displaced volume (fully submerged), the union of the floating geoms: {V_sum:.4f} m^3 summed less "
+      f"{ov_v.sum():.4f} m^3 shared (1 cm grid) = {V:.4f} m^3,",
       f"-> neutral buoyancy mass = 1025*V = {b.mass:.1f} kg.",
       f"Centre of buoyancy {fmt(cb, 4)}; centre of mass {SUB['com_drop']} m below it (keel ballast): {fmt(b.com, 4)}.",
       f"Inertia: the displaced shape at uniform density about the centre of mass. Start pose: hull axis {depth:g} m below the surface.",
@@ -537,7 +536,7 @@ def ballast_to_mjfloat(b, path):
   b.mass *= ratio
   b.inertia = b.inertia * ratio
   b.full_inertia = b.full_inertia * ratio
-  b.shared_volume += b.total_volume() - b.shared_volume - union  # summary: the union mjfloat displaces
+  b.shared_volume = b.total_volume() - union  # summary: the union mjfloat displaces
   b.notes[2] = (f"-> neutral buoyancy mass = 1025 * {union:.5f} m^3 (mjfloat's union volume, {100 * (ratio - 1):+.4f}% from "
                 f"the grid) = {b.mass:.1f} kg.")
   return ratio - 1.0
