@@ -4,7 +4,7 @@
     mjfloat: bodies float on the ocean surface z = 0 (water density 1025 kg/m^3); MuJoCo's own fluid model is off.
     Hydrostatic convention: buoyant volume = the union of the floating geoms (mjfloat/overlap = union, the default).
     Neutrally buoyant submarine, start pose 5 m below the surface.
-    submarine: total mass 5190.244 kg, displaced volume at equilibrium 5.06365 m^3, design draft 5.650 m
+    submarine: total mass 5190.231 kg, displaced volume at equilibrium 5.06364 m^3, design draft 5.650 m
     (design draft = depth of the hull axis; the whole body is submerged)
   -->
   <compiler angle="radian" meshdir="meshes" autolimits="true" inertiafromgeom="false"/>
@@ -33,12 +33,12 @@
     <camera name="overview" pos="-16 -14 0" xyaxes="0.6585 -0.7526 0 0.1723 0.1508 0.9734"/>
     <!-- submarine: hull of revolution L=8 m D=1 m (ellipsoidal nose, cylinder, conical tail), sail, 4 stern fins, sonar dome. -->
     <!-- Displaced volume (fully submerged), the union of the floating geoms: 5.0913 m^3 summed less 0.0275 m^3 shared (1 cm grid) = 5.0637 m^3, -->
-    <!-- -> neutral buoyancy mass = 1025 * 5.06365 m^3 (mjfloat's union volume, -0.0019% from the grid) = 5190.2 kg. -->
+    <!-- -> neutral buoyancy mass = 1025 * 5.06364 m^3 (mjfloat's union volume, -0.0022% from the grid) = 5190.2 kg. -->
     <!-- Centre of buoyancy 0.4536 0 0.0198; centre of mass 0.05 m below it (keel ballast): 0.4536 0 -0.0302. -->
     <!-- Inertia: the displaced shape at uniform density about the centre of mass. Start pose: hull axis 5 m below the surface. -->
     <body name="submarine" pos="0 0 -5" quat="1 0 0 0">
       <freejoint/>
-      <inertial pos="0.4536 0 -0.0302" mass="5190.244" fullinertia="696.5905 18160.519 18050.6271 -0.0027 -39.0344 0.0005"/>
+      <inertial pos="0.4536 0 -0.0302" mass="5190.231" fullinertia="696.5888 18160.4735 18050.5818 -0.0027 -39.0343 0.0005"/>
       <geom name="hull" type="mesh" mesh="submarine_hull" rgba="0.25 0.27 0.3 1"/>
       <geom name="sail" type="box" size="0.5 0.1 0.35" pos="1 0 0.8" rgba="0.25 0.27 0.3 1"/>
       <geom name="fin_port" type="box" size="0.2 0.25 0.02" pos="-3.3 0.4 0" rgba="0.3 0.3 0.35 1"/>

@@ -29,7 +29,7 @@
     </body>
     <body name="submarine" pos="0 0 -5">
       <freejoint name="root"/>
-      <inertial pos="0.4536 0 -0.0302" mass="5190.244" fullinertia="696.5905 18160.519 18050.6271 -0.0027 -39.0344 0.0005"/>
+      <inertial pos="0.4536 0 -0.0302" mass="5190.231" fullinertia="696.5888 18160.4735 18050.5818 -0.0027 -39.0343 0.0005"/>
       <geom name="hull" type="mesh" mesh="submarine_hull" material="self"/>
       <geom name="sail" type="box" size="0.5 0.1 0.35" pos="1 0 0.8" material="self"/>
       <geom name="fin_port" type="box" size="0.2 0.25 0.02" pos="-3.3 0.4 0" material="dark"/>
