@@ -1,0 +1,94 @@
+"""Where the GPU hydro stage spends its time: per-kernel times of one step, the registers and local
+(spilled) memory of each hydro kernel, and the stage at several block sizes and sea kinds, in one run.
+
+  python benchmarks/profile_gpu.py [--nworld 8192] [--points 1000]
+"""
+
+import argparse
+import collections
+
+import mujoco
+import mujoco_warp as mjw
+import warp as wp
+
+import mjfloat
+from mjfloat import forces, hydro as hydro_module
+from bench_gpu import graph_time
+from common import load, make_ocean, report
+from scenes import GPU_SCENES
+
+PROFILED_STEPS = 10
+"""Eager steps whose kernel times are averaged."""
+
+
+def stage_setup(mjm, mjd, ocean, nworld: int, points: int):
+  m = mjw.put_model(mjm)
+  d = mjw.put_data(mjm, mjd, nworld=nworld)
+  hydro = mjfloat.Hydro(mjm, ocean=ocean, points=points).attach(m)
+  mjw.step(m, d)
+  return m, d, hydro, hydro._hook_for_model(m)
+
+
+def kernel_times(m, d):
+  """Mean GPU ms per step of each kernel of a full mujoco_warp step (hydro included)."""
+  mjw.step(m, d)
+  wp.timing_begin(cuda_filter=wp.TIMING_KERNEL)
+  for _ in range(PROFILED_STEPS):
+    mjw.step(m, d)
+  results = wp.timing_end()
+  per_kernel = collections.defaultdict(float)
+  for r in results:
+    per_kernel[r.name] += r.elapsed / PROFILED_STEPS
+  return per_kernel
+
+
+def main():
+  ap = argparse.ArgumentParser(description=__doc__)
+  ap.add_argument("--nworld", type=int, default=8192)
+  ap.add_argument("--points", type=int, default=1000)
+  args = ap.parse_args()
+  wp.config.log_level = wp.LOG_WARNING
+  device = wp.get_device()
+  spec = GPU_SCENES["boat"]
+  mjm = load(spec["mjcf"])
+  mjd = mujoco.MjData(mjm)
+  mujoco.mj_forward(mjm, mjd)
+  tag = f"boat_n{args.nworld}_p{args.points}"
+
+  m, d, hydro, hook = stage_setup(mjm, mjd, make_ocean(spec["ocean"]), args.nworld, args.points)
+  times = kernel_times(m, d)
+  hydro_names = ("water_plane", "body_wrench", "generalized_force", "add_mass", "clock", "spectrum", "rows",
+                 "blend", "pack", "refresh")
+  total = sum(times.values())
+  ours = 0.0
+  for name, ms in sorted(times.items(), key=lambda kv: -kv[1]):
+    mine = any(h in name for h in hydro_names)
+    ours += ms if mine else 0.0
+    if ms > 0.01 * total or mine:
+      report(f"{tag}.kernel", name[:60], ms, "ms" + (" (hydro)" if mine else ""))
+  report(tag, "step_kernels_ms", total, "ms")
+  report(tag, "hydro_kernels_ms", ours, "ms")
+  hydro.detach()
+
+  for kernel in (forces.water_plane_kernel, forces.body_wrench_kernel, forces.generalized_force_kernel):
+    block = hydro_module.CUDA_BLOCK_DIM if kernel is forces.body_wrench_kernel else None
+    props = wp.get_cuda_kernel_properties(kernel, device, block_dim=block)
+    print(f"kernel_props.{kernel.key} {props['register_count']} registers, {props['local_memory_size']} B local")
+
+  for ocean_name in ("fft", "calm"):
+    ocean = make_ocean(spec["ocean"]) if ocean_name == "fft" else mjfloat.Ocean.calm()
+    for points in (1, args.points):
+      for block in (32, 64, 128):
+        hydro_module.CUDA_BLOCK_DIM = block
+        m, d, hydro, hook = stage_setup(mjm, mjd, ocean, args.nworld, points)
+        ms = 1e3 * graph_time(lambda: hook._passive(m, d), device)
+        report(f"stage_{ocean_name}_n{args.nworld}_p{points}_b{block}", "ms", ms, "ms")
+        hydro.detach()
+        if ocean_name == "fft" and points > 1:
+          props = wp.get_cuda_kernel_properties(forces.body_wrench_kernel, device, block_dim=block)
+          print(f"body_wrench_b{block}.props {props['register_count']} registers, "
+                f"{props['local_memory_size']} B local")
+
+
+if __name__ == "__main__":
+  main()
