@@ -1,5 +1,6 @@
 """Where the GPU hydro stage spends its time: per-kernel times of one step, the registers and local
-(spilled) memory of each hydro kernel, and the stage at several block sizes and sea kinds, in one run.
+(spilled) memory of each hydro kernel, and the stage at several block sizes, sea kinds and register caps,
+in one run.
 
   python benchmarks/profile_gpu.py [--nworld 8192] [--points 1000]
 """
@@ -12,13 +13,19 @@ import mujoco_warp as mjw
 import warp as wp
 
 import mjfloat
-from mjfloat import forces, hydro as hydro_module
+from mjfloat import forces, hydro as hydro_module, surface
 from bench_gpu import graph_time
 from common import load, make_ocean, report
 from scenes import GPU_SCENES
 
 PROFILED_STEPS = 10
 """Eager steps whose kernel times are averaged."""
+
+CLUSTER_SIZES = (1, 4, 8, 16, 32)
+"""Triangles per water-plane cluster tried."""
+
+REGISTER_CAPS = (128, 96, 80)
+"""Register limits tried on the point kernel."""
 
 
 def stage_setup(mjm, mjd, ocean, nworld: int, points: int):
@@ -57,7 +64,7 @@ def main():
 
   m, d, hydro, hook = stage_setup(mjm, mjd, make_ocean(spec["ocean"]), args.nworld, args.points)
   times = kernel_times(m, d)
-  hydro_names = ("water_plane", "body_wrench", "generalized_force", "add_mass", "clock", "spectrum", "rows",
+  hydro_names = ("water_plane", "submerged_volume", "body_wrench", "generalized_force", "add_mass", "clock", "spectrum", "rows",
                  "blend", "pack", "refresh")
   total = sum(times.values())
   ours = 0.0
@@ -70,24 +77,53 @@ def main():
   report(tag, "hydro_kernels_ms", ours, "ms")
   hydro.detach()
 
-  for kernel in (forces.water_plane_kernel, forces.body_wrench_kernel, forces.generalized_force_kernel):
-    block = hydro_module.CUDA_BLOCK_DIM if kernel is forces.body_wrench_kernel else None
-    props = wp.get_cuda_kernel_properties(kernel, device, block_dim=block)
-    print(f"kernel_props.{kernel.key} {props['register_count']} registers, {props['local_memory_size']} B local")
+  kernels = (forces.water_plane_kernel, forces.submerged_volume_kernel, forces.body_wrench_kernel,
+             forces.generalized_force_kernel)
+  blocks = {forces.submerged_volume_kernel: hydro_module.CUDA_SURFACE_BLOCK_DIM,
+            forces.body_wrench_kernel: hydro_module.CUDA_BLOCK_DIM}
+  for kernel in kernels:
+    print(f"kernel_props.{kernel.key} {props_text(kernel, device, blocks.get(kernel))}")
 
-  for ocean_name in ("fft", "calm"):
+  def stage(ocean_name, points):
     ocean = make_ocean(spec["ocean"]) if ocean_name == "fft" else mjfloat.Ocean.calm()
-    for points in (1, args.points):
-      for block in (32, 64, 128):
-        hydro_module.CUDA_BLOCK_DIM = block
-        m, d, hydro, hook = stage_setup(mjm, mjd, ocean, args.nworld, points)
-        ms = 1e3 * graph_time(lambda: hook._passive(m, d), device)
-        report(f"stage_{ocean_name}_n{args.nworld}_p{points}_b{block}", "ms", ms, "ms")
-        hydro.detach()
-        if ocean_name == "fft" and points > 1:
-          props = wp.get_cuda_kernel_properties(forces.body_wrench_kernel, device, block_dim=block)
-          print(f"body_wrench_b{block}.props {props['register_count']} registers, "
-                f"{props['local_memory_size']} B local")
+    m, d, hydro, hook = stage_setup(mjm, mjd, ocean, args.nworld, points)
+    ms = 1e3 * graph_time(lambda: hook._passive(m, d), device)
+    hydro.detach()
+    return ms
+
+  point_block, surface_block = hydro_module.CUDA_BLOCK_DIM, hydro_module.CUDA_SURFACE_BLOCK_DIM
+  for ocean_name in ("fft", "calm"):
+    for block in (32, 64, 128):  # the triangle kernel's lanes, at one point per body
+      hydro_module.CUDA_SURFACE_BLOCK_DIM = block
+      report(f"stage_{ocean_name}_n{args.nworld}_p1_surface_b{block}", "ms", stage(ocean_name, 1), "ms")
+    hydro_module.CUDA_SURFACE_BLOCK_DIM = surface_block
+    for block in (32, 64, 128):  # the point kernel's lanes, at the full budget
+      hydro_module.CUDA_BLOCK_DIM = block
+      report(f"stage_{ocean_name}_n{args.nworld}_p{args.points}_point_b{block}", "ms", stage(ocean_name, args.points), "ms")
+    hydro_module.CUDA_BLOCK_DIM = point_block
+
+  # Triangle clusters of several sizes (1: every triangle tested on its own), at one point per body.
+  cluster_size = surface.CLUSTER_TRIANGLES
+  for size in CLUSTER_SIZES:
+    surface.CLUSTER_TRIANGLES = size
+    report(f"stage_fft_n{args.nworld}_p1_cluster{size}", "ms", stage("fft", 1), "ms")
+  surface.CLUSTER_TRIANGLES = cluster_size
+
+  # Register caps on the point kernel: fewer registers, more resident blocks, some spilling.
+  kernel = forces.body_wrench_kernel
+  for cap in REGISTER_CAPS:
+    kernel.options["cuda_max_registers"] = cap
+    kernel.module.mark_modified()
+    ms = stage("fft", args.points)
+    report(f"stage_fft_n{args.nworld}_p{args.points}_maxreg{cap}", "ms", ms, "ms")
+    print(f"body_wrench_maxreg{cap}.props {props_text(kernel, device, point_block)}")
+  kernel.options.pop("cuda_max_registers")
+  kernel.module.mark_modified()
+
+
+def props_text(kernel, device, block) -> str:
+  props = wp.get_cuda_kernel_properties(kernel, device, block_dim=block)
+  return f"{props['register_count']} registers, {props['local_memory_size']} B local"
 
 
 if __name__ == "__main__":

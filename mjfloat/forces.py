@@ -61,19 +61,21 @@ import functools
 import numpy as np
 import warp as wp
 
-from mjfloat.ocean import water_acceleration_at, water_at
+from mjfloat.ocean import query_clock, water_acceleration_at, water_at, water_at_clocked
 from mjfloat.sampling import step_key, stream_seed, surface_point
 from mjfloat.types import OceanData
 
 wp.set_module_options({"enable_backward": False, "max_unroll": 64})  # unrolled 6×6 loops stay in registers
 
-acc_t = wp.types.vector(length=44, dtype=float)
-"""Per-lane sums: random-point pressure force (0:3) and torque (3:6), drag and lift force (6:9) and torque
-(9:12), submerged volume under the water plane (12) and its first moment (13:16), the 21 entries of the
-upper triangle of the 6×6 drag damping D, row by row (16:37), the wet surface's ∫n dA (37:40) and
-∫r × n dA about the COM (40:43), spare (43)."""
+acc_t = wp.types.vector(length=33, dtype=float)
+"""Per-lane sums of the random points: pressure force (0:3) and torque (3:6), drag and lift force (6:9) and
+torque (9:12), the 21 entries of the upper triangle of the 6×6 drag damping D, row by row (12:33)."""
 
-DAMPING_BASE = 16
+DAMPING_BASE = 12
+
+wet_sums_t = wp.types.vector(length=10, dtype=float)
+"""Of the body's surface under the water plane (world frame, about the COM): submerged volume (0), its first
+moment from the apex (1:4), ∫n dA of the wet surface (4:7) and ∫r × n dA (7:10)."""
 
 FLAG_NAN_STATE = 1
 """World flag bit: a floating body's state was not finite; its hydro wrench was set to zero."""
@@ -319,11 +321,138 @@ def water_plane_kernel(
   water_accel_out[world, hb] = water_acceleration_at(ocean, p, t)
 
 
+@wp.func
+def _body_state_ok(rot: wp.mat33, com: wp.vec3, plane: wp.vec4) -> bool:
+  ok = _finite3(com) and wp.isfinite(plane[0]) and wp.isfinite(plane[1]) and wp.isfinite(plane[2])
+  for i in range(3):
+    ok = ok and _finite3(rot[i])
+  return ok
+
+
+@wp.kernel
+def submerged_volume_kernel(
+  # Model:
+  hbody_body: wp.array(dtype=int),
+  hbody_cluster: wp.array(dtype=wp.vec2i),
+  cluster_span: wp.array(dtype=wp.vec2i),
+  cluster_tri: wp.array(dtype=int),
+  cluster_centre: wp.array(dtype=wp.vec3),
+  cluster_half: wp.array(dtype=wp.vec3),
+  cluster_cone: wp.array(dtype=wp.vec4),
+  cluster_cone_moment: wp.array(dtype=wp.vec3),
+  cluster_cone_cross: wp.array(dtype=wp.mat33),
+  cluster_wet_n: wp.array(dtype=wp.vec3),
+  cluster_wet_rn: wp.array(dtype=wp.vec3),
+  tri_vert: wp.array(dtype=wp.mat33),
+  tri_normal: wp.array(dtype=wp.vec3),
+  tri_cone: wp.array(dtype=wp.vec4),
+  tri_exposed: wp.array(dtype=float),
+  hbody_cell: wp.array(dtype=wp.vec2i),
+  cell: wp.array(dtype=wp.vec4),
+  cell_height: wp.array(dtype=float),
+  # Data in:
+  xmat_in: wp.array2d(dtype=wp.mat33),
+  xipos_in: wp.array2d(dtype=wp.vec3),
+  plane_in: wp.array2d(dtype=wp.vec4),
+  # Data out:
+  wet_out: wp.array2d(dtype=wet_sums_t),
+):
+  """One block per (world, floating body): the exact volume under the water plane and its moment, and the
+  wet surface's ∫n dA and ∫r × n dA, over all triangles (a kernel of its own: the point kernel then holds
+  fewer registers), reduced over the block's lanes with a tile sum; lanes take clusters of triangles."""
+  world, hb, lane = wp.tid()
+  lanes = wp.block_dim()
+  body = hbody_body[hb]
+  rot = xmat_in[world, body]
+  com = xipos_in[world, body]
+  plane = plane_in[world, hb]
+  sums = wet_sums_t()
+  if _body_state_ok(rot, com, plane):
+    # Submerged volume under the water plane and its moment, from the apex o on the plane above the COM.
+    # Done in the body frame, with positions relative to the COM (the tables are stored so): the plane's
+    # depth h(v) = apex_z − α·v is three dot products per triangle, and a fully wet triangle's cone,
+    # V = (a·(b×c) − o·(a×b + b×c + c×a))/6, comes from its precomputed terms.
+    apex = wp.vec3(0.0, 0.0, plane[0] - com[2])
+    rot_t = wp.transpose(rot)
+    alpha = rot_t * wp.vec3(-plane[1], -plane[2], 1.0)
+    apex_body = rot_t * apex
+    # Also the wet surface's ∫n dA and ∫r × n dA, which give the rate of change of the submerged volume.
+    volume_body = float(0.0)
+    moment_body = wp.vec3(0.0)
+    wet_n = wp.vec3(0.0)
+    wet_rn = wp.vec3(0.0)
+    # Triangles in clusters (``hydro._add_clusters``): a cluster wholly above the plane adds nothing, one
+    # wholly below adds its closed-form sums, and only those the plane crosses are done triangle by triangle.
+    abs_alpha = wp.vec3(wp.abs(alpha[0]), wp.abs(alpha[1]), wp.abs(alpha[2]))
+    cluster_range = hbody_cluster[hb]
+    for cl in range(cluster_range[0] + lane, cluster_range[1], lanes):
+      depth_mid = apex[2] - wp.dot(alpha, cluster_centre[cl])
+      depth_spread = wp.dot(abs_alpha, cluster_half[cl])
+      if depth_mid + depth_spread <= 0.0:
+        continue
+      if depth_mid - depth_spread > 0.0:
+        cone = cluster_cone[cl]
+        vol = cone[3] - wp.dot(apex_body, wp.vec3(cone[0], cone[1], cone[2]))
+        volume_body += vol
+        moment_body += (cluster_cone_moment[cl] - cluster_cone_cross[cl] * apex_body - apex_body * vol) * 0.75
+        wet_n += cluster_wet_n[cl]
+        wet_rn += cluster_wet_rn[cl]
+        continue
+      span = cluster_span[cl]
+      for k in range(span[0], span[1]):
+        tri = cluster_tri[k]
+        v = tri_vert[tri]
+        h0 = apex[2] - wp.dot(alpha, v[0])
+        h1 = apex[2] - wp.dot(alpha, v[1])
+        h2 = apex[2] - wp.dot(alpha, v[2])
+        if h0 <= 0.0 and h1 <= 0.0 and h2 <= 0.0:
+          continue
+        n_body = tri_normal[tri]
+        exposed = tri_exposed[tri]
+        if h0 > 0.0 and h1 > 0.0 and h2 > 0.0:
+          cone = tri_cone[tri]
+          vol = cone[3] - wp.dot(apex_body, wp.vec3(cone[0], cone[1], cone[2]))
+          centre = (v[0] + v[1] + v[2]) / 3.0
+          volume_body += vol
+          moment_body += (centre - apex_body) * (0.75 * vol)
+          area = 0.5 * wp.dot(n_body, wp.cross(v[1] - v[0], v[2] - v[0])) * exposed
+          wet_n += n_body * area
+          wet_rn += wp.cross(centre, n_body) * area
+        else:
+          part = submerged_cone(v[0] - apex_body, v[1] - apex_body, v[2] - apex_body, h0, h1, h2)
+          volume_body += part[0]
+          moment_body += wp.vec3(part[1], part[2], part[3])
+          wet_n += n_body * (part[4] * exposed)
+          wet_rn += wp.cross(wp.vec3(part[5], part[6], part[7]) + apex_body * part[4], n_body) * exposed
+    # Volume shared by geoms of the body was counted by each of their surfaces: take off the cells' wet
+    # part, as a cell of height l whose centre lies at depth h is wet by clamp(h/l + ½, 0, 1).
+    # Summed apart, then taken off once: many small terms off a large float32 sum would lose their low bits.
+    cell_range = hbody_cell[hb]
+    shared_volume = float(0.0)
+    shared_moment = wp.vec3(0.0)
+    for q in range(cell_range[0] + lane, cell_range[1], lanes):
+      c = cell[q]
+      r_cell = wp.vec3(c[0], c[1], c[2])
+      wet = c[3] * wp.clamp((apex[2] - wp.dot(alpha, r_cell)) / cell_height[q] + 0.5, 0.0, 1.0)
+      shared_volume += wet
+      shared_moment += (r_cell - apex_body) * wet
+    moment_world = rot * (moment_body - shared_moment)
+    wet_n = rot * wet_n
+    wet_rn = rot * wet_rn
+    sums[0] = volume_body - shared_volume
+    for k in range(3):
+      sums[1 + k] = moment_world[k]
+      sums[4 + k] = wet_n[k]
+      sums[7 + k] = wet_rn[k]
+  total = wp.tile_sum(wp.tile(sums, preserve_type=True))[0]
+  if lane == 0:
+    wet_out[world, hb] = total
+
+
 @wp.kernel
 def body_wrench_kernel(
   # Model:
   hbody_body: wp.array(dtype=int),
-  hbody_tri: wp.array(dtype=wp.vec2i),
   hbody_slot: wp.array(dtype=wp.vec2i),
   hbody_volume: wp.array(dtype=float),
   hbody_added_trans: wp.array(dtype=wp.mat33),
@@ -333,15 +462,11 @@ def body_wrench_kernel(
   body_inertia: wp.array(dtype=wp.vec3),
   tri_vert: wp.array(dtype=wp.mat33),
   tri_normal: wp.array(dtype=wp.vec3),
-  tri_cone: wp.array(dtype=wp.vec4),
   tri_cdf: wp.array(dtype=float),
   tri_exposed: wp.array(dtype=float),
   slot_stratum: wp.array(dtype=wp.vec2i),
   slot_tris: wp.array(dtype=wp.vec2i),
   stratum_share: wp.array(dtype=wp.vec2),
-  hbody_cell: wp.array(dtype=wp.vec2i),
-  cell: wp.array(dtype=wp.vec4),
-  cell_height: wp.array(dtype=float),
   world_offset: wp.array(dtype=wp.vec2),
   ocean: OceanData,
   rho: float,
@@ -361,6 +486,7 @@ def body_wrench_kernel(
   subtree_com_in: wp.array2d(dtype=wp.vec3),
   cvel_in: wp.array2d(dtype=wp.spatial_vector),
   plane_in: wp.array2d(dtype=wp.vec4),
+  wet_in: wp.array2d(dtype=wet_sums_t),
   water_accel_in: wp.array2d(dtype=wp.vec3),
   # Data out:
   wrench_out: wp.array2d(dtype=wp.spatial_vector),
@@ -369,8 +495,9 @@ def body_wrench_kernel(
   added_rot_out: wp.array2d(dtype=wp.mat33),
   flag_out: wp.array(dtype=int),
 ):
-  """One block per (world, floating body): exact plane pressure over all triangles plus the random-point
-  estimate of the wave-minus-plane pressure, drag and lift; reduced over the block's lanes with a tile sum."""
+  """One block per (world, floating body): the random-point estimate of the wave-minus-plane pressure, drag
+  and lift, reduced over the block's lanes with a tile sum; then, in lane 0, the body's wrench from these,
+  the exact plane pressure of ``submerged_volume_kernel`` and the added-mass terms."""
   world, hb, lane = wp.tid()
   lanes = wp.block_dim()
   body = hbody_body[hb]
@@ -381,10 +508,7 @@ def body_wrench_kernel(
   lin = wp.spatial_bottom(vel)
   root_com = subtree_com_in[world, body_rootid[body]]
   plane = plane_in[world, hb]
-  ok = _finite3(com) and _finite3(ang) and _finite3(lin) and _finite3(root_com)
-  ok = ok and wp.isfinite(plane[0]) and wp.isfinite(plane[1]) and wp.isfinite(plane[2])
-  for i in range(3):
-    ok = ok and _finite3(rot[i])
+  ok = _body_state_ok(rot, com, plane) and _finite3(ang) and _finite3(lin) and _finite3(root_com)
   off = world_offset[world % world_offset.shape[0]]
   t_ocean = ocean_time_in[world % ocean_time_in.shape[0]]
   dt = timestep_in[world % timestep_in.shape[0]]
@@ -392,76 +516,17 @@ def body_wrench_kernel(
   acc = acc_t()
 
   if ok:
-    # Submerged volume under the water plane and its moment, from the apex o on the plane above the COM.
-    # Done in the body frame, with positions relative to the COM (the tables are stored so): the plane's
-    # depth h(v) = apex_z − α·v is three dot products per triangle, and a fully wet triangle's cone,
-    # V = (a·(b×c) − o·(a×b + b×c + c×a))/6, comes from its precomputed terms.
-    apex = wp.vec3(0.0, 0.0, plane[0] - com[2])
-    rot_t = wp.transpose(rot)
-    alpha = rot_t * wp.vec3(-plane[1], -plane[2], 1.0)
-    apex_body = rot_t * apex
-    # Also the wet surface's ∫n dA and ∫r × n dA, which give the rate of change of the submerged volume.
-    volume_body = float(0.0)
-    moment_body = wp.vec3(0.0)
-    wet_n = wp.vec3(0.0)
-    wet_rn = wp.vec3(0.0)
-    tri_range = hbody_tri[hb]
-    for tri in range(tri_range[0] + lane, tri_range[1], lanes):
-      v = tri_vert[tri]
-      h0 = apex[2] - wp.dot(alpha, v[0])
-      h1 = apex[2] - wp.dot(alpha, v[1])
-      h2 = apex[2] - wp.dot(alpha, v[2])
-      if h0 <= 0.0 and h1 <= 0.0 and h2 <= 0.0:
-        continue
-      n_body = tri_normal[tri]
-      exposed = tri_exposed[tri]
-      if h0 > 0.0 and h1 > 0.0 and h2 > 0.0:
-        cone = tri_cone[tri]
-        vol = cone[3] - wp.dot(apex_body, wp.vec3(cone[0], cone[1], cone[2]))
-        centre = (v[0] + v[1] + v[2]) / 3.0
-        volume_body += vol
-        moment_body += (centre - apex_body) * (0.75 * vol)
-        area = 0.5 * wp.dot(n_body, wp.cross(v[1] - v[0], v[2] - v[0])) * exposed
-        wet_n += n_body * area
-        wet_rn += wp.cross(centre, n_body) * area
-      else:
-        part = submerged_cone(v[0] - apex_body, v[1] - apex_body, v[2] - apex_body, h0, h1, h2)
-        volume_body += part[0]
-        moment_body += wp.vec3(part[1], part[2], part[3])
-        wet_n += n_body * (part[4] * exposed)
-        wet_rn += wp.cross(wp.vec3(part[5], part[6], part[7]) + apex_body * part[4], n_body) * exposed
-    # Volume shared by geoms of the body was counted by each of their surfaces: take off the cells' wet
-    # part, as a cell of height l whose centre lies at depth h is wet by clamp(h/l + ½, 0, 1).
-    # Summed apart, then taken off once: many small terms off a large float32 sum would lose their low bits.
-    cell_range = hbody_cell[hb]
-    shared_volume = float(0.0)
-    shared_moment = wp.vec3(0.0)
-    for q in range(cell_range[0] + lane, cell_range[1], lanes):
-      c = cell[q]
-      r_cell = wp.vec3(c[0], c[1], c[2])
-      wet = c[3] * wp.clamp((apex[2] - wp.dot(alpha, r_cell)) / cell_height[q] + 0.5, 0.0, 1.0)
-      shared_volume += wet
-      shared_moment += (r_cell - apex_body) * wet
-    volume_body -= shared_volume
-    moment_body -= shared_moment
-    moment_world = rot * moment_body
-    wet_n = rot * wet_n
-    wet_rn = rot * wet_rn
-    acc[12] += volume_body
-    for k in range(3):
-      acc[13 + k] += moment_world[k]
-      acc[37 + k] += wet_n[k]
-      acc[40 + k] += wet_rn[k]
-
     # Random points: the wave-minus-plane pressure, drag and lift.
     slot_range = hbody_slot[hb]
     stream = stream_seed(seed, world + world_base, step_key(t_ocean, dt))
+    blended, sa, value, rate = query_clock(ocean, t_ocean)  # one clock for all points of the world
     for slot in range(slot_range[0] + lane, slot_range[1], lanes):
       tri, r_body, area = surface_point(tri_vert, tri_cdf, slot_stratum, slot_tris, stratum_share, stream, slot)
       r = rot * r_body
       n = rot * tri_normal[tri]
       p = com + r
-      water = water_at(ocean, wp.vec3(p[0] + off[0], p[1] + off[1], p[2]), t_ocean)
+      water = water_at_clocked(ocean, wp.vec3(p[0] + off[0], p[1] + off[1], p[2]), t_ocean, blended, sa, value,
+                               rate)
       depth = water[0] - p[2]
       depth_plane = plane[0] + plane[1] * r[0] + plane[2] * r[1] - p[2]
       dp = wp.max(depth, 0.0) - wp.max(depth_plane, 0.0)
@@ -492,11 +557,12 @@ def body_wrench_kernel(
     wp.atomic_or(flag_out, world, FLAG_NAN_STATE)
     return
 
-  volume = total[12]
+  wet = wet_in[world, hb]
+  volume = wet[0]
   plane_force = wp.vec3(-plane[1], -plane[2], 1.0) * (rho_g * volume)
-  buoyancy_centre = apex
+  buoyancy_centre = wp.vec3(0.0, 0.0, plane[0] - com[2])  # the apex
   if volume > 0.0:
-    buoyancy_centre = apex + wp.vec3(total[13], total[14], total[15]) / volume
+    buoyancy_centre += wp.vec3(wet[1], wet[2], wet[3]) / volume
   frac = wp.clamp(volume / hbody_volume[hb], 0.0, 1.0)
   am_t = rot * hbody_added_trans[hb] * wp.transpose(rot) * frac
   am_r = rot * hbody_added_rot[hb] * wp.transpose(rot) * frac
@@ -506,8 +572,8 @@ def body_wrench_kernel(
   # 1929). Keeping the velocity while the mass matrix grows would otherwise add energy every wave. It is a
   # damping, ḟ·M_a, so it is taken implicitly with the drag: it slows the entry, never reverses it.
   v_rel = lin + wp.cross(ang, com - root_com) - wp.vec3(0.0, 0.0, plane[3])
-  frac_rate = (wp.dot(v_rel, wp.vec3(total[37], total[38], total[39]))
-               + wp.dot(ang, wp.vec3(total[40], total[41], total[42]))) / hbody_volume[hb]
+  frac_rate = (wp.dot(v_rel, wp.vec3(wet[4], wet[5], wet[6]))
+               + wp.dot(ang, wp.vec3(wet[7], wet[8], wet[9]))) / hbody_volume[hb]
   entry = wp.max(frac_rate, 0.0)
   slam_t = rot * hbody_added_trans[hb] * wp.transpose(rot) * entry
   slam_r = rot * hbody_added_rot[hb] * wp.transpose(rot) * entry

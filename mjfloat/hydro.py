@@ -2,7 +2,8 @@
 
 Build: configuration (MJCF ``<custom>`` fields, then Python overrides) → triangle tables per floating body
 (``surface``) → point strata (``sampling``) → device tables. Evaluate, for every world at once:
-``water_plane_kernel`` → ``body_wrench_kernel`` (tile-reduced per body) → ``generalized_force_kernel``.
+``water_plane_kernel`` → ``submerged_volume_kernel`` and ``body_wrench_kernel`` (each tile-reduced per body)
+→ ``generalized_force_kernel``.
 The CPU hook (``cpu.py``) runs this on Warp's CPU device with one world, the Warp hook (``warp.py``)
 on the model's device with all of them: the same kernels, so the two paths agree.
 """
@@ -21,7 +22,11 @@ from mjfloat.ocean import Ocean
 from mjfloat.types import HydroOption, OceanKind
 
 CUDA_BLOCK_DIM = 128
-"""Lanes per (world, body) block on CUDA; on the CPU device one lane does the whole body."""
+"""Lanes per (world, body) block of the random-point kernel on CUDA; on the CPU device one lane does the
+whole body."""
+
+CUDA_SURFACE_BLOCK_DIM = 128
+"""Lanes per (world, body) block of the triangle (water-plane volume) kernel on CUDA."""
 
 WORLD_OFFSET_RANGE_GERSTNER = 1000.0
 """Per-world offsets of a Gerstner sea are drawn in [0, this) m on each axis."""
@@ -64,7 +69,9 @@ class _DeviceTables:
       "hbody_tri": wp.vec2i, "hbody_slot": wp.vec2i, "slot_stratum": wp.vec2i, "slot_tris": wp.vec2i,
       "hbody_added_trans": wp.mat33, "hbody_added_rot": wp.mat33, "tri_vert": wp.mat33,
       "tri_normal": wp.vec3, "tri_cone": wp.vec4, "body_inertia": wp.vec3, "stratum_share": wp.vec2,
-      "hbody_cell": wp.vec2i, "cell": wp.vec4,
+      "hbody_cell": wp.vec2i, "cell": wp.vec4, "hbody_cluster": wp.vec2i, "cluster_span": wp.vec2i,
+      "cluster_centre": wp.vec3, "cluster_half": wp.vec3, "cluster_cone": wp.vec4, "cluster_cone_moment": wp.vec3,
+      "cluster_cone_cross": wp.mat33, "cluster_wet_n": wp.vec3, "cluster_wet_rn": wp.vec3,
     }
     for name, value in host.items():
       dtype = types.get(name, int if value.dtype.kind in "iu" else float)
@@ -76,6 +83,7 @@ class Workspace:
 
   Attributes:
     plane: (nworld, nhbody) fitted water plane (η m, ∂η/∂x, ∂η/∂y, ∂η/∂t m/s).
+    wet: (nworld, nhbody) ``forces.wet_sums_t`` of the surface under that plane (m³, m⁴, m², m³).
     water_accel: (nworld, nhbody) water acceleration at each COM, m/s².
     wrench: (nworld, nbody) hydro (force N, torque N·m) at each COM, world frame; zero for other bodies.
     submerged: (nworld, nhbody) submerged volume fraction.
@@ -87,6 +95,7 @@ class Workspace:
   def __init__(self, nworld: int, nbody: int, nhbody: int, nv: int, device):
     z = lambda shape, dtype: wp.zeros(shape, dtype=dtype, device=device)  # noqa: E731
     self.plane = z((nworld, nhbody), wp.vec4)
+    self.wet = z((nworld, nhbody), forces.wet_sums_t)
     self.water_accel = z((nworld, nhbody), wp.vec3)
     self.wrench = z((nworld, nbody), wp.spatial_vector)
     self.submerged = z((nworld, nhbody), float)
@@ -184,7 +193,9 @@ class Hydro:
     tri_vert, tri_normal, tri_cdf, tri_exposed = [], [], [], []
     slot_stratum, slot_tris, stratum_share = [], [], []
     cells, cell_height = [], []
-    hbody = {k: [] for k in ("body", "tri", "slot", "cell", "volume", "reach", "added_trans", "added_rot")}
+    clusters = {k: [] for k in _CLUSTER_FIELDS}
+    hbody = {k: [] for k in ("body", "tri", "cluster", "slot", "cell", "volume", "reach", "added_trans",
+                             "added_rot")}
     self.bodies: list[BodyInfo] = []
     ntri = nslot = ncell = 0
     rng = np.random.default_rng(0)  # load-time geometry only: the same tables whatever the hydro seed
@@ -217,6 +228,10 @@ class Hydro:
         ntri += len(tris)
         nslot += int(count)
       all_tris = np.concatenate([s.triangles for s in geoms])
+      cluster0 = len(clusters["cluster_span"])
+      _add_clusters(clusters, np.concatenate(tri_vert[-len(geoms):]), np.concatenate(tri_normal[-len(geoms):]),
+                    np.concatenate(tri_exposed[-len(geoms):]), tri0)
+      hbody["cluster"].append((cluster0, len(clusters["cluster_span"])))
       overlap = float(body_cells[:, 3].sum())
       volume = surface.solid_moments(all_tris)[0] - overlap
       cells.append(np.column_stack([body_cells[:, :3] - model.body_ipos[body_id], body_cells[:, 3]]))
@@ -246,6 +261,8 @@ class Hydro:
     i32 = lambda x: np.asarray(x, np.int32)  # noqa: E731
     return {
       "hbody_body": i32(hbody["body"]), "hbody_tri": i32(hbody["tri"]), "hbody_slot": i32(hbody["slot"]),
+      "hbody_cluster": i32(hbody["cluster"]), "cluster_tri": i32(np.concatenate(clusters.pop("cluster_tri"))),
+      **{k: (i32 if k == "cluster_span" else f32)(v) for k, v in clusters.items()},
       "hbody_cell": i32(hbody["cell"]),
       # one unused row where no body has overlaps: Warp arrays of these tables are never empty
       "cell": f32(np.concatenate(cells + [np.zeros((1, 4))])),
@@ -305,13 +322,21 @@ class Hydro:
                 inputs=[tab.hbody_body, tab.hbody_reach, world_offset, ocean, ocean_time, xipos],
                 outputs=[ws.plane, ws.water_accel], device=device, record_cmd=record_cmd),
       wp.launch_tiled(
+        forces.submerged_volume_kernel, dim=(nworld, self.nhbody),
+        inputs=[tab.hbody_body, tab.hbody_cluster, tab.cluster_span, tab.cluster_tri, tab.cluster_centre,
+                tab.cluster_half, tab.cluster_cone, tab.cluster_cone_moment, tab.cluster_cone_cross,
+                tab.cluster_wet_n, tab.cluster_wet_rn, tab.tri_vert, tab.tri_normal, tab.tri_cone, tab.tri_exposed,
+                tab.hbody_cell, tab.cell, tab.cell_height, xmat, xipos, ws.plane],
+        outputs=[ws.wet], block_dim=CUDA_SURFACE_BLOCK_DIM if device.is_cuda else 1, device=device,
+        record_cmd=record_cmd),
+      wp.launch_tiled(
         forces.body_wrench_kernel, dim=(nworld, self.nhbody),
-        inputs=[tab.hbody_body, tab.hbody_tri, tab.hbody_slot, tab.hbody_volume, tab.hbody_added_trans,
-                tab.hbody_added_rot, tab.body_rootid, tab.body_mass, tab.body_inertia, tab.tri_vert, tab.tri_normal,
-                tab.tri_cone, tab.tri_cdf, tab.tri_exposed, tab.slot_stratum, tab.slot_tris, tab.stratum_share,
-                tab.hbody_cell, tab.cell, tab.cell_height, world_offset, ocean, opt.density,
-                self.gravity, opt.drag_a, opt.drag_b, opt.lift_c, opt.seed, world_base, int(opt.implicit_drag),
-                timestep, ocean_time, xmat, xipos, ximat, subtree_com, cvel, ws.plane, ws.water_accel],
+        inputs=[tab.hbody_body, tab.hbody_slot, tab.hbody_volume, tab.hbody_added_trans, tab.hbody_added_rot,
+                tab.body_rootid, tab.body_mass, tab.body_inertia, tab.tri_vert, tab.tri_normal, tab.tri_cdf,
+                tab.tri_exposed, tab.slot_stratum, tab.slot_tris, tab.stratum_share, world_offset, ocean,
+                opt.density, self.gravity, opt.drag_a, opt.drag_b, opt.lift_c, opt.seed, world_base,
+                int(opt.implicit_drag), timestep, ocean_time, xmat, xipos, ximat, subtree_com, cvel, ws.plane,
+                ws.wet, ws.water_accel],
         outputs=[ws.wrench, ws.submerged, ws.added_trans, ws.added_rot, ws.flags],
         block_dim=CUDA_BLOCK_DIM if device.is_cuda else 1, device=device, record_cmd=record_cmd),
     ]
@@ -403,9 +428,40 @@ class Hydro:
     return "\n".join(lines)
 
 
+_CLUSTER_FIELDS = ("cluster_tri", "cluster_span", "cluster_centre", "cluster_half", "cluster_cone",
+                   "cluster_cone_moment", "cluster_cone_cross", "cluster_wet_n", "cluster_wet_rn")
+
+CLUSTER_BOX_MARGIN = 1e-6
+"""Relative growth of each cluster's bounding box, so that float32 rounding leaves every vertex inside."""
+
+
+def _add_clusters(out: dict, tris: np.ndarray, normals: np.ndarray, exposed: np.ndarray, first: int):
+  """Appends the triangle clusters of one body (``surface.triangle_clusters``; triangles in its frame about
+  its COM, table indices from ``first``) to ``out``: each cluster's triangles, bounding box, and the sums that
+  give its wet part in closed form when it lies wholly under the water plane, with apex o on the plane:
+  V = Σc₃ − o·Σc (cones, ``_cone_terms``), moment 0.75·(Σ centre·c₃ − (Σ centre·cᵀ)·o − o·V), and the wet
+  ∫n dA and ∫r × n dA, which do not depend on o (``forces.submerged_volume_kernel``)."""
+  cone = _cone_terms(tris)
+  centre = tris.mean(axis=1)
+  area = 0.5 * np.einsum("ij,ij->i", normals, np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])) * exposed
+  scale = float(np.ptp(tris.reshape(-1, 3), axis=0).max())
+  for idx in surface.triangle_clusters(tris, surface.CLUSTER_TRIANGLES):
+    lo, hi = surface._bounds(tris[idx])
+    start = out["cluster_span"][-1][1] if out["cluster_span"] else 0
+    out["cluster_tri"].append(first + idx)
+    out["cluster_span"].append((start, start + len(idx)))
+    out["cluster_centre"].append(0.5 * (lo + hi))
+    out["cluster_half"].append(0.5 * (hi - lo) + CLUSTER_BOX_MARGIN * scale)
+    out["cluster_cone"].append(cone[idx].sum(axis=0))
+    out["cluster_cone_moment"].append((centre[idx] * cone[idx, 3:4]).sum(axis=0))
+    out["cluster_cone_cross"].append(np.einsum("ij,ik->jk", centre[idx], cone[idx, :3]))
+    out["cluster_wet_n"].append((normals[idx] * area[idx, None]).sum(axis=0))
+    out["cluster_wet_rn"].append((np.cross(centre[idx], normals[idx]) * area[idx, None]).sum(axis=0))
+
+
 def _cone_terms(tris: np.ndarray) -> np.ndarray:
   """Per triangle (a×b + b×c + c×a)/6 and a·(b×c)/6: the cone from apex o over abc has volume
-  a·(b×c)/6 − o·(a×b + b×c + c×a)/6 (``forces.body_wrench_kernel``)."""
+  a·(b×c)/6 − o·(a×b + b×c + c×a)/6 (``forces.submerged_volume_kernel``)."""
   a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
   n = (np.cross(a, b) + np.cross(b, c) + np.cross(c, a)) / 6.0
   v0 = np.einsum("ij,ij->i", a, np.cross(b, c)) / 6.0

@@ -409,7 +409,26 @@ def _gerstner_displacement(ocean: OceanData, x0: wp.vec2, t: wp.float64) -> wp.v
 
 
 @wp.func
+def query_clock(ocean: OceanData, t: wp.float64):
+  """The part of a query at time t (s) that all points share: whether the pre-blended grid is at t, the
+  earlier snapshot's slot, and the Hermite weights of value and rate. A kernel whose points share one
+  instant computes it once and calls ``water_at_clocked`` per point (FFT ocean; unused otherwise)."""
+  if ocean.kind != 2 or not wp.isfinite(t):
+    return int(0), int(0), wp.vec4(0.0), wp.vec4(0.0)
+  sa, value, rate, accel = _time_weights(ocean, t)
+  return int(t == ocean.now_time[0]), sa, value, rate
+
+
+@wp.func
 def water_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec4:
+  """``water_at_clocked`` with its clock computed here: the query of one point."""
+  blended, sa, value, rate = query_clock(ocean, t)
+  return water_at_clocked(ocean, p, t, blended, sa, value, rate)
+
+
+@wp.func
+def water_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, sa: int, value: wp.vec4,
+                     rate: wp.vec4) -> wp.vec4:
   """Water-surface height above horizontal position (p.x, p.y) and water velocity at depth p.z.
 
   ``t`` is float64 seconds, so the sea keeps moving step by step after days of simulated time.
@@ -419,6 +438,7 @@ def water_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec4:
   the surface does not fold (λ·|∇D| < 1). The velocity is the surface particle velocity, decayed below
   the local surface as e^{k·(z − η)} (linear theory with Wheeler 1970 stretching): per component for
   Gerstner waves, with the spectral peak wavenumber for the FFT ocean. Non-finite input gives NaN.
+  (blended, sa, value, rate) are ``query_clock(ocean, t)``.
   """
   nan = wp.nan
   if not (wp.isfinite(p[0]) and wp.isfinite(p[1]) and wp.isfinite(p[2]) and wp.isfinite(t)):
@@ -447,12 +467,10 @@ def water_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec4:
       amp = w[0] * w[2] * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
       u += wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta)) * amp
     return wp.vec4(eta, u[0], u[1], u[2])
-  sa, value, rate, accel = _time_weights(ocean, t)
-  blended = t == ocean.now_time[0]
   x0 = xy
   if ocean.choppiness > 0.0:
-    x0 = _choppy_label(ocean, blended, sa, value, xy)
-  s = _fft_sample(ocean, blended, sa, value, rate, x0)
+    x0 = _choppy_label(ocean, blended != 0, sa, value, xy)
+  s = _fft_sample(ocean, blended != 0, sa, value, rate, x0)
   eta = ocean.level + s[0]
   decay = wp.exp(ocean.decay * wp.min(p[2] - eta, 0.0))
   return wp.vec4(eta, s[4] * decay, s[5] * decay, s[3] * decay)

@@ -51,6 +51,9 @@ TILE_POINTS = 256
 DEGENERATE_AREA = 1e-12
 """A triangle whose area is below this fraction of its geom's squared size is dropped as degenerate."""
 
+CLUSTER_TRIANGLES = 8
+"""Triangles per cluster of the water-plane integration (see ``triangle_clusters``)."""
+
 
 @dataclasses.dataclass
 class GeomSurface:
@@ -302,6 +305,25 @@ def equivalent_ellipsoid(tris: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
 
 def _bounds(tris: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
   return tris.min(axis=(0, 1)), tris.max(axis=(0, 1))
+
+
+def triangle_clusters(tris: np.ndarray, size: int = CLUSTER_TRIANGLES) -> list[np.ndarray]:
+  """Indices of ``tris`` (n, 3, 3) in spatially compact groups of at most ``size``: recursive splits of the
+  centroids at a multiple of ``size`` near the median of the widest axis (a bounding-volume hierarchy's
+  leaves). A water plane then crosses few groups: the others lie wholly above it (nothing to add) or
+  wholly below it (their sums are linear in the plane, so they are added in closed form)."""
+  centroids = tris.mean(axis=1)
+  out, stack = [], [np.arange(len(tris))]
+  while stack:
+    idx = stack.pop()
+    if len(idx) <= size:
+      out.append(idx)
+      continue
+    c = centroids[idx]
+    order = idx[np.argsort(c[:, np.argmax(np.ptp(c, axis=0))], kind="stable")]
+    cut = max(size, (len(idx) // 2 // size) * size)  # full groups on one side
+    stack += [order[cut:], order[:cut]]
+  return out
 
 
 def points_inside(points: np.ndarray, tris: np.ndarray, chunk_elems: int = 2_000_000) -> np.ndarray:
