@@ -2,7 +2,7 @@
 (spilled) memory of each hydro kernel, and the stage at several block sizes, sea kinds and register caps,
 in one run.
 
-  python benchmarks/profile_gpu.py [--nworld 8192] [--points 1000]
+  python benchmarks/profile_gpu.py [--nworld 8192] [--points 1000] [--sweep]
 """
 
 import argparse
@@ -53,6 +53,7 @@ def main():
   ap = argparse.ArgumentParser(description=__doc__)
   ap.add_argument("--nworld", type=int, default=8192)
   ap.add_argument("--points", type=int, default=1000)
+  ap.add_argument("--sweep", action="store_true", help="also time block sizes, cluster sizes, register caps")
   args = ap.parse_args()
   wp.config.log_level = wp.LOG_WARNING
   device = wp.get_device()
@@ -64,7 +65,7 @@ def main():
 
   m, d, hydro, hook = stage_setup(mjm, mjd, make_ocean(spec["ocean"]), args.nworld, args.points)
   times = kernel_times(m, d)
-  hydro_names = ("water_plane", "submerged_volume", "body_wrench", "generalized_force", "add_mass", "clock", "spectrum", "rows",
+  hydro_names = ("water_plane", "submerged_volume", "point_forces", "body_wrench", "generalized_force", "add_mass", "clock", "spectrum", "rows",
                  "blend", "pack", "refresh")
   total = sum(times.values())
   ours = 0.0
@@ -77,12 +78,20 @@ def main():
   report(tag, "hydro_kernels_ms", ours, "ms")
   hydro.detach()
 
-  kernels = (forces.water_plane_kernel, forces.submerged_volume_kernel, forces.body_wrench_kernel,
-             forces.generalized_force_kernel)
+  kernels = (forces.water_plane_kernel, forces.submerged_volume_kernel, forces.point_forces_kernel,
+             forces.body_wrench_kernel, forces.generalized_force_kernel)
   blocks = {forces.submerged_volume_kernel: hydro_module.CUDA_SURFACE_BLOCK_DIM,
-            forces.body_wrench_kernel: hydro_module.CUDA_BLOCK_DIM}
+            forces.point_forces_kernel: hydro_module.CUDA_POINT_BLOCK_DIM,
+            forces.water_plane_kernel: hydro_module.CUDA_WORLD_BLOCK_DIM,
+            forces.body_wrench_kernel: hydro_module.CUDA_WORLD_BLOCK_DIM}
   for kernel in kernels:
     print(f"kernel_props.{kernel.key} {props_text(kernel, device, blocks.get(kernel))}")
+  if args.sweep:
+    sweep(args, mjm, mjd, spec, device)
+
+
+def sweep(args, mjm, mjd, spec, device):
+  """Block sizes, cluster sizes and register caps of the hydro stage."""
 
   def stage(ocean_name, points):
     ocean = make_ocean(spec["ocean"]) if ocean_name == "fft" else mjfloat.Ocean.calm()
@@ -91,16 +100,16 @@ def main():
     hydro.detach()
     return ms
 
-  point_block, surface_block = hydro_module.CUDA_BLOCK_DIM, hydro_module.CUDA_SURFACE_BLOCK_DIM
+  point_block, surface_block = hydro_module.CUDA_POINT_BLOCK_DIM, hydro_module.CUDA_SURFACE_BLOCK_DIM
   for ocean_name in ("fft", "calm"):
     for block in (32, 64, 128):  # the triangle kernel's lanes, at one point per body
       hydro_module.CUDA_SURFACE_BLOCK_DIM = block
       report(f"stage_{ocean_name}_n{args.nworld}_p1_surface_b{block}", "ms", stage(ocean_name, 1), "ms")
     hydro_module.CUDA_SURFACE_BLOCK_DIM = surface_block
     for block in (32, 64, 128):  # the point kernel's lanes, at the full budget
-      hydro_module.CUDA_BLOCK_DIM = block
+      hydro_module.CUDA_POINT_BLOCK_DIM = block
       report(f"stage_{ocean_name}_n{args.nworld}_p{args.points}_point_b{block}", "ms", stage(ocean_name, args.points), "ms")
-    hydro_module.CUDA_BLOCK_DIM = point_block
+    hydro_module.CUDA_POINT_BLOCK_DIM = point_block
 
   # Triangle clusters of several sizes (1: every triangle tested on its own), at one point per body.
   cluster_size = surface.CLUSTER_TRIANGLES
@@ -110,13 +119,13 @@ def main():
   surface.CLUSTER_TRIANGLES = cluster_size
 
   # Register caps on the point kernel: fewer registers, more resident blocks, some spilling.
-  kernel = forces.body_wrench_kernel
+  kernel = forces.point_forces_kernel
   for cap in REGISTER_CAPS:
     kernel.options["cuda_max_registers"] = cap
     kernel.module.mark_modified()
     ms = stage("fft", args.points)
     report(f"stage_fft_n{args.nworld}_p{args.points}_maxreg{cap}", "ms", ms, "ms")
-    print(f"body_wrench_maxreg{cap}.props {props_text(kernel, device, point_block)}")
+    print(f"point_forces_maxreg{cap}.props {props_text(kernel, device, point_block)}")
   kernel.options.pop("cuda_max_registers")
   kernel.module.mark_modified()
 

@@ -329,6 +329,12 @@ def _body_state_ok(rot: wp.mat33, com: wp.vec3, plane: wp.vec4) -> bool:
   return ok
 
 
+@wp.func
+def _state_ok(rot: wp.mat33, com: wp.vec3, vel: wp.spatial_vector, root_com: wp.vec3, plane: wp.vec4) -> bool:
+  return (_body_state_ok(rot, com, plane) and _finite3(wp.spatial_top(vel)) and _finite3(wp.spatial_bottom(vel))
+          and _finite3(root_com))
+
+
 @wp.kernel
 def submerged_volume_kernel(
   # Model:
@@ -450,16 +456,11 @@ def submerged_volume_kernel(
 
 
 @wp.kernel
-def body_wrench_kernel(
+def point_forces_kernel(
   # Model:
   hbody_body: wp.array(dtype=int),
   hbody_slot: wp.array(dtype=wp.vec2i),
-  hbody_volume: wp.array(dtype=float),
-  hbody_added_trans: wp.array(dtype=wp.mat33),
-  hbody_added_rot: wp.array(dtype=wp.mat33),
   body_rootid: wp.array(dtype=int),
-  body_mass: wp.array(dtype=float),
-  body_inertia: wp.array(dtype=wp.vec3),
   tri_vert: wp.array(dtype=wp.mat33),
   tri_normal: wp.array(dtype=wp.vec3),
   tri_cdf: wp.array(dtype=float),
@@ -476,28 +477,19 @@ def body_wrench_kernel(
   lift_c: float,
   seed: int,
   world_base: int,
-  implicit_drag: int,
   timestep_in: wp.array(dtype=float),
   # Data in:
   ocean_time_in: wp.array(dtype=wp.float64),
   xmat_in: wp.array2d(dtype=wp.mat33),
   xipos_in: wp.array2d(dtype=wp.vec3),
-  ximat_in: wp.array2d(dtype=wp.mat33),
   subtree_com_in: wp.array2d(dtype=wp.vec3),
   cvel_in: wp.array2d(dtype=wp.spatial_vector),
   plane_in: wp.array2d(dtype=wp.vec4),
-  wet_in: wp.array2d(dtype=wet_sums_t),
-  water_accel_in: wp.array2d(dtype=wp.vec3),
   # Data out:
-  wrench_out: wp.array2d(dtype=wp.spatial_vector),
-  submerged_out: wp.array2d(dtype=float),
-  added_trans_out: wp.array2d(dtype=wp.mat33),
-  added_rot_out: wp.array2d(dtype=wp.mat33),
-  flag_out: wp.array(dtype=int),
+  point_out: wp.array2d(dtype=acc_t),
 ):
   """One block per (world, floating body): the random-point estimate of the wave-minus-plane pressure, drag
-  and lift, reduced over the block's lanes with a tile sum; then, in lane 0, the body's wrench from these,
-  the exact plane pressure of ``submerged_volume_kernel`` and the added-mass terms."""
+  and lift, and the drag damping, reduced over the block's lanes with a tile sum (``acc_t``)."""
   world, hb, lane = wp.tid()
   lanes = wp.block_dim()
   body = hbody_body[hb]
@@ -508,12 +500,12 @@ def body_wrench_kernel(
   lin = wp.spatial_bottom(vel)
   root_com = subtree_com_in[world, body_rootid[body]]
   plane = plane_in[world, hb]
-  ok = _body_state_ok(rot, com, plane) and _finite3(ang) and _finite3(lin) and _finite3(root_com)
+  ok = _state_ok(rot, com, vel, root_com, plane)
   off = world_offset[world % world_offset.shape[0]]
   t_ocean = ocean_time_in[world % ocean_time_in.shape[0]]
   dt = timestep_in[world % timestep_in.shape[0]]
   rho_g = rho * gravity
-  acc = acc_t()
+  acc = acc_t()  # stays zero for a world whose state is not finite: body_wrench_kernel flags it
 
   if ok:
     # Random points: the wave-minus-plane pressure, drag and lift.
@@ -546,8 +538,57 @@ def body_wrench_kernel(
         acc = accumulate_damping(acc, r, w, k_drag)
 
   total = wp.tile_sum(wp.tile(acc, preserve_type=True))[0]
-  if lane != 0:
-    return
+  if lane == 0:
+    point_out[world, hb] = total
+
+
+@wp.kernel
+def body_wrench_kernel(
+  # Model:
+  hbody_body: wp.array(dtype=int),
+  hbody_volume: wp.array(dtype=float),
+  hbody_added_trans: wp.array(dtype=wp.mat33),
+  hbody_added_rot: wp.array(dtype=wp.mat33),
+  body_rootid: wp.array(dtype=int),
+  body_mass: wp.array(dtype=float),
+  body_inertia: wp.array(dtype=wp.vec3),
+  rho: float,
+  gravity: float,
+  implicit_drag: int,
+  timestep_in: wp.array(dtype=float),
+  # Data in:
+  xmat_in: wp.array2d(dtype=wp.mat33),
+  xipos_in: wp.array2d(dtype=wp.vec3),
+  ximat_in: wp.array2d(dtype=wp.mat33),
+  subtree_com_in: wp.array2d(dtype=wp.vec3),
+  cvel_in: wp.array2d(dtype=wp.spatial_vector),
+  plane_in: wp.array2d(dtype=wp.vec4),
+  wet_in: wp.array2d(dtype=wet_sums_t),
+  point_in: wp.array2d(dtype=acc_t),
+  water_accel_in: wp.array2d(dtype=wp.vec3),
+  # Data out:
+  wrench_out: wp.array2d(dtype=wp.spatial_vector),
+  submerged_out: wp.array2d(dtype=float),
+  added_trans_out: wp.array2d(dtype=wp.mat33),
+  added_rot_out: wp.array2d(dtype=wp.mat33),
+  flag_out: wp.array(dtype=int),
+):
+  """One thread per (world, floating body): the wrench at the COM from the exact plane pressure
+  (``submerged_volume_kernel``), the random points' sums (``point_forces_kernel``) through the implicit drag
+  step, and the added-mass terms (a kernel of its own: one busy lane would hold a whole block)."""
+  world, hb = wp.tid()
+  body = hbody_body[hb]
+  rot = xmat_in[world, body]
+  com = xipos_in[world, body]
+  vel = cvel_in[world, body]
+  ang = wp.spatial_top(vel)
+  lin = wp.spatial_bottom(vel)
+  root_com = subtree_com_in[world, body_rootid[body]]
+  plane = plane_in[world, hb]
+  ok = _state_ok(rot, com, vel, root_com, plane)
+  dt = timestep_in[world % timestep_in.shape[0]]
+  rho_g = rho * gravity
+  total = point_in[world, hb]
 
   if not ok:
     wrench_out[world, body] = wp.spatial_vector()

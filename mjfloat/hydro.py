@@ -2,8 +2,8 @@
 
 Build: configuration (MJCF ``<custom>`` fields, then Python overrides) → triangle tables per floating body
 (``surface``) → point strata (``sampling``) → device tables. Evaluate, for every world at once:
-``water_plane_kernel`` → ``submerged_volume_kernel`` and ``body_wrench_kernel`` (each tile-reduced per body)
-→ ``generalized_force_kernel``.
+``water_plane_kernel`` → ``submerged_volume_kernel`` and ``point_forces_kernel`` (each tile-reduced per
+body) → ``body_wrench_kernel`` → ``generalized_force_kernel``.
 The CPU hook (``cpu.py``) runs this on Warp's CPU device with one world, the Warp hook (``warp.py``)
 on the model's device with all of them: the same kernels, so the two paths agree.
 """
@@ -21,12 +21,17 @@ from mjfloat import forces, mjcf, sampling, surface
 from mjfloat.ocean import Ocean
 from mjfloat.types import HydroOption, OceanKind
 
-CUDA_BLOCK_DIM = 128
-"""Lanes per (world, body) block of the random-point kernel on CUDA; on the CPU device one lane does the
-whole body."""
+CUDA_POINT_BLOCK_DIM = 32
+"""Lanes per (world, body) block of the random-point kernel on CUDA (one warp: fastest of 32/64/128 lanes at
+8192 worlds × 1000 points on an H100); on the CPU device one lane does the whole body."""
 
-CUDA_SURFACE_BLOCK_DIM = 128
-"""Lanes per (world, body) block of the triangle (water-plane volume) kernel on CUDA."""
+CUDA_SURFACE_BLOCK_DIM = 32
+"""Lanes per (world, body) block of the triangle (water-plane volume) kernel on CUDA (32, 64 and 128 were
+within noise of each other; one warp shares the compiled module with the other kernels)."""
+
+CUDA_WORLD_BLOCK_DIM = 32
+"""Threads per block of the one-thread-per-(world, body) kernels on CUDA: small blocks, so that a few
+thousand worlds still spread over every multiprocessor."""
 
 WORLD_OFFSET_RANGE_GERSTNER = 1000.0
 """Per-world offsets of a Gerstner sea are drawn in [0, this) m on each axis."""
@@ -84,6 +89,7 @@ class Workspace:
   Attributes:
     plane: (nworld, nhbody) fitted water plane (η m, ∂η/∂x, ∂η/∂y, ∂η/∂t m/s).
     wet: (nworld, nhbody) ``forces.wet_sums_t`` of the surface under that plane (m³, m⁴, m², m³).
+    point_sums: (nworld, nhbody) ``forces.acc_t`` sums of the random points (N, N·m, kg/s and kin).
     water_accel: (nworld, nhbody) water acceleration at each COM, m/s².
     wrench: (nworld, nbody) hydro (force N, torque N·m) at each COM, world frame; zero for other bodies.
     submerged: (nworld, nhbody) submerged volume fraction.
@@ -96,6 +102,7 @@ class Workspace:
     z = lambda shape, dtype: wp.zeros(shape, dtype=dtype, device=device)  # noqa: E731
     self.plane = z((nworld, nhbody), wp.vec4)
     self.wet = z((nworld, nhbody), forces.wet_sums_t)
+    self.point_sums = z((nworld, nhbody), forces.acc_t)
     self.water_accel = z((nworld, nhbody), wp.vec3)
     self.wrench = z((nworld, nbody), wp.spatial_vector)
     self.submerged = z((nworld, nhbody), float)
@@ -317,10 +324,11 @@ class Hydro:
     opt = self.option
     nworld = xipos.shape[0]
     ocean = self.ocean.data(device)
+    world_block = CUDA_WORLD_BLOCK_DIM if device.is_cuda else 256
     cmds = [
       wp.launch(forces.water_plane_kernel, dim=(nworld, self.nhbody),
                 inputs=[tab.hbody_body, tab.hbody_reach, world_offset, ocean, ocean_time, xipos],
-                outputs=[ws.plane, ws.water_accel], device=device, record_cmd=record_cmd),
+                outputs=[ws.plane, ws.water_accel], block_dim=world_block, device=device, record_cmd=record_cmd),
       wp.launch_tiled(
         forces.submerged_volume_kernel, dim=(nworld, self.nhbody),
         inputs=[tab.hbody_body, tab.hbody_cluster, tab.cluster_span, tab.cluster_tri, tab.cluster_centre,
@@ -330,15 +338,20 @@ class Hydro:
         outputs=[ws.wet], block_dim=CUDA_SURFACE_BLOCK_DIM if device.is_cuda else 1, device=device,
         record_cmd=record_cmd),
       wp.launch_tiled(
-        forces.body_wrench_kernel, dim=(nworld, self.nhbody),
-        inputs=[tab.hbody_body, tab.hbody_slot, tab.hbody_volume, tab.hbody_added_trans, tab.hbody_added_rot,
-                tab.body_rootid, tab.body_mass, tab.body_inertia, tab.tri_vert, tab.tri_normal, tab.tri_cdf,
+        forces.point_forces_kernel, dim=(nworld, self.nhbody),
+        inputs=[tab.hbody_body, tab.hbody_slot, tab.body_rootid, tab.tri_vert, tab.tri_normal, tab.tri_cdf,
                 tab.tri_exposed, tab.slot_stratum, tab.slot_tris, tab.stratum_share, world_offset, ocean,
-                opt.density, self.gravity, opt.drag_a, opt.drag_b, opt.lift_c, opt.seed, world_base,
-                int(opt.implicit_drag), timestep, ocean_time, xmat, xipos, ximat, subtree_com, cvel, ws.plane,
-                ws.wet, ws.water_accel],
-        outputs=[ws.wrench, ws.submerged, ws.added_trans, ws.added_rot, ws.flags],
-        block_dim=CUDA_BLOCK_DIM if device.is_cuda else 1, device=device, record_cmd=record_cmd),
+                opt.density, self.gravity, opt.drag_a, opt.drag_b, opt.lift_c, opt.seed, world_base, timestep,
+                ocean_time, xmat, xipos, subtree_com, cvel, ws.plane],
+        outputs=[ws.point_sums], block_dim=CUDA_POINT_BLOCK_DIM if device.is_cuda else 1, device=device,
+        record_cmd=record_cmd),
+      wp.launch(
+        forces.body_wrench_kernel, dim=(nworld, self.nhbody),
+        inputs=[tab.hbody_body, tab.hbody_volume, tab.hbody_added_trans, tab.hbody_added_rot, tab.body_rootid,
+                tab.body_mass, tab.body_inertia, opt.density, self.gravity, int(opt.implicit_drag), timestep, xmat,
+                xipos, ximat, subtree_com, cvel, ws.plane, ws.wet, ws.point_sums, ws.water_accel],
+        outputs=[ws.wrench, ws.submerged, ws.added_trans, ws.added_rot, ws.flags], block_dim=world_block,
+        device=device, record_cmd=record_cmd),
     ]
     if self.model.nv:
       cmds.append(wp.launch(
