@@ -243,3 +243,61 @@ def test_added_mass_coefficients_match_lamb():
   prolate, _ = forces.ellipsoid_added_mass(np.array([2.0, 1.0, 1.0]), 1000.0)
   # 2:1 prolate spheroid: k1 = 0.210 along, k2 = 0.704 across (Lamb's table)
   np.testing.assert_allclose(prolate / (1000.0 * 4 / 3 * np.pi * 2), [0.2100, 0.7042, 0.7042], rtol=LAMB_RTOL)
+
+
+HULL_VOLUME_RTOL = 2e-5
+"""Submerged volume of a 2086-triangle hull, float32 kernel sums against float64 clipping."""
+
+
+def _volume_below(tris, level):
+  """Volume of the closed triangles (n, 3, 3) below z = level: each triangle clipped to z < level
+  (Sutherland–Hodgman), fanned, and summed as cones from a point on the plane (divergence theorem)."""
+  apex = np.array([0.0, 0.0, level])
+  total = 0.0
+  for tri in tris:
+    poly = []
+    for a, b in zip(tri, np.roll(tri, -1, axis=0)):
+      if a[2] < level:
+        poly.append(a)
+      if (a[2] < level) != (b[2] < level):
+        poly.append(a + (b - a) * (level - a[2]) / (b[2] - a[2]))
+    for k in range(1, len(poly) - 1):
+      total += np.dot(poly[0] - apex, np.cross(poly[k] - apex, poly[k + 1] - apex)) / 6.0
+  return total
+
+
+def test_clustered_water_plane_volume_matches_clipping(floating, models_dir):
+  """The kernel skips dry clusters of triangles and sums wet ones in closed form; an independent
+  triangle-by-triangle clipping of the same hull must give the same volume, for tilted and sunk poses."""
+  model, data, hydro = floating(str(models_dir / "boat.xml"), points=10, ocean=mjfloat.Ocean.calm())
+  body = hydro.bodies[0]
+  tab = hydro._host
+  first, last = tab["hbody_tri"][0]
+  tris_body = tab["tri_vert"][first:last].astype(np.float64)
+  rng = np.random.default_rng(7)
+  for _ in range(8):
+    mujoco.mj_resetData(model, data)
+    adr = model.jnt_qposadr[0]
+    data.qpos[adr + 2] = rng.uniform(-1.0, 0.5)
+    quat = np.array([1.0, *rng.normal(0.0, 0.3, 3)])
+    data.qpos[adr + 3:adr + 7] = quat / np.linalg.norm(quat)
+    mujoco.mj_forward(model, data)
+    rot = data.xmat[body.body_id].reshape(3, 3)
+    world = tris_body @ rot.T + data.xipos[body.body_id]
+    expected = _volume_below(world, 0.0)
+    measured = hydro.submerged(data)[0] * body.volume
+    assert measured == pytest.approx(expected, abs=HULL_VOLUME_RTOL * body.volume)
+
+
+def test_triangle_clusters_partition_the_surface(models_dir):
+  from mjfloat import surface
+
+  model = mujoco.MjModel.from_xml_path(str(models_dir / "boat.xml"))
+  tris = mjfloat.Hydro(model)._host["tri_vert"]
+  clusters = surface.triangle_clusters(tris, 8)
+  assert np.array_equal(np.sort(np.concatenate(clusters)), np.arange(len(tris)))
+  assert max(len(c) for c in clusters) <= 8
+  # compact: a cluster's box is a small part of the hull's
+  extent = np.ptp(tris.reshape(-1, 3), axis=0)
+  widest = [np.ptp(tris[c].reshape(-1, 3), axis=0).max() for c in clusters]
+  assert np.median(widest) < 0.1 * extent.max()
