@@ -2,7 +2,7 @@
 (spilled) memory of each hydro kernel, and the stage at several block sizes, sea kinds and register caps,
 in one run.
 
-  python benchmarks/profile_gpu.py [--nworld 8192] [--points 1000] [--sweep]
+  python benchmarks/profile_gpu.py [--nworld 8192] [--points 1000] [--sweep [blocks clusters caps]]
 """
 
 import argparse
@@ -26,6 +26,8 @@ CLUSTER_SIZES = (1, 4, 8, 16, 32)
 
 REGISTER_CAPS = (128, 96, 80)
 """Register limits tried on the point kernel."""
+
+SWEEPS = ("blocks", "clusters", "caps")
 
 
 def stage_setup(mjm, mjd, ocean, nworld: int, points: int):
@@ -53,7 +55,7 @@ def main():
   ap = argparse.ArgumentParser(description=__doc__)
   ap.add_argument("--nworld", type=int, default=8192)
   ap.add_argument("--points", type=int, default=1000)
-  ap.add_argument("--sweep", action="store_true", help="also time block sizes, cluster sizes, register caps")
+  ap.add_argument("--sweep", nargs="*", choices=SWEEPS, help="also time these choices (all if none named)")
   args = ap.parse_args()
   wp.config.log_level = wp.LOG_WARNING
   device = wp.get_device()
@@ -86,11 +88,11 @@ def main():
             forces.body_wrench_kernel: hydro_module.CUDA_WORLD_BLOCK_DIM}
   for kernel in kernels:
     print(f"kernel_props.{kernel.key} {props_text(kernel, device, blocks.get(kernel))}")
-  if args.sweep:
-    sweep(args, mjm, mjd, spec, device)
+  if args.sweep is not None:
+    sweep(args, set(args.sweep or SWEEPS), mjm, mjd, spec, device)
 
 
-def sweep(args, mjm, mjd, spec, device):
+def sweep(args, which, mjm, mjd, spec, device):
   """Block sizes, cluster sizes and register caps of the hydro stage."""
 
   def stage(ocean_name, points):
@@ -101,7 +103,7 @@ def sweep(args, mjm, mjd, spec, device):
     return ms
 
   point_block, surface_block = hydro_module.CUDA_POINT_BLOCK_DIM, hydro_module.CUDA_SURFACE_BLOCK_DIM
-  for ocean_name in ("fft", "calm"):
+  for ocean_name in ("fft", "calm") if "blocks" in which else ():
     for block in (32, 64, 128):  # the triangle kernel's lanes, at one point per body
       hydro_module.CUDA_SURFACE_BLOCK_DIM = block
       report(f"stage_{ocean_name}_n{args.nworld}_p1_surface_b{block}", "ms", stage(ocean_name, 1), "ms")
@@ -113,21 +115,21 @@ def sweep(args, mjm, mjd, spec, device):
 
   # Triangle clusters of several sizes (1: every triangle tested on its own), at one point per body.
   cluster_size = surface.CLUSTER_TRIANGLES
-  for size in CLUSTER_SIZES:
+  for size in CLUSTER_SIZES if "clusters" in which else ():
     surface.CLUSTER_TRIANGLES = size
     report(f"stage_fft_n{args.nworld}_p1_cluster{size}", "ms", stage("fft", 1), "ms")
   surface.CLUSTER_TRIANGLES = cluster_size
 
   # Register caps on the point kernel: fewer registers, more resident blocks, some spilling.
   kernel = forces.point_forces_kernel
-  for cap in REGISTER_CAPS:
+  for cap in REGISTER_CAPS if "caps" in which else ():
     kernel.options["cuda_max_registers"] = cap
     kernel.module.mark_modified()
     ms = stage("fft", args.points)
     report(f"stage_fft_n{args.nworld}_p{args.points}_maxreg{cap}", "ms", ms, "ms")
     print(f"point_forces_maxreg{cap}.props {props_text(kernel, device, point_block)}")
-  kernel.options.pop("cuda_max_registers")
-  kernel.module.mark_modified()
+  if kernel.options.pop("cuda_max_registers", None) is not None:
+    kernel.module.mark_modified()
 
 
 def props_text(kernel, device, block) -> str:

@@ -307,7 +307,7 @@ def _bounds(tris: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
   return tris.min(axis=(0, 1)), tris.max(axis=(0, 1))
 
 
-def triangle_clusters(tris: np.ndarray, size: int = CLUSTER_TRIANGLES) -> list[np.ndarray]:
+def triangle_clusters(tris: np.ndarray, size: int) -> list[np.ndarray]:
   """Indices of ``tris`` (n, 3, 3) in spatially compact groups of at most ``size``: recursive splits of the
   centroids at a multiple of ``size`` near the median of the widest axis (a bounding-volume hierarchy's
   leaves). A water plane then crosses few groups: the others lie wholly above it (nothing to add) or
