@@ -89,7 +89,7 @@ class Workspace:
   Attributes:
     plane: (nworld, nhbody) fitted water plane (η m, ∂η/∂x, ∂η/∂y, ∂η/∂t m/s).
     wet: (nworld, nhbody) ``forces.wet_sums_t`` of the surface under that plane (m³, m⁴, m², m³).
-    point_sums: (nworld, nhbody) ``forces.acc_t`` sums of the random points (N, N·m, kg/s and kin).
+    point_sums: (nworld, nhbody) ``forces.acc_t`` sums of the random points (N, N·m; damping kg/s, kg·m/s, kg·m²/s).
     water_accel: (nworld, nhbody) water acceleration at each COM, m/s².
     wrench: (nworld, nbody) hydro (force N, torque N·m) at each COM, world frame; zero for other bodies.
     submerged: (nworld, nhbody) submerged volume fraction.
