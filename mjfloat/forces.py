@@ -330,9 +330,22 @@ def _body_state_ok(rot: wp.mat33, com: wp.vec3, plane: wp.vec4) -> bool:
 
 
 @wp.func
-def _state_ok(rot: wp.mat33, com: wp.vec3, vel: wp.spatial_vector, root_com: wp.vec3, plane: wp.vec4) -> bool:
-  return (_body_state_ok(rot, com, plane) and _finite3(wp.spatial_top(vel)) and _finite3(wp.spatial_bottom(vel))
-          and _finite3(root_com))
+def _body_state(world: int, hb: int, hbody_body: wp.array(dtype=int), body_rootid: wp.array(dtype=int),
+                xmat_in: wp.array2d(dtype=wp.mat33), xipos_in: wp.array2d(dtype=wp.vec3),
+                subtree_com_in: wp.array2d(dtype=wp.vec3), cvel_in: wp.array2d(dtype=wp.spatial_vector),
+                plane_in: wp.array2d(dtype=wp.vec4)):
+  """A floating body's state: (body, orientation, COM m, angular rad/s and linear m/s velocity, its root's
+  subtree COM m, fitted water plane, whether all of it is finite)."""
+  body = hbody_body[hb]
+  rot = xmat_in[world, body]
+  com = xipos_in[world, body]
+  vel = cvel_in[world, body]
+  ang = wp.spatial_top(vel)
+  lin = wp.spatial_bottom(vel)
+  root_com = subtree_com_in[world, body_rootid[body]]
+  plane = plane_in[world, hb]
+  ok = _body_state_ok(rot, com, plane) and _finite3(ang) and _finite3(lin) and _finite3(root_com)
+  return body, rot, com, ang, lin, root_com, plane, ok
 
 
 @wp.kernel
@@ -492,15 +505,8 @@ def point_forces_kernel(
   and lift, and the drag damping, reduced over the block's lanes with a tile sum (``acc_t``)."""
   world, hb, lane = wp.tid()
   lanes = wp.block_dim()
-  body = hbody_body[hb]
-  rot = xmat_in[world, body]
-  com = xipos_in[world, body]
-  vel = cvel_in[world, body]
-  ang = wp.spatial_top(vel)
-  lin = wp.spatial_bottom(vel)
-  root_com = subtree_com_in[world, body_rootid[body]]
-  plane = plane_in[world, hb]
-  ok = _state_ok(rot, com, vel, root_com, plane)
+  body, rot, com, ang, lin, root_com, plane, ok = _body_state(world, hb, hbody_body, body_rootid, xmat_in,
+                                                              xipos_in, subtree_com_in, cvel_in, plane_in)
   off = world_offset[world % world_offset.shape[0]]
   t_ocean = ocean_time_in[world % ocean_time_in.shape[0]]
   dt = timestep_in[world % timestep_in.shape[0]]
@@ -577,15 +583,8 @@ def body_wrench_kernel(
   (``submerged_volume_kernel``), the random points' sums (``point_forces_kernel``) through the implicit drag
   step, and the added-mass terms (a kernel of its own: one busy lane would hold a whole block)."""
   world, hb = wp.tid()
-  body = hbody_body[hb]
-  rot = xmat_in[world, body]
-  com = xipos_in[world, body]
-  vel = cvel_in[world, body]
-  ang = wp.spatial_top(vel)
-  lin = wp.spatial_bottom(vel)
-  root_com = subtree_com_in[world, body_rootid[body]]
-  plane = plane_in[world, hb]
-  ok = _state_ok(rot, com, vel, root_com, plane)
+  body, rot, com, ang, lin, root_com, plane, ok = _body_state(world, hb, hbody_body, body_rootid, xmat_in,
+                                                              xipos_in, subtree_com_in, cvel_in, plane_in)
   dt = timestep_in[world % timestep_in.shape[0]]
   rho_g = rho * gravity
   total = point_in[world, hb]
@@ -605,8 +604,10 @@ def body_wrench_kernel(
   if volume > 0.0:
     buoyancy_centre += wp.vec3(wet[1], wet[2], wet[3]) / volume
   frac = wp.clamp(volume / hbody_volume[hb], 0.0, 1.0)
-  am_t = rot * hbody_added_trans[hb] * wp.transpose(rot) * frac
-  am_r = rot * hbody_added_rot[hb] * wp.transpose(rot) * frac
+  deep_t = rot * hbody_added_trans[hb] * wp.transpose(rot)  # fully submerged added mass, world frame
+  deep_r = rot * hbody_added_rot[hb] * wp.transpose(rot)
+  am_t = deep_t * frac
+  am_r = deep_r * frac
 
   # Water entry: the submerged fraction grows at ḟ = (v_rel·∫n dA + ω·∫r×n dA)/V (Reynolds transport over
   # the waterplane), and the added mass it gains must be brought up to speed: −ḟ·M_a·v_rel (von Kármán
@@ -616,8 +617,8 @@ def body_wrench_kernel(
   frac_rate = (wp.dot(v_rel, wp.vec3(wet[4], wet[5], wet[6]))
                + wp.dot(ang, wp.vec3(wet[7], wet[8], wet[9]))) / hbody_volume[hb]
   entry = wp.max(frac_rate, 0.0)
-  slam_t = rot * hbody_added_trans[hb] * wp.transpose(rot) * entry
-  slam_r = rot * hbody_added_rot[hb] * wp.transpose(rot) * entry
+  slam_t = deep_t * entry
+  slam_r = deep_r * entry
   w_vel = wp.spatial_vector(wp.vec3(total[6], total[7], total[8]) - slam_t * v_rel,
                             wp.vec3(total[9], total[10], total[11]) - slam_r * ang)
   ri = ximat_in[world, body]
