@@ -41,6 +41,11 @@ NEWTON_ITERS = 3
 """Newton iterations of the FFT height search. Newton on the bilinear field is exact once the label stays
 in one cell; from the query point, the first step lands within λ·|∇D|·|D| of it (cm), so three suffice."""
 
+LABEL_POLISH_ITERS = 2
+"""Newton iterations of a height search that starts from the pre-blended label grid (device-driven path).
+The interpolated label is within a few cm of the root, in the root's cell almost always, so these steps
+reuse the four grid nodes that the sample then reads: one read of the label grid and one of the fields."""
+
 _NO_SNAPSHOT = -(2**62)
 MAX_SNAPSHOT = 2**52
 """Largest snapshot index |t/ocean_dt| (int64 on the device, and exact in float64 arithmetic)."""
@@ -365,29 +370,73 @@ def _corner_displacement(ocean: OceanData, blended: bool, sa: int, value: wp.vec
 
 
 @wp.func
+def _newton_step(ocean: OceanData, xy: wp.vec2, x0: wp.vec2, d00: wp.vec2, d10: wp.vec2, d01: wp.vec2,
+                 d11: wp.vec2, fu: float, fv: float) -> wp.vec2:
+  """One Newton step towards the label whose displaced position x0 + λ·D(x0) is xy, on the bilinear
+  displacement of x0's cell (nodes d00…d11 at fractions fu, fv); its Jacobian I + λ·∇D comes from the same
+  four nodes. Where the surface folds or nearly does, the fixed-point step instead."""
+  lam = ocean.choppiness
+  scale = ocean.cells_per_metre
+  d = (d00 * (1.0 - fu) + d10 * fu) * (1.0 - fv) + (d01 * (1.0 - fu) + d11 * fu) * fv
+  ddu = ((d10 - d00) * (1.0 - fv) + (d11 - d01) * fv) * (scale * lam)  # ∂(λD)/∂x
+  ddv = ((d01 - d00) * (1.0 - fu) + (d11 - d10) * fu) * (scale * lam)  # ∂(λD)/∂y
+  residual = x0 + d * lam - xy
+  jac = wp.mat22(1.0 + ddu[0], ddv[0], ddu[1], 1.0 + ddv[1])
+  step = -residual
+  if wp.determinant(jac) > 1e-3:
+    step = -(wp.inverse(jac) * residual)
+  return x0 + step
+
+
+@wp.func
 def _choppy_label(ocean: OceanData, blended: bool, sa: int, value: wp.vec4, xy: wp.vec2) -> wp.vec2:
   """The surface label x0 whose displaced position x0 + λ·D(x0) is xy, by Newton's method on the bilinear
-  displacement (its Jacobian I + λ·∇D comes from the same four nodes)."""
-  lam = ocean.choppiness
+  displacement, from x0 = xy."""
   x0 = xy
-  scale = ocean.cells_per_metre
   for _ in range(NEWTON_ITERS):  # a fixed count: the result is continuous in xy (no early-exit jumps)
     i0, j0, i1, j1, fu, fv = _cell(ocean, x0)
-    d00 = _corner_displacement(ocean, blended, sa, value, j0, i0)
-    d10 = _corner_displacement(ocean, blended, sa, value, j0, i1)
-    d01 = _corner_displacement(ocean, blended, sa, value, j1, i0)
-    d11 = _corner_displacement(ocean, blended, sa, value, j1, i1)
-    d = (d00 * (1.0 - fu) + d10 * fu) * (1.0 - fv) + (d01 * (1.0 - fu) + d11 * fu) * fv
-    ddu = ((d10 - d00) * (1.0 - fv) + (d11 - d01) * fv) * (scale * lam)  # ∂(λD)/∂x
-    ddv = ((d01 - d00) * (1.0 - fu) + (d11 - d10) * fu) * (scale * lam)  # ∂(λD)/∂y
-    residual = x0 + d * lam - xy
-    jac = wp.mat22(1.0 + ddu[0], ddv[0], ddu[1], 1.0 + ddv[1])
-    det = wp.determinant(jac)
-    step = -residual
-    if det > 1e-3:  # else folded or nearly folded: keep the fixed-point step
-      step = -(wp.inverse(jac) * residual)
-    x0 = x0 + step
+    x0 = _newton_step(ocean, xy, x0, _corner_displacement(ocean, blended, sa, value, j0, i0),
+                      _corner_displacement(ocean, blended, sa, value, j0, i1),
+                      _corner_displacement(ocean, blended, sa, value, j1, i0),
+                      _corner_displacement(ocean, blended, sa, value, j1, i1), fu, fv)
   return x0
+
+
+@wp.func
+def _horizontal(g: vec6) -> wp.vec2:
+  return wp.vec2(g[1], g[2])
+
+
+@wp.func
+def _blended_choppy_sample(ocean: OceanData, xy: wp.vec2) -> vec6:
+  """``_fft_sample`` of the pre-blended grid at the label under xy: the label grid ``now_label`` gives the
+  start, bilinearly, and ``LABEL_POLISH_ITERS`` Newton steps on the four nodes of its cell converge it to the
+  root that ``_choppy_label`` finds (quadratically: from cm to µm), which the sample then reads at the same
+  nodes. The nodes are read again only if a step leaves the cell."""
+  i0, j0, i1, j1, fu, fv = _cell(ocean, xy)
+  lab = ocean.now_label
+  x0 = xy + (lab[j0, i0] * (1.0 - fu) + lab[j0, i1] * fu) * (1.0 - fv) + (lab[j1, i0] * (1.0 - fu)
+                                                                          + lab[j1, i1] * fu) * fv
+  i0, j0, i1, j1, fu, fv = _cell(ocean, x0)
+  g = ocean.now
+  c00 = g[j0, i0]
+  c10 = g[j0, i1]
+  c01 = g[j1, i0]
+  c11 = g[j1, i1]
+  for _ in range(LABEL_POLISH_ITERS):
+    x0 = _newton_step(ocean, xy, x0, _horizontal(c00), _horizontal(c10), _horizontal(c01), _horizontal(c11), fu,
+                      fv)
+    k0, l0, k1, l1, fu_new, fv_new = _cell(ocean, x0)
+    fu = fu_new
+    fv = fv_new
+    if k0 != i0 or l0 != j0:
+      i0 = k0
+      j0 = l0
+      c00 = g[l0, k0]
+      c10 = g[l0, k1]
+      c01 = g[l1, k0]
+      c11 = g[l1, k1]
+  return (c00 * (1.0 - fu) + c10 * fu) * (1.0 - fv) + (c01 * (1.0 - fu) + c11 * fu) * fv
 
 
 @wp.func
@@ -410,13 +459,17 @@ def _gerstner_displacement(ocean: OceanData, x0: wp.vec2, t: wp.float64) -> wp.v
 
 @wp.func
 def query_clock(ocean: OceanData, t: wp.float64):
-  """The part of a query at time t (s) that all points share: whether the pre-blended grid is at t, the
-  earlier snapshot's slot, and the Hermite weights of value and rate. A kernel whose points share one
-  instant computes it once and calls ``water_at_clocked`` per point (FFT ocean; unused otherwise)."""
+  """The part of a query at time t (s) that all points share: what the pre-blended grids offer at t (0:
+  nothing, 1: the blended fields, 2: also the label grid), the earlier snapshot's slot, and the Hermite
+  weights of value and rate. A kernel whose points share one instant computes it once and calls
+  ``water_at_clocked`` per point (FFT ocean; unused otherwise)."""
   if ocean.kind != 2 or not wp.isfinite(t):
     return int(0), int(0), wp.vec4(0.0), wp.vec4(0.0)
   sa, value, rate, accel = _time_weights(ocean, t)
-  return int(t == ocean.now_time[0]), sa, value, rate
+  blended = int(0)
+  if t == ocean.now_time[0]:
+    blended = 1 + int(t == ocean.now_label_time[0])
+  return blended, sa, value, rate
 
 
 @wp.func
@@ -467,10 +520,14 @@ def water_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, 
       amp = w[0] * w[2] * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
       u += wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta)) * amp
     return wp.vec4(eta, u[0], u[1], u[2])
-  x0 = xy
-  if ocean.choppiness > 0.0:
-    x0 = _choppy_label(ocean, blended != 0, sa, value, xy)
-  s = _fft_sample(ocean, blended != 0, sa, value, rate, x0)
+  s = vec6()
+  if ocean.choppiness > 0.0 and blended == 2:
+    s = _blended_choppy_sample(ocean, xy)
+  else:
+    x0 = xy
+    if ocean.choppiness > 0.0:
+      x0 = _choppy_label(ocean, False, sa, value, xy)
+    s = _fft_sample(ocean, blended != 0, sa, value, rate, x0)
   eta = ocean.level + s[0]
   decay = wp.exp(ocean.decay * wp.min(p[2] - eta, 0.0))
   return wp.vec4(eta, s[4] * decay, s[5] * decay, s[3] * decay)
@@ -527,7 +584,7 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
 @wp.kernel
 def _blend_kernel(ocean: OceanData, clock: wp.array(dtype=wp.float64), chunk: int,
                   now_out: wp.array2d(dtype=vec6), now_d_out: wp.array2d(dtype=wp.vec2),
-                  now_time_out: wp.array(dtype=wp.float64)):
+                  now_time_out: wp.array(dtype=wp.float64), now_label_time_out: wp.array(dtype=wp.float64)):
   """Blends the two snapshots to the clock's time, once per step for every query of that step."""
   j, c = wp.tid()
   t = clock[0]
@@ -538,6 +595,21 @@ def _blend_kernel(ocean: OceanData, clock: wp.array(dtype=wp.float64), chunk: in
     now_d_out[j, i] = wp.vec2(v[1], v[2])
   if j == 0 and c == 0:
     now_time_out[0] = t
+    now_label_time_out[0] = wp.float64(wp.nan)  # of other fields now, until _label_kernel runs
+
+
+@wp.kernel
+def _label_kernel(ocean: OceanData, clock: wp.array(dtype=wp.float64), chunk: int,
+                  now_label_out: wp.array2d(dtype=wp.vec2), now_label_time_out: wp.array(dtype=wp.float64)):
+  """The label grid of the blended surface: at each grid node x, a(x) − x with a + λ·D(a) = x, found by
+  ``_choppy_label`` on ``now_d``. Queries start their height search from it (``_blended_choppy_sample``)."""
+  j, c = wp.tid()
+  metres_per_cell = 1.0 / ocean.cells_per_metre
+  for i in range(c * chunk, (c + 1) * chunk):
+    node = wp.vec2(float(i) * metres_per_cell, float(j) * metres_per_cell)
+    now_label_out[j, i] = _choppy_label(ocean, True, 0, wp.vec4(0.0), node) - node
+  if j == 0 and c == 0:
+    now_label_time_out[0] = clock[0]
 
 
 @wp.kernel
@@ -570,7 +642,9 @@ class _FFTDeviceState:
     self.grid = wp.zeros((2, n, n), dtype=vec6, device=device)
     self.now = wp.zeros((n, n), dtype=vec6, device=device)
     self.now_d = wp.zeros((n, n), dtype=wp.vec2, device=device)
+    self.now_label = wp.zeros((n, n), dtype=wp.vec2, device=device)
     self.now_time = wp.full(1, float("nan"), dtype=wp.float64, device=device)
+    self.now_label_time = wp.full(1, float("nan"), dtype=wp.float64, device=device)
     self.slot_index = wp.array([_NO_SNAPSHOT, _NO_SNAPSHOT + 1], dtype=wp.int64, device=device)
     self.dirty = wp.ones(2, dtype=int, device=device)
     self.clock = wp.zeros(1, dtype=wp.float64, device=device)
@@ -766,7 +840,8 @@ class Ocean:
       d.ocean_dt = self.option.ocean_dt
       d.choppiness = self.option.choppiness
       d.decay = self.peak_wavenumber
-      d.now, d.now_d, d.now_time = st.now, st.now_d, st.now_time
+      d.now, d.now_d, d.now_label = st.now, st.now_d, st.now_label
+      d.now_time, d.now_label_time = st.now_time, st.now_label_time
     else:
       d.grid = wp.zeros((2, 1, 1), dtype=vec6, device=device)
       d.slot_index = wp.zeros(2, dtype=wp.int64, device=device)
@@ -777,7 +852,9 @@ class Ocean:
       d.decay = 0.0
       d.now = wp.zeros((1, 1), dtype=vec6, device=device)
       d.now_d = wp.zeros((1, 1), dtype=wp.vec2, device=device)
+      d.now_label = wp.zeros((1, 1), dtype=wp.vec2, device=device)
       d.now_time = wp.full(1, float("nan"), dtype=wp.float64, device=device)
+      d.now_label_time = d.now_time
     self._data[key] = d
     return d
 
@@ -818,10 +895,13 @@ class Ocean:
     st.dirty.assign(np.array(dirty, dtype=np.int32))
     self._launch_refresh(st)
 
-  def refresh_from_clock(self, clock: wp.array, device=None):
+  def refresh_from_clock(self, clock: wp.array, device=None, label_grid: bool | None = None):
     """Device-driven refresh from ``clock`` (a one-element float64 array, s): no host sync, graph-capturable.
     Slots already current are skipped inside the kernels; then both are blended to the clock's time, so
-    queries at that time read one grid instead of two."""
+    queries at that time read one grid instead of two. With ``label_grid`` (default: on CUDA devices) the
+    label grid of that surface is found too, so that their height searches start next to the root: it
+    costs a search per grid node (6 ms at 256² on one CPU core, microseconds on a GPU) and saves most of
+    the search of every query; the water agrees with the search from scratch to ~1e-5 m."""
     if self.kind != OceanKind.FFT:
       return
     st = self._state(device)
@@ -829,9 +909,14 @@ class Ocean:
     wp.launch(_plan_kernel, dim=2, inputs=[clock, self.option.ocean_dt], outputs=[st.slot_index, st.dirty],
               device=st.device)
     self._launch_refresh(st)
-    n = self.option.resolution
-    wp.launch(_blend_kernel, dim=(n, n // _chunk(st.device, n)), inputs=[self.data(st.device), clock, _chunk(st.device, n)],
-              outputs=[st.now, st.now_d, st.now_time], device=st.device)
+    n, chunk = self.option.resolution, _chunk(st.device, self.option.resolution)
+    wp.launch(_blend_kernel, dim=(n, n // chunk), inputs=[self.data(st.device), clock, chunk],
+              outputs=[st.now, st.now_d, st.now_time, st.now_label_time], device=st.device)
+    if label_grid is None:
+      label_grid = st.device.is_cuda
+    if label_grid and self.option.choppiness > 0.0:
+      wp.launch(_label_kernel, dim=(n, n // chunk), inputs=[self.data(st.device), clock, chunk],
+                outputs=[st.now_label, st.now_label_time], device=st.device)
 
   # -- Python queries --------------------------------------------------------------------------------------
 

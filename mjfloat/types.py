@@ -198,7 +198,10 @@ class OceanData:
     now: the two snapshots blended to time ``now_time[0]`` (same layout as one grid slot): one read per
       node instead of two, for the device-driven path whose queries all share one clock.
     now_d: the horizontal displacement of ``now`` alone, for the height search.
+    now_label: at each node x of ``now``, the offset a − x of the label a whose displaced position is x, m:
+      where the height searches of that path start.
     now_time: time of ``now``, s (NaN when not current).
+    now_label_time: time of ``now_label``, s (NaN when not current).
   """
 
   kind: int
@@ -216,4 +219,6 @@ class OceanData:
   search_iters: int
   now: wp.array2d(dtype=vec6)
   now_d: wp.array2d(dtype=wp.vec2)
+  now_label: wp.array2d(dtype=wp.vec2)
   now_time: wp.array(dtype=wp.float64)
+  now_label_time: wp.array(dtype=wp.float64)

@@ -263,16 +263,19 @@ BLEND_ATOL = 1e-5
 """Queries through the pre-blended grid (device-driven path) against the two-snapshot path, m."""
 
 
-def test_pre_blended_grid_gives_the_same_water():
-  ocean = mjfloat.Ocean.fft(wind_speed=11.0, resolution=64, size=128.0, seed=9)
-  xyz = np.random.default_rng(7).uniform(-50, 50, (500, 3))
+@pytest.mark.parametrize("label_grid", [False, True])
+@pytest.mark.parametrize("wind_speed", [11.0, 16.0])
+def test_pre_blended_grid_gives_the_same_water(wind_speed, label_grid):
+  ocean = mjfloat.Ocean.fft(wind_speed=wind_speed, resolution=64, size=128.0, seed=9)
+  xyz = np.random.default_rng(7).uniform(-50, 50, (2000, 3))
   t = 7.37
   ocean.refresh(t)
   two_slot = ocean.query(xyz, t)
   clock = wp.array([t], dtype=wp.float64)
-  ocean.refresh_from_clock(clock)
+  ocean.refresh_from_clock(clock, label_grid=label_grid)
   st = ocean._state("cpu")
   assert st.now_time.numpy()[0] == t
+  assert (st.now_label_time.numpy()[0] == t) == label_grid
   out = wp.empty(len(xyz), dtype=wp.vec4)
   wp.launch(ocean_mod._query_kernel, dim=len(xyz), inputs=[ocean.data("cpu"), wp.array(xyz.astype(np.float32), dtype=wp.vec3),
                                                             t], outputs=[out])
