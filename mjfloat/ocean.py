@@ -189,26 +189,40 @@ def _spectrum_kernel(
 ):
   """h(k,t) = h0(k)·e^{−iωt} + h0*(−k)·e^{iωt} (Tessendorf 2001, eq. 26, waves travelling along +k),
   the choppy displacement D(k) = i·k̂·h (eq. 29) and their time derivatives, packed in pairs of real fields:
-  (η + i·∂η/∂t, Dx + i·Dy, ∂Dx/∂t + i·∂Dy/∂t). Each thread does ``chunk`` consecutive cells of a row
-  (the whole row on the CPU device, where per-thread overhead dominates; one cell on CUDA)."""
+  (η + i·∂η/∂t, Dx + i·Dy, ∂Dx/∂t + i·∂Dy/∂t). Each thread does a cell k and its mirror −k, as the fields
+  are real: h(−k,t) = h(k,t)*, the same sums in the other order, so half the phases are evaluated. Threads
+  run over rows k_x = 0…N/2 (of rows 0 and N/2, which mirror onto themselves, the cells k_y ≤ N/2), each
+  doing ``chunk`` consecutive cells of its row (the whole row on the CPU device, where per-thread overhead
+  dominates; one cell on CUDA)."""
   s, mx, c = wp.tid()
   if dirty[s] == 0:
     return
   t = wp.float64(slot_index[s]) * ocean_dt
   base = s * 3 * n
+  half = n / 2
+  mirror_x = (n - mx) % n
   for my in range(c * chunk, (c + 1) * chunk):
+    if (mx == 0 or mx == half) and my > half:
+      continue
+    mirror_y = (n - my) % n
     w = omega[mx, my]
     phase = wp.float64(w) * t
     phase = phase - wp.float64(2.0 * wp.pi) * wp.floor(phase / wp.float64(2.0 * wp.pi))
     e = wp.vec2(wp.cos(float(phase)), -wp.sin(float(phase)))  # e^{-iωt}
     a = _cmul(h0[mx, my], e)
-    b = _cmul(_conj(h0[(n - mx) % n, (n - my) % n]), _conj(e))
+    b = _cmul(_conj(h0[mirror_x, mirror_y]), _conj(e))
     h = a + b
     hdot = _times_i(a - b) * (-w)
-    kh = khat[mx, my]
-    spec_out[base + mx, my] = h + _times_i(hdot)
-    spec_out[base + n + mx, my] = _times_i(h) * kh[0] + _times_i(_times_i(h)) * kh[1]
-    spec_out[base + 2 * n + mx, my] = _times_i(hdot) * kh[0] + _times_i(_times_i(hdot)) * kh[1]
+    _pack_spectrum(spec_out, base, n, mx, my, h, hdot, khat[mx, my])
+    _pack_spectrum(spec_out, base, n, mirror_x, mirror_y, _conj(h), _conj(hdot), khat[mirror_x, mirror_y])
+
+
+@wp.func
+def _pack_spectrum(spec_out: wp.array2d(dtype=wp.vec2), base: int, n: int, mx: int, my: int, h: wp.vec2,
+                   hdot: wp.vec2, kh: wp.vec2):
+  spec_out[base + mx, my] = h + _times_i(hdot)
+  spec_out[base + n + mx, my] = _times_i(h) * kh[0] + _times_i(_times_i(h)) * kh[1]
+  spec_out[base + 2 * n + mx, my] = _times_i(hdot) * kh[0] + _times_i(_times_i(hdot)) * kh[1]
 
 
 @functools.cache
@@ -863,7 +877,7 @@ class Ocean:
       n = self.option.resolution
       dev = st.device
       st.commands = [
-        wp.launch(_spectrum_kernel, dim=(2, n, n // _chunk(dev, n)),
+        wp.launch(_spectrum_kernel, dim=(2, n // 2 + 1, n // _chunk(dev, n)),
                   inputs=[st.h0, st.omega, st.khat, st.slot_index, st.dirty, self.option.ocean_dt, n, _chunk(dev, n)],
                   outputs=[st.spec], device=dev, record_cmd=True),
         *ifft2(st.spec, st.spec_t, st.dirty, n, record_cmd=True),
