@@ -540,7 +540,7 @@ def water_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, 
   else:
     x0 = xy
     if ocean.choppiness > 0.0:
-      x0 = _choppy_label(ocean, False, sa, value, xy)
+      x0 = _choppy_label(ocean, blended != 0, sa, value, xy)
     s = _fft_sample(ocean, blended != 0, sa, value, rate, x0)
   eta = ocean.level + s[0]
   decay = wp.exp(ocean.decay * wp.min(p[2] - eta, 0.0))
