@@ -18,7 +18,7 @@ from __future__ import annotations
 import functools
 import math
 import warnings
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 import warp as wp
@@ -384,6 +384,12 @@ def _corner_displacement(ocean: OceanData, blended: bool, sa: int, value: wp.vec
 
 
 @wp.func
+def _bilinear(c00: Any, c10: Any, c01: Any, c11: Any, fu: float, fv: float):
+  """Bilinear interpolation of a cell's four node values (scalars or vectors) at fractions fu, fv."""
+  return (c00 * (1.0 - fu) + c10 * fu) * (1.0 - fv) + (c01 * (1.0 - fu) + c11 * fu) * fv
+
+
+@wp.func
 def _newton_step(ocean: OceanData, xy: wp.vec2, x0: wp.vec2, d00: wp.vec2, d10: wp.vec2, d01: wp.vec2,
                  d11: wp.vec2, fu: float, fv: float) -> wp.vec2:
   """One Newton step towards the label whose displaced position x0 + λ·D(x0) is xy, on the bilinear
@@ -391,7 +397,78 @@ def _newton_step(ocean: OceanData, xy: wp.vec2, x0: wp.vec2, d00: wp.vec2, d10: 
   four nodes. Where the surface folds or nearly does, the fixed-point step instead."""
   lam = ocean.choppiness
   scale = ocean.cells_per_metre
-  d = (d00 * (1.0 - fu) + d10 * fu) * (1.0 - fv) + (d01 * (1.0 - fu) + d11 * fu) * fv
+  d = _bilinear(d00, d10, d01, d11, fu, fv)
+  ddu = ((d10 - d00) * (1.0 - fv) + (d11 - d01) * fv) * (scale * lam)  # ∂(λD)/∂x
+  ddv = ((d01 - d00) * (1.0 - fu) + (d11 - d10) * fu) * (scale * lam)  # ∂(λD)/∂y
+  residual = x0 + d * lam - xy
+  jac = wp.mat22(1.0 + ddu[0], ddv[0], ddu[1], 1.0 + ddv[1])
+  step = -residual
+  if wp.determinant(jac) > 1e-3:
+    step = -(wp.inverse(jac) * residual)
+  return x0 + step
+
+
+@wp.func
+def _choppy_label(ocean: OceanData, blended: bool, sa: int, value: wp.vec4, xy: wp.vec2) -> wp.vec2:
+  """The surface label x0 whose displaced position x0 + λ·D(x0) is xy, by Newton's method on the bilinear
+  displacement, from x0 = xy."""
+  x0 = xy
+  for _ in range(NEWTON_ITERS):  # a fixed count: the result is continuous in xy (no early-exit jumps)
+    i0, j0, i1, j1, fu, fv = _cell(ocean, x0)
+    x0 = _newton_step(ocean, xy, x0, _corner_displacement(ocean, blended, sa, value, j0, i0),
+                      _corner_displacement(ocean, blended, sa, value, j0, i1),
+                      _corner_displacement(ocean, blended, sa, value, j1, i0),
+                      _corner_displacement(ocean, blended, sa, value, j1, i1), fu, fv)
+  return x0
+
+
+@wp.func
+def _horizontal(g: vec6) -> wp.vec2:
+  return wp.vec2(g[1], g[2])
+
+
+@wp.func
+def _blended_choppy_sample(ocean: OceanData, xy: wp.vec2) -> vec6:
+  """``_fft_sample`` of the pre-blended grid at the label under xy: the label grid ``now_label`` gives the
+  start, bilinearly, and ``LABEL_POLISH_ITERS`` Newton steps on the four nodes of its cell converge it to the
+  root that ``_choppy_label`` finds (quadratically: from cm to µm), which the sample then reads at the same
+  nodes. The nodes are read again only if a step leaves the cell."""
+  i0, j0, i1, j1, fu, fv = _cell(ocean, xy)
+  lab = ocean.now_label
+  x0 = xy + _bilinear(lab[j0, i0], lab[j0, i1], lab[j1, i0], lab[j1, i1], fu, fv)
+  g = ocean.now
+  c00 = vec6()
+  c10 = vec6()
+  c01 = vec6()
+  c11 = vec6()
+  i0 = -1  # no cell read yet
+  j0 = -1
+  for it in range(LABEL_POLISH_ITERS + 1):  # reads, then a step per polish iteration
+    k0, l0, k1, l1, fu_new, fv_new = _cell(ocean, x0)
+    fu = fu_new
+    fv = fv_new
+    if k0 != i0 or l0 != j0:
+      i0 = k0
+      j0 = l0
+      c00 = g[l0, k0]
+      c10 = g[l0, k1]
+      c01 = g[l1, k0]
+      c11 = g[l1, k1]
+    if it < LABEL_POLISH_ITERS:
+      x0 = _newton_step(ocean, xy, x0, _horizontal(c00), _horizontal(c10), _horizontal(c01), _horizontal(c11), fu,
+                        fv)
+  return _bilinear(c00, c10, c01, c11, fu, fv)
+
+
+@wp.func
+def _newton_step(ocean: OceanData, xy: wp.vec2, x0: wp.vec2, d00: wp.vec2, d10: wp.vec2, d01: wp.vec2,
+                 d11: wp.vec2, fu: float, fv: float) -> wp.vec2:
+  """One Newton step towards the label whose displaced position x0 + λ·D(x0) is xy, on the bilinear
+  displacement of x0's cell (nodes d00…d11 at fractions fu, fv); its Jacobian I + λ·∇D comes from the same
+  four nodes. Where the surface folds or nearly does, the fixed-point step instead."""
+  lam = ocean.choppiness
+  scale = ocean.cells_per_metre
+  d = _bilinear(d00, d10, d01, d11, fu, fv)
   ddu = ((d10 - d00) * (1.0 - fv) + (d11 - d01) * fv) * (scale * lam)  # ∂(λD)/∂x
   ddv = ((d01 - d00) * (1.0 - fu) + (d11 - d10) * fu) * (scale * lam)  # ∂(λD)/∂y
   residual = x0 + d * lam - xy
@@ -924,12 +1001,13 @@ class Ocean:
               device=st.device)
     self._launch_refresh(st)
     n, chunk = self.option.resolution, _chunk(st.device, self.option.resolution)
-    wp.launch(_blend_kernel, dim=(n, n // chunk), inputs=[self.data(st.device), clock, chunk],
+    data = self.data(st.device)
+    wp.launch(_blend_kernel, dim=(n, n // chunk), inputs=[data, clock, chunk],
               outputs=[st.now, st.now_d, st.now_time, st.now_label_time], device=st.device)
     if label_grid is None:
       label_grid = st.device.is_cuda
     if label_grid and self.option.choppiness > 0.0:
-      wp.launch(_label_kernel, dim=(n, n // chunk), inputs=[self.data(st.device), clock, chunk],
+      wp.launch(_label_kernel, dim=(n, n // chunk), inputs=[data, clock, chunk],
                 outputs=[st.now_label, st.now_label_time], device=st.device)
 
   # -- Python queries --------------------------------------------------------------------------------------
