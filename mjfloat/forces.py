@@ -348,6 +348,48 @@ def _body_state(world: int, hb: int, hbody_body: wp.array(dtype=int), body_rooti
   return body, rot, com, ang, lin, root_com, plane, ok
 
 
+CROSSED_STACK = wp.constant(256)
+"""Capacity of the block's stack of clusters that the water plane crosses: at most 2·lanes are held at once
+(a round pushes one per lane, and a full round of lanes is popped whenever one is there)."""
+
+
+@wp.func
+def _wet_sums(vol: float, moment: wp.vec3, n_area: wp.vec3, rn_area: wp.vec3) -> wet_sums_t:
+  return wet_sums_t(vol, moment[0], moment[1], moment[2], n_area[0], n_area[1], n_area[2], rn_area[0],
+                    rn_area[1], rn_area[2])
+
+
+@wp.func
+def _crossed_cluster(span: wp.vec2i, cluster_tri: wp.array(dtype=int), tri_vert: wp.array(dtype=wp.mat33),
+                     tri_normal: wp.array(dtype=wp.vec3), tri_cone: wp.array(dtype=wp.vec4),
+                     tri_exposed: wp.array(dtype=float), apex_z: float, alpha: wp.vec3,
+                     apex_body: wp.vec3) -> wet_sums_t:
+  """``wet_sums_t`` (body frame) of the cluster's triangles under the plane of depth h(v) = apex_z − α·v,
+  triangle by triangle: whole cones for wholly wet ones, clipped ones for those the plane crosses."""
+  out = wet_sums_t()
+  for k in range(span[0], span[1]):
+    tri = cluster_tri[k]
+    v = tri_vert[tri]
+    h0 = apex_z - wp.dot(alpha, v[0])
+    h1 = apex_z - wp.dot(alpha, v[1])
+    h2 = apex_z - wp.dot(alpha, v[2])
+    if h0 <= 0.0 and h1 <= 0.0 and h2 <= 0.0:
+      continue
+    n_body = tri_normal[tri]
+    exposed = tri_exposed[tri]
+    if h0 > 0.0 and h1 > 0.0 and h2 > 0.0:
+      cone = tri_cone[tri]
+      vol = cone[3] - wp.dot(apex_body, wp.vec3(cone[0], cone[1], cone[2]))
+      centre = (v[0] + v[1] + v[2]) / 3.0
+      area = 0.5 * wp.dot(n_body, wp.cross(v[1] - v[0], v[2] - v[0])) * exposed
+      out += _wet_sums(vol, (centre - apex_body) * (0.75 * vol), n_body * area, wp.cross(centre, n_body) * area)
+    else:
+      part = submerged_cone(v[0] - apex_body, v[1] - apex_body, v[2] - apex_body, h0, h1, h2)
+      out += _wet_sums(part[0], wp.vec3(part[1], part[2], part[3]), n_body * (part[4] * exposed),
+                       wp.cross(wp.vec3(part[5], part[6], part[7]) + apex_body * part[4], n_body) * exposed)
+  return out
+
+
 @wp.kernel
 def submerged_volume_kernel(
   # Model:
@@ -378,7 +420,7 @@ def submerged_volume_kernel(
 ):
   """One block per (world, floating body): the exact volume under the water plane and its moment, and the
   wet surface's ∫n dA and ∫r × n dA, over all triangles (a kernel of its own: the point kernel then holds
-  fewer registers), reduced over the block's lanes with a tile sum; lanes take clusters of triangles."""
+  fewer registers), reduced over the block's lanes with a tile sum."""
   world, hb, lane = wp.tid()
   lanes = wp.block_dim()
   body = hbody_body[hb]
@@ -386,7 +428,8 @@ def submerged_volume_kernel(
   com = xipos_in[world, body]
   plane = plane_in[world, hb]
   sums = wet_sums_t()
-  if _body_state_ok(rot, com, plane):
+  crossed_clusters = wp.tile_stack(capacity=CROSSED_STACK, dtype=int)
+  if _body_state_ok(rot, com, plane):  # the same in every lane of the block, as the stack needs
     # Submerged volume under the water plane and its moment, from the apex o on the plane above the COM.
     # Done in the body frame, with positions relative to the COM (the tables are stored so): the plane's
     # depth h(v) = apex_z − α·v is three dot products per triangle, and a fully wet triangle's cone,
@@ -396,53 +439,36 @@ def submerged_volume_kernel(
     alpha = rot_t * wp.vec3(-plane[1], -plane[2], 1.0)
     apex_body = rot_t * apex
     # Also the wet surface's ∫n dA and ∫r × n dA, which give the rate of change of the submerged volume.
-    volume_body = float(0.0)
-    moment_body = wp.vec3(0.0)
-    wet_n = wp.vec3(0.0)
-    wet_rn = wp.vec3(0.0)
+    wet_body = wet_sums_t()  # as wet_sums_t, in the body frame
     # Triangles in clusters (``hydro._add_clusters``): a cluster wholly above the plane adds nothing, one
-    # wholly below adds its closed-form sums, and only those the plane crosses are done triangle by triangle.
+    # wholly below adds its closed-form sums, and those the plane crosses go on a block-wide stack, so that
+    # every lane then takes one of them (a lane would otherwise walk its crossed clusters while the warp's
+    # other lanes idle).
     abs_alpha = wp.vec3(wp.abs(alpha[0]), wp.abs(alpha[1]), wp.abs(alpha[2]))
     cluster_range = hbody_cluster[hb]
-    for cl in range(cluster_range[0] + lane, cluster_range[1], lanes):
-      depth_mid = apex[2] - wp.dot(alpha, cluster_centre[cl])
-      depth_spread = wp.dot(abs_alpha, cluster_half[cl])
-      if depth_mid + depth_spread <= 0.0:
-        continue
-      if depth_mid - depth_spread > 0.0:
-        cone = cluster_cone[cl]
-        vol = cone[3] - wp.dot(apex_body, wp.vec3(cone[0], cone[1], cone[2]))
-        volume_body += vol
-        moment_body += (cluster_cone_moment[cl] - cluster_cone_cross[cl] * apex_body - apex_body * vol) * 0.75
-        wet_n += cluster_wet_n[cl]
-        wet_rn += cluster_wet_rn[cl]
-        continue
-      span = cluster_span[cl]
-      for k in range(span[0], span[1]):
-        tri = cluster_tri[k]
-        v = tri_vert[tri]
-        h0 = apex[2] - wp.dot(alpha, v[0])
-        h1 = apex[2] - wp.dot(alpha, v[1])
-        h2 = apex[2] - wp.dot(alpha, v[2])
-        if h0 <= 0.0 and h1 <= 0.0 and h2 <= 0.0:
-          continue
-        n_body = tri_normal[tri]
-        exposed = tri_exposed[tri]
-        if h0 > 0.0 and h1 > 0.0 and h2 > 0.0:
-          cone = tri_cone[tri]
+    for base in range(cluster_range[0], cluster_range[1], lanes):  # the same trip count in every lane
+      cl = base + lane
+      crossed = False
+      if cl < cluster_range[1]:
+        depth_mid = apex[2] - wp.dot(alpha, cluster_centre[cl])
+        depth_spread = wp.dot(abs_alpha, cluster_half[cl])
+        if depth_mid - depth_spread > 0.0:
+          cone = cluster_cone[cl]
           vol = cone[3] - wp.dot(apex_body, wp.vec3(cone[0], cone[1], cone[2]))
-          centre = (v[0] + v[1] + v[2]) / 3.0
-          volume_body += vol
-          moment_body += (centre - apex_body) * (0.75 * vol)
-          area = 0.5 * wp.dot(n_body, wp.cross(v[1] - v[0], v[2] - v[0])) * exposed
-          wet_n += n_body * area
-          wet_rn += wp.cross(centre, n_body) * area
-        else:
-          part = submerged_cone(v[0] - apex_body, v[1] - apex_body, v[2] - apex_body, h0, h1, h2)
-          volume_body += part[0]
-          moment_body += wp.vec3(part[1], part[2], part[3])
-          wet_n += n_body * (part[4] * exposed)
-          wet_rn += wp.cross(wp.vec3(part[5], part[6], part[7]) + apex_body * part[4], n_body) * exposed
+          moment = (cluster_cone_moment[cl] - cluster_cone_cross[cl] * apex_body - apex_body * vol) * 0.75
+          wet_body += _wet_sums(vol, moment, cluster_wet_n[cl], cluster_wet_rn[cl])
+        elif depth_mid + depth_spread > 0.0:
+          crossed = True
+      wp.tile_stack_push(crossed_clusters, cl, crossed)
+      while wp.tile_stack_count(crossed_clusters) >= lanes:
+        cl_crossed, slot = wp.tile_stack_pop(crossed_clusters)
+        wet_body += _crossed_cluster(cluster_span[cl_crossed], cluster_tri, tri_vert, tri_normal, tri_cone,
+                                     tri_exposed, apex[2], alpha, apex_body)
+    while wp.tile_stack_count(crossed_clusters) > 0:
+      cl_crossed, slot = wp.tile_stack_pop(crossed_clusters)
+      if slot >= 0:
+        wet_body += _crossed_cluster(cluster_span[cl_crossed], cluster_tri, tri_vert, tri_normal, tri_cone,
+                                     tri_exposed, apex[2], alpha, apex_body)
     # Volume shared by geoms of the body was counted by each of their surfaces: take off the cells' wet
     # part, as a cell of height l whose centre lies at depth h is wet by clamp(h/l + ½, 0, 1).
     # Summed apart, then taken off once: many small terms off a large float32 sum would lose their low bits.
@@ -455,10 +481,10 @@ def submerged_volume_kernel(
       wet = c[3] * wp.clamp((apex[2] - wp.dot(alpha, r_cell)) / cell_height[q] + 0.5, 0.0, 1.0)
       shared_volume += wet
       shared_moment += (r_cell - apex_body) * wet
-    moment_world = rot * (moment_body - shared_moment)
-    wet_n = rot * wet_n
-    wet_rn = rot * wet_rn
-    sums[0] = volume_body - shared_volume
+    moment_world = rot * (wp.vec3(wet_body[1], wet_body[2], wet_body[3]) - shared_moment)
+    wet_n = rot * wp.vec3(wet_body[4], wet_body[5], wet_body[6])
+    wet_rn = rot * wp.vec3(wet_body[7], wet_body[8], wet_body[9])
+    sums[0] = wet_body[0] - shared_volume
     for k in range(3):
       sums[1 + k] = moment_world[k]
       sums[4 + k] = wet_n[k]
