@@ -58,18 +58,28 @@ def numpy_ifft2_time(n: int) -> float:
   return median_time(lambda: np.fft.ifft2(fields), repeats=5, inner=3)
 
 
+QUERY_TIME = 3.05
+"""Simulated time of the queries, s: between two FFT snapshots."""
+
+
 def query_rate(kind: str, n_points: int, device, choppiness: float = 1.0) -> float:
-  """Height+velocity queries (``water_at``) per second."""
-  if kind == "fft":
+  """Height+velocity queries (``water_at``) per second. ``fft`` reads the two snapshots around the query
+  time; ``fft_blended`` reads them pre-blended to that time (the batched path's per-step grid), and
+  ``fft_label`` starts each choppy search from the blended grid's label grid (the default on CUDA)."""
+  if kind.startswith("fft"):
     ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=256, size=256.0, choppiness=choppiness)
-    ocean.refresh(3.0, device)
+    if kind == "fft":
+      ocean.refresh(3.0, device)
+    else:
+      clock = wp.array([QUERY_TIME], dtype=wp.float64, device=device)
+      ocean.refresh_from_clock(clock, device, label_grid=kind == "fft_label")
   else:
     ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(0.5, 40.0, 0.0), mjfloat.GerstnerWave(0.2, 15.0, 50.0, 1.0)])
   rng = np.random.default_rng(0)
   pts = wp.array(rng.uniform(-300, 300, (n_points, 3)).astype(np.float32), dtype=wp.vec3, device=device)
   out = wp.empty(n_points, dtype=wp.vec4, device=device)
   data = ocean.data(device)
-  run = lambda: wp.launch(ocean_mod._query_kernel, dim=n_points, inputs=[data, pts, 3.05], outputs=[out], device=device)  # noqa: E731
+  run = lambda: wp.launch(ocean_mod._query_kernel, dim=n_points, inputs=[data, pts, QUERY_TIME], outputs=[out], device=device)  # noqa: E731
   run()
   if device.is_cuda:
     with wp.ScopedCapture(device=device) as cap:
@@ -93,7 +103,7 @@ def main():
   for n in OCEAN_SIZES[:2] if args.quick else OCEAN_SIZES:
     report(f"ocean_{tag}", f"refresh_{n}_ms", 1e3 * refresh_time(n, device), "ms")
   npts = QUERY_POINTS[tag] // (20 if args.quick else 1)
-  for kind in ("fft", "gerstner"):
+  for kind in ("fft", "fft_blended", "fft_label", "gerstner"):
     report(f"ocean_{tag}", f"query_{kind}_points_per_s", query_rate(kind, npts, device), "points/s")
   if not device.is_cuda:
     report(f"ocean_{tag}", "query_fft_no_choppy_search_points_per_s", query_rate("fft", npts, device, 0.0),

@@ -24,8 +24,8 @@ PROFILED_STEPS = 10
 CLUSTER_SIZES = (1, 4, 8, 16, 32)
 """Triangles per water-plane cluster tried."""
 
-REGISTER_CAPS = (128, 96, 80)
-"""Register limits tried on the point kernel."""
+REGISTER_CAPS = (None, 160, 144, 128, 112, 96)
+"""Register limits tried on the point kernel (None: uncapped)."""
 
 SWEEPS = ("blocks", "clusters", "caps")
 
@@ -68,7 +68,7 @@ def main():
   m, d, hydro, hook = stage_setup(mjm, mjd, make_ocean(spec["ocean"]), args.nworld, args.points)
   times = kernel_times(m, d)
   hydro_names = ("water_plane", "submerged_volume", "point_forces", "body_wrench", "generalized_force", "add_mass", "clock", "spectrum", "rows",
-                 "blend", "pack", "refresh")
+                 "transpose", "blend", "label", "pack", "plan", "refresh")
   total = sum(times.values())
   ours = 0.0
   for name, ms in sorted(times.items(), key=lambda kv: -kv[1]):
@@ -122,14 +122,23 @@ def sweep(args, which, mjm, mjd, spec, device):
 
   # Register caps on the point kernel: fewer registers, more resident blocks, some spilling.
   kernel = forces.point_forces_kernel
+  default_cap = kernel.options.get("cuda_max_registers")
+
+  def set_cap(cap):  # Warp takes no None here: uncapped means no option
+    if cap is None:
+      kernel.options.pop("cuda_max_registers", None)
+    else:
+      kernel.options["cuda_max_registers"] = cap
+    kernel.module.mark_modified()
+
   for cap in REGISTER_CAPS if "caps" in which else ():
-    kernel.options["cuda_max_registers"] = cap
-    kernel.module.mark_modified()
+    set_cap(cap)
     ms = stage("fft", args.points)
-    report(f"stage_fft_n{args.nworld}_p{args.points}_maxreg{cap}", "ms", ms, "ms")
-    print(f"point_forces_maxreg{cap}.props {props_text(kernel, device, point_block)}")
-  if kernel.options.pop("cuda_max_registers", None) is not None:
-    kernel.module.mark_modified()
+    label = f"maxreg{cap}" if cap else "uncapped"
+    report(f"stage_fft_n{args.nworld}_p{args.points}_{label}", "ms", ms, "ms")
+    print(f"point_forces_{label}.props {props_text(kernel, device, point_block)}")
+  if "caps" in which:
+    set_cap(default_cap)
 
 
 def props_text(kernel, device, block) -> str:

@@ -73,6 +73,11 @@ torque (9:12), the 21 entries of the upper triangle of the 6×6 drag damping D, 
 
 DAMPING_BASE = 12
 
+POINT_KERNEL_MAX_REGISTERS = 128
+"""Register cap of the random-point kernel on CUDA. Uncapped it takes 164 per lane, so fewer warps hide its
+grid-read latency; capped at 128 (144 B spilled) the hydro stage at 8192 worlds × 1000 points ran 8% faster
+on an H100, and caps of 96 and 80 were slower again (``benchmarks/profile_gpu.py --sweep caps``)."""
+
 wet_sums_t = wp.types.vector(length=10, dtype=float)
 """Of the body's surface under the water plane (world frame, about the COM): submerged volume (0), its first
 moment from the apex (1:4), ∫n dA of the wet surface (4:7) and ∫r × n dA (7:10)."""
@@ -494,7 +499,7 @@ def submerged_volume_kernel(
     wet_out[world, hb] = total
 
 
-@wp.kernel
+@wp.kernel(cuda_max_registers=POINT_KERNEL_MAX_REGISTERS)
 def point_forces_kernel(
   # Model:
   hbody_body: wp.array(dtype=int),

@@ -22,8 +22,9 @@ from mjfloat.ocean import Ocean
 from mjfloat.types import HydroOption, OceanKind
 
 CUDA_POINT_BLOCK_DIM = 32
-"""Lanes per (world, body) block of the random-point kernel on CUDA (one warp: fastest of 32/64/128 lanes at
-8192 worlds × 1000 points on an H100); on the CPU device one lane does the whole body."""
+"""Lanes per (world, body) block of the random-point kernel on CUDA: one warp (at 8192 worlds × 1000 points
+on an H100, 64 lanes were within 2% of it and 128 were slower); on the CPU device one lane does the whole
+body."""
 
 CUDA_SURFACE_BLOCK_DIM = 32
 """Lanes per (world, body) block of the triangle (water-plane volume) kernel on CUDA (32, 64 and 128 were
