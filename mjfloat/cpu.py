@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import collections
 import ctypes
+import functools
 import os
 import threading
 import warnings
@@ -144,12 +145,21 @@ class CpuHook:
                "wrench": self.ws.wrench.numpy()[0], "submerged": self.ws.submerged.numpy()[0]}
 
   def _record(self):
-    """Records the kernel launches on the staging arrays (replayed every call: no argument packing), for
-    the ocean in use; ``hydro.ocean`` may be replaced between steps, which records them again."""
+    """Captures the kernel launches on the staging arrays into a CPU graph, replayed every call, for the
+    ocean in use; ``hydro.ocean`` may be replaced between steps, which captures them again. A replay is one
+    native call (3 µs here for the five kernels), where launching them from Python packs every argument of
+    each one anew (30 µs, more than the kernels of a 500-point body)."""
     self.ocean = self.hydro.ocean
-    self.commands = self.hydro.launch(self.ws, ocean_time=self.time64, timestep=self.timestep,
-                                      qfrc=self.qfrc, world_offset=self.offset, world_base=self.world,
-                                      device=self.device, record_cmd=True, **self.stage)
+    launch = functools.partial(self.hydro.launch, self.ws, ocean_time=self.time64, timestep=self.timestep,
+                               qfrc=self.qfrc, world_offset=self.offset, world_base=self.world,
+                               device=self.device, **self.stage)
+    # Run once first: on the CPU device a capture records launches and copies without running them, so
+    # whatever is built on first use (tables, ocean state) must not be built inside it. Each call starts
+    # from zeroed qfrc and flags, so this run leaves nothing behind.
+    launch()
+    with wp.ScopedCapture(device=self.device) as capture:
+      launch()
+    self.graph = capture.graph
 
   # -- installation ----------------------------------------------------------------------------------------
 
@@ -227,8 +237,7 @@ class CpuHook:
       hydro.ocean.refresh(t, self.device)
     a["qfrc"][:] = 0.0
     a["flags"][0] = 0
-    for cmd in self.commands:
-      cmd.launch()
+    wp.capture_launch(self.graph)
     flags = int(a["flags"][0])
     if flags:
       self.nan_steps += 1

@@ -315,52 +315,46 @@ class Hydro:
   # -- evaluation ------------------------------------------------------------------------------------------
 
   def launch(self, ws: Workspace, *, ocean_time, timestep, xmat, xipos, ximat, subtree_com, cvel,
-             cdof, qfrc, world_offset, world_base: int = 0, device=None, record_cmd: bool = False):
+             cdof, qfrc, world_offset, world_base: int = 0, device=None):
     """Launches the hydro kernels for every world of the state arrays, adding Jᵀ·wrench into ``qfrc``
     and writing the workspace (``ws.flags`` must be zero on entry). No host synchronisation: capturable in
-    a CUDA graph. With ``record_cmd`` nothing runs; the recorded launches are returned, to be replayed
-    with ``.launch()`` on the same arrays (the CPU hook does this to skip Python argument packing)."""
+    a graph (a CUDA graph, or on the CPU device the graph that the CPU hook replays every step)."""
     device = wp.get_device(device)
     tab = self.tables(device)
     opt = self.option
     nworld = xipos.shape[0]
     ocean = self.ocean.data(device)
     world_block = CUDA_WORLD_BLOCK_DIM if device.is_cuda else 256
-    cmds = [
-      wp.launch(forces.water_plane_kernel, dim=(nworld, self.nhbody),
-                inputs=[tab.hbody_body, tab.hbody_reach, world_offset, ocean, ocean_time, xipos],
-                outputs=[ws.plane, ws.water_accel], block_dim=world_block, device=device, record_cmd=record_cmd),
-      wp.launch_tiled(
-        forces.submerged_volume_kernel, dim=(nworld, self.nhbody),
-        inputs=[tab.hbody_body, tab.hbody_cluster, tab.cluster_span, tab.cluster_tri, tab.cluster_centre,
-                tab.cluster_half, tab.cluster_cone, tab.cluster_cone_moment, tab.cluster_cone_cross,
-                tab.cluster_wet_n, tab.cluster_wet_rn, tab.tri_vert, tab.tri_normal, tab.tri_cone, tab.tri_exposed,
-                tab.hbody_cell, tab.cell, tab.cell_height, xmat, xipos, ws.plane],
-        outputs=[ws.wet], block_dim=CUDA_SURFACE_BLOCK_DIM if device.is_cuda else 1, device=device,
-        record_cmd=record_cmd),
-      wp.launch_tiled(
-        forces.point_forces_kernel, dim=(nworld, self.nhbody),
-        inputs=[tab.hbody_body, tab.hbody_slot, tab.body_rootid, tab.tri_vert, tab.tri_normal, tab.tri_cdf,
-                tab.tri_exposed, tab.slot_stratum, tab.slot_tris, tab.stratum_share, world_offset, ocean,
-                opt.density, self.gravity, opt.drag_a, opt.drag_b, opt.lift_c, opt.seed, world_base, timestep,
-                ocean_time, xmat, xipos, subtree_com, cvel, ws.plane],
-        outputs=[ws.point_sums], block_dim=CUDA_POINT_BLOCK_DIM if device.is_cuda else 1, device=device,
-        record_cmd=record_cmd),
-      wp.launch(
-        forces.body_wrench_kernel, dim=(nworld, self.nhbody),
-        inputs=[tab.hbody_body, tab.hbody_volume, tab.hbody_added_trans, tab.hbody_added_rot, tab.body_rootid,
-                tab.body_mass, tab.body_inertia, opt.density, self.gravity, int(opt.implicit_drag), timestep, xmat,
-                xipos, ximat, subtree_com, cvel, ws.plane, ws.wet, ws.point_sums, ws.water_accel],
-        outputs=[ws.wrench, ws.submerged, ws.added_trans, ws.added_rot, ws.flags], block_dim=world_block,
-        device=device, record_cmd=record_cmd),
-    ]
+    wp.launch(forces.water_plane_kernel, dim=(nworld, self.nhbody),
+              inputs=[tab.hbody_body, tab.hbody_reach, world_offset, ocean, ocean_time, xipos],
+              outputs=[ws.plane, ws.water_accel], block_dim=world_block, device=device)
+    wp.launch_tiled(
+      forces.submerged_volume_kernel, dim=(nworld, self.nhbody),
+      inputs=[tab.hbody_body, tab.hbody_cluster, tab.cluster_span, tab.cluster_tri, tab.cluster_centre,
+              tab.cluster_half, tab.cluster_cone, tab.cluster_cone_moment, tab.cluster_cone_cross,
+              tab.cluster_wet_n, tab.cluster_wet_rn, tab.tri_vert, tab.tri_normal, tab.tri_cone, tab.tri_exposed,
+              tab.hbody_cell, tab.cell, tab.cell_height, xmat, xipos, ws.plane],
+      outputs=[ws.wet], block_dim=CUDA_SURFACE_BLOCK_DIM if device.is_cuda else 1, device=device)
+    wp.launch_tiled(
+      forces.point_forces_kernel, dim=(nworld, self.nhbody),
+      inputs=[tab.hbody_body, tab.hbody_slot, tab.body_rootid, tab.tri_vert, tab.tri_normal, tab.tri_cdf,
+              tab.tri_exposed, tab.slot_stratum, tab.slot_tris, tab.stratum_share, world_offset, ocean,
+              opt.density, self.gravity, opt.drag_a, opt.drag_b, opt.lift_c, opt.seed, world_base, timestep,
+              ocean_time, xmat, xipos, subtree_com, cvel, ws.plane],
+      outputs=[ws.point_sums], block_dim=CUDA_POINT_BLOCK_DIM if device.is_cuda else 1, device=device)
+    wp.launch(
+      forces.body_wrench_kernel, dim=(nworld, self.nhbody),
+      inputs=[tab.hbody_body, tab.hbody_volume, tab.hbody_added_trans, tab.hbody_added_rot, tab.body_rootid,
+              tab.body_mass, tab.body_inertia, opt.density, self.gravity, int(opt.implicit_drag), timestep, xmat,
+              xipos, ximat, subtree_com, cvel, ws.plane, ws.wet, ws.point_sums, ws.water_accel],
+      outputs=[ws.wrench, ws.submerged, ws.added_trans, ws.added_rot, ws.flags], block_dim=world_block,
+      device=device)
     if self.model.nv:
-      cmds.append(wp.launch(
+      wp.launch(
         forces.generalized_force_kernel, dim=(nworld, self.model.nv),
         inputs=[tab.dof_bodyid, tab.body_rootid, tab.body_subtreenum, tab.body_hbody, xipos, subtree_com, cdof,
                 ws.wrench, ws.added_trans, ws.added_rot],
-        outputs=[qfrc, ws.added_diag], device=device, record_cmd=record_cmd))
-    return cmds if record_cmd else None
+        outputs=[qfrc, ws.added_diag], device=device)
 
   # -- hooks -----------------------------------------------------------------------------------------------
 
