@@ -158,6 +158,28 @@ def test_choppy_height_matches_brute_force_search():
   assert np.abs(got - brute).max() < CHOPPY_SEARCH_TOL_HS * ocean.hs
 
 
+EARLY_EXIT_ATOL = 2e-5
+"""Heights (m) and velocities (m/s) of the search that may stop after two Newton steps, against the search
+that always takes ``NEWTON_ITERS``: the step left out is quadratically small (seen: 8e-6 m, 3e-5 m/s over
+2e5 queries; 2000 here)."""
+
+
+@pytest.mark.parametrize("hs", [2.5, 8.5])
+def test_newton_early_exit_changes_the_water_by_float_noise(hs, monkeypatch):
+  ocean = mjfloat.Ocean.fft(hs=hs, resolution=128, size=256.0, seed=5)
+  xyz = np.c_[np.random.default_rng(3).uniform(-200, 200, (2000, 2)), np.full(2000, -0.5)]
+  early = ocean.query(xyz, 3.05)
+  monkeypatch.setattr(ocean_mod, "NEWTON_EXIT_STEP", 0.0)  # every query takes all its steps
+  ocean_mod._query_kernel.module.mark_modified()
+  try:
+    full = ocean.query(xyz, 3.05)
+  finally:
+    monkeypatch.undo()
+    ocean_mod._query_kernel.module.mark_modified()
+  assert not np.array_equal(early, full)  # the exit was taken, and changed something
+  np.testing.assert_allclose(early, full, atol=EARLY_EXIT_ATOL)
+
+
 @pytest.mark.parametrize("t", [6.02, 6.05, 6.099])
 def test_vertical_velocity_is_the_time_derivative_of_height(t):
   ocean = mjfloat.Ocean.fft(wind_speed=9.0, resolution=64, size=256.0, choppiness=0.0, seed=2)
