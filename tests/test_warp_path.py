@@ -64,7 +64,13 @@ def _parity(device):
   assert np.abs(batched[1] - batched[0]).max() > 1e-3 * np.abs(batched[0]).max()  # worlds see other seas
 
 
-def test_batched_wrench_matches_cpu_path_on_warp_cpu_device():
+@pytest.mark.parametrize("label_grid", [False, True], ids=["cpu_default", "label_grid_as_on_cuda"])
+def test_batched_wrench_matches_cpu_path_on_warp_cpu_device(label_grid, monkeypatch):
+  """Also with the label grid on, as it is by default on CUDA, so that CI covers that configuration."""
+  refresh = mjfloat.Ocean.refresh_from_clock
+  if label_grid:
+    monkeypatch.setattr(mjfloat.Ocean, "refresh_from_clock",
+                        lambda self, clock, device=None, label_grid=None: refresh(self, clock, device, True))
   _parity("cpu")
 
 
