@@ -441,6 +441,7 @@ def _choppy_label(ocean: OceanData, blended: bool, sa: int, value: wp.vec4, xy: 
 
 @wp.func
 def _horizontal(g: vec6) -> wp.vec2:
+  """The horizontal displacement (Dx, Dy) of a grid node's fields, m."""
   return wp.vec2(g[1], g[2])
 
 
@@ -452,6 +453,7 @@ def _blended_choppy_sample(ocean: OceanData, xy: wp.vec2) -> vec6:
   nodes. The nodes are read again only if a step leaves the cell."""
   i0, j0, i1, j1, fu, fv = _cell(ocean, xy)
   lab = ocean.now_label
+  # Written out rather than through _bilinear: that form rounds differently here (queries move by ~3e-5).
   x0 = xy + (lab[j0, i0] * (1.0 - fu) + lab[j0, i1] * fu) * (1.0 - fv) + (lab[j1, i0] * (1.0 - fu)
                                                                           + lab[j1, i1] * fu) * fv
   i0, j0, i1, j1, fu, fv = _cell(ocean, x0)
@@ -629,7 +631,7 @@ def _blend_kernel(ocean: OceanData, clock: wp.array(dtype=wp.float64), chunk: in
   for i in range(c * chunk, (c + 1) * chunk):
     v = _hermite(ocean.grid[sa, j, i], ocean.grid[1 - sa, j, i], value, rate)
     now_out[j, i] = v
-    now_d_out[j, i] = wp.vec2(v[1], v[2])
+    now_d_out[j, i] = _horizontal(v)
   if j == 0 and c == 0:
     now_time_out[0] = t
     now_label_time_out[0] = wp.float64(wp.nan)  # of other fields now, until _label_kernel runs
