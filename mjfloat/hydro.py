@@ -184,7 +184,12 @@ class Hydro:
     groups = groups if groups is not None else cfg.get("groups")
     self.geom_ids = mjcf.floating_geoms(model, names, groups)
     self.allow_open = bool(allow_open)
-    self.surfaces = [surface.geom_surface(model, gid, allow_open) for gid in self.geom_ids]
+    try:
+      self.surfaces = [surface.geom_surface(model, gid, allow_open) for gid in self.geom_ids]
+    except ValueError as exc:
+      if names is None and groups is None:
+        raise ValueError(f"{exc}; {mjcf.default_selection_hint(model)}") from None
+      raise
     self._host = self._build_tables()
     self._devices: dict[str, _DeviceTables] = {}
     self._offsets: dict[tuple[str, int], wp.array] = {}

@@ -163,3 +163,17 @@ def floating_geoms(model: mujoco.MjModel, names=None, groups=None) -> list[int]:
     raise ValueError("the model has no floating geoms: name them in <custom><text name=\"mjfloat/geoms\" "
                      "data=\"...\"/></custom> or put geoms in bodies other than the world")
   return ids
+
+
+def default_selection_hint(model: mujoco.MjModel) -> str:
+  """What to do when a geom that floats only by default (no mjfloat/geoms or groups) has no usable surface:
+  models often pair colliding geoms with visual-only meshes (contype = conaffinity = 0) that are not closed."""
+  colliding = sorted({int(model.geom_group[g]) for g in range(model.ngeom)
+                      if model.geom_bodyid[g] != 0 and (model.geom_contype[g] or model.geom_conaffinity[g])})
+  hint = ("this geom floats because the model names no floating geoms; choose them with "
+          "<text name=\"mjfloat/geoms\" data=\"...\"/> or <numeric name=\"mjfloat/groups\" data=\"...\"/>")
+  if colliding:
+    listed = " ".join(str(g) for g in colliding)
+    hint += (f", e.g. the groups of the model's colliding geoms: <numeric name=\"mjfloat/groups\" data=\"{listed}\"/> "
+             f"(in Python, groups=[{', '.join(str(g) for g in colliding)}])")
+  return hint

@@ -46,7 +46,7 @@ GENERIC_DIRECTION = np.array([0.7548776662466927, 0.5698402909980532, 0.31830988
 planes, edges and vertices of axis-aligned or symmetric meshes."""
 
 TILE_POINTS = 256
-"""Query points per horizontal tile in ``points_inside`` (each tile tests only the triangles over it)."""
+"""Query points per horizontal tile in ``Solid.inside`` (each tile tests only the triangles over it)."""
 
 DEGENERATE_AREA = 1e-12
 """A triangle whose area is below this fraction of its geom's squared size is dropped as degenerate."""
@@ -326,51 +326,60 @@ def triangle_clusters(tris: np.ndarray, size: int) -> list[np.ndarray]:
   return out
 
 
-def points_inside(points: np.ndarray, tris: np.ndarray, chunk_elems: int = 2_000_000) -> np.ndarray:
-  """Whether each of ``points`` (m, 3) lies inside the closed triangles ``tris`` (n, 3, 3): the parity of
-  the crossings of the vertical ray up from the point (Jordan curve theorem). Only triangles whose
-  horizontal bounds hold a point can be crossed by its ray, so the points are taken in horizontal tiles
-  and each tile tests only the triangles over it."""
-  points = np.asarray(points, float)
-  inside = np.zeros(len(points), bool)
-  if not len(points):
+class Solid:
+  """The solid bounded by the closed triangles ``tris`` (n, 3, 3), set up once for many inside tests."""
+
+  def __init__(self, tris: np.ndarray):
+    self.tris = tris
+    self.lo, self.hi = tris.min(axis=(0, 1)), tris.max(axis=(0, 1))
+    self.scale = float(np.max(self.hi - self.lo))
+    a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
+    area2 = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+    keep = np.abs(area2) > 1e-18 * self.scale**2  # vertical triangles: a vertical ray never crosses them
+    self.a, self.b, self.c, self.area2 = a[keep], b[keep], c[keep], area2[keep]
+    self.tmin = np.minimum(np.minimum(self.a, self.b), self.c)[:, :2]
+    self.tmax = np.maximum(np.maximum(self.a, self.b), self.c)[:, :2]
+
+  def inside(self, points: np.ndarray, chunk_elems: int = 2_000_000) -> np.ndarray:
+    """Whether each of ``points`` (m, 3) lies inside: the parity of the crossings of the vertical ray up
+    from the point (Jordan curve theorem). A point off the bounding box crosses nothing; the others are
+    taken in horizontal tiles, and each tile tests only the triangles over it."""
+    points = np.asarray(points, float)
+    inside = np.zeros(len(points), bool)
+    in_box = np.flatnonzero(np.all((points >= self.lo) & (points <= self.hi), axis=1))
+    if not len(in_box):
+      return inside
+    # Points on a grid (cell centres, split triangles) can put the ray exactly through edges of
+    # axis-aligned or symmetric meshes, where the crossing would count twice: move them off by a tiny
+    # irrational step, horizontal, as only the ray matters.
+    points = points[in_box] + GENERIC_DIRECTION * np.array([1.0, 1.0, 0.0]) * (1e-7 * self.scale)
+    lo, hi = points[:, :2].min(0), points[:, :2].max(0)
+    tiles = int(np.clip(np.sqrt(len(points) / TILE_POINTS), 1, 64))
+    cell = np.clip(((points[:, :2] - lo) / np.maximum(hi - lo, 1e-30) * tiles).astype(int), 0, tiles - 1)
+    tile_of = cell[:, 0] * tiles + cell[:, 1]
+    order = np.argsort(tile_of, kind="stable")
+    bounds = np.searchsorted(tile_of[order], np.arange(tiles * tiles + 1))
+    for t in range(tiles * tiles):
+      idx = order[bounds[t]:bounds[t + 1]]
+      if not len(idx):
+        continue
+      pts = points[idx]
+      plo, phi = pts[:, :2].min(0), pts[:, :2].max(0)
+      near = np.flatnonzero(np.all((self.tmax >= plo) & (self.tmin <= phi), axis=1))
+      if not len(near):
+        continue
+      ta, tb, tc, ar = self.a[near], self.b[near], self.c[near], self.area2[near]
+      step = max(1, chunk_elems // len(near))
+      for s0 in range(0, len(idx), step):
+        q = pts[s0:s0 + step, None, :]
+        # barycentric coordinates of the point's projection in each projected triangle
+        wb = ((q[..., 0] - ta[:, 0]) * (tc[:, 1] - ta[:, 1]) - (q[..., 1] - ta[:, 1]) * (tc[:, 0] - ta[:, 0])) / ar
+        wc = ((tb[:, 0] - ta[:, 0]) * (q[..., 1] - ta[:, 1]) - (tb[:, 1] - ta[:, 1]) * (q[..., 0] - ta[:, 0])) / ar
+        wa = 1.0 - wb - wc
+        over = (wa >= 0) & (wb >= 0) & (wc >= 0)
+        z = wa * ta[:, 2] + wb * tb[:, 2] + wc * tc[:, 2]
+        inside[in_box[idx[s0:s0 + step]]] = (np.sum(over & (z > q[..., 2]), axis=1) % 2) == 1
     return inside
-  # Points on a grid (cell centres, split triangles) can put the ray exactly through edges of axis-aligned
-  # or symmetric meshes, where the crossing would count twice: move them off by a tiny irrational step.
-  scale = float(np.ptp(tris.reshape(-1, 3), axis=0).max())
-  points = points + GENERIC_DIRECTION * np.array([1.0, 1.0, 0.0]) * (1e-7 * scale)  # horizontal: only the ray matters
-  a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
-  area2 = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
-  keep = np.abs(area2) > 1e-18 * scale**2  # vertical triangles: a vertical ray never crosses them
-  a, b, c, area2 = a[keep], b[keep], c[keep], area2[keep]
-  tmin, tmax = np.minimum(np.minimum(a, b), c)[:, :2], np.maximum(np.maximum(a, b), c)[:, :2]
-  lo, hi = points[:, :2].min(0), points[:, :2].max(0)
-  tiles = int(np.clip(np.sqrt(len(points) / TILE_POINTS), 1, 64))
-  cell = np.clip(((points[:, :2] - lo) / np.maximum(hi - lo, 1e-30) * tiles).astype(int), 0, tiles - 1)
-  tile_of = cell[:, 0] * tiles + cell[:, 1]
-  order = np.argsort(tile_of, kind="stable")
-  bounds = np.searchsorted(tile_of[order], np.arange(tiles * tiles + 1))
-  for t in range(tiles * tiles):
-    idx = order[bounds[t]:bounds[t + 1]]
-    if not len(idx):
-      continue
-    pts = points[idx]
-    plo, phi = pts[:, :2].min(0), pts[:, :2].max(0)
-    near = np.flatnonzero(np.all((tmax >= plo) & (tmin <= phi), axis=1))
-    if not len(near):
-      continue
-    ta, tb, tc, ar = a[near], b[near], c[near], area2[near]
-    step = max(1, chunk_elems // len(near))
-    for s0 in range(0, len(idx), step):
-      q = pts[s0:s0 + step, None, :]
-      # barycentric coordinates of the point's projection in each projected triangle
-      wb = ((q[..., 0] - ta[:, 0]) * (tc[:, 1] - ta[:, 1]) - (q[..., 1] - ta[:, 1]) * (tc[:, 0] - ta[:, 0])) / ar
-      wc = ((tb[:, 0] - ta[:, 0]) * (q[..., 1] - ta[:, 1]) - (tb[:, 1] - ta[:, 1]) * (q[..., 0] - ta[:, 0])) / ar
-      wa = 1.0 - wb - wc
-      over = (wa >= 0) & (wb >= 0) & (wc >= 0)
-      z = wa * ta[:, 2] + wb * tb[:, 2] + wc * tc[:, 2]
-      inside[idx[s0:s0 + step]] = (np.sum(over & (z > q[..., 2]), axis=1) % 2) == 1
-  return inside
 
 
 def _grid_counts(extent: np.ndarray, cells: int) -> np.ndarray:
@@ -399,6 +408,7 @@ def overlap_cells(geoms: list[GeomSurface], rng: np.random.Generator, cells: int
   expectation."""
   out = []
   boxes = [_bounds(g.triangles) for g in geoms]
+  solids = [Solid(g.triangles) for g in geoms]
   for i in range(len(geoms)):
     for j in range(i + 1, len(geoms)):
       lo, hi = np.maximum(boxes[i][0], boxes[j][0]), np.minimum(boxes[i][1], boxes[j][1])
@@ -410,14 +420,14 @@ def overlap_cells(geoms: list[GeomSurface], rng: np.random.Generator, cells: int
       grid = np.stack(np.meshgrid(*(np.arange(n) for n in counts), indexing="ij"), -1).reshape(-1, 3)
       points = lo + (grid + rng.random(grid.shape)) * size
       first, second = sorted((i, j), key=lambda g: len(geoms[g].triangles))  # the cheaper test first
-      points = points[points_inside(points, geoms[first].triangles)]
-      points = points[points_inside(points, geoms[second].triangles)]
+      points = points[solids[first].inside(points)]
+      points = points[solids[second].inside(points)]
       if not len(points):
         continue
       multiplicity = np.full(len(points), 2.0)
       for k, g in enumerate(geoms):
         if k not in (i, j):
-          multiplicity += points_inside(points, g.triangles)
+          multiplicity += solids[k].inside(points)
       out.append(np.column_stack([points, np.prod(size) * 2.0 / multiplicity]))
   return np.concatenate(out) if out else np.zeros((0, 4))
 
@@ -443,13 +453,22 @@ def _meeting_pairs(a: np.ndarray, b: np.ndarray, chunk_pairs: int = 4_000_000) -
   if not len(a) or not len(b):
     return np.zeros(0, int), np.zeros(0, int)
   alo, ahi, blo, bhi = a.min(1), a.max(1), b.min(1), b.max(1)
-  step = max(1, chunk_pairs // len(b))
+  # Only triangles within the other set's box can meet any of it: the dense test runs on those.
+  ia = np.flatnonzero(np.all((ahi >= blo.min(0)) & (alo <= bhi.max(0)), axis=1))
+  ib = np.flatnonzero(np.all((bhi >= alo.min(0)) & (blo <= ahi.max(0)), axis=1))
+  if not len(ia) or not len(ib):
+    return np.zeros(0, int), np.zeros(0, int)
+  alo, ahi, blo, bhi = alo[ia], ahi[ia], blo[ib].T, bhi[ib].T
+  step = max(1, chunk_pairs // len(ib))
   out_i, out_j = [], []
-  for start in range(0, len(a), step):
-    meet = np.all((ahi[start:start + step, None] >= blo[None]) & (alo[start:start + step, None] <= bhi[None]), axis=2)
+  for start in range(0, len(ia), step):
+    lo, hi = alo[start:start + step], ahi[start:start + step]
+    meet = (hi[:, :1] >= blo[0]) & (lo[:, :1] <= bhi[0])
+    for axis in (1, 2):
+      meet &= (hi[:, axis:axis + 1] >= blo[axis]) & (lo[:, axis:axis + 1] <= bhi[axis])
     i, j = np.nonzero(meet)
-    out_i.append(i + start)
-    out_j.append(j)
+    out_i.append(ia[i + start])
+    out_j.append(ib[j])
   return np.concatenate(out_i), np.concatenate(out_j)
 
 
@@ -462,18 +481,18 @@ def _triangles_meet(a: np.ndarray, b: np.ndarray) -> np.ndarray:
   return hit
 
 
-def _covered(points: np.ndarray, others: list[np.ndarray]) -> np.ndarray:
-  """Whether each point is inside at least one of the closed triangle sets ``others``."""
+def _covered(points: np.ndarray, others: list[Solid]) -> np.ndarray:
+  """Whether each point is inside at least one of the solids ``others``."""
   inside = np.zeros(len(points), bool)
-  for tris in others:
-    rest = ~inside
-    if rest.any():
-      inside[rest] = points_inside(points[rest], tris)
+  for solid in others:
+    rest = np.flatnonzero(~inside)
+    if len(rest):
+      inside[rest] = solid.inside(points[rest])
   return inside
 
 
-def covered_surface(tris: np.ndarray, others: list[np.ndarray], origin: np.ndarray, finest: float):
-  """The part of the closed surface ``tris`` (n, 3, 3), outward, that lies inside any of the closed sets
+def covered_surface(tris: np.ndarray, others: list[Solid], origin: np.ndarray, finest: float):
+  """The part of the closed surface ``tris`` (n, 3, 3), outward, that lies inside any of the solids
   ``others``: per triangle its covered area (m²), and over all of it ∫(x − o)·n dA/3 (m³) and
   ∫(x − o)((x − o)·n) dA/4 (m⁴) about ``origin``. Summed over every geom of a body these are the volume
   the geoms share in excess of their union, Σ V_i − V_union, and its first moment (by the divergence
@@ -488,7 +507,7 @@ def covered_surface(tris: np.ndarray, others: list[np.ndarray], origin: np.ndarr
     return covered_area, volume, moment
   normal = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
   normal /= np.linalg.norm(normal, axis=1, keepdims=True)
-  all_others = np.concatenate(others)
+  all_others = np.concatenate([solid.tris for solid in others])
   lo, hi = all_others.min((0, 1)), all_others.max((0, 1))
   near = np.all((tris.max(1) >= lo) & (tris.min(1) <= hi), axis=1)  # the rest is uncovered
   piece, owner = tris[near], np.flatnonzero(near)
@@ -554,8 +573,9 @@ def union_tables(geoms: list[GeomSurface], rng: np.random.Generator):
   origin = cells[:, :3].mean(axis=0) if len(cells) else np.mean([t.mean(axis=(0, 1)) for t in sets], axis=0)
   finest = UNION_RESOLUTION * float(np.max(hi - lo))
   exposed, excess, moment = [], 0.0, np.zeros(3)
+  solids = [Solid(t) for t in sets]
   for i, tris in enumerate(sets):
-    covered_area, vol, mom = covered_surface(tris, [t for j, t in enumerate(sets) if j != i], origin, finest)
+    covered_area, vol, mom = covered_surface(tris, [sd for j, sd in enumerate(solids) if j != i], origin, finest)
     area = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
     exposed.append(np.clip(1.0 - covered_area / area, 0.0, 1.0))
     excess += vol

@@ -405,6 +405,24 @@ def test_meshes(case, tmp_path, floating):
   spec["check"](model, data, hydro)
 
 
+def test_open_visual_mesh_floated_by_default_points_to_the_colliding_groups(tmp_path, floating):
+  """Robot models pair colliding geoms with visual-only meshes (contype = conaffinity = 0), often open.
+  Floated by default, such a mesh fails its closure check: the error says how to float the colliding
+  geoms instead, and doing so works."""
+  write_mesh(tmp_path / "open.obj", *MESHES["open"])
+  xml = f"""<mujoco><compiler meshdir="{tmp_path}"/><option density="0" viscosity="0"/>
+  <asset><mesh name="skin" file="open.obj"/></asset>
+  <worldbody><body name="float"><freejoint/>
+  <geom name="hull" type="box" size="{BOX_HALF[0]} {BOX_HALF[1]} {BOX_HALF[2]}" group="3" density="{BOX_DENSITY}"/>
+  <geom name="skin" type="mesh" mesh="skin" group="1" contype="0" conaffinity="0" density="0"/>
+  </body></worldbody></mujoco>"""
+  with pytest.raises(ValueError, match=r"geom 'skin': the mesh is open .*this geom floats because the model "
+                                       r"names no floating geoms.*mjfloat/groups\" data=\"3\".*groups=\[3\]"):
+    mjfloat.Hydro(mujoco.MjModel.from_xml_string(xml), points=200)
+  model, data, hydro = floating(xml, points=200, groups=[3])
+  check_floats_at_archimedes(model, data, hydro)
+
+
 # ------------------------------------------------------------------------------------------------------------
 # States: NaN, inf, absurd speeds, far away, airborne, deep, odd times
 # ------------------------------------------------------------------------------------------------------------
