@@ -42,12 +42,15 @@ NEWTON_ITERS = 3
 the label stays in one cell; from the query point, the first step lands within λ·|∇D|·|D| of it (cm), so
 three suffice."""
 
-NEWTON_EXIT_STEP = 1e-3
+NEWTON_EXIT_STEP = 1e-2
 """m: a second or later Newton step this short that stays in its cell ends the search. Within a cell the
-bilinear field is smooth and Newton converges quadratically, so the step left out is of order 1e-6 m: over
-2e5 queries on seas of Hs 1 to 8.5 m, heights moved by at most 8e-6 m (velocities 3e-5 m/s), below the
-float32 resolution of a position 100 m from the origin, so the result stays continuous to float precision.
-It ends the search for most queries on the CPU (queries 1.3–1.45× faster)."""
+bilinear field is smooth and Newton converges quadratically: the step left out is about κ·δ² for a step δ,
+κ ~ λ·|∂²D|/|I + λ∇D| ≲ 0.1 m⁻¹, so ≲ 1e-5 m after a 1 cm step. Over 2e5 near-surface queries on seas of Hs 1
+to 8.5 m, against the search that always takes ``NEWTON_ITERS``, heights moved by at most 6e-6 m and
+velocities by 3e-5 m/s, as with a 1 mm threshold: the float32 resolution of a position 100 m from the
+origin. At wind 10 m/s, 73% of searches stop after two steps (34% at 1 mm). Near-surface queries on the CPU
+ran 1.05–1.19× faster than with three steps always (1.00–1.14× at 1 mm), and the fleet's point kernel 6%
+faster than at 1 mm (alternating runs)."""
 
 LABEL_POLISH_ITERS = 2
 """Newton iterations of a height search that starts from the pre-blended label grid (device-driven path).

@@ -160,7 +160,7 @@ def test_choppy_height_matches_brute_force_search():
 
 EARLY_EXIT_ATOL = 2e-5
 """Heights (m) and velocities (m/s) of the search that may stop after two Newton steps, against the search
-that always takes ``NEWTON_ITERS``: the step left out is quadratically small (seen: 8e-6 m, 3e-5 m/s over
+that always takes ``NEWTON_ITERS``: the step left out is quadratically small (seen: 6e-6 m, 3e-5 m/s over
 2e5 queries; 2000 here)."""
 
 
