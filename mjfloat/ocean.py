@@ -45,7 +45,8 @@ three suffice."""
 NEWTON_EXIT_STEP = 1e-2
 """m: a second or later Newton step this short that stays in its cell ends the search. Within a cell the
 bilinear field is smooth and Newton converges quadratically: the step left out is about κ·δ² for a step δ,
-κ ~ λ·|∂²D|/|I + λ∇D| ≲ 0.1 m⁻¹, so ≲ 1e-5 m after a 1 cm step. Over 2e5 near-surface queries on seas of Hs 1
+with κ ~ λ·|∂²D|/|I + λ∇D| of the cell (Newton's error bound, e.g. Kelley 1995, *Iterative Methods for
+Linear and Nonlinear Equations*, thm 5.1.2). Over 2e5 near-surface queries on seas of Hs 1
 to 8.5 m, against the search that always takes ``NEWTON_ITERS``, heights moved by at most 6e-6 m and
 velocities by 3e-5 m/s, as with a 1 mm threshold: the float32 resolution of a position 100 m from the
 origin. At wind 10 m/s, 73% of searches stop after two steps (34% at 1 mm). Near-surface queries on the CPU
