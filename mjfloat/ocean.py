@@ -35,7 +35,7 @@ PM_BETA = 0.74
 """Shape constant β of the Pierson–Moskowitz spectrum, for wind measured at 19.5 m."""
 
 SEARCH_ITERS = 8
-"""Most fixed-point iterations of the Gerstner height search (stopped once the label moves < 0.1 mm)."""
+"""Most Newton iterations of the Gerstner height search (stopped once a step is under 0.1 mm)."""
 
 NEWTON_ITERS = 3
 """Most Newton iterations of the FFT height search. Newton on the bilinear field converges quadratically once
@@ -490,14 +490,31 @@ def _phase(omega: float, t: wp.float64) -> float:
 
 
 @wp.func
-def _gerstner_displacement(ocean: OceanData, x0: wp.vec2, t: wp.float64) -> wp.vec2:
-  d = wp.vec2(0.0)
-  for i in range(ocean.nwave):
-    w = ocean.wave[i]
-    dq = ocean.wave_dir[i]
-    theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - _phase(w[2], t) + w[3]
-    d -= wp.vec2(dq[0], dq[1]) * (dq[2] * w[0] * wp.sin(theta))
-  return d
+def _gerstner_label(ocean: OceanData, xy: wp.vec2, t: wp.float64) -> wp.vec2:
+  """The surface label x0 whose displaced position x0 + D(x0) is xy, by Newton's method on the analytic
+  displacement D = −Σ d·Q·A·sin θ, whose Jacobian I − Σ d·dᵀ·Q·A·k·cos θ stays positive definite as
+  Σ Q·A·k < 1 (checked at construction); at most ``search_iters`` steps, stopping once one is under 0.1 mm.
+  The fixed-point iteration x0 ← xy − D(x0) of the paper converges only linearly, at rate up to Σ Q·A·k."""
+  x0 = xy
+  for _ in range(ocean.search_iters):
+    d = wp.vec2(0.0)
+    jac = wp.identity(2, dtype=float)
+    for i in range(ocean.nwave):
+      w = ocean.wave[i]
+      dq = ocean.wave_dir[i]
+      theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - _phase(w[2], t) + w[3]
+      direction = wp.vec2(dq[0], dq[1])
+      qa = dq[2] * w[0]
+      d -= direction * (qa * wp.sin(theta))
+      jac -= wp.outer(direction, direction) * (qa * w[1] * wp.cos(theta))
+    residual = x0 + d - xy
+    step = -residual
+    if wp.determinant(jac) > 1e-3:
+      step = -(wp.inverse(jac) * residual)
+    x0 = x0 + step
+    if wp.dot(step, step) < 1e-8:
+      break
+  return x0
 
 
 @wp.func
@@ -529,9 +546,9 @@ def water_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, 
 
   ``t`` is float64 seconds, so the sea keeps moving step by step after days of simulated time.
   Returns (η, u_x, u_y, u_z): η in m, u in m/s. Under choppy displacement the surface point whose displaced
-  position lies over the query is found by iterative search: the fixed point x0 ← x − λ·D(x0) for Gerstner
-  waves (the paper's search), Newton's method on the bilinear field for the FFT ocean; both converge while
-  the surface does not fold (λ·|∇D| < 1). The velocity is the surface particle velocity, decayed below
+  position lies over the query is found by iterative search, as the paper does for Gerstner waves (there by
+  the fixed point x0 ← x − D(x0)): Newton's method here, on the analytic displacement of Gerstner waves and on
+  the bilinear field of the FFT ocean; both converge while the surface does not fold (λ·|∇D| < 1). The velocity is the surface particle velocity, decayed below
   the local surface as e^{k·(z − η)} (linear theory with Wheeler 1970 stretching): per component for
   Gerstner waves, with the spectral peak wavenumber for the FFT ocean. Non-finite input gives NaN.
   (blended, sa, value, rate) are ``query_clock(ocean, t)``.
@@ -543,12 +560,7 @@ def water_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, 
   if ocean.kind == 0:
     return wp.vec4(ocean.level, 0.0, 0.0, 0.0)
   if ocean.kind == 1:
-    x0 = xy
-    for _ in range(ocean.search_iters):
-      step = xy - _gerstner_displacement(ocean, x0, t) - x0
-      x0 = x0 + step
-      if wp.dot(step, step) < 1e-8:  # 0.1 mm: the fixed point contracts linearly, so stop tighter
-        break
+    x0 = _gerstner_label(ocean, xy, t)
     eta = ocean.level
     for i in range(ocean.nwave):
       w = ocean.wave[i]
@@ -589,12 +601,7 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
   xy = wp.vec2(p[0], p[1])
   water = water_at(ocean, p, t)
   if ocean.kind == 1:
-    x0 = xy
-    for _ in range(ocean.search_iters):
-      step = xy - _gerstner_displacement(ocean, x0, t) - x0
-      x0 = x0 + step
-      if wp.dot(step, step) < 1e-8:
-        break
+    x0 = _gerstner_label(ocean, xy, t)
     below = float(p[2] < water[0])
     eta_rate = float(0.0)
     for i in range(ocean.nwave):

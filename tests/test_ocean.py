@@ -113,6 +113,26 @@ def test_gerstner_wave_is_analytic_and_travels_at_phase_speed():
   assert omega / k == pytest.approx(math.sqrt(9.81 / k), rel=1e-12)
 
 
+GERSTNER_CHOPPY_ATOL = 5e-5
+"""m: choppy Gerstner heights against the float64 root of x0 − Q·A·sin(k·x0 − ωt) = x, for queries up to
+100 m out, where a float32 position resolves ~8e-6 m. The paper's fixed-point search, capped at eight
+iterations, was off by 8e-4 m on the steepest wave here (it converges at rate Q·A·k)."""
+
+
+@pytest.mark.parametrize("amplitude,wavelength,steepness", [(0.5, 40.0, 0.5), (1.0, 12.0, 0.9), (1.0, 8.0, 0.75)])
+def test_choppy_gerstner_height_matches_the_exact_root(amplitude, wavelength, steepness):
+  ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(amplitude, wavelength, 0.0, 0.0, steepness)])
+  k, t = 2 * np.pi / wavelength, 1.0
+  omega = math.sqrt(9.81 * k)
+  x = np.random.default_rng(0).uniform(0, 100, 5000)
+  label = x.copy()
+  for _ in range(50):  # Newton in float64, to convergence
+    theta = k * label - omega * t
+    label -= (label - steepness * amplitude * np.sin(theta) - x) / (1 - steepness * amplitude * k * np.cos(theta))
+  got = ocean.height(np.c_[x, np.zeros_like(x)], t)
+  np.testing.assert_allclose(got, amplitude * np.cos(k * label - omega * t), rtol=0, atol=GERSTNER_CHOPPY_ATOL)
+
+
 def _grid_field(ocean, t):
   """Snapshot fields (η, Dx, Dy) at a snapshot time, read back off the device."""
   ocean.refresh(t)
