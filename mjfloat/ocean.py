@@ -548,9 +548,10 @@ def water_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, 
   Returns (η, u_x, u_y, u_z): η in m, u in m/s. Under choppy displacement the surface point whose displaced
   position lies over the query is found by iterative search, as the paper does for Gerstner waves (there by
   the fixed point x0 ← x − D(x0)): Newton's method here, on the analytic displacement of Gerstner waves and on
-  the bilinear field of the FFT ocean; both converge while the surface does not fold (λ·|∇D| < 1). The velocity is the surface particle velocity, decayed below
-  the local surface as e^{k·(z − η)} (linear theory with Wheeler 1970 stretching): per component for
-  Gerstner waves, with the spectral peak wavenumber for the FFT ocean. Non-finite input gives NaN.
+  the bilinear field of the FFT ocean; both converge while the surface does not fold (λ·|∇D| < 1). The
+  velocity is the surface particle velocity, decayed below the local surface as e^{k·(z − η)} (linear theory
+  with Wheeler 1970 stretching): per component for Gerstner waves, with the spectral peak wavenumber for the
+  FFT ocean. Non-finite input gives NaN.
   (blended, sa, value, rate) are ``query_clock(ocean, t)``.
   """
   nan = wp.nan
