@@ -116,10 +116,12 @@ def test_gerstner_wave_is_analytic_and_travels_at_phase_speed():
 GERSTNER_CHOPPY_ATOL = 5e-5
 """m: choppy Gerstner heights against the float64 root of x0 − Q·A·sin(k·x0 − ωt) = x, for queries up to
 100 m out, where a float32 position resolves ~8e-6 m. The paper's fixed-point search, capped at eight
-iterations, was off by 8e-4 m on the steepest wave here (it converges at rate Q·A·k)."""
+iterations, converges at rate Q·A·k: it was off by 8e-4 m at Q·A·k = 0.59 and by 6.6 cm at 0.9, the steepest
+wave allowed."""
 
 
-@pytest.mark.parametrize("amplitude,wavelength,steepness", [(0.5, 40.0, 0.5), (1.0, 12.0, 0.9), (1.0, 8.0, 0.75)])
+@pytest.mark.parametrize("amplitude,wavelength,steepness",
+                         [(0.5, 40.0, 0.5), (1.0, 12.0, 0.9), (1.0, 8.0, 0.75), (0.9 * 10.0 / (2 * np.pi), 10.0, 1.0)])
 def test_choppy_gerstner_height_matches_the_exact_root(amplitude, wavelength, steepness):
   ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(amplitude, wavelength, 0.0, 0.0, steepness)])
   k, t = 2 * np.pi / wavelength, 1.0
