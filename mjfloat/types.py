@@ -194,7 +194,7 @@ class OceanData:
     ocean_dt: time between snapshots, s.
     choppiness: λ, scale of the horizontal displacement.
     decay: wavenumber of the e^{k·(z − η)} velocity decay with depth, rad/m.
-    search_iters: fixed-point iterations of the choppy height search.
+    search_iters: most Newton iterations of the choppy Gerstner height search.
     now: the two snapshots blended to time ``now_time[0]`` (same layout as one grid slot): one read per
       node instead of two, for the device-driven path whose queries all share one clock.
     now_d: the horizontal displacement of ``now`` alone, for the height search.
