@@ -185,37 +185,32 @@ def submerged_cone(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, h0: float, h1: float, 
 
 @wp.func
 def drag_lift(n: wp.vec3, w: wp.vec3, area: float, rho: float, drag_a: float, drag_b: float, lift_c: float):
-  """Drag plus lift on one submerged element (N), and its drag coefficient k (kg/m) in F_drag = −k·|w|·w;
-  see the module docstring for the model."""
+  """Drag plus lift on one submerged element (N); its drag coefficient k (kg/m) in F_drag = −k·|w|·w; the
+  speed |w| (m/s) and direction ŵ of w. See the module docstring for the model. The lift direction
+  −(n − cos α·ŵ) has length sin α (n and ŵ are unit vectors), so ½ρ·A·|w|²·c·sin 2α along it is
+  −(n − cos α·ŵ)·ρ·A·|w|²·c·cos α, with no square root or division."""
   speed2 = wp.dot(w, w)
   if speed2 <= 1e-20:
-    return wp.vec3(0.0), 0.0
+    return wp.vec3(0.0), 0.0, 0.0, wp.vec3(0.0)
   speed = wp.sqrt(speed2)
-  what = w / speed
+  what = w * (1.0 / speed)
   cos_a = wp.dot(n, what)
   half_rho_area = 0.5 * rho * area
   if cos_a <= 0.0:
-    return w * (-half_rho_area * drag_b * speed), half_rho_area * drag_b
+    k_lee = half_rho_area * drag_b
+    return w * (-k_lee * speed), k_lee, speed, what
   k = half_rho_area * (drag_a * cos_a + drag_b)
-  force = w * (-k * speed)
-  side = n - what * cos_a
-  side_len = wp.length(side)
-  if side_len > 1e-9:
-    sin_a = wp.sqrt(wp.max(1.0 - cos_a * cos_a, 0.0))
-    force -= side * (half_rho_area * speed2 * lift_c * 2.0 * sin_a * cos_a / side_len)
-  return force, k
+  force = w * (-k * speed) - (n - what * cos_a) * (half_rho_area * speed2 * lift_c * 2.0 * cos_a)
+  return force, k, speed, what
 
 
 @wp.func
-def accumulate_damping(acc: acc_t, r: wp.vec3, w: wp.vec3, k: float) -> acc_t:
-  """Adds k·|w|·Jᵀ(I + ŵŵᵀ)·J, the tangent damping of F = −k·|w|·w at lever r, to the 21 upper-triangle
-  entries of D. J maps the twist (v, ω) to the point velocity v + ω × r, so JᵀJ = [[I, −[r]×], [[r]×,
-  |r|²I − r·rᵀ]] and Jᵀŵ = (ŵ, r × ŵ)."""
-  speed = wp.length(w)
-  if k <= 0.0 or speed <= 1e-10:
+def accumulate_damping(acc: acc_t, r: wp.vec3, what: wp.vec3, s: float) -> acc_t:
+  """Adds s·Jᵀ(I + ŵŵᵀ)·J, with s = k·|w|, the tangent damping of F = −k·|w|·w at lever r, to the 21
+  upper-triangle entries of D. J maps the twist (v, ω) to the point velocity v + ω × r, so JᵀJ = [[I, −[r]×],
+  [[r]×, |r|²I − r·rᵀ]] and Jᵀŵ = (ŵ, r × ŵ)."""
+  if s <= 0.0:
     return acc
-  s = k * speed
-  what = w / speed
   rw = wp.cross(r, what)
   g = wp.spatial_vector(what, rw)
   r2 = wp.dot(r, r)
@@ -567,12 +562,12 @@ def point_forces_kernel(
       if depth > 0.0:
         v_point = lin + wp.cross(ang, p - root_com)
         w = v_point - wp.vec3(water[1], water[2], water[3])
-        fd, k_drag = drag_lift(n, w, area * tri_exposed[tri], rho, drag_a, drag_b, lift_c)  # none inside
+        fd, k_drag, speed, what = drag_lift(n, w, area * tri_exposed[tri], rho, drag_a, drag_b, lift_c)  # none inside
         td = wp.cross(r, fd)
         for k in range(3):
           acc[6 + k] += fd[k]
           acc[9 + k] += td[k]
-        acc = accumulate_damping(acc, r, w, k_drag)
+        acc = accumulate_damping(acc, r, what, k_drag * speed)
 
   total = wp.tile_sum(wp.tile(acc, preserve_type=True))[0]
   if lane == 0:
