@@ -7,48 +7,69 @@ import argparse
 import time
 
 import mujoco
+import numpy as np
 import warp as wp
 
 import mjfloat
-from common import boxes_xml, load, make_ocean, median_time, report
+from common import boxes_xml, load, make_ocean, report
 from scenes import CPU_SCENES
 
 
+ROUNDS = 5
+"""Times each configuration is timed, in turn with the others; each keeps its fastest (noise only adds)."""
+
+
 def step_time(model, steps: int) -> float:
+  """Seconds per mj_step over ``steps`` steps, from the model's initial state after 20 warm-up steps (the first
+  call with hydro records its CPU graph)."""
   data = mujoco.MjData(model)
   for _ in range(20):
     mujoco.mj_step(model, data)
-
-  def run():
-    for _ in range(steps):
-      mujoco.mj_step(model, data)
-
-  return median_time(run, repeats=5) / steps
+  t0 = time.perf_counter()
+  for _ in range(steps):
+    mujoco.mj_step(model, data)
+  return (time.perf_counter() - t0) / steps
 
 
 def per_body(points: int, ocean, steps: int):
-  """(per-body µs, fixed per-call µs): from 1 and 10 bodies, with the bare MuJoCo step subtracted."""
-  times = {}
+  """(per-body µs, fixed per-call µs): the hydro time of 1 and of 10 bodies (the bare MuJoCo step
+  subtracted), from the four configurations timed in turn, ``ROUNDS`` times, each taking its fastest round:
+  on this noisy VM, timing them one after the other let a slow spell land on one configuration only."""
+  setups = []
   for n in (1, 10):
     model = mujoco.MjModel.from_xml_string(boxes_xml(n))
-    bare = step_time(model, steps)
-    with mjfloat.Hydro(model, ocean=ocean, points=points).attach():
-      times[n] = step_time(model, steps) - bare
-  body = (times[10] - times[1]) / 9
-  return 1e6 * body, 1e6 * (times[1] - body)
+    setups.append((n, model, mjfloat.Hydro(model, ocean=ocean, points=points)))
+  best: dict = {}
+  for _ in range(ROUNDS):
+    for n, model, hydro in setups:
+      for with_hydro in (False, True):
+        if with_hydro:
+          hydro.attach()
+        t = step_time(model, steps)
+        if with_hydro:
+          hydro.detach()
+        best[n, with_hydro] = min(best.get((n, with_hydro), np.inf), t)
+  cost = {n: best[n, True] - best[n, False] for n in (1, 10)}
+  body = (cost[10] - cost[1]) / 9
+  return 1e6 * body, 1e6 * (cost[1] - body)
 
 
 def fleet_rtf(spec: dict, seconds: float) -> tuple[float, int]:
+  """The fleet's real-time factor over ``seconds`` simulated from its initial state: the best of ``ROUNDS``
+  runs (noise only slows a run), and the number of floating bodies."""
   model = load(spec["mjcf"])
   model.opt.timestep = spec["timestep"]
   ocean = make_ocean(spec["ocean"])
   with mjfloat.Hydro(model, ocean=ocean).attach() as hydro:
-    data = mujoco.MjData(model)
-    mujoco.mj_step(model, data)
-    t0 = time.perf_counter()
-    for _ in range(int(seconds / model.opt.timestep)):
+    best = 0.0
+    for _ in range(ROUNDS):
+      data = mujoco.MjData(model)
       mujoco.mj_step(model, data)
-    return seconds / (time.perf_counter() - t0), len(hydro.bodies)
+      t0 = time.perf_counter()
+      for _ in range(int(seconds / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+      best = max(best, seconds / (time.perf_counter() - t0))
+    return best, len(hydro.bodies)
 
 
 def main():
@@ -64,7 +85,7 @@ def main():
       body_us, fixed_us = per_body(points, ocean, 50 if args.quick else 400)
       report(f"boxes_{kind}", f"hydro_us_per_body_{points}pts", body_us, "us")
       report(f"boxes_{kind}", f"hydro_fixed_us_per_call_{points}pts", fixed_us, "us")
-  rtf, nbody = fleet_rtf(CPU_SCENES["fleet"], 2.0 if args.quick else 20.0)
+  rtf, nbody = fleet_rtf(CPU_SCENES["fleet"], 1.0 if args.quick else 5.0)
   report("fleet", f"realtime_factor_{nbody}_bodies_dt5ms", rtf)
 
 
