@@ -301,3 +301,47 @@ def test_triangle_clusters_partition_the_surface(models_dir):
   extent = np.ptp(tris.reshape(-1, 3), axis=0)
   widest = [np.ptp(tris[c].reshape(-1, 3), axis=0).max() for c in clusters]
   assert np.median(widest) < 0.1 * extent.max()
+
+
+ELEMENT_FORCE_RTOL = 1e-5
+"""Drag and lift of one element against the seed paper's coefficient laws, relative to the force (float32;
+seen: 1.6e-6 over 2e4 random elements, where the form with sin α = √(1 − cos²α) reached 2.3e-5 near α = 0)."""
+
+
+def test_element_drag_and_lift_follow_the_coefficient_laws():
+  """F = ½ρ·C·A·|w|² per element: drag C = a·cos α + b against w, lift C = c·sin 2α normal to w in the plane
+  of n and w (away from n), lee faces (cos α ≤ 0) b only; and no element's force does positive work on w."""
+  import warp as wp
+
+  from mjfloat import forces
+
+  area, (a, b, c) = 0.01, (1.0, 0.1, 1.0)
+
+  @wp.kernel
+  def element(n: wp.array(dtype=wp.vec3), w: wp.array(dtype=wp.vec3), out: wp.array(dtype=wp.vec3)):
+    i = wp.tid()
+    force, k, speed, what = forces.drag_lift(n[i], w[i], area, RHO, a, b, c)
+    out[i] = force
+
+  rng = np.random.default_rng(0)
+  count = 20000
+  n = rng.normal(size=(count, 3))
+  n /= np.linalg.norm(n, axis=1, keepdims=True)
+  w = rng.normal(size=(count, 3)) * rng.uniform(0.01, 5.0, (count, 1))
+  out = wp.zeros(count, dtype=wp.vec3, device="cpu")
+  wp.launch(element, dim=count, inputs=[wp.array(n, dtype=wp.vec3, device="cpu"),
+                                        wp.array(w, dtype=wp.vec3, device="cpu"), out], device="cpu")
+  got = out.numpy().astype(np.float64)
+  speed = np.linalg.norm(w, axis=1)
+  what = w / speed[:, None]
+  cos = np.einsum("ij,ij->i", n, what)
+  dynamic = 0.5 * RHO * area * speed**2
+  front = cos > 0
+  drag = -what * (dynamic * np.where(front, a * cos + b, b))[:, None]
+  side = n - what * cos[:, None]
+  lift_dir = -side / np.linalg.norm(side, axis=1, keepdims=True)
+  lift = lift_dir * (dynamic * np.where(front, c * np.sin(2 * np.arccos(np.clip(cos, -1, 1))), 0.0))[:, None]
+  expected = drag + lift
+  scale = np.linalg.norm(expected, axis=1)
+  assert np.all(np.linalg.norm(got - expected, axis=1) <= ELEMENT_FORCE_RTOL * scale)
+  assert np.all(np.einsum("ij,ij->i", got, w) <= 0.0)  # each element's force resists its own motion
