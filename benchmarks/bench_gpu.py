@@ -1,5 +1,6 @@
-"""GPU path benchmark: a bare mujoco-warp step against the step with hydro, the hydro stage alone, and the
-ocean refresh, all captured in CUDA graphs and timed in one run.
+"""GPU path benchmark: a bare mujoco-warp step against the step with hydro, the hydro stage alone, the ocean
+refresh, all captured in CUDA graphs and timed in one run, and the batched rollout helper (``mjfloat.rollout``)
+on the same boat, recording its trajectories.
 
   python benchmarks/bench_gpu.py [--quick] [--device cuda:0]
 """
@@ -67,6 +68,27 @@ def refresh(device):
     report(f"ocean_refresh_{n}", "ms", 1e3 * graph_time(lambda: ocean._launch_refresh(st), device), "ms")
 
 
+ROLLOUT_STEPS = 400
+"""Steps of the timed rollout (recorded every ``ROLLOUT_RECORD_EVERY``, each stretch one graph launch)."""
+ROLLOUT_RECORD_EVERY = 20
+
+
+def rollout_bench(name: str, spec: dict, nworld: int, points: int, device):
+  """World-steps/s of ``mjfloat.rollout`` (with its progress bar), recording qpos: the trajectories that users
+  take from it, at the cost of a copy per record. The first, shorter call compiles and captures."""
+  model = load(spec["mjcf"])
+  hydro = mjfloat.Hydro(model, ocean=make_ocean(spec["ocean"]), points=points)
+  kwargs = dict(record=("qpos",), record_every=ROLLOUT_RECORD_EVERY, devices=[device])
+  mjfloat.rollout(model, hydro, nworld=nworld, nstep=ROLLOUT_RECORD_EVERY, **kwargs)
+  nstep = ROLLOUT_RECORD_EVERY * 2 if not device.is_cuda else ROLLOUT_STEPS
+  seconds = median_time(lambda: mjfloat.rollout(model, hydro, nworld=nworld, nstep=nstep, **kwargs), repeats=3)
+  out = mjfloat.rollout(model, hydro, nworld=nworld, nstep=ROLLOUT_RECORD_EVERY, **kwargs)
+  tag = f"{name}_rollout_n{nworld}_p{points}"
+  report(tag, "world_steps_per_s", nworld * nstep / seconds, "world-steps/s")
+  print(f"{tag}.trajectory_shape {'x'.join(map(str, out['qpos'].shape))} (records, worlds, nq)", flush=True)
+  report(tag, "nan_worlds", int(np.count_nonzero(out["flags"])))
+
+
 def main():
   ap = argparse.ArgumentParser(description=__doc__)
   ap.add_argument("--quick", action="store_true")
@@ -81,6 +103,7 @@ def main():
     for nworld in sizes:
       for points in spec["points"][:1] if args.quick else spec["points"]:
         bench(name, spec, nworld, points, device)
+    rollout_bench(name, spec, 64 if args.quick or not device.is_cuda else 8192, spec["points"][0], device)
 
 
 if __name__ == "__main__":
