@@ -159,6 +159,10 @@ def floating_geoms(model: mujoco.MjModel, names=None, groups=None) -> list[int]:
     planes = (mujoco.mjtGeom.mjGEOM_PLANE, mujoco.mjtGeom.mjGEOM_HFIELD)
     ids = [g for g in range(model.ngeom) if model.geom_bodyid[g] != 0 and model.geom_type[g] not in planes]
   ids = sorted(set(ids))
+  if not ids and groups is not None and names is None:
+    present = sorted({int(model.geom_group[g]) for g in range(model.ngeom) if model.geom_bodyid[g] != 0})
+    raise ValueError(f"mjfloat/groups {sorted(groups)} selects no geom outside the world body; the model's "
+                     f"other geoms are in groups {present}")
   if not ids:
     raise ValueError("the model has no floating geoms: name them in <custom><text name=\"mjfloat/geoms\" "
                      "data=\"...\"/></custom> or put geoms in bodies other than the world")

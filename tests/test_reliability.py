@@ -178,7 +178,7 @@ CONFIG_CASES = [
   Case("geoms_missing", "geoms 'hull keel', no keel", "ValueError naming geom 'keel'",
        '<text name="mjfloat/geoms" data="hull keel"/>'),
   Case("geoms_empty", "geoms ''", "MuJoCo's XML ValueError", '<text name="mjfloat/geoms" data=""/>'),
-  Case("groups_without_geoms", "groups 7, no geom in it", "ValueError: no floating geoms",
+  Case("groups_without_geoms", "groups 7, no geom in it", "ValueError naming the groups and those present",
        '<numeric name="mjfloat/groups" data="7"/>'),
   Case("fft_resolution_100", "fft at resolution 100", "ValueError naming resolution",
        FFT + '<numeric name="mjfloat/resolution" data="100"/>'),
@@ -237,7 +237,8 @@ CONFIG_ERRORS = {
   "density_negative": r"density must be in \[1\.0, 20000\.0\], got -1025\.0",
   "geoms_missing": r"mjfloat/geoms names geom 'keel', which the model does not have; geoms: \['hull'\]",
   "geoms_empty": r"XML Error: text field cannot be empty",
-  "groups_without_geoms": r"the model has no floating geoms",
+  "groups_without_geoms": r"mjfloat/groups \[7\] selects no geom outside the world body; the model's other geoms "
+                          r"are in groups \[0\]",
   "fft_resolution_100": r"resolution must be a power of two in \[64, 1024\], got 100",
   "hs_50": r"hs must be in \[0\.01, 30\.0\], got 50\.0",
   "wind_zero": r"wind_speed must be > 0",
