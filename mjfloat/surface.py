@@ -14,7 +14,9 @@ triangle's exposed area fraction (the part inside another geom is wetted by no f
 
 from __future__ import annotations
 
+import collections
 import dataclasses
+import hashlib
 import math
 import warnings
 
@@ -555,7 +557,37 @@ def covered_surface(tris: np.ndarray, others: list[Solid], origin: np.ndarray, f
   return covered_area, volume, moment
 
 
+UNION_CACHE_SIZE = 256
+"""Bodies whose union tables are kept in memory: building the same model again (an environment per worker,
+a reset that reloads the MJCF) reuses them instead of seconds of geometry for a robot of many geoms."""
+
+_union_cache: collections.OrderedDict = collections.OrderedDict()
+
+
 def union_tables(geoms: list[GeomSurface], rng: np.random.Generator):
+  """``_union_tables``, remembered per (triangles of the body's geoms, state of ``rng``, the settings above):
+  a hit returns copies of the same tables and leaves ``rng`` where building them would have, so results
+  never depend on whether the cache was used."""
+  settings = (OVERLAP_CELLS, UNION_RESOLUTION, SHARED_VOLUME_FLOOR, GENERIC_NUDGE, GENERIC_DIRECTION.tolist())
+  digest = hashlib.sha1(repr((rng.bit_generator.state, settings)).encode())
+  for g in geoms:
+    digest.update(np.ascontiguousarray(g.triangles, dtype=np.float64).tobytes())
+    digest.update(b"|")
+  key = digest.hexdigest()
+  hit = _union_cache.get(key)
+  if hit is None:
+    cells, exposed = _union_tables(geoms, rng)
+    hit = (cells, exposed, rng.bit_generator.state)
+    _union_cache[key] = hit
+    while len(_union_cache) > UNION_CACHE_SIZE:
+      _union_cache.popitem(last=False)
+  _union_cache.move_to_end(key)
+  cells, exposed, state = hit
+  rng.bit_generator.state = state
+  return cells.copy(), [e.copy() for e in exposed]
+
+
+def _union_tables(geoms: list[GeomSurface], rng: np.random.Generator):
   """Load-time tables that make the geoms of one body act as their union: (cells (k, 4), exposed): the
   volume cells of ``overlap_cells``, rescaled and shifted to the excess volume and centroid that
   ``covered_surface`` integrates over the covered surface, and per geom each triangle's exposed area

@@ -1,6 +1,7 @@
 """Geoms of one body that overlap act as their union: the shared volume against exact geometry, wetted area,
 the union's draft on calm water (and the sum rule's), no drift, and the option's bad input."""
 
+import dataclasses
 import math
 
 import mujoco
@@ -77,6 +78,26 @@ def test_shared_volume_and_centroid_match_the_geometry(case):
   cells, _ = surface.union_tables(geoms, np.random.default_rng(0))
   assert cells[:, 3].sum() == pytest.approx(volume, rel=SHARED_VOLUME_RTOL)
   np.testing.assert_allclose(cells[:, 3] @ cells[:, :3] / cells[:, 3].sum(), centre, atol=SHARED_CENTROID_ATOL)
+
+
+def test_remembered_union_tables_equal_a_fresh_build_and_advance_the_random_state_alike(monkeypatch):
+  """A second build of the same body (another environment of the same model) reuses its union tables: the
+  same tables, the random state left where a fresh build leaves it, and a caller's edit reaches no later build."""
+  geoms, _, _ = _three_boxes()
+  monkeypatch.setattr(surface, "_union_cache", type(surface._union_cache)())
+  fresh_rng, again_rng = np.random.default_rng(0), np.random.default_rng(0)
+  cells, exposed = surface.union_tables(geoms, fresh_rng)
+  assert len(surface._union_cache) == 1
+  cells_again, exposed_again = surface.union_tables(geoms, again_rng)
+  np.testing.assert_array_equal(cells_again, cells)
+  for a, b in zip(exposed_again, exposed):
+    np.testing.assert_array_equal(a, b)
+  assert again_rng.random() == fresh_rng.random()
+  cells_again[:] = 0.0
+  np.testing.assert_array_equal(surface.union_tables(geoms, np.random.default_rng(0))[0], cells)
+  moved = [dataclasses.replace(g, triangles=g.triangles + 0.01) for g in geoms]
+  surface.union_tables(moved, np.random.default_rng(0))
+  assert len(surface._union_cache) == 2  # other geometry, other entry
 
 
 def test_a_geom_inside_another_is_not_wetted_and_adds_no_volume():
