@@ -557,9 +557,10 @@ def covered_surface(tris: np.ndarray, others: list[Solid], origin: np.ndarray, f
   return covered_area, volume, moment
 
 
-UNION_CACHE_SIZE = 256
-"""Bodies whose union tables are kept in memory: building the same model again (an environment per worker,
-a reset that reloads the MJCF) reuses them instead of seconds of geometry for a robot of many geoms."""
+UNION_CACHE_BYTES = 64 << 20
+"""Memory for remembered union tables, bytes: building the same model again (an environment per worker, a
+reset that reloads the MJCF) reuses them instead of seconds of geometry for a robot of many geoms. The
+oldest go first."""
 
 _union_cache: collections.OrderedDict = collections.OrderedDict()
 
@@ -577,12 +578,12 @@ def union_tables(geoms: list[GeomSurface], rng: np.random.Generator):
   hit = _union_cache.get(key)
   if hit is None:
     cells, exposed = _union_tables(geoms, rng)
-    hit = (cells, exposed, rng.bit_generator.state)
+    hit = (cells, exposed, rng.bit_generator.state, cells.nbytes + sum(e.nbytes for e in exposed))
     _union_cache[key] = hit
-    while len(_union_cache) > UNION_CACHE_SIZE:
+    while sum(entry[3] for entry in _union_cache.values()) > UNION_CACHE_BYTES and len(_union_cache) > 1:
       _union_cache.popitem(last=False)
   _union_cache.move_to_end(key)
-  cells, exposed, state = hit
+  cells, exposed, state, _ = hit
   rng.bit_generator.state = state
   return cells.copy(), [e.copy() for e in exposed]
 
