@@ -1,0 +1,39 @@
+"""Models written without mjfloat in mind (dm_control's suite) float as they are, or fail with an error that
+says what to do."""
+
+import mujoco
+import numpy as np
+import pytest
+
+import mjfloat
+
+STEPS = 100
+"""Steps of each model on calm water: enough to move every body off its initial state."""
+
+
+def _physics(domain: str):
+  suite = pytest.importorskip("dm_control.suite")
+  task = next(t for d, t in suite.ALL_TASKS if d == domain)
+  return suite.load(domain, task).physics
+
+
+@pytest.mark.parametrize("domain", ["humanoid", "cheetah", "fish", "walker"])
+def test_dm_control_models_float_with_every_geom_by_default(domain):
+  model = _physics(domain).model.ptr
+  model.opt.density = model.opt.viscosity = 0.0  # the fish has MuJoCo's fluid model on
+  # Water 0.5 m over the floor, so that the models standing on it have bodies in the sea.
+  with mjfloat.Hydro(model, ocean=mjfloat.Ocean.fft(wind_speed=8.0, resolution=64, size=64.0, level=0.5)).attach() as hydro:
+    data = mujoco.MjData(model)
+    wettest = 0.0
+    for _ in range(STEPS):
+      mujoco.mj_step(model, data)
+      wettest = max(wettest, float(hydro.submerged(data).max()))
+    assert np.all(np.isfinite(data.qpos)) and hydro.flags(data) == 0
+    assert wettest > 0.0  # some body was in the water
+
+
+def test_dm_control_dog_names_its_colliding_groups_when_a_visual_mesh_is_not_closed():
+  model = _physics("dog").model.ptr
+  with pytest.raises(ValueError, match=r"geom '\w+': .*this geom floats because the model names no floating "
+                                       r"geoms.*mjfloat/groups\" data=\"3\".*groups=\[3\]"):
+    mjfloat.Hydro(model)
