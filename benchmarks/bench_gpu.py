@@ -75,14 +75,17 @@ ROLLOUT_RECORD_EVERY = 20
 
 def rollout_bench(name: str, spec: dict, nworld: int, points: int, device):
   """World-steps/s of ``mjfloat.rollout`` (with its progress bar), recording qpos: the trajectories that users
-  take from it, at the cost of a copy per record. The first, shorter call compiles and captures."""
+  take from it, at the cost of a copy per record. The first, shorter call compiles and captures; the shape
+  and flags reported are those of the last timed run."""
   model = load(spec["mjcf"])
   hydro = mjfloat.Hydro(model, ocean=make_ocean(spec["ocean"]), points=points)
   kwargs = dict(record=("qpos",), record_every=ROLLOUT_RECORD_EVERY, devices=[device])
   mjfloat.rollout(model, hydro, nworld=nworld, nstep=ROLLOUT_RECORD_EVERY, **kwargs)
   nstep = ROLLOUT_RECORD_EVERY * 2 if not device.is_cuda else ROLLOUT_STEPS
-  seconds = median_time(lambda: mjfloat.rollout(model, hydro, nworld=nworld, nstep=nstep, **kwargs), repeats=3)
-  out = mjfloat.rollout(model, hydro, nworld=nworld, nstep=ROLLOUT_RECORD_EVERY, **kwargs)
+  runs = []
+  seconds = median_time(lambda: runs.append(mjfloat.rollout(model, hydro, nworld=nworld, nstep=nstep, **kwargs)),
+                        repeats=3)
+  out = runs[-1]
   tag = f"{name}_rollout_n{nworld}_p{points}"
   report(tag, "world_steps_per_s", nworld * nstep / seconds, "world-steps/s")
   print(f"{tag}.trajectory_shape {'x'.join(map(str, out['qpos'].shape))} (records, worlds, nq)", flush=True)

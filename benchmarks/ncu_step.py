@@ -14,8 +14,8 @@ import mujoco
 import mujoco_warp as mjw
 import warp as wp
 
-import mjfloat
 from common import load, make_ocean
+from profile_gpu import stage_setup
 from scenes import GPU_SCENES
 
 
@@ -27,10 +27,9 @@ def main():
   mjm = load(spec["mjcf"])
   mjd = mujoco.MjData(mjm)
   mujoco.mj_forward(mjm, mjd)
-  m = mjw.put_model(mjm)
-  d = mjw.put_data(mjm, mjd, nworld=int(os.environ.get("NWORLD", 8192)))
-  mjfloat.Hydro(mjm, ocean=make_ocean(spec["ocean"]), points=int(os.environ.get("POINTS", 1000))).attach(m)
-  for _ in range(int(os.environ.get("STEPS", 4))):
+  m, d, _, _ = stage_setup(mjm, mjd, make_ocean(spec["ocean"]), int(os.environ.get("NWORLD", 8192)),
+                           int(os.environ.get("POINTS", 1000)))
+  for _ in range(int(os.environ.get("STEPS", 4)) - 1):  # stage_setup took the first
     mjw.step(m, d)
   wp.synchronize()
 
