@@ -600,21 +600,23 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
   if ocean.kind == 0 or not (wp.isfinite(p[0]) and wp.isfinite(p[1]) and wp.isfinite(p[2]) and wp.isfinite(t)):
     return wp.vec3(0.0)
   xy = wp.vec2(p[0], p[1])
-  water = water_at(ocean, p, t)
   if ocean.kind == 1:
     x0 = _gerstner_label(ocean, xy, t)
-    below = float(p[2] < water[0])
+    eta = ocean.level
     eta_rate = float(0.0)
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
-      eta_rate += w[0] * w[2] * wp.sin(w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - _phase(w[2], t) + w[3])
+      theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - _phase(w[2], t) + w[3]
+      eta += w[0] * wp.cos(theta)
+      eta_rate += w[0] * w[2] * wp.sin(theta)
+    below = float(p[2] < eta)
     a = wp.vec3(0.0)
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
       theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - _phase(w[2], t) + w[3]
-      amp = w[0] * w[2] * wp.exp(w[1] * wp.min(p[2] - water[0], 0.0))
+      amp = w[0] * w[2] * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
       orbit = wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta))
       turn = wp.vec3(dq[0] * wp.sin(theta), dq[1] * wp.sin(theta), -wp.cos(theta))
       a += (turn * w[2] - orbit * (below * w[1] * eta_rate)) * amp
@@ -625,10 +627,11 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
     x0 = _choppy_label(ocean, False, sa, value, xy)
   second = _fft_sample(ocean, False, sa, accel, accel, x0)  # rows 0–2: the Hermite second derivatives
   first = _fft_sample(ocean, False, sa, value, rate, x0)
-  below = float(p[2] < water[0])
+  eta = ocean.level + first[0]
+  below = float(p[2] < eta)
   surface_accel = wp.vec3(second[1], second[2], second[0])
   surface_vel = wp.vec3(first[4], first[5], first[3])
-  decay = wp.exp(ocean.decay * wp.min(p[2] - water[0], 0.0))
+  decay = wp.exp(ocean.decay * wp.min(p[2] - eta, 0.0))
   return (surface_accel - surface_vel * (below * ocean.decay * first[3])) * decay
 
 
