@@ -490,6 +490,14 @@ def _phase(omega: float, t: wp.float64) -> float:
 
 
 @wp.func
+def _gerstner_theta(wave: wp.vec4, wave_dir: wp.vec3, x0: wp.vec2, t: wp.float64) -> float:
+  """Phase θ = k·(d·x0) − ω·t + φ (rad) of one Gerstner component, ``OceanData.wave`` / ``wave_dir`` entries
+  ``wave`` = (A, k, ω, φ) and ``wave_dir`` = (d, Q), at surface label x0 (m) and time t (s) (Tessendorf 2001,
+  *Simulating Ocean Water*, §3.1)."""
+  return wave[1] * (wave_dir[0] * x0[0] + wave_dir[1] * x0[1]) - _phase(wave[2], t) + wave[3]
+
+
+@wp.func
 def _gerstner_label(ocean: OceanData, xy: wp.vec2, t: wp.float64) -> wp.vec2:
   """The surface label x0 whose displaced position x0 + D(x0) is xy, by Newton's method on the analytic
   displacement D = −Σ d·Q·A·sin θ, whose Jacobian I − Σ d·dᵀ·Q·A·k·cos θ stays positive definite as
@@ -502,7 +510,7 @@ def _gerstner_label(ocean: OceanData, xy: wp.vec2, t: wp.float64) -> wp.vec2:
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
-      theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - _phase(w[2], t) + w[3]
+      theta = _gerstner_theta(w, dq, x0, t)
       direction = wp.vec2(dq[0], dq[1])
       qa = dq[2] * w[0]
       d -= direction * (qa * wp.sin(theta))
@@ -566,13 +574,13 @@ def water_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, 
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
-      theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - _phase(w[2], t) + w[3]
+      theta = _gerstner_theta(w, dq, x0, t)
       eta += w[0] * wp.cos(theta)
     u = wp.vec3(0.0)
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
-      theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - _phase(w[2], t) + w[3]
+      theta = _gerstner_theta(w, dq, x0, t)
       amp = w[0] * w[2] * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
       u += wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta)) * amp
     return wp.vec4(eta, u[0], u[1], u[2])
@@ -607,7 +615,7 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
-      theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - _phase(w[2], t) + w[3]
+      theta = _gerstner_theta(w, dq, x0, t)
       eta += w[0] * wp.cos(theta)
       eta_rate += w[0] * w[2] * wp.sin(theta)
     below = float(p[2] < eta)
@@ -615,7 +623,7 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
-      theta = w[1] * (dq[0] * x0[0] + dq[1] * x0[1]) - _phase(w[2], t) + w[3]
+      theta = _gerstner_theta(w, dq, x0, t)
       amp = w[0] * w[2] * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
       orbit = wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta))
       turn = wp.vec3(dq[0] * wp.sin(theta), dq[1] * wp.sin(theta), -wp.cos(theta))
