@@ -39,7 +39,7 @@ def refresh_time(n: int, device) -> float:
   return median_time(lambda: (run(), wp.synchronize_device(device)), repeats=5, inner=3)
 
 
-STAGES = ("spectrum", "ifft_rows_ky", "transpose", "ifft_rows_kx", "pack")
+STAGES = ("spectrum", "ifft_rows_ky", "ifft_columns_kx", "pack")
 """The recorded launches of one refresh, in order (``Ocean._launch_refresh``)."""
 
 

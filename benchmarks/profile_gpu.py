@@ -68,7 +68,7 @@ def main():
   m, d, hydro, hook = stage_setup(mjm, mjd, make_ocean(spec["ocean"]), args.nworld, args.points)
   times = kernel_times(m, d)
   hydro_names = ("water_plane", "submerged_volume", "point_forces", "body_wrench", "generalized_force", "add_mass", "clock", "spectrum", "rows",
-                 "transpose", "blend", "label", "pack", "plan", "refresh")
+                 "blend", "label", "pack", "plan", "refresh")
   total = sum(times.values())
   ours = 0.0
   for name, ms in sorted(times.items(), key=lambda kv: -kv[1]):

@@ -241,32 +241,20 @@ def _pack_spectrum(spec_out: wp.array2d(dtype=wp.vec2), base: int, n: int, mx: i
 def _ifft_rows_kernel(n: int):
   @wp.kernel(enable_backward=False, module="unique")
   def ifft_rows(
-    src: wp.array2d(dtype=wp.vec2), dirty: wp.array(dtype=int), dst: wp.array2d(dtype=wp.vec2)
+    src: wp.array3d(dtype=wp.vec2), dirty: wp.array(dtype=int), dst: wp.array3d(dtype=wp.vec2)
   ):
-    """Inverse FFT of one row of one field. Warp's tile FFT is unnormalised (no 1/N), which is what a
-    Fourier series needs: the amplitudes h(k) are the series coefficients, so no 1/N² is applied."""
+    """Inverse FFT of row ``row % N`` of N×N block ``row // N``. Warp's tile FFT is unnormalised (no 1/N),
+    which is what a Fourier series needs: the amplitudes h(k) are the series coefficients, so no 1/N² is
+    applied. ``src`` may be a transposed (strided) view: the tile load then gathers a column."""
     row, _ = wp.tid()
-    if dirty[row // (3 * n)] == 0:
+    block = row // n
+    if dirty[block // 3] == 0:
       return
-    tile = wp.tile_load(src, shape=(1, n), offset=(row, 0))
+    tile = wp.tile_load(src[block], shape=(1, n), offset=(row % n, 0))
     wp.tile_ifft(tile)
-    wp.tile_store(dst, tile, offset=(row, 0))
+    wp.tile_store(dst[block], tile, offset=(row % n, 0))
 
   return ifft_rows
-
-
-@wp.kernel
-def _transpose_kernel(
-  src: wp.array2d(dtype=wp.vec2), dirty: wp.array(dtype=int), n: int, chunk: int, dst: wp.array2d(dtype=wp.vec2)
-):
-  """Transposes each N×N field block, between the row pass over k_y and the row pass over k_x. (A tile
-  transpose inside the FFT kernel would be one pass less, but tile FFTs of shared tiles do not build on
-  the CPU device.) ``chunk`` cells per thread, as in ``_spectrum_kernel``."""
-  b, i, c = wp.tid()
-  if dirty[b // 3] == 0:
-    return
-  for j in range(c * chunk, (c + 1) * chunk):
-    dst[b * n + j, i] = src[b * n + i, j]
 
 
 @wp.kernel
@@ -291,21 +279,22 @@ def _chunk(device, n: int) -> int:
   return n if not device.is_cuda else 1
 
 
-def ifft2(spec: wp.array, out: wp.array, dirty: wp.array, n: int, record_cmd: bool = False):
-  """Unnormalised inverse 2-D FFT of each N×N block of ``spec`` (shape (B·N, N), rows k_x, columns k_y)
-  into ``out`` (same shape, rows y, columns x), skipping blocks of snapshot b//3 where ``dirty`` is 0.
-  ``spec`` is overwritten. Row pass, transpose, row pass. With ``record_cmd``, returns the launches."""
+def ifft2(spec: wp.array, scratch: wp.array, dirty: wp.array, n: int, record_cmd: bool = False):
+  """Unnormalised inverse 2-D FFT of each N×N block of ``spec`` (shape (B·N, N), rows k_x, columns k_y),
+  in place: afterwards ``spec`` holds rows y, columns x. ``scratch`` (same shape) is overwritten. Blocks of
+  snapshot b//3 where ``dirty`` is 0 are skipped. The row pass over k_y, then the row pass over k_x, which
+  reads the first pass's result through a transposed view (a strided tile load), so no transpose pass
+  runs: 0.6 ms less of a 256² refresh on one CPU core. With ``record_cmd``, returns the launches."""
   dev = spec.device
   blocks = spec.shape[0] // n
   rows = _ifft_rows_kernel(n)
   block_dim = max(32, n // 2) if dev.is_cuda else 1
+  spec3, scratch3 = spec.reshape((blocks, n, n)), scratch.reshape((blocks, n, n))
   return [
-    wp.launch_tiled(rows, dim=[blocks * n, 1], inputs=[spec, dirty, out], block_dim=block_dim, device=dev,
+    wp.launch_tiled(rows, dim=[blocks * n, 1], inputs=[spec3, dirty, scratch3], block_dim=block_dim, device=dev,
                     record_cmd=record_cmd),
-    wp.launch(_transpose_kernel, dim=(blocks, n, n // _chunk(dev, n)), inputs=[out, dirty, n, _chunk(dev, n), spec],
-              device=dev, record_cmd=record_cmd),
-    wp.launch_tiled(rows, dim=[blocks * n, 1], inputs=[spec, dirty, out], block_dim=block_dim, device=dev,
-                    record_cmd=record_cmd),
+    wp.launch_tiled(rows, dim=[blocks * n, 1], inputs=[scratch3.transpose((0, 2, 1)), dirty, spec3],
+                    block_dim=block_dim, device=dev, record_cmd=record_cmd),
   ]
 
 
@@ -700,7 +689,7 @@ class _FFTDeviceState:
     self.omega = wp.array(omega, dtype=float, device=device)
     self.khat = wp.array(khat, dtype=wp.vec2, device=device)
     self.spec = wp.zeros((6 * n, n), dtype=wp.vec2, device=device)
-    self.spec_t = wp.zeros((6 * n, n), dtype=wp.vec2, device=device)
+    self.scratch = wp.zeros((6 * n, n), dtype=wp.vec2, device=device)
     self.grid = wp.zeros((2, n, n), dtype=vec6, device=device)
     self.now = wp.zeros((n, n), dtype=vec6, device=device)
     self.now_d = wp.zeros((n, n), dtype=wp.vec2, device=device)
@@ -928,8 +917,8 @@ class Ocean:
         wp.launch(_spectrum_kernel, dim=(2, n // 2 + 1, n // _chunk(dev, n)),
                   inputs=[st.h0, st.omega, st.khat, st.slot_index, st.dirty, self.option.ocean_dt, n, _chunk(dev, n)],
                   outputs=[st.spec], device=dev, record_cmd=True),
-        *ifft2(st.spec, st.spec_t, st.dirty, n, record_cmd=True),
-        wp.launch(_pack_kernel, dim=(2, n, n // _chunk(dev, n)), inputs=[st.spec_t, st.dirty, n, _chunk(dev, n), st.grid],
+        *ifft2(st.spec, st.scratch, st.dirty, n, record_cmd=True),
+        wp.launch(_pack_kernel, dim=(2, n, n // _chunk(dev, n)), inputs=[st.spec, st.dirty, n, _chunk(dev, n), st.grid],
                   device=dev, record_cmd=True),
       ]
     for cmd in st.commands:

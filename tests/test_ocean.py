@@ -36,9 +36,8 @@ def test_tile_fft_matches_numpy():
   rng = np.random.default_rng(1)
   data = (rng.standard_normal((2 * n, n)) + 1j * rng.standard_normal((2 * n, n))).astype(np.complex64)
   spec = wp.array(np.stack([data.real, data.imag], -1), dtype=wp.vec2)
-  out = wp.zeros_like(spec)
-  ocean_mod.ifft2(spec, out, wp.ones(1, dtype=int), n)
-  got = out.numpy()
+  ocean_mod.ifft2(spec, wp.zeros_like(spec), wp.ones(1, dtype=int), n)
+  got = spec.numpy()
   got = got[..., 0] + 1j * got[..., 1]
   for b in range(2):
     block = data[b * n:(b + 1) * n].astype(np.complex128)
