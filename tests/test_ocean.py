@@ -323,3 +323,13 @@ def test_pre_blended_grid_gives_the_same_water(wind_speed, label_grid):
   wp.launch(ocean_mod._query_kernel, dim=len(xyz), inputs=[ocean.data("cpu"), wp.array(xyz.astype(np.float32), dtype=wp.vec3),
                                                             t], outputs=[out])
   np.testing.assert_allclose(out.numpy(), two_slot, atol=BLEND_ATOL)
+
+
+def test_surface_grid_is_the_height_on_a_grid_rows_y():
+  ocean = mjfloat.Ocean.fft(wind_speed=8.0, resolution=64, size=64.0, seed=3)
+  grid = ocean.surface_grid(12.5, extent=20.0, n=9, center=(3.0, -4.0))
+  x = np.linspace(-10.0, 10.0, 9) + 3.0
+  y = np.linspace(-10.0, 10.0, 9) - 4.0
+  row = ocean.height(np.stack([x, np.full(9, y[2])], axis=1), 12.5)  # row iy = 2, every ix
+  np.testing.assert_array_equal(grid[2], row)
+  assert grid.shape == (9, 9) and grid.std() > 0.01

@@ -203,6 +203,42 @@ def test_sea_state_changes_the_water():
     env.close()
 
 
+def test_water_queries_and_body_frame():
+  env = _load("buoy", "stabilise", calm=True)
+  try:
+    env.reset()
+    physics = env.physics
+    np.testing.assert_array_equal(physics.water_height([[0.0, 0.0], [3.0, -2.0]]), [0.0, 0.0])
+    np.testing.assert_array_equal(physics.water_velocity([[0.0, 0.0, -1.0]]), [[0.0, 0.0, 0.0]])
+    body = physics.model.id2name(1, "body")
+    xmat = physics.named.data.xmat[body].reshape(3, 3)
+    np.testing.assert_allclose(physics.to_body_frame(body, xmat[:, 0]), [1.0, 0.0, 0.0], atol=1e-12)
+  finally:
+    env.close()
+
+
+def test_detach_and_attach_hydro_switch_the_water_off_and_on():
+  env = _load("buoy", "stabilise", calm=True)
+  try:
+    env.reset()
+    physics = env.physics
+    address = physics.model.ptr._address
+    physics.forward()
+    floating = physics.data.qfrc_passive.copy()
+    physics.detach_hydro()
+    assert address not in _registry
+    physics.forward()
+    assert not np.allclose(physics.data.qfrc_passive, floating)
+    with pytest.raises(ValueError, match=r"not attached on the CPU path: call hydro.attach\(\) first"):
+      physics.hydro.wrench(physics.data.ptr)
+    physics.attach_hydro()
+    assert address in _registry
+    physics.forward()
+    np.testing.assert_array_equal(physics.data.qfrc_passive, floating)  # same state: the same points
+  finally:
+    env.close()
+
+
 # -- bad input ------------------------------------------------------------------------------------------------
 
 
