@@ -171,8 +171,8 @@ INV_TWO_PI_F64 = wp.constant(wp.float64(1.0 / (2.0 * math.pi)))
 def _phase(omega: float, t: wp.float64) -> float:
   """ω·t reduced modulo 2π in float64, rad: phases stay exact to float32 round-off (1e-7 rad) after 30 years
   of simulated time. The quotient is a product with 1/(2π): where it rounds across an integer the result
-  is off by a whole 2π, the same angle, at a fifth of the cost of a float64 division (6% of a
-  12-component Gerstner query on one CPU core)."""
+  is off by a whole 2π, the same angle; a float64 division in its place made a 12-component Gerstner query
+  6% slower on one CPU core."""
   phase = wp.float64(omega) * t
   return float(phase - TWO_PI_F64 * wp.floor(phase * INV_TWO_PI_F64))
 
