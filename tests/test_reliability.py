@@ -424,6 +424,32 @@ def test_open_visual_mesh_floated_by_default_points_to_the_colliding_groups(tmp_
   check_floats_at_archimedes(model, data, hydro)
 
 
+SCENERY_HFIELD = '<asset><hfield name="terrain" nrow="8" ncol="8" size="20 20 1 0.5"/></asset>'
+
+
+def test_scenery_does_not_float_and_bodies_beside_it_do(floating):
+  """A seabed plane and a heightfield in the world, a mocap body and a jointless body: the world's geoms stay
+  out, the others float, and the free box among them settles at its Archimedes draft."""
+  box = f'type="box" size="{BOX_HALF[0]} {BOX_HALF[1]} {BOX_HALF[2]}" density="{BOX_DENSITY}"'
+  xml = f"""<mujoco><option density="0" viscosity="0"/>{SCENERY_HFIELD}<worldbody>
+  <geom type="plane" size="50 50 1" pos="0 0 {SEABED_Z}"/><geom type="hfield" hfield="terrain" pos="0 0 -15"/>
+  <body name="float"><freejoint/><geom name="hull" {box}/></body>
+  <body name="moving_target" mocap="true" pos="4 0 0"><geom {box}/></body>
+  <body name="pier" pos="-4 0 0"><geom {box}/></body></worldbody></mujoco>"""
+  model, data, hydro = floating(xml, points=200)
+  assert [b.name for b in hydro.bodies] == ["float", "moving_target", "pier"]
+  check_floats_at_archimedes(model, data, hydro)
+
+
+def test_heightfield_on_a_floating_body_is_refused_by_name():
+  xml = f"""<mujoco>{SCENERY_HFIELD}<worldbody><body name="float"><freejoint/>
+  <geom name="hull" type="box" size="0.5 0.5 0.2"/><geom name="terrain" type="hfield" hfield="terrain"/>
+  </body></worldbody></mujoco>"""
+  with pytest.raises(ValueError, match=r"geom 'terrain': a hfield has no closed surface and cannot float; leave "
+                                       r"it out of mjfloat/geoms"):
+    mjfloat.Hydro(mujoco.MjModel.from_xml_string(xml))
+
+
 # ------------------------------------------------------------------------------------------------------------
 # States: NaN, inf, absurd speeds, far away, airborne, deep, odd times
 # ------------------------------------------------------------------------------------------------------------
