@@ -340,6 +340,10 @@ def test_pre_blended_grid_gives_the_same_water(wind_speed, label_grid):
   np.testing.assert_allclose(out.numpy(), two_slot, atol=BLEND_ATOL)
 
 
+NOT_FLAT_STD_HS = 0.05
+"""The surface-grid test's sea must vary: std(η) over its grid above this fraction of Hs (Hs/4 expected)."""
+
+
 def test_surface_grid_is_the_height_on_a_grid_rows_y():
   ocean = mjfloat.Ocean.fft(wind_speed=8.0, resolution=64, size=64.0, seed=3)
   grid = ocean.surface_grid(12.5, extent=20.0, n=9, center=(3.0, -4.0))
@@ -347,4 +351,4 @@ def test_surface_grid_is_the_height_on_a_grid_rows_y():
   y = np.linspace(-10.0, 10.0, 9) - 4.0
   row = ocean.height(np.stack([x, np.full(9, y[2])], axis=1), 12.5)  # row iy = 2, every ix
   np.testing.assert_array_equal(grid[2], row)
-  assert grid.shape == (9, 9) and grid.std() > 0.01
+  assert grid.shape == (9, 9) and grid.std() > NOT_FLAT_STD_HS * ocean.hs
