@@ -38,6 +38,7 @@ SURFACE_BAND = 2.0
 """A floating body's COM stays within this of the local water surface, m."""
 SEABED_Z = -10.0
 """Height of the seabed plane that the steel box sinks to, m."""
+SEABED = f'<geom name="seabed" type="plane" size="50 50 1" pos="0 0 {SEABED_Z}"/>'
 SEABED_REST_ATOL = 0.02
 """Resting height of the steel box on the seabed against its half height, m (contact penetration)."""
 FOAM_REST_SPEED = 0.1
@@ -432,7 +433,7 @@ def test_scenery_does_not_float_and_bodies_beside_it_do(floating):
   out, the others float, and the free box among them settles at its Archimedes draft."""
   box = f'type="box" size="{BOX_HALF[0]} {BOX_HALF[1]} {BOX_HALF[2]}" density="{BOX_DENSITY}"'
   xml = f"""<mujoco><option density="0" viscosity="0"/>{SCENERY_HFIELD}<worldbody>
-  <geom type="plane" size="50 50 1" pos="0 0 {SEABED_Z}"/><geom type="hfield" hfield="terrain" pos="0 0 -15"/>
+  {SEABED}<geom type="hfield" hfield="terrain" pos="0 0 -15"/>
   <body name="float"><freejoint/><geom name="hull" {box}/></body>
   <body name="moving_target" mocap="true" pos="4 0 0"><geom {box}/></body>
   <body name="pier" pos="-4 0 0"><geom {box}/></body></worldbody></mujoco>"""
@@ -443,7 +444,8 @@ def test_scenery_does_not_float_and_bodies_beside_it_do(floating):
 
 def test_heightfield_on_a_floating_body_is_refused_by_name():
   xml = f"""<mujoco>{SCENERY_HFIELD}<worldbody><body name="float"><freejoint/>
-  <geom name="hull" type="box" size="0.5 0.5 0.2"/><geom name="terrain" type="hfield" hfield="terrain"/>
+  <geom name="hull" type="box" size="{BOX_HALF[0]} {BOX_HALF[1]} {BOX_HALF[2]}"/>
+  <geom name="terrain" type="hfield" hfield="terrain"/>
   </body></worldbody></mujoco>"""
   with pytest.raises(ValueError, match=r"geom 'terrain': a hfield has no closed surface and cannot float; leave "
                                        r"it out of mjfloat/geoms"):
@@ -686,7 +688,6 @@ def test_zero_hs_fft_is_refused():
 
 DROP_HEIGHT = 1.0
 """Height of the box bottom above calm water at release, m."""
-SEABED = f'<geom name="seabed" type="plane" size="50 50 1" pos="0 0 {SEABED_Z}"/>'
 
 BODY_CASES = [
   Case("foam_15", "15 kg/m³ foam box dropped from 1 m", "healthy; never faster than entry; floats at its draft",
