@@ -403,6 +403,9 @@ class Hydro:
       self._warp_hooks.pop().uninstall()
 
   def __enter__(self):
+    """``with hydro:`` attaches on the CPU path unless a hook is already installed (``with hydro.attach(m):``)."""
+    if self._cpu_hook is None and not self._warp_hooks:
+      self.attach()
     return self
 
   def __exit__(self, *exc):

@@ -153,6 +153,17 @@ def test_detach_restores_and_chains_the_previous_c_callback():
   assert mujoco.get_mjcb_passive() is None
 
 
+def test_with_hydro_attaches_on_the_cpu_path_and_detaches_on_exit():
+  model = mujoco.MjModel.from_xml_string(box_xml(pos=(0, 0, 0.1)))
+  with mjfloat.Hydro(model) as hydro:
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data)
+    assert hydro.wrench(data)[1, 2] > 0
+  assert mujoco.get_mjcb_passive() is None
+  with pytest.raises(ValueError, match="not attached on the CPU path"):
+    hydro.wrench(data)
+
+
 def test_attaching_twice_to_one_model_raises(floating):
   model, _, _ = floating(box_xml())
   with pytest.raises(ValueError, match="already has a Hydro attached"):
