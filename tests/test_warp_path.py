@@ -12,8 +12,9 @@ import mjfloat
 from mjfloat import forces
 
 PARITY_RTOL = 1e-4
-"""Batched wrench against the CPU path's, relative to the largest component: float32 kinematics of
-mujoco-warp against MuJoCo's float64 (seen: 2e-7)."""
+"""Batched wrench and passive generalized force against the CPU path's, relative to the largest component:
+float32 kinematics of mujoco-warp against MuJoCo's float64 (seen: 2.3e-6 for the two-body model, 5.5e-7 for
+dm_control's humanoid)."""
 NWORLD = 4
 
 TWO_BODIES = """<mujoco><option timestep="0.005" density="0" viscosity="0"/><worldbody>
@@ -41,14 +42,15 @@ def _moving_state(model, ocean, seconds=0.52):
 
 
 def _cpu_wrench(model, data, ocean, world):
+  """The CPU path's wrench of ``world`` at ``data``'s state, and the passive generalized force with it."""
   with mjfloat.Hydro(model, ocean=ocean, points=200).attach(world=world) as hydro:
     mujoco.mj_forward(model, data)
-    return hydro.wrench(data)
+    return hydro.wrench(data), data.qfrc_passive.copy()
 
 
-def _parity(device):
-  model = mujoco.MjModel.from_xml_string(TWO_BODIES)
-  ocean = _ocean()
+def _parity(device, model=None, ocean=None):
+  model = model if model is not None else mujoco.MjModel.from_xml_string(TWO_BODIES)
+  ocean = ocean if ocean is not None else _ocean()
   data = _moving_state(model, ocean)
   with wp.ScopedDevice(device):
     m = mjw.put_model(model)
@@ -56,11 +58,12 @@ def _parity(device):
     hydro = mjfloat.Hydro(model, ocean=ocean, points=200).attach(m)
     mjw.forward(m, d)
     batched = hydro.wrench(d)
+    batched_qfrc = d.qfrc_passive.numpy()
     assert np.all(hydro.flags(d) == 0)
   for world in range(NWORLD):
-    cpu = _cpu_wrench(model, data, ocean, world)
-    scale = np.abs(cpu).max()
-    np.testing.assert_allclose(batched[world], cpu, rtol=0, atol=PARITY_RTOL * scale)
+    cpu, cpu_qfrc = _cpu_wrench(model, data, ocean, world)
+    np.testing.assert_allclose(batched[world], cpu, rtol=0, atol=PARITY_RTOL * np.abs(cpu).max())
+    np.testing.assert_allclose(batched_qfrc[world], cpu_qfrc, rtol=0, atol=PARITY_RTOL * np.abs(cpu_qfrc).max())
   assert np.abs(batched[1] - batched[0]).max() > 1e-3 * np.abs(batched[0]).max()  # worlds see other seas
 
 
@@ -77,6 +80,15 @@ def test_batched_wrench_matches_cpu_path_on_warp_cpu_device(label_grid, monkeypa
 @requires_cuda
 def test_batched_wrench_matches_cpu_path_on_cuda():
   _parity("cuda:0")
+
+
+def test_batched_wrench_matches_cpu_path_on_a_dm_control_humanoid():
+  """A model written without mjfloat in mind: dm_control's humanoid, 16 bodies of capsules and spheres in one
+  kinematic tree, standing in water 1.3 m deep (14 bodies wet), so that the batched path's per-body indexing
+  and Jacobians are checked on a deep tree."""
+  suite = pytest.importorskip("dm_control.suite")
+  model = suite.load("humanoid", "stand").physics.model.ptr
+  _parity("cpu", model, mjfloat.Ocean.fft(wind_speed=8.0, resolution=64, size=64.0, level=1.3, seed=1))
 
 
 def _batched(device, nworld=NWORLD, seed=0, poison=None, steps=20):
