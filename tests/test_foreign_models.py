@@ -17,7 +17,7 @@ def _physics(domain: str):
   return suite.load(domain, task).physics
 
 
-@pytest.mark.parametrize("domain", ["humanoid", "cheetah", "fish", "walker"])
+@pytest.mark.parametrize("domain", ["humanoid", "humanoid_CMU", "cheetah", "fish", "walker", "quadruped", "swimmer"])
 def test_dm_control_models_float_with_every_geom_by_default(domain):
   model = _physics(domain).model.ptr
   model.opt.density = model.opt.viscosity = 0.0  # the fish has MuJoCo's fluid model on
