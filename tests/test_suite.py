@@ -56,8 +56,7 @@ def test_all_tasks_listed():
 @TASKS
 def test_contract(domain, task):
   """Observations match their spec, rewards and discounts lie in [0, 1], and bodies float."""
-  env = _load(domain, task)
-  try:
+  with _load(domain, task) as env:
     observation_spec = env.observation_spec()
     action_spec = env.action_spec()
     assert isinstance(action_spec, specs.BoundedArray)
@@ -74,8 +73,6 @@ def test_contract(domain, task):
     assert physics.model.ptr._address in _registry
     wrench = physics.hydro.wrench(physics.data.ptr)
     assert np.abs(wrench[:, 2]).max() > 0.0  # the water carries something
-  finally:
-    env.close()
   assert physics.model.ptr._address not in _registry  # close() detached the hook
 
 
@@ -102,22 +99,19 @@ def test_deterministic_under_seed(domain, task):
                     reason="no headless GL backend (conftest sets MUJOCO_GL=osmesa where OSMesa is installed)")
 @TASKS
 def test_render_named_cameras(domain, task):
-  env = _load(domain, task)
-  try:
+  with _load(domain, task) as env:
     env.reset()
     env.step(_random_actions(env, 1)[0])
     for camera in CAMERAS:
       pixels = env.physics.render(height=RENDER_SIZE, width=RENDER_SIZE, camera_id=camera)
       assert pixels.shape == (RENDER_SIZE, RENDER_SIZE, 3) and pixels.dtype == np.uint8
       assert pixels.std() > 0  # not a blank frame
-  finally:
-    env.close()
 
 
 @TASKS
 def test_time_limit(domain, task):
-  env = suite.load(domain, task, task_kwargs={"random": 0, **FAST}, environment_kwargs={"time_limit": SHORT_LIMIT})
-  try:
+  with suite.load(domain, task, task_kwargs={"random": 0, **FAST},
+                  environment_kwargs={"time_limit": SHORT_LIMIT}) as env:
     expected = int(round(SHORT_LIMIT / env.control_timestep()))
     for _ in range(2):  # two episodes: the limit holds after an automatic reset too
       ts = env.reset()
@@ -129,38 +123,29 @@ def test_time_limit(domain, task):
       assert steps == expected
       assert ts.discount == 1.0
       assert math.isclose(env.physics.time(), SHORT_LIMIT, abs_tol=env.physics.timestep())
-  finally:
-    env.close()
 
 
 def test_visualize_reward():
-  env = suite.load("boat", "station_keeping", task_kwargs={"random": 0, **FAST}, visualize_reward=True)
-  try:
+  with suite.load("boat", "station_keeping", task_kwargs={"random": 0, **FAST}, visualize_reward=True) as env:
     env.reset()
     ts = env.step(np.zeros(2))
     rgba = env.physics.named.model.mat_rgba
     blend = ts.reward**4
     np.testing.assert_allclose(rgba["self"], blend * rgba["self_highlight"] + (1 - blend) * rgba["self_default"])
-  finally:
-    env.close()
 
 
 def test_flat_observation():
-  env = suite.load("buoy", "stabilise", task_kwargs={"random": 0, **FAST},
-                   environment_kwargs={"flat_observation": True})
-  try:
+  with suite.load("buoy", "stabilise", task_kwargs={"random": 0, **FAST},
+                 environment_kwargs={"flat_observation": True}) as env:
     ts = env.reset()
     assert list(ts.observation) == ["observations"] and ts.observation["observations"].ndim == 1
-  finally:
-    env.close()
 
 
 # -- sea state -----------------------------------------------------------------------------------------------
 
 
 def test_sea_state_from_task_kwargs():
-  env = _load("boat", "station_keeping", hs=(0.4, 0.6), wind_direction=90.0)
-  try:
+  with _load("boat", "station_keeping", hs=(0.4, 0.6), wind_direction=90.0) as env:
     seas = []
     for _ in range(3):
       env.reset()
@@ -170,42 +155,30 @@ def test_sea_state_from_task_kwargs():
       seas.append((ocean.option.seed, ocean.wind_speed))
       assert env.physics.hydro.ocean is ocean  # the stepped model's Hydro sees this episode's sea
     assert len(set(seas)) == 3  # a new sea every episode
-  finally:
-    env.close()
 
 
 def test_calm_and_fixed_sea():
-  env = _load("buoy", "stabilise", calm=True)
-  try:
+  with _load("buoy", "stabilise", calm=True) as env:
     env.reset()
     assert env.task.ocean.kind == mjfloat.OceanKind.CALM
     assert env.task.sea_observation().tolist() == [0.0, 0.0, 0.0]
-  finally:
-    env.close()
-  env = _load("buoy", "stabilise", hs=1.0, random_sea=False, ocean_seed=7)
-  try:
+  with _load("buoy", "stabilise", hs=1.0, random_sea=False, ocean_seed=7) as env:
     env.reset()
     first = env.task.ocean
     env.reset()
     assert env.task.ocean is first and first.option.seed == 7 and first.option.wind_direction == 0.0
-  finally:
-    env.close()
 
 
 def test_sea_state_changes_the_water():
-  env = _load("boat", "station_keeping", hs=1.0)
-  try:
+  with _load("boat", "station_keeping", hs=1.0) as env:
     env.reset()
     xy = np.array([[0.0, 0.0], [5.0, 3.0], [-7.0, 2.0]])
     heights = env.physics.water_height(xy)
     assert np.abs(heights).max() > 0.01
-  finally:
-    env.close()
 
 
 def test_water_queries_and_body_frame():
-  env = _load("buoy", "stabilise", calm=True)
-  try:
+  with _load("buoy", "stabilise", calm=True) as env:
     env.reset()
     physics = env.physics
     np.testing.assert_array_equal(physics.water_height([[0.0, 0.0], [3.0, -2.0]]), [0.0, 0.0])
@@ -213,13 +186,10 @@ def test_water_queries_and_body_frame():
     body = physics.model.id2name(1, "body")
     xmat = physics.named.data.xmat[body].reshape(3, 3)
     np.testing.assert_allclose(physics.to_body_frame(body, xmat[:, 0]), [1.0, 0.0, 0.0], atol=1e-12)
-  finally:
-    env.close()
 
 
 def test_detach_and_attach_hydro_switch_the_water_off_and_on():
-  env = _load("buoy", "stabilise", calm=True)
-  try:
+  with _load("buoy", "stabilise", calm=True) as env:
     env.reset()
     physics = env.physics
     address = physics.model.ptr._address
@@ -235,8 +205,6 @@ def test_detach_and_attach_hydro_switch_the_water_off_and_on():
     assert address in _registry
     physics.forward()
     np.testing.assert_array_equal(physics.data.qfrc_passive, floating)  # same state: the same points
-  finally:
-    env.close()
 
 
 # -- bad input ------------------------------------------------------------------------------------------------
@@ -303,8 +271,7 @@ def test_several_environments_and_close():
 
 
 def test_reload_rebinds_hydro_to_the_new_model():
-  env = _load("boat", "station_keeping", hs=0.5)
-  try:
+  with _load("boat", "station_keeping", hs=0.5) as env:
     env.reset()
     physics = env.physics
     old_model = physics.model.ptr
@@ -320,13 +287,10 @@ def test_reload_rebinds_hydro_to_the_new_model():
       env.step(np.zeros(2))
     z = physics.named.data.xipos["boat"][2]
     assert -1.0 < z < 0.5  # floats: without hydro it would have fallen ~2 m in 2 s
-  finally:
-    env.close()
 
 
 def test_copy_shares_or_owns_hydro():
-  env = _load("buoy", "stabilise")
-  try:
+  with _load("buoy", "stabilise") as env:
     env.reset()
     physics = env.physics
     shared = physics.copy(share_model=True)
@@ -346,16 +310,13 @@ def test_copy_shares_or_owns_hydro():
     finally:
       owned.free()
     assert owned.hydro.model._address not in _registry
-  finally:
-    env.close()
 
 
 # -- task mechanics -------------------------------------------------------------------------------------------
 
 
 def test_waypoints_advance_in_order():
-  env = _load("boat", "waypoint", n_waypoints=3, calm=True)
-  try:
+  with _load("boat", "waypoint", n_waypoints=3, calm=True) as env:
     env.reset()
     task, physics = env.task, env.physics
     assert task.index == 0
@@ -372,8 +333,6 @@ def test_waypoints_advance_in_order():
     np.testing.assert_allclose(physics.named.data.mocap_pos["target"][:2], task.waypoints[2])
     assert rewards_seen[-1] == pytest.approx(1.0, abs=1e-3)  # at the last waypoint: (2 + 1)/3
     assert rewards_seen == sorted(rewards_seen)
-  finally:
-    env.close()
 
 
 def test_waypoint_count_is_checked():
@@ -387,22 +346,18 @@ def test_buoy_mass_rights_a_heeled_spar():
   """Holding the moving mass on the high side of a heeled spar rights it faster than leaving it centred."""
   tilts = {}
   for policy in ("centre", "high_side"):
-    env = _load("buoy", "stabilise", calm=True, seed=1)
-    try:
+    with _load("buoy", "stabilise", calm=True, seed=1) as env:
       ts = env.reset()
       for _ in range(20):
         up = ts.observation["up"][:2]
         action = np.zeros(2) if policy == "centre" else np.clip(20 * up, -1, 1)
         ts = env.step(action)
       tilts[policy] = env.physics.tilt()
-    finally:
-      env.close()
   assert tilts["high_side"] < tilts["centre"]
 
 
 def test_swimmer_reward_follows_the_mouth():
-  env = _load("swimmer", "airway", calm=True)
-  try:
+  with _load("swimmer", "airway", calm=True) as env:
     env.reset()
     physics = env.physics
     for _ in range(40):
@@ -412,8 +367,6 @@ def test_swimmer_reward_follows_the_mouth():
     physics.named.data.qpos["root"][2] -= 2.0  # push the whole body under
     physics.forward()
     assert env.task.get_reward(physics) < 0.1
-  finally:
-    env.close()
 
 
 def test_collected_environment_detaches_unless_its_physics_lives_on():
