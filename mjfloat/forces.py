@@ -543,13 +543,13 @@ def point_forces_kernel(
     # Random points: the wave-minus-plane pressure, drag and lift.
     slot_range = hbody_slot[hb]
     stream = stream_seed(seed, world + world_base, step_key(t_ocean, dt))
-    blended, sa, value, rate = query_clock(ocean, t_ocean)  # one clock for all points of the world
+    blended, slots, value, rate = query_clock(ocean, t_ocean)  # one clock for all points of the world
     for slot in range(slot_range[0] + lane, slot_range[1], lanes):
       tri, r_body, area = surface_point(tri_vert, tri_cdf, slot_stratum, slot_tris, stratum_share, stream, slot)
       r = rot * r_body
       n = rot * tri_normal[tri]
       p = com + r
-      water = water_at_clocked(ocean, wp.vec3(p[0] + off[0], p[1] + off[1], p[2]), t_ocean, blended, sa, value,
+      water = water_at_clocked(ocean, wp.vec3(p[0] + off[0], p[1] + off[1], p[2]), t_ocean, blended, slots, value,
                                rate)
       depth = water[0] - p[2]
       depth_plane = plane[0] + plane[1] * r[0] + plane[2] * r[1] - p[2]

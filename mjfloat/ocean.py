@@ -62,6 +62,14 @@ _NO_SNAPSHOT = -(2**62)
 MAX_SNAPSHOT = 2**52
 """Largest snapshot index |t/ocean_dt| (int64 on the device, and exact in float64 arithmetic)."""
 
+SNAPSHOT_CACHE_BYTES = 48 * 2**20
+"""Memory for FFT snapshots of one ocean on the CPU device, bytes (24·N² each; at least two are kept).
+Host-driven refreshes (the CPU path, Python queries) keep the most recently used snapshots, so that MjData
+stepped in turn at different times (environments reset at different moments, rollout threads) reuse them:
+with only the two of the current time, four boats at different times took 14 ms per step instead of
+0.6 ms, recomputing two snapshots each time. 48 MiB holds 32 snapshots at 256², i.e. 16 clocks. Pages of
+slots never used are not touched. CUDA devices keep two: their path follows one clock."""
+
 wp.set_module_options({"enable_backward": False})
 
 
@@ -184,9 +192,13 @@ def _plan_kernel(
   ocean_dt: wp.float64,
   # Out:
   slot_index_out: wp.array(dtype=wp.int64),
+  work_index_out: wp.array(dtype=wp.int64),
+  target_out: wp.array(dtype=int),
   dirty_out: wp.array(dtype=int),
+  pair_out: wp.array(dtype=int),
 ):
-  """Chooses the snapshots j and j+1 that bracket the clock; marks the slots that must be recomputed."""
+  """Chooses the snapshots j and j+1 that bracket the clock, in slots 0 and 1 by parity (snapshot j in slot
+  j mod 2, so one of them carries over as the clock advances); marks the slots that must be recomputed."""
   s = wp.tid()
   t = clock[0]
   jf = wp.floor(t / ocean_dt)
@@ -194,11 +206,17 @@ def _plan_kernel(
     dirty_out[s] = 0
     return
   j = wp.int64(jf)
+  parity = int(((j % wp.int64(2)) + wp.int64(2)) % wp.int64(2))
   need = j
-  if int(((j % wp.int64(2)) + wp.int64(2)) % wp.int64(2)) != s:
+  if parity != s:
     need = j + wp.int64(1)
   dirty_out[s] = int(slot_index_out[s] != need)
   slot_index_out[s] = need
+  work_index_out[s] = need
+  target_out[s] = s
+  if s == 0:
+    pair_out[0] = parity
+    pair_out[1] = 1 - parity
 
 
 @wp.kernel
@@ -207,7 +225,7 @@ def _spectrum_kernel(
   h0: wp.array2d(dtype=wp.vec2),
   omega: wp.array2d(dtype=float),
   khat: wp.array2d(dtype=wp.vec2),
-  slot_index: wp.array(dtype=wp.int64),
+  work_index: wp.array(dtype=wp.int64),
   dirty: wp.array(dtype=int),
   ocean_dt: wp.float64,
   n: int,
@@ -225,7 +243,7 @@ def _spectrum_kernel(
   s, mx, c = wp.tid()
   if dirty[s] == 0:
     return
-  t = wp.float64(slot_index[s]) * ocean_dt
+  t = wp.float64(work_index[s]) * ocean_dt
   base = s * 3 * n
   half = n / 2
   mirror_x = (n - mx) % n
@@ -274,19 +292,21 @@ def _ifft_rows_kernel(n: int):
 
 @wp.kernel
 def _pack_kernel(
-  fields: wp.array2d(dtype=wp.vec2), dirty: wp.array(dtype=int), n: int, chunk: int,
+  fields: wp.array2d(dtype=wp.vec2), dirty: wp.array(dtype=int), target: wp.array(dtype=int), n: int, chunk: int,
   grid_out: wp.array3d(dtype=vec6)
 ):
-  """grid[s, iy, ix] = (η, Dx, Dy, ∂η/∂t, ∂Dx/∂t, ∂Dy/∂t); the two passes left each field as [iy, ix]."""
+  """grid[target[s], iy, ix] = (η, Dx, Dy, ∂η/∂t, ∂Dx/∂t, ∂Dy/∂t) of work block s; the two passes left
+  each field as [iy, ix]."""
   s, iy, c = wp.tid()
   if dirty[s] == 0:
     return
   base = s * 3 * n
+  slot = target[s]
   for ix in range(c * chunk, (c + 1) * chunk):
     c1 = fields[base + iy, ix]
     c2 = fields[base + n + iy, ix]
     c3 = fields[base + 2 * n + iy, ix]
-    grid_out[s, iy, ix] = vec6(c1[0], c2[0], c2[1], c1[1], c3[0], c3[1])
+    grid_out[slot, iy, ix] = vec6(c1[0], c2[0], c2[1], c1[1], c3[0], c3[1])
 
 
 def _chunk(device, n: int) -> int:
@@ -320,16 +340,11 @@ def ifft2(spec: wp.array, scratch: wp.array, dirty: wp.array, n: int, record_cmd
 
 @wp.func
 def _time_weights(ocean: OceanData, t: wp.float64):
-  """The slot holding the earlier snapshot, and the cubic Hermite weights of (p0, ṗ0, p1, ṗ1) for the value
-  and for its time derivative at time t. The snapshots' exact derivatives are the end slopes, and the rate
-  is the derivative of the same interpolant, so height and velocity stay consistent and continuous."""
-  ia = ocean.slot_index[0]
-  ib = ocean.slot_index[1]
-  sa = int(0)
-  ja = ia
-  if ib < ia:
-    sa = 1
-    ja = ib
+  """The slots of the earlier and the later snapshot, and the cubic Hermite weights of (p0, ṗ0, p1, ṗ1) for
+  the value and for its time derivative at time t. The snapshots' exact derivatives are the end slopes, and
+  the rate is the derivative of the same interpolant, so height and velocity stay consistent and continuous."""
+  slots = wp.vec2i(ocean.pair[0], ocean.pair[1])
+  ja = ocean.slot_index[slots[0]]
   tau = wp.clamp(float(t / ocean.ocean_dt - wp.float64(ja)), 0.0, 1.0)  # float64: exact at any time
   dt = float(ocean.ocean_dt)
   t2 = tau * tau
@@ -339,7 +354,7 @@ def _time_weights(ocean: OceanData, t: wp.float64):
   rate = wp.vec4(d00, 3.0 * t2 - 4.0 * tau + 1.0, -d00, 3.0 * t2 - 2.0 * tau)
   a00 = (12.0 * tau - 6.0) / (dt * dt)
   accel = wp.vec4(a00, (6.0 * tau - 4.0) / dt, -a00, (6.0 * tau - 2.0) / dt)
-  return sa, value, rate, accel
+  return slots, value, rate, accel
 
 
 @wp.func
@@ -360,7 +375,7 @@ def _cell(ocean: OceanData, xy: wp.vec2):
 
 
 @wp.func
-def _fft_sample(ocean: OceanData, blended: bool, sa: int, value: wp.vec4, rate: wp.vec4, xy: wp.vec2) -> vec6:
+def _fft_sample(ocean: OceanData, blended: bool, slots: wp.vec2i, value: wp.vec4, rate: wp.vec4, xy: wp.vec2) -> vec6:
   """(η, Dx, Dy, ∂η/∂t, ∂Dx/∂t, ∂Dy/∂t) at label xy: bilinear in space (periodic), Hermite in time: from
   the pre-blended grid ``now`` if ``blended`` (the weights are then unused), else from the two snapshots.
   Both are linear in the node values, so they agree to round-off."""
@@ -373,7 +388,8 @@ def _fft_sample(ocean: OceanData, blended: bool, sa: int, value: wp.vec4, rate: 
     g = ocean.now
     return g[j0, i0] * w00 + g[j0, i1] * w10 + g[j1, i0] * w01 + g[j1, i1] * w11
   g = ocean.grid
-  sb = 1 - sa
+  sa = slots[0]
+  sb = slots[1]
   a = g[sa, j0, i0] * w00 + g[sa, j0, i1] * w10 + g[sa, j1, i0] * w01 + g[sa, j1, i1] * w11
   b = g[sb, j0, i0] * w00 + g[sb, j0, i1] * w10 + g[sb, j1, i0] * w01 + g[sb, j1, i1] * w11
   return _hermite(a, b, value, rate)
@@ -389,12 +405,12 @@ def _hermite(a: vec6, b: vec6, value: wp.vec4, rate: wp.vec4) -> vec6:
 
 
 @wp.func
-def _corner_displacement(ocean: OceanData, blended: bool, sa: int, value: wp.vec4, j: int, i: int) -> wp.vec2:
+def _corner_displacement(ocean: OceanData, blended: bool, slots: wp.vec2i, value: wp.vec4, j: int, i: int) -> wp.vec2:
   """Horizontal displacement D of grid node (i, j) at the query time."""
   if blended:
     return ocean.now_d[j, i]
-  a = ocean.grid[sa, j, i]
-  b = ocean.grid[1 - sa, j, i]
+  a = ocean.grid[slots[0], j, i]
+  b = ocean.grid[slots[1], j, i]
   return wp.vec2(value[0] * a[1] + value[1] * a[4] + value[2] * b[1] + value[3] * b[4],
                  value[0] * a[2] + value[1] * a[5] + value[2] * b[2] + value[3] * b[5])
 
@@ -425,16 +441,16 @@ def _newton_step(ocean: OceanData, xy: wp.vec2, x0: wp.vec2, d00: wp.vec2, d10: 
 
 
 @wp.func
-def _choppy_label(ocean: OceanData, blended: bool, sa: int, value: wp.vec4, xy: wp.vec2) -> wp.vec2:
+def _choppy_label(ocean: OceanData, blended: bool, slots: wp.vec2i, value: wp.vec4, xy: wp.vec2) -> wp.vec2:
   """The surface label x0 whose displaced position x0 + λ·D(x0) is xy, by Newton's method on the bilinear
   displacement, from x0 = xy: at most ``NEWTON_ITERS`` steps, fewer once one is short (``NEWTON_EXIT_STEP``)."""
   x0 = xy
   i0, j0, i1, j1, fu, fv = _cell(ocean, x0)
   for it in range(NEWTON_ITERS):
-    x1 = _newton_step(ocean, xy, x0, _corner_displacement(ocean, blended, sa, value, j0, i0),
-                      _corner_displacement(ocean, blended, sa, value, j0, i1),
-                      _corner_displacement(ocean, blended, sa, value, j1, i0),
-                      _corner_displacement(ocean, blended, sa, value, j1, i1), fu, fv)
+    x1 = _newton_step(ocean, xy, x0, _corner_displacement(ocean, blended, slots, value, j0, i0),
+                      _corner_displacement(ocean, blended, slots, value, j0, i1),
+                      _corner_displacement(ocean, blended, slots, value, j1, i0),
+                      _corner_displacement(ocean, blended, slots, value, j1, i1), fu, fv)
     step = x1 - x0
     x0 = x1
     k0, l0, k1, l1, fu, fv = _cell(ocean, x0)
@@ -525,27 +541,27 @@ def _gerstner_label(ocean: OceanData, xy: wp.vec2, t: wp.float64) -> wp.vec2:
 @wp.func
 def query_clock(ocean: OceanData, t: wp.float64):
   """The part of a query at time t (s) that all points share: what the pre-blended grids offer at t (0:
-  nothing, 1: the blended fields, 2: also the label grid), the earlier snapshot's slot, and the Hermite
+  nothing, 1: the blended fields, 2: also the label grid), the slots of the two snapshots, and the Hermite
   weights of value and rate. A kernel whose points share one instant computes it once and calls
   ``water_at_clocked`` per point (FFT ocean; unused otherwise)."""
   if ocean.kind != 2 or not wp.isfinite(t):
-    return int(0), int(0), wp.vec4(0.0), wp.vec4(0.0)
-  sa, value, rate, accel = _time_weights(ocean, t)
+    return int(0), wp.vec2i(0, 1), wp.vec4(0.0), wp.vec4(0.0)
+  slots, value, rate, accel = _time_weights(ocean, t)
   blended = int(0)
   if t == ocean.now_time[0]:
     blended = 1 + int(t == ocean.now_label_time[0])
-  return blended, sa, value, rate
+  return blended, slots, value, rate
 
 
 @wp.func
 def water_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec4:
   """``water_at_clocked`` with its clock computed here: the query of one point."""
-  blended, sa, value, rate = query_clock(ocean, t)
-  return water_at_clocked(ocean, p, t, blended, sa, value, rate)
+  blended, slots, value, rate = query_clock(ocean, t)
+  return water_at_clocked(ocean, p, t, blended, slots, value, rate)
 
 
 @wp.func
-def water_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, sa: int, value: wp.vec4,
+def water_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, slots: wp.vec2i, value: wp.vec4,
                      rate: wp.vec4) -> wp.vec4:
   """Water-surface height above horizontal position (p.x, p.y) and water velocity at depth p.z.
 
@@ -557,7 +573,7 @@ def water_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, 
   velocity is the surface particle velocity, decayed below the local surface as e^{k·(z − η)} (linear theory
   with Wheeler 1970 stretching): per component for Gerstner waves, with the spectral peak wavenumber for the
   FFT ocean. Non-finite input gives NaN.
-  (blended, sa, value, rate) are ``query_clock(ocean, t)``.
+  (blended, slots, value, rate) are ``query_clock(ocean, t)``.
   """
   nan = wp.nan
   if not (wp.isfinite(p[0]) and wp.isfinite(p[1]) and wp.isfinite(p[2]) and wp.isfinite(t)):
@@ -587,8 +603,8 @@ def water_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, 
   else:
     x0 = xy
     if ocean.choppiness > 0.0:
-      x0 = _choppy_label(ocean, blended != 0, sa, value, xy)
-    s = _fft_sample(ocean, blended != 0, sa, value, rate, x0)
+      x0 = _choppy_label(ocean, blended != 0, slots, value, xy)
+    s = _fft_sample(ocean, blended != 0, slots, value, rate, x0)
   eta = ocean.level + s[0]
   decay = wp.exp(ocean.decay * wp.min(p[2] - eta, 0.0))
   return wp.vec4(eta, s[4] * decay, s[5] * decay, s[3] * decay)
@@ -626,12 +642,12 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
       turn = wp.vec3(dq[0] * wp.sin(theta), dq[1] * wp.sin(theta), -wp.cos(theta))
       a += (turn * w[2] - orbit * (below * w[1] * eta_rate)) * amp
     return a
-  sa, value, rate, accel = _time_weights(ocean, t)
+  slots, value, rate, accel = _time_weights(ocean, t)
   x0 = xy
   if ocean.choppiness > 0.0:
-    x0 = _choppy_label(ocean, False, sa, value, xy)
-  second = _fft_sample(ocean, False, sa, accel, accel, x0)  # rows 0–2: the Hermite second derivatives
-  first = _fft_sample(ocean, False, sa, value, rate, x0)
+    x0 = _choppy_label(ocean, False, slots, value, xy)
+  second = _fft_sample(ocean, False, slots, accel, accel, x0)  # rows 0–2: the Hermite second derivatives
+  first = _fft_sample(ocean, False, slots, value, rate, x0)
   eta = ocean.level + first[0]
   below = float(p[2] < eta)
   surface_accel = wp.vec3(second[1], second[2], second[0])
@@ -647,9 +663,9 @@ def _blend_kernel(ocean: OceanData, clock: wp.array(dtype=wp.float64), chunk: in
   """Blends the two snapshots to the clock's time, once per step for every query of that step."""
   j, c = wp.tid()
   t = clock[0]
-  sa, value, rate, accel = _time_weights(ocean, t)
+  slots, value, rate, accel = _time_weights(ocean, t)
   for i in range(c * chunk, (c + 1) * chunk):
-    v = _hermite(ocean.grid[sa, j, i], ocean.grid[1 - sa, j, i], value, rate)
+    v = _hermite(ocean.grid[slots[0], j, i], ocean.grid[slots[1], j, i], value, rate)
     now_out[j, i] = v
     now_d_out[j, i] = _horizontal(v)
   if j == 0 and c == 0:
@@ -666,7 +682,7 @@ def _label_kernel(ocean: OceanData, clock: wp.array(dtype=wp.float64), chunk: in
   metres_per_cell = 1.0 / ocean.cells_per_metre
   for i in range(c * chunk, (c + 1) * chunk):
     node = wp.vec2(float(i) * metres_per_cell, float(j) * metres_per_cell)
-    now_label_out[j, i] = _choppy_label(ocean, True, 0, wp.vec4(0.0), node) - node
+    now_label_out[j, i] = _choppy_label(ocean, True, wp.vec2i(0, 1), wp.vec4(0.0), node) - node
   if j == 0 and c == 0:
     now_label_time_out[0] = clock[0]
 
@@ -693,22 +709,57 @@ class _FFTDeviceState:
 
   def __init__(self, h0: np.ndarray, omega: np.ndarray, khat: np.ndarray, n: int, device):
     self.device = device
+    slots = 2 if device.is_cuda else max(2, SNAPSHOT_CACHE_BYTES // (24 * n * n))
     self.h0 = wp.array(h0, dtype=wp.vec2, device=device)
     self.omega = wp.array(omega, dtype=float, device=device)
     self.khat = wp.array(khat, dtype=wp.vec2, device=device)
     self.spec = wp.zeros((6 * n, n), dtype=wp.vec2, device=device)
     self.scratch = wp.zeros((6 * n, n), dtype=wp.vec2, device=device)
-    self.grid = wp.zeros((2, n, n), dtype=vec6, device=device)
+    self.grid = wp.empty((slots, n, n), dtype=vec6, device=device)
+    self.grid[:2].zero_()
     self.now = wp.zeros((n, n), dtype=vec6, device=device)
     self.now_d = wp.zeros((n, n), dtype=wp.vec2, device=device)
     self.now_label = wp.zeros((n, n), dtype=wp.vec2, device=device)
     self.now_time = wp.full(1, float("nan"), dtype=wp.float64, device=device)
     self.now_label_time = wp.full(1, float("nan"), dtype=wp.float64, device=device)
-    self.slot_index = wp.array([_NO_SNAPSHOT, _NO_SNAPSHOT + 1], dtype=wp.int64, device=device)
-    self.dirty = wp.ones(2, dtype=int, device=device)
+    self.slot_index = wp.full(slots, _NO_SNAPSHOT, dtype=wp.int64, device=device)
+    self.pair = wp.array([0, 1], dtype=int, device=device)
+    # The two work blocks of a refresh: which snapshot each computes, whether it runs, the slot it fills.
+    self.work_index = wp.zeros(2, dtype=wp.int64, device=device)
+    self.dirty = wp.zeros(2, dtype=int, device=device)
+    self.target = wp.array([0, 1], dtype=int, device=device)
     self.clock = wp.zeros(1, dtype=wp.float64, device=device)
-    self.host_slots = [_NO_SNAPSHOT, _NO_SNAPSHOT + 1]  # mirror for host-driven refreshes; None if unknown
     self.commands = None  # recorded refresh launches
+    self.invalidate_host_mirror()
+
+  def invalidate_host_mirror(self):
+    """Forgets what the host knows of the slots (after a device-driven refresh changed them)."""
+    self.host_where: dict[int, int] = {}  # snapshot j -> slot holding it
+    self.host_used = [0] * self.grid.shape[0]  # last use of each slot, in calls of host_plan
+    self.host_pair: int | None = None  # the j whose (j, j+1) ``pair`` points at now
+    self.host_tick = 0
+
+  def host_plan(self, j: int) -> tuple[list[int], list[tuple[int, int]]]:
+    """Slots of snapshots j and j+1, and the (snapshot, slot) pairs that must be computed for them: a slot
+    already holding one is reused, else the least recently used slot outside the pair is overwritten."""
+    self.host_tick += 1
+    need = (j, j + 1)
+    slots = [self.host_where.get(snap) for snap in need]
+    taken = {s for s in slots if s is not None}
+    work = []
+    for i, snap in enumerate(need):
+      if slots[i] is None:
+        victim = min((s for s in range(len(self.host_used)) if s not in taken), key=self.host_used.__getitem__)
+        old = next((k for k, v in self.host_where.items() if v == victim), None)
+        if old is not None:
+          del self.host_where[old]
+        self.host_where[snap] = victim
+        slots[i] = victim
+        taken.add(victim)
+        work.append((snap, victim))
+    for s in slots:
+      self.host_used[s] = self.host_tick
+    return slots, work
 
 
 class Ocean:
@@ -894,6 +945,7 @@ class Ocean:
       st = self._state(device)
       d.grid = st.grid
       d.slot_index = st.slot_index
+      d.pair = st.pair
       d.resolution = self.option.resolution
       d.cells_per_metre = self.option.resolution / self.option.size
       d.ocean_dt = self.option.ocean_dt
@@ -904,6 +956,7 @@ class Ocean:
     else:
       d.grid = wp.zeros((2, 1, 1), dtype=vec6, device=device)
       d.slot_index = wp.zeros(2, dtype=wp.int64, device=device)
+      d.pair = wp.array([0, 1], dtype=int, device=device)
       d.resolution = 1
       d.cells_per_metre = 1.0
       d.ocean_dt = 1.0
@@ -923,17 +976,18 @@ class Ocean:
       dev = st.device
       st.commands = [
         wp.launch(_spectrum_kernel, dim=(2, n // 2 + 1, n // _chunk(dev, n)),
-                  inputs=[st.h0, st.omega, st.khat, st.slot_index, st.dirty, self.option.ocean_dt, n, _chunk(dev, n)],
+                  inputs=[st.h0, st.omega, st.khat, st.work_index, st.dirty, self.option.ocean_dt, n, _chunk(dev, n)],
                   outputs=[st.spec], device=dev, record_cmd=True),
         *ifft2(st.spec, st.scratch, st.dirty, n, record_cmd=True),
-        wp.launch(_pack_kernel, dim=(2, n, n // _chunk(dev, n)), inputs=[st.spec, st.dirty, n, _chunk(dev, n), st.grid],
-                  device=dev, record_cmd=True),
+        wp.launch(_pack_kernel, dim=(2, n, n // _chunk(dev, n)),
+                  inputs=[st.spec, st.dirty, st.target, n, _chunk(dev, n), st.grid], device=dev, record_cmd=True),
       ]
     for cmd in st.commands:
       cmd.launch()
 
   def refresh(self, t: float, device=None):
-    """Makes the snapshots that bracket time ``t`` (s) current on ``device``; host-driven, skips if current."""
+    """Makes the snapshots that bracket time ``t`` (s) current on ``device``; host-driven. Snapshots still
+    held from earlier calls are reused (see ``SNAPSHOT_CACHE_BYTES``), so only missing ones are computed."""
     if self.kind != OceanKind.FFT:
       return
     t = float(t)
@@ -944,15 +998,23 @@ class Ocean:
     if abs(j) > MAX_SNAPSHOT:
       raise ValueError(f"t = {t} s is beyond this FFT ocean's time range, ±ocean_dt·{MAX_SNAPSHOT} = "
                        f"±{self.option.ocean_dt * MAX_SNAPSHOT:.3g} s; use a larger ocean_dt or restart the clock")
-    need = [j if j % 2 == s else j + 1 for s in range(2)]
-    if st.host_slots == need:
+    if st.host_pair == j:
       return
-    dirty = [int(st.host_slots is None or st.host_slots[s] != need[s]) for s in range(2)]
-    st.host_slots = need
+    pair, work = st.host_plan(j)
+    if work:
+      work_index, target = [snap for snap, _ in work], [slot for _, slot in work]
+      dirty = [1] * len(work) + [0] * (2 - len(work))
+      st.work_index.assign(np.array(work_index + work_index[:1] * (2 - len(work)), dtype=np.int64))
+      st.target.assign(np.array(target + target[:1] * (2 - len(work)), dtype=np.int32))
+      st.dirty.assign(np.array(dirty, dtype=np.int32))
+      self._launch_refresh(st)
+      index = np.full(st.grid.shape[0], _NO_SNAPSHOT, dtype=np.int64)
+      for snap, slot in st.host_where.items():
+        index[slot] = snap
+      st.slot_index.assign(index)
+    st.pair.assign(np.array(pair, dtype=np.int32))
     st.now_time.fill_(float("nan"))  # the blended grid is of other snapshots now
-    st.slot_index.assign(np.array(need, dtype=np.int64))
-    st.dirty.assign(np.array(dirty, dtype=np.int32))
-    self._launch_refresh(st)
+    st.host_pair = j
 
   def refresh_from_clock(self, clock: wp.array, device=None, label_grid: bool | None = None):
     """Device-driven refresh from ``clock`` (a one-element float64 array, s): no host sync, graph-capturable.
@@ -964,9 +1026,9 @@ class Ocean:
     if self.kind != OceanKind.FFT:
       return
     st = self._state(device)
-    st.host_slots = None
-    wp.launch(_plan_kernel, dim=2, inputs=[clock, self.option.ocean_dt], outputs=[st.slot_index, st.dirty],
-              device=st.device)
+    st.invalidate_host_mirror()
+    wp.launch(_plan_kernel, dim=2, inputs=[clock, self.option.ocean_dt],
+              outputs=[st.slot_index, st.work_index, st.target, st.dirty, st.pair], device=st.device)
     self._launch_refresh(st)
     n, chunk = self.option.resolution, _chunk(st.device, self.option.resolution)
     data = self.data(st.device)

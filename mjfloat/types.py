@@ -187,8 +187,10 @@ class OceanData:
     nwave: number of Gerstner components.
     wave: per component (amplitude m, wavenumber rad/m, angular frequency rad/s, phase rad).
     wave_dir: per component (unit direction x, y, steepness Q).
-    grid: FFT snapshots, shape (2, N, N), ``vec6`` per cell; slot s holds snapshot ``slot_index[s]``.
+    grid: FFT snapshots, shape (S, N, N), ``vec6`` per cell; slot s holds snapshot ``slot_index[s]``. S is 2
+      on CUDA, more on the CPU, where host-driven refreshes keep a cache (``ocean.SNAPSHOT_CACHE_BYTES``).
     slot_index: which snapshot j (time j·dt) each slot holds.
+    pair: the slots of the earlier and the later snapshot that bracket the current query time.
     resolution: N.
     cells_per_metre: N / L, 1/m.
     ocean_dt: time between snapshots, s.
@@ -211,6 +213,7 @@ class OceanData:
   wave_dir: wp.array(dtype=wp.vec3)
   grid: wp.array3d(dtype=vec6)
   slot_index: wp.array(dtype=wp.int64)
+  pair: wp.array(dtype=int)
   resolution: int
   cells_per_metre: float
   ocean_dt: wp.float64

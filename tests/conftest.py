@@ -48,6 +48,23 @@ def floating():
 
 
 @pytest.fixture
+def computed_snapshots(monkeypatch):
+  """A one-element list that counts the FFT snapshots host-driven refreshes compute from now on."""
+  from mjfloat import ocean
+
+  computed = [0]
+  plan = ocean._FFTDeviceState.host_plan
+
+  def counting(self, j):
+    pair, work = plan(self, j)
+    computed[0] += len(work)
+    return pair, work
+
+  monkeypatch.setattr(ocean._FFTDeviceState, "host_plan", counting)
+  return computed
+
+
+@pytest.fixture
 def models_dir():
   from pathlib import Path
 

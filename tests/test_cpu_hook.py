@@ -4,6 +4,7 @@ rollouts, threads, chaining and restoring callbacks, exceptions and NaN states."
 import copy
 import importlib
 import ctypes
+import math
 import threading
 
 import mujoco
@@ -93,6 +94,29 @@ def test_rollout_copies_get_hydro_in_one_and_two_threads(floating):
     states2, _ = pool.rollout([model] * 3, [mujoco.MjData(model) for _ in range(2)], np.tile(state, (3, 1)), nstep=200)
   np.testing.assert_array_equal(states2[:, :, 3], states[:, :, 3])
   assert z[-1] < 0.25  # it fell into the water and floats, not through it
+
+
+def test_data_stepped_in_turn_at_different_times_match_solo_runs_and_share_snapshots(floating, computed_snapshots):
+  """Environments reset at different moments, stepped in turn: each trajectory is the one it has alone, and
+  each FFT snapshot is computed once (not two per step, as when only the current time's two were kept)."""
+  dt = 0.1
+  ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=128.0, ocean_dt=dt)
+  model, _, _ = floating(box_xml((0.5, 0.4, 0.3), 500.0), ocean=ocean, points=200)
+  starts, steps = (0.0, 0.73, 5.41), 100
+  datas = [mujoco.MjData(model) for _ in starts]
+  for d, start in zip(datas, starts):
+    d.time = start
+  needed = set()  # snapshots j and j+1 around each time the callback sees
+  for _ in range(steps):
+    for d in datas:
+      needed |= {math.floor(d.time / dt), math.floor(d.time / dt) + 1}
+      mujoco.mj_step(model, d)
+  assert computed_snapshots[0] == len(needed)
+  for d, start in zip(datas, starts):
+    alone = mujoco.MjData(model)
+    alone.time = start
+    _step(model, alone, steps)
+    np.testing.assert_array_equal(d.qpos, alone.qpos)
 
 
 def test_python_threads_stepping_in_parallel_match_serial(floating):

@@ -152,10 +152,8 @@ def test_choppy_gerstner_height_matches_the_exact_root(amplitude, wavelength, st
 def _grid_field(ocean, t):
   """Snapshot fields (η, Dx, Dy) at a snapshot time, read back off the device."""
   ocean.refresh(t)
-  j = math.floor(t / ocean.option.ocean_dt)
   st = ocean._state("cpu")
-  slot = j % 2
-  return st.grid.numpy()[slot]
+  return st.grid.numpy()[st.pair.numpy()[0]]  # the earlier of the pair: snapshot floor(t / ocean_dt)
 
 
 def test_choppy_height_matches_brute_force_search():
@@ -249,6 +247,36 @@ def test_heights_are_continuous_across_refreshes():
   for boundary in (2.0, 2.25, 7.5):
     jump = np.abs(ocean.height(xy, boundary + eps) - ocean.height(xy, boundary - eps)).max()
     assert jump < CONTINUITY_GAIN * ocean.hs / ocean.peak_period * 2 * eps
+
+
+def test_queries_at_interleaved_times_reuse_cached_snapshots(computed_snapshots):
+  computed = computed_snapshots
+  ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
+  fresh = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
+  xy = np.random.default_rng(2).uniform(0, 256, (300, 2))
+  times = (0.1, 3.6, 11.3, 0.2)  # three snapshot pairs: (0, 1) twice, (14, 15), (45, 46)
+  expected = {t: fresh.height(xy, t) for t in times}
+  computed[0] = 0
+  for _ in range(5):
+    for t in times:
+      np.testing.assert_array_equal(ocean.height(xy, t), expected[t])
+  assert computed[0] == 6  # each of the six snapshots once
+
+
+def test_more_clocks_than_cached_snapshots_still_give_the_same_water(monkeypatch, computed_snapshots):
+  monkeypatch.setattr(ocean_mod, "SNAPSHOT_CACHE_BYTES", 3 * 24 * 64 * 64)  # three slots at 64²
+  computed = computed_snapshots
+  ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
+  fresh = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
+  xy = np.random.default_rng(2).uniform(0, 256, (300, 2))
+  times = (0.1, 3.6, 11.3, 0.3, 7.9)
+  expected = {t: fresh.height(xy, t) for t in times}
+  assert ocean._state("cpu").grid.shape[0] == 3
+  computed[0] = 0
+  for _ in range(3):
+    for t in times:
+      np.testing.assert_array_equal(ocean.height(xy, t), expected[t])
+  assert computed[0] >= 3 * len(times)  # evicted and recomputed
 
 
 def test_same_seed_same_field_other_seed_differs():
