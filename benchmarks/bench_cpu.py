@@ -11,6 +11,7 @@ import numpy as np
 import warp as wp
 
 import mjfloat
+from mjfloat import ocean as ocean_mod
 from common import boxes_xml, load, make_ocean, report
 from scenes import CPU_SCENES
 
@@ -72,6 +73,33 @@ def fleet_rtf(spec: dict, seconds: float) -> tuple[float, int]:
     return best, len(hydro.bodies)
 
 
+def staggered_envs(spec: dict, steps: int) -> dict:
+  """ms per environment step of ``spec["envs"]`` MjData whose clocks are ``stagger`` s apart, stepped in turn,
+  against one MjData alone; with the snapshot cache and with two slots only (each FFT ocean built afresh)."""
+  model = load(spec["mjcf"])
+  envs, cache = spec["envs"], ocean_mod.SNAPSHOT_CACHE_BYTES
+  configs = {"1_env": (1, cache), f"{envs}_staggered": (envs, cache),
+             f"{envs}_staggered_two_slots": (envs, 2 * 24 * spec["ocean"]["resolution"] ** 2)}
+  best: dict = {}
+  try:
+    for _ in range(ROUNDS):
+      for name, (count, cache_bytes) in configs.items():
+        ocean_mod.SNAPSHOT_CACHE_BYTES = cache_bytes
+        with mjfloat.Hydro(model, ocean=make_ocean(spec["ocean"])).attach():
+          datas = [mujoco.MjData(model) for _ in range(count)]
+          for i, d in enumerate(datas):
+            d.time = i * spec["stagger"]
+            mujoco.mj_step(model, d)  # records the CPU graph, computes the first snapshots
+          t0 = time.perf_counter()
+          for _ in range(steps):
+            for d in datas:
+              mujoco.mj_step(model, d)
+          best[name] = min(best.get(name, np.inf), (time.perf_counter() - t0) / (steps * count))
+  finally:
+    ocean_mod.SNAPSHOT_CACHE_BYTES = cache
+  return {name: 1e3 * t for name, t in best.items()}
+
+
 def main():
   ap = argparse.ArgumentParser(description=__doc__)
   ap.add_argument("--quick", action="store_true")
@@ -87,6 +115,9 @@ def main():
       report(f"boxes_{kind}", f"hydro_fixed_us_per_call_{points}pts", fixed_us, "us")
   rtf, nbody = fleet_rtf(CPU_SCENES["fleet"], 1.0 if args.quick else 5.0)
   report("fleet", f"realtime_factor_{nbody}_bodies_dt5ms", rtf)
+  spec = CPU_SCENES["envs"]
+  for name, ms in staggered_envs(spec, 25 if args.quick else 200).items():
+    report("boat_envs", f"ms_per_env_step_{name}", ms, "ms")
 
 
 if __name__ == "__main__":

@@ -67,8 +67,9 @@ SNAPSHOT_CACHE_BYTES = 48 * 2**20
 Host-driven refreshes (the CPU path, Python queries) keep the most recently used snapshots, so that MjData
 stepped in turn at different times (environments reset at different moments, rollout threads) reuse them:
 with only the two of the current time, four boats at different times took 14 ms per step instead of
-0.6 ms, recomputing two snapshots each time. 48 MiB holds 32 snapshots at 256², i.e. 16 clocks. Pages of
-slots never used are not touched. CUDA devices keep two: their path follows one clock."""
+0.6 ms, recomputing two snapshots each time. 48 MiB holds 32 snapshots at 256², i.e. 16 clocks; one clock
+keeps using two slots, and pages of slots never used are not touched. CUDA devices keep two: their path
+follows one clock."""
 
 wp.set_module_options({"enable_backward": False})
 
@@ -740,8 +741,10 @@ class _FFTDeviceState:
     self.host_tick = 0
 
   def host_plan(self, j: int) -> tuple[list[int], list[tuple[int, int]]]:
-    """Slots of snapshots j and j+1, and the (snapshot, slot) pairs that must be computed for them: a slot
-    already holding one is reused, else the least recently used slot outside the pair is overwritten."""
+    """Slots of snapshots j and j+1, and the (snapshot, slot) pairs that must be computed for them. A slot
+    already holding one is reused. A missing one goes, in this order, into the slot of j−1 or j+2 (which a
+    clock stepping forward or back has just left: one clock keeps using two slots), a slot never used, or
+    the least recently used slot outside the pair."""
     self.host_tick += 1
     need = (j, j + 1)
     slots = [self.host_where.get(snap) for snap in need]
@@ -749,7 +752,10 @@ class _FFTDeviceState:
     work = []
     for i, snap in enumerate(need):
       if slots[i] is None:
-        victim = min((s for s in range(len(self.host_used)) if s not in taken), key=self.host_used.__getitem__)
+        free = [s for s in range(len(self.host_used)) if s not in taken]
+        left = [self.host_where[k] for k in (j - 1, j + 2) if self.host_where.get(k) in free]
+        unused = [s for s in free if self.host_used[s] == 0]
+        victim = (left or unused or [min(free, key=self.host_used.__getitem__)])[0]
         old = next((k for k, v in self.host_where.items() if v == victim), None)
         if old is not None:
           del self.host_where[old]

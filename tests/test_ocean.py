@@ -263,6 +263,14 @@ def test_queries_at_interleaved_times_reuse_cached_snapshots(computed_snapshots)
   assert computed[0] == 6  # each of the six snapshots once
 
 
+def test_one_clock_stepping_forward_keeps_two_snapshots():
+  """Memory of the cache grows with the number of clocks, not with simulated time."""
+  ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
+  for step in range(200):
+    ocean.height(np.zeros((1, 2)), 0.05 * step)
+  assert sorted(ocean._state("cpu").host_where) == [39, 40]
+
+
 def test_more_clocks_than_cached_snapshots_still_give_the_same_water(monkeypatch, computed_snapshots):
   monkeypatch.setattr(ocean_mod, "SNAPSHOT_CACHE_BYTES", 3 * 24 * 64 * 64)  # three slots at 64²
   computed = computed_snapshots
