@@ -10,8 +10,10 @@ the viewer's, dm_control's and ``mujoco.rollout``'s.
 
 The callback keeps no state that changes the physics: its random points are a function of the simulation
 time, and the added mass goes into the current mass matrix, refactored here with ``mj_factorM``.
-Threads: evaluations are serialised by a lock (kernels and staging are shared), so ``mujoco.rollout`` with
-several threads is correct but runs the hydro part one data at a time.
+Threads: evaluations are serialised by a lock, so ``mujoco.rollout`` with several threads is correct but runs
+the hydro part one data at a time. Staging and workspace could be had per thread, but Warp 1.19 gives the
+CPU tile kernels their "shared" memory from one static buffer per process (``tile_shared_storage_t`` in
+``tile.h``), so two tile kernels running at once would corrupt each other's tiles.
 """
 
 from __future__ import annotations
