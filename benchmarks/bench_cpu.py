@@ -32,19 +32,21 @@ def step_time(model, steps: int) -> float:
   return (time.perf_counter() - t0) / steps
 
 
-def per_body(points: int, ocean, steps: int):
+def per_body(points: int, ocean_spec: dict, steps: int):
   """(per-body µs, fixed per-call µs): the hydro time of 1 and of 10 bodies (the bare MuJoCo step
   subtracted), from the four configurations timed in turn, ``ROUNDS`` times, each taking its fastest round:
-  on this noisy VM, timing them one after the other let a slow spell land on one configuration only."""
+  on this noisy VM, timing them one after the other let a slow spell land on one configuration only. Each
+  timed run gets a fresh ocean, so that none reuses the FFT snapshots of an earlier run over the same times."""
   setups = []
   for n in (1, 10):
     model = mujoco.MjModel.from_xml_string(boxes_xml(n))
-    setups.append((n, model, mjfloat.Hydro(model, ocean=ocean, points=points)))
+    setups.append((n, model, mjfloat.Hydro(model, ocean=make_ocean(ocean_spec), points=points)))
   best: dict = {}
   for _ in range(ROUNDS):
     for n, model, hydro in setups:
       for with_hydro in (False, True):
         if with_hydro:
+          hydro.ocean = make_ocean(ocean_spec)
           hydro.attach()
         t = step_time(model, steps)
         if with_hydro:
@@ -57,13 +59,13 @@ def per_body(points: int, ocean, steps: int):
 
 def fleet_rtf(spec: dict, seconds: float) -> tuple[float, int]:
   """The fleet's real-time factor over ``seconds`` simulated from its initial state: the best of ``ROUNDS``
-  runs (noise only slows a run), and the number of floating bodies."""
+  runs (noise only slows a run), each on a fresh ocean, and the number of floating bodies."""
   model = load(spec["mjcf"])
   model.opt.timestep = spec["timestep"]
-  ocean = make_ocean(spec["ocean"])
-  with mjfloat.Hydro(model, ocean=ocean).attach() as hydro:
+  with mjfloat.Hydro(model, ocean=make_ocean(spec["ocean"])).attach() as hydro:
     best = 0.0
     for _ in range(ROUNDS):
+      hydro.ocean = make_ocean(spec["ocean"])
       data = mujoco.MjData(model)
       mujoco.mj_step(model, data)
       t0 = time.perf_counter()
@@ -108,9 +110,9 @@ def main():
   print("# CPU path benchmark (Warp CPU device, one core)")
   spec = CPU_SCENES["boxes"]
   for kind in ("calm", "fft"):
-    ocean = make_ocean(spec["ocean"]) if kind == "fft" else mjfloat.Ocean.calm()
+    ocean_spec = spec["ocean"] if kind == "fft" else {"kind": "calm"}
     for points in spec["points"]:
-      body_us, fixed_us = per_body(points, ocean, 50 if args.quick else 400)
+      body_us, fixed_us = per_body(points, ocean_spec, 50 if args.quick else 400)
       report(f"boxes_{kind}", f"hydro_us_per_body_{points}pts", body_us, "us")
       report(f"boxes_{kind}", f"hydro_fixed_us_per_call_{points}pts", fixed_us, "us")
   rtf, nbody = fleet_rtf(CPU_SCENES["fleet"], 1.0 if args.quick else 5.0)
