@@ -71,6 +71,11 @@ with only the two of the current time, four boats at different times took 14 ms 
 keeps using two slots, and pages of slots never used are not touched. CUDA devices keep two: their path
 follows one clock."""
 
+STALE_PLANS_PER_SLOT = 4
+"""A cached snapshot unused for this many host refreshes per slot is taken as left behind (its clock
+jumped, or its environment was reset), and is the first to go once the cache is full. Live snapshots of
+up to this many clocks per slot are used more often than that when the clocks are stepped in turn."""
+
 wp.set_module_options({"enable_backward": False})
 
 
@@ -738,24 +743,38 @@ class _FFTDeviceState:
     self.host_where: dict[int, int] = {}  # snapshot j -> slot holding it
     self.host_used = [0] * self.grid.shape[0]  # last use of each slot, in calls of host_plan
     self.host_pair: int | None = None  # the j whose (j, j+1) ``pair`` points at now
+    self.host_last: int | None = None  # the j of the last plan
     self.host_tick = 0
 
   def host_plan(self, j: int) -> tuple[list[int], list[tuple[int, int]]]:
     """Slots of snapshots j and j+1, and the (snapshot, slot) pairs that must be computed for them. A slot
-    already holding one is reused. A missing one goes, in this order, into the slot of j−1 or j+2 (which a
-    clock stepping forward or back has just left: one clock keeps using two slots), a slot never used, or
-    the least recently used slot outside the pair."""
+    already holding one is reused. A missing one goes, in this order:
+    1. into the slot that the previous plan's clock just left, if this plan is one snapshot on from it (one
+       clock stepping on keeps using two slots);
+    2. into a slot never used;
+    3. into the least recently used slot, if it went unused for ``STALE_PLANS_PER_SLOT`` plans per slot (a
+       clock that jumped, an environment reset);
+    4. else into the most recently used one: for more clocks than the cache holds, taken in turn, the
+       least recently used slot holds the pair needed next, and evicting it would make every call
+       recompute; this way a few clocks per round do."""
     self.host_tick += 1
     need = (j, j + 1)
     slots = [self.host_where.get(snap) for snap in need]
     taken = {s for s in slots if s is not None}
+    left_behind = {self.host_last + 1: j - 1, self.host_last - 1: j + 2}.get(j) if self.host_last is not None else None
+    self.host_last = j
     work = []
     for i, snap in enumerate(need):
       if slots[i] is None:
         free = [s for s in range(len(self.host_used)) if s not in taken]
-        left = [self.host_where[k] for k in (j - 1, j + 2) if self.host_where.get(k) in free]
-        unused = [s for s in free if self.host_used[s] == 0]
-        victim = (left or unused or [min(free, key=self.host_used.__getitem__)])[0]
+        left = self.host_where.get(left_behind)
+        if left in free:
+          victim = left
+        else:
+          unused = [s for s in free if self.host_used[s] == 0]
+          victim = unused[0] if unused else min(free, key=self.host_used.__getitem__)
+          if not unused and self.host_tick - self.host_used[victim] <= STALE_PLANS_PER_SLOT * len(self.host_used):
+            victim = max(free, key=self.host_used.__getitem__)
         old = next((k for k, v in self.host_where.items() if v == victim), None)
         if old is not None:
           del self.host_where[old]

@@ -271,20 +271,28 @@ def test_one_clock_stepping_forward_keeps_two_snapshots():
   assert sorted(ocean._state("cpu").host_where) == [39, 40]
 
 
-def test_more_clocks_than_cached_snapshots_still_give_the_same_water(monkeypatch, computed_snapshots):
-  monkeypatch.setattr(ocean_mod, "SNAPSHOT_CACHE_BYTES", 3 * 24 * 64 * 64)  # three slots at 64²
-  computed = computed_snapshots
+OVER_CAPACITY_COMPUTED_PER_ROUND = 4
+"""Five clocks taken in turn on a cache of four pairs: snapshots computed per round, at most (of 10)."""
+
+
+def test_more_clocks_than_cached_snapshots_still_give_the_same_water_and_most_hit(monkeypatch, computed_snapshots):
+  """Evicting the least recently used slot here would make every query recompute its pair."""
+  monkeypatch.setattr(ocean_mod, "SNAPSHOT_CACHE_BYTES", 8 * 24 * 64 * 64)
   ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
   fresh = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
   xy = np.random.default_rng(2).uniform(0, 256, (300, 2))
-  times = (0.1, 3.6, 11.3, 0.3, 7.9)
+  times = (0.1, 3.6, 11.3, 20.3, 7.9)
   expected = {t: fresh.height(xy, t) for t in times}
-  assert ocean._state("cpu").grid.shape[0] == 3
-  computed[0] = 0
-  for _ in range(3):
+  assert ocean._state("cpu").grid.shape[0] == 8
+  for _ in range(3):  # past the first rounds, which fill the cache
+    for t in times:
+      ocean.height(xy, t)
+  rounds = 6
+  computed_snapshots[0] = 0
+  for _ in range(rounds):
     for t in times:
       np.testing.assert_array_equal(ocean.height(xy, t), expected[t])
-  assert computed[0] >= 3 * len(times)  # evicted and recomputed
+  assert computed_snapshots[0] <= OVER_CAPACITY_COMPUTED_PER_ROUND * rounds
 
 
 def test_same_seed_same_field_other_seed_differs():
