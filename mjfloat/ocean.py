@@ -761,20 +761,14 @@ class _FFTDeviceState:
     need = (j, j + 1)
     slots = [self.host_where.get(snap) for snap in need]
     taken = {s for s in slots if s is not None}
-    left_behind = {self.host_last + 1: j - 1, self.host_last - 1: j + 2}.get(j) if self.host_last is not None else None
+    left_behind = None
+    if self.host_last is not None:
+      left_behind = {self.host_last + 1: j - 1, self.host_last - 1: j + 2}.get(j)
     self.host_last = j
     work = []
     for i, snap in enumerate(need):
       if slots[i] is None:
-        free = [s for s in range(len(self.host_used)) if s not in taken]
-        left = self.host_where.get(left_behind)
-        if left in free:
-          victim = left
-        else:
-          unused = [s for s in free if self.host_used[s] == 0]
-          victim = unused[0] if unused else min(free, key=self.host_used.__getitem__)
-          if not unused and self.host_tick - self.host_used[victim] <= STALE_PLANS_PER_SLOT * len(self.host_used):
-            victim = max(free, key=self.host_used.__getitem__)
+        victim = self._victim([s for s in range(len(self.host_used)) if s not in taken], left_behind)
         old = next((k for k, v in self.host_where.items() if v == victim), None)
         if old is not None:
           del self.host_where[old]
@@ -785,6 +779,19 @@ class _FFTDeviceState:
     for s in slots:
       self.host_used[s] = self.host_tick
     return slots, work
+
+  def _victim(self, free: list[int], left_behind: int | None) -> int:
+    """The slot, of ``free``, that a missing snapshot overwrites (the order of ``host_plan``)."""
+    left = self.host_where.get(left_behind)
+    if left in free:
+      return left
+    unused = [s for s in free if self.host_used[s] == 0]
+    if unused:
+      return unused[0]
+    oldest = min(free, key=self.host_used.__getitem__)
+    if self.host_tick - self.host_used[oldest] > STALE_PLANS_PER_SLOT * len(self.host_used):
+      return oldest
+    return max(free, key=self.host_used.__getitem__)
 
 
 class Ocean:
@@ -1027,11 +1034,10 @@ class Ocean:
       return
     pair, work = st.host_plan(j)
     if work:
-      work_index, target = [snap for snap, _ in work], [slot for _, slot in work]
-      dirty = [1] * len(work) + [0] * (2 - len(work))
-      st.work_index.assign(np.array(work_index + work_index[:1] * (2 - len(work)), dtype=np.int64))
-      st.target.assign(np.array(target + target[:1] * (2 - len(work)), dtype=np.int32))
-      st.dirty.assign(np.array(dirty, dtype=np.int32))
+      blocks = work + work[:1] * (2 - len(work))  # an idle second block repeats the first, not dirty
+      st.work_index.assign(np.array([snap for snap, _ in blocks], dtype=np.int64))
+      st.target.assign(np.array([slot for _, slot in blocks], dtype=np.int32))
+      st.dirty.assign(np.array([1, int(len(work) == 2)], dtype=np.int32))
       self._launch_refresh(st)
       index = np.full(st.grid.shape[0], _NO_SNAPSHOT, dtype=np.int64)
       for snap, slot in st.host_where.items():
