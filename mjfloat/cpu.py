@@ -39,6 +39,10 @@ _FIELDS = {
 }
 _VIEW_CACHE = 64
 """Raw mjData views kept per hook (one per live MjData; older ones are rebuilt on demand)."""
+_RESULT_CACHE = 4096
+"""Last results kept per hook, one per MjData, for ``wrench``/``submerged``/``flags`` (a few hundred bytes
+each): vectorised environments of thousands of MjData keep theirs. Freed MjData cannot be told apart from
+live ones here, so the oldest results go beyond this count."""
 
 
 def _libmujoco() -> ctypes.CDLL:
@@ -253,7 +257,7 @@ class CpuHook:
         self.lib.mj_factorM(m_ptr, d_ptr)
     self.results[key] = (a["wrench"].copy(), a["submerged"].copy(), flags)
     self.results.move_to_end(key)
-    while len(self.results) > _VIEW_CACHE:
+    while len(self.results) > _RESULT_CACHE:
       self.results.popitem(last=False)
 
   # -- results ---------------------------------------------------------------------------------------------
@@ -262,7 +266,8 @@ class CpuHook:
     try:
       return self.results[self._key(data._address)]
     except KeyError:
-      raise ValueError("no hydro evaluation yet for this MjData: call mujoco.mj_forward or mj_step first") from None
+      raise ValueError("no hydro evaluation yet for this MjData: call mujoco.mj_forward or mj_step first (results "
+                       f"are kept for the last {_RESULT_CACHE} MjData evaluated)") from None
 
   def wrench(self, data) -> np.ndarray:
     return self._result(data)[0].astype(np.float64)

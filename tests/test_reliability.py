@@ -793,7 +793,7 @@ def test_short_lived_mjdata_do_not_pile_up(floating):
   gc.collect()
   assert rss_mb() - before < CHURN_GROWTH_MB
   hook = hydro._cpu_hook
-  assert len(hook.views) <= cpu._VIEW_CACHE and len(hook.results) <= cpu._VIEW_CACHE
+  assert len(hook.views) <= cpu._VIEW_CACHE and len(hook.results) <= cpu._RESULT_CACHE
 
 
 def test_attach_detach_cycles_leave_nothing_behind():
