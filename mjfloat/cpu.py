@@ -37,8 +37,9 @@ _FIELDS = {
   "xmat": (9, "nbody"), "xipos": (3, "nbody"), "ximat": (9, "nbody"),
   "subtree_com": (3, "nbody"), "cvel": (6, "nbody"), "cdof": (6, "nv"), "qfrc_passive": (1, "nv"), "M": (1, "nC"),
 }
-_VIEW_CACHE = 64
-"""Raw mjData views kept per hook (one per live MjData; older ones are rebuilt on demand)."""
+_VIEW_CACHE = 1024
+"""Raw mjData views kept per hook (one per live MjData, about 2 kB; older ones are rebuilt on demand, which
+took 15–30 µs a call here with 200 MjData stepped in turn against a cap of 64)."""
 _RESULT_CACHE = 4096
 """Last results kept per hook, one per MjData, for ``wrench``/``submerged``/``flags`` (a few hundred bytes
 each): vectorised environments of thousands of MjData keep theirs. Freed MjData cannot be told apart from

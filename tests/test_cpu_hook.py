@@ -120,13 +120,12 @@ def test_data_stepped_in_turn_at_different_times_match_solo_runs_and_share_snaps
 
 
 def test_every_data_of_a_large_vectorised_environment_keeps_its_wrench(floating):
-  """More MjData than the hook keeps raw views of: each still reports its own last wrench."""
-  from mjfloat import cpu
-
+  """300 MjData evaluated in turn (more than the 64 whose results the hook once kept): each still reports
+  its own last wrench."""
   model, _, hydro = floating(box_xml(pos=(0.0, 0.0, 0.05)), points=50)
-  datas = [mujoco.MjData(model) for _ in range(3 * cpu._VIEW_CACHE)]
+  datas = [mujoco.MjData(model) for _ in range(300)]
   for i, d in enumerate(datas):
-    d.qpos[2] = 0.05 - 0.001 * i  # each a different draft, so a different wrench
+    d.qpos[2] = 0.05 - 0.0005 * i  # each a different draft within the 0.4 m hull, so a different wrench
     mujoco.mj_forward(model, d)
   heave = [hydro.wrench(d)[1, 2] for d in datas]
   assert np.all(np.diff(heave) > 0)  # deeper, more buoyancy
