@@ -10,10 +10,10 @@ the viewer's, dm_control's and ``mujoco.rollout``'s.
 
 The callback keeps no state that changes the physics: its random points are a function of the simulation
 time, and the added mass goes into the current mass matrix, refactored here with ``mj_factorM``.
-Threads: evaluations are serialised by a lock, so ``mujoco.rollout`` with several threads is correct but runs
-the hydro part one data at a time. Staging and workspace could be had per thread, but Warp 1.19 gives the
-CPU tile kernels their "shared" memory from one static buffer per process (``tile_shared_storage_t`` in
-``tile.h``), so two tile kernels running at once would corrupt each other's tiles.
+Threads: evaluations of every hook take turns under ``types.HOST_KERNEL_LOCK``, so ``mujoco.rollout`` with
+several threads is correct but runs the hydro part one data at a time. Staging and workspace could be had
+per thread, but Warp 1.19's CPU tile kernels share one static buffer per module for their "shared" memory,
+so two running at once corrupt each other (see ``HOST_KERNEL_LOCK``).
 """
 
 from __future__ import annotations
@@ -28,6 +28,8 @@ import warnings
 import mujoco
 import numpy as np
 import warp as wp
+
+from mjfloat.types import HOST_KERNEL_LOCK
 
 
 _PASSIVE = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
@@ -121,7 +123,6 @@ class CpuHook:
     self.model = hydro.model
     self.address = hydro.model._address
     self.lib = _libmujoco()
-    self.lock = threading.Lock()
     m = self.model
     self.sizes = {"nbody": m.nbody, "nv": m.nv, "nC": m.nC}
     self.device = wp.get_device("cpu")
@@ -163,9 +164,10 @@ class CpuHook:
     # Run once first: on the CPU device a capture records launches and copies without running them, so
     # whatever is built on first use (tables, ocean state) must not be built inside it. Each call starts
     # from zeroed qfrc and flags, so this run leaves nothing behind.
-    launch()
-    with wp.ScopedCapture(device=self.device) as capture:
+    with HOST_KERNEL_LOCK:
       launch()
+      with wp.ScopedCapture(device=self.device) as capture:
+        launch()
     self.graph = capture.graph
 
   # -- installation ----------------------------------------------------------------------------------------
@@ -219,7 +221,7 @@ class CpuHook:
 
   def __call__(self, m_ptr: int, d_ptr: int):
     try:
-      with self.lock:
+      with HOST_KERNEL_LOCK:
         self._evaluate(m_ptr, d_ptr)
     except Exception as exc:  # never raise through C
       self.errors += 1

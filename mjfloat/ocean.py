@@ -23,7 +23,7 @@ from typing import Any, Sequence
 import numpy as np
 import warp as wp
 
-from mjfloat.types import SPECTRA, FFTOption, GerstnerWave, OceanData, OceanKind, check_range, vec6
+from mjfloat.types import HOST_KERNEL_LOCK, SPECTRA, FFTOption, GerstnerWave, OceanData, OceanKind, check_range, vec6
 
 GRAVITY = 9.81
 """Gravity used by the dispersion relation, m/s²."""
@@ -1030,22 +1030,23 @@ class Ocean:
     if abs(j) > MAX_SNAPSHOT:
       raise ValueError(f"t = {t} s is beyond this FFT ocean's time range, ±ocean_dt·{MAX_SNAPSHOT} = "
                        f"±{self.option.ocean_dt * MAX_SNAPSHOT:.3g} s; use a larger ocean_dt or restart the clock")
-    if st.host_pair == j:
-      return
-    pair, work = st.host_plan(j)
-    if work:
-      blocks = work + work[:1] * (2 - len(work))  # an idle second block repeats the first, not dirty
-      st.work_index.assign(np.array([snap for snap, _ in blocks], dtype=np.int64))
-      st.target.assign(np.array([slot for _, slot in blocks], dtype=np.int32))
-      st.dirty.assign(np.array([1, int(len(work) == 2)], dtype=np.int32))
-      self._launch_refresh(st)
-      index = np.full(st.grid.shape[0], _NO_SNAPSHOT, dtype=np.int64)
-      for snap, slot in st.host_where.items():
-        index[slot] = snap
-      st.slot_index.assign(index)
-    st.pair.assign(np.array(pair, dtype=np.int32))
-    st.now_time.fill_(float("nan"))  # the blended grid is of other snapshots now
-    st.host_pair = j
+    with HOST_KERNEL_LOCK:
+      if st.host_pair == j:
+        return
+      pair, work = st.host_plan(j)
+      if work:
+        blocks = work + work[:1] * (2 - len(work))  # an idle second block repeats the first, not dirty
+        st.work_index.assign(np.array([snap for snap, _ in blocks], dtype=np.int64))
+        st.target.assign(np.array([slot for _, slot in blocks], dtype=np.int32))
+        st.dirty.assign(np.array([1, int(len(work) == 2)], dtype=np.int32))
+        self._launch_refresh(st)
+        index = np.full(st.grid.shape[0], _NO_SNAPSHOT, dtype=np.int64)
+        for snap, slot in st.host_where.items():
+          index[slot] = snap
+        st.slot_index.assign(index)
+      st.pair.assign(np.array(pair, dtype=np.int32))
+      st.now_time.fill_(float("nan"))  # the blended grid is of other snapshots now
+      st.host_pair = j
 
   def refresh_from_clock(self, clock: wp.array, device=None, label_grid: bool | None = None):
     """Device-driven refresh from ``clock`` (a one-element float64 array, s): no host sync, graph-capturable.
@@ -1079,11 +1080,12 @@ class Ocean:
       raise ValueError(f"t must be a finite time in seconds, got {t}")
     pts = np.ascontiguousarray(np.asarray(xyz, dtype=np.float32).reshape(-1, 3))
     device = wp.get_device(device)
-    self.refresh(t, device)
-    out = wp.empty(len(pts), dtype=dtype, device=device)
-    wp.launch(kernel, dim=len(pts), inputs=[self.data(device), wp.array(pts, dtype=wp.vec3, device=device), t],
-              outputs=[out], device=device)
-    return out.numpy()
+    with HOST_KERNEL_LOCK:  # the refresh and the query read the same pair of snapshots
+      self.refresh(t, device)
+      out = wp.empty(len(pts), dtype=dtype, device=device)
+      wp.launch(kernel, dim=len(pts), inputs=[self.data(device), wp.array(pts, dtype=wp.vec3, device=device), t],
+                outputs=[out], device=device)
+      return out.numpy()
 
   def query(self, xyz, t: float, device=None) -> np.ndarray:
     """(η, u_x, u_y, u_z) of ``water_at`` for points ``xyz`` of shape (n, 3) in m at time ``t`` in s."""

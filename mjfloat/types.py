@@ -9,11 +9,19 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
+import threading
 
 import warp as wp
 
 vec6 = wp.types.vector(length=6, dtype=float)
 """(η, Dx, Dy, ∂η/∂t, ∂Dx/∂t, ∂Dy/∂t) of one FFT grid cell: metres and metres per second."""
+
+HOST_KERNEL_LOCK = threading.RLock()
+"""Held by every host-driven run of mjfloat's kernels (the CPU hook, ocean refreshes, Python queries), so
+that threads take turns. Warp 1.19 gives CPU tile kernels their "shared" memory from one static buffer
+per module (``tile_shared_storage_t`` in ``tile.h``): two models with hydro stepped in two threads ran tile
+kernels at once and aborted the process ("tile shared-memory allocation exceeds the 256 KiB arena"). The
+ocean's snapshot cache and its refresh buffers are shared between threads too."""
 
 
 class OceanKind(enum.IntEnum):

@@ -145,6 +145,28 @@ def test_python_threads_stepping_in_parallel_match_serial(floating):
     np.testing.assert_array_equal(d.qpos, serial.qpos)
 
 
+def test_two_models_stepped_in_two_threads_match_serial(floating):
+  """Both hooks run Warp CPU tile kernels, which share one static buffer per module: unserialised, this
+  aborted the process. Their clocks also differ, on one shared ocean."""
+  ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=128.0)
+  runs = []
+  for xml, start in ((box_xml((0.5, 0.4, 0.3), 500.0, pos=(0, 0, 0.3)), 0.0),
+                     (box_xml((0.3, 0.6, 0.2), 400.0, pos=(1, 0, 0.3)), 3.3)):
+    model, serial, _ = floating(xml, ocean=ocean, points=400)
+    serial.time = start
+    _step(model, serial, 300)
+    threaded = mujoco.MjData(model)
+    threaded.time = start
+    runs.append((model, serial, threaded))
+  threads = [threading.Thread(target=_step, args=(model, threaded, 300)) for model, _, threaded in runs]
+  for t in threads:
+    t.start()
+  for t in threads:
+    t.join()
+  for _, serial, threaded in runs:
+    np.testing.assert_array_equal(threaded.qpos, serial.qpos)
+
+
 def test_callback_keeps_no_state_between_calls(floating):
   model, data, _ = floating(box_xml(pos=(0, 0, 0.1), timestep=0.005).replace('<option', '<option integrator="RK4"'))
   _step(model, data, 20)
