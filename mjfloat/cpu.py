@@ -243,7 +243,7 @@ class CpuHook:
     if hydro.ocean is not self.ocean:
       self._record()
     if np.isfinite(t):
-      hydro.ocean.refresh(t, self.device)
+      hydro.ocean.refresh(t, self.device, clock=key)
     a["qfrc"][:] = 0.0
     a["flags"][0] = 0
     wp.capture_launch(self.graph)

@@ -64,17 +64,17 @@ MAX_SNAPSHOT = 2**52
 
 SNAPSHOT_CACHE_BYTES = 48 * 2**20
 """Memory for FFT snapshots of one ocean on the CPU device, bytes (24·N² each; at least two are kept).
-Host-driven refreshes (the CPU path, Python queries) keep the most recently used snapshots, so that MjData
-stepped in turn at different times (environments reset at different moments, rollout threads) reuse them:
-with only the two of the current time, four boats at different times took 14 ms per step instead of
-0.6 ms, recomputing two snapshots each time. 48 MiB holds 32 snapshots at 256², i.e. 16 clocks; one clock
-keeps using two slots, and pages of slots never used are not touched. CUDA devices keep two: their path
-follows one clock."""
+Host-driven refreshes (the CPU path, Python queries) keep the snapshots of every clock in use, so that
+MjData stepped in turn at different times (environments reset at different moments, rollout threads)
+reuse them: with only the two of the current time, eight boats 0.37 s apart took 13.3 ms per step
+instead of 0.50 ms, recomputing two snapshots each time. 48 MiB holds 32 snapshots at 256², i.e. 16
+clocks; a clock stepping on reuses the slot it left, and pages of slots never used are not touched. CUDA
+devices keep two: their path follows one clock."""
 
-STALE_PLANS_PER_SLOT = 4
-"""A cached snapshot unused for this many host refreshes per slot is taken as left behind (its clock
-jumped, or its environment was reset), and is the first to go once the cache is full. Live snapshots of
-up to this many clocks per slot are used more often than that when the clocks are stepped in turn."""
+CLOCK_EXPIRY_ROUNDS = 2
+"""A clock (an MjData, or Python queries) whose last refresh is more than this many rounds of plans old, a
+round being one plan per clock known, no longer holds its snapshots: it was freed or has stopped. (A clock
+that was reset or stepped on holds only its new pair.)"""
 
 wp.set_module_options({"enable_backward": False})
 
@@ -743,32 +743,28 @@ class _FFTDeviceState:
     self.host_where: dict[int, int] = {}  # snapshot j -> slot holding it
     self.host_used = [0] * self.grid.shape[0]  # last use of each slot, in calls of host_plan
     self.host_pair: int | None = None  # the j whose (j, j+1) ``pair`` points at now
-    self.host_last: int | None = None  # the j of the last plan
+    self.host_clocks: dict = {}  # clock -> (its j, tick of its last plan)
     self.host_tick = 0
 
-  def host_plan(self, j: int) -> tuple[list[int], list[tuple[int, int]]]:
-    """Slots of snapshots j and j+1, and the (snapshot, slot) pairs that must be computed for them. A slot
-    already holding one is reused. A missing one goes, in this order:
-    1. into the slot that the previous plan's clock just left, if this plan is one snapshot on from it (one
-       clock stepping on keeps using two slots);
+  def host_plan(self, j: int, clock) -> tuple[list[int], list[tuple[int, int]]]:
+    """Slots of snapshots j and j+1 for ``clock`` (any hashable: who steps at this time), and the (snapshot,
+    slot) pairs that must be computed for them. A slot already holding one is reused. A missing one goes,
+    in this order:
+    1. into the least recently used slot that no live clock needs (left behind by a clock that stepped on
+       or was reset): one clock stepping on keeps using two slots;
     2. into a slot never used;
-    3. into the least recently used slot, if it went unused for ``STALE_PLANS_PER_SLOT`` plans per slot (a
-       clock that jumped, an environment reset);
-    4. else into the most recently used one: for more clocks than the cache holds, taken in turn, the
-       least recently used slot holds the pair needed next, and evicting it would make every call
-       recompute; this way a few clocks per round do."""
+    3. into the most recently used slot: for more clocks than the cache holds, taken in turn, the least
+       recently used slot holds the pair needed next, and evicting it would make every call recompute;
+       this way a few clocks per round do."""
     self.host_tick += 1
+    self.host_clocks[clock] = (j, self.host_tick)
     need = (j, j + 1)
     slots = [self.host_where.get(snap) for snap in need]
     taken = {s for s in slots if s is not None}
-    left_behind = None
-    if self.host_last is not None:
-      left_behind = {self.host_last + 1: j - 1, self.host_last - 1: j + 2}.get(j)
-    self.host_last = j
     work = []
     for i, snap in enumerate(need):
       if slots[i] is None:
-        victim = self._victim([s for s in range(len(self.host_used)) if s not in taken], left_behind)
+        victim = self._victim([s for s in range(len(self.host_used)) if s not in taken])
         old = next((k for k, v in self.host_where.items() if v == victim), None)
         if old is not None:
           del self.host_where[old]
@@ -780,17 +776,19 @@ class _FFTDeviceState:
       self.host_used[s] = self.host_tick
     return slots, work
 
-  def _victim(self, free: list[int], left_behind: int | None) -> int:
+  def _victim(self, free: list[int]) -> int:
     """The slot, of ``free``, that a missing snapshot overwrites (the order of ``host_plan``)."""
-    left = self.host_where.get(left_behind)
-    if left in free:
-      return left
+    horizon = self.host_tick - CLOCK_EXPIRY_ROUNDS * len(self.host_clocks)
+    for clock in [c for c, (_, tick) in self.host_clocks.items() if tick < horizon]:
+      del self.host_clocks[clock]
+    needed = {snap for cj, _ in self.host_clocks.values() for snap in (cj, cj + 1)}
+    live = {self.host_where[snap] for snap in needed if snap in self.host_where}
+    left = [s for s in free if s not in live and self.host_used[s] > 0]
+    if left:
+      return min(left, key=self.host_used.__getitem__)
     unused = [s for s in free if self.host_used[s] == 0]
     if unused:
       return unused[0]
-    oldest = min(free, key=self.host_used.__getitem__)
-    if self.host_tick - self.host_used[oldest] > STALE_PLANS_PER_SLOT * len(self.host_used):
-      return oldest
     return max(free, key=self.host_used.__getitem__)
 
 
@@ -1017,9 +1015,11 @@ class Ocean:
     for cmd in st.commands:
       cmd.launch()
 
-  def refresh(self, t: float, device=None):
+  def refresh(self, t: float, device=None, clock=None):
     """Makes the snapshots that bracket time ``t`` (s) current on ``device``; host-driven. Snapshots still
-    held from earlier calls are reused (see ``SNAPSHOT_CACHE_BYTES``), so only missing ones are computed."""
+    held from earlier calls are reused (see ``SNAPSHOT_CACHE_BYTES``), so only missing ones are computed.
+    ``clock`` names who steps at ``t`` (any hashable, e.g. an MjData's identity), so that the cache keeps
+    the snapshots of every clock in use; Python queries count as one clock."""
     if self.kind != OceanKind.FFT:
       return
     t = float(t)
@@ -1033,7 +1033,7 @@ class Ocean:
     with HOST_KERNEL_LOCK:
       if st.host_pair == j:
         return
-      pair, work = st.host_plan(j)
+      pair, work = st.host_plan(j, clock)
       if work:
         blocks = work + work[:1] * (2 - len(work))  # an idle second block repeats the first, not dirty
         st.work_index.assign(np.array([snap for snap, _ in blocks], dtype=np.int64))

@@ -55,8 +55,8 @@ def computed_snapshots(monkeypatch):
   computed = [0]
   plan = ocean._FFTDeviceState.host_plan
 
-  def counting(self, j):
-    pair, work = plan(self, j)
+  def counting(self, j, clock):
+    pair, work = plan(self, j, clock)
     computed[0] += len(work)
     return pair, work
 

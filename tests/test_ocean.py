@@ -249,18 +249,18 @@ def test_heights_are_continuous_across_refreshes():
     assert jump < CONTINUITY_GAIN * ocean.hs / ocean.peak_period * 2 * eps
 
 
-def test_queries_at_interleaved_times_reuse_cached_snapshots(computed_snapshots):
-  computed = computed_snapshots
+def test_clocks_at_interleaved_times_reuse_cached_snapshots(computed_snapshots):
   ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
   fresh = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
   xy = np.random.default_rng(2).uniform(0, 256, (300, 2))
-  times = (0.1, 3.6, 11.3, 0.2)  # three snapshot pairs: (0, 1) twice, (14, 15), (45, 46)
-  expected = {t: fresh.height(xy, t) for t in times}
-  computed[0] = 0
+  clocks = {"a": 0.1, "b": 3.6, "c": 11.3, "d": 0.2}  # three snapshot pairs: (0, 1) twice, (14, 15), (45, 46)
+  expected = {t: fresh.height(xy, t) for t in clocks.values()}
+  computed_snapshots[0] = 0
   for _ in range(5):
-    for t in times:
+    for clock, t in clocks.items():
+      ocean.refresh(t, clock=clock)
       np.testing.assert_array_equal(ocean.height(xy, t), expected[t])
-  assert computed[0] == 6  # each of the six snapshots once
+  assert computed_snapshots[0] == 6  # each of the six snapshots once
 
 
 def test_one_clock_stepping_forward_keeps_two_snapshots():
@@ -285,12 +285,13 @@ def test_more_clocks_than_cached_snapshots_still_give_the_same_water_and_most_hi
   expected = {t: fresh.height(xy, t) for t in times}
   assert ocean._state("cpu").grid.shape[0] == 8
   for _ in range(3):  # past the first rounds, which fill the cache
-    for t in times:
-      ocean.height(xy, t)
+    for clock, t in enumerate(times):
+      ocean.refresh(t, clock=clock)
   rounds = 6
   computed_snapshots[0] = 0
   for _ in range(rounds):
-    for t in times:
+    for clock, t in enumerate(times):
+      ocean.refresh(t, clock=clock)
       np.testing.assert_array_equal(ocean.height(xy, t), expected[t])
   assert computed_snapshots[0] <= OVER_CAPACITY_COMPUTED_PER_ROUND * rounds
 
