@@ -296,6 +296,27 @@ def test_more_clocks_than_cached_snapshots_still_give_the_same_water_and_most_hi
   assert computed_snapshots[0] <= OVER_CAPACITY_COMPUTED_PER_ROUND * rounds
 
 
+INTERPOLATION_ATOL_HS = 1e-4
+"""Between snapshots at the default ocean_dt, height against a snapshot taken at the query time, as a
+fraction of Hs (seen: 7e-6 at wind 8 m/s; ocean_dt = 0.2 s gives 1.2e-4)."""
+INTERPOLATION_VELOCITY_RTOL = 1e-3
+"""The same for the water velocity, as a fraction of its largest value (seen: 1.7e-4; 0.2 s gives 1.4e-3)."""
+
+
+@pytest.mark.parametrize("wind_speed", [8.0, 18.0])
+def test_interpolation_between_snapshots_matches_a_snapshot_at_the_query_time(wind_speed):
+  kw = dict(wind_speed=wind_speed, resolution=256, size=256.0, seed=1)
+  ocean = mjfloat.Ocean.fft(**kw)
+  rng = np.random.default_rng(0)
+  xyz = np.c_[rng.uniform(0, 256, (2000, 2)), np.zeros(2000)]
+  dt = ocean.option.ocean_dt
+  for t in (10.0 + 0.5 * dt, 37.0 + 0.3 * dt):
+    exact = mjfloat.Ocean.fft(**kw, ocean_dt=t / round(t / 0.05)).query(xyz, t)  # t is one of its snapshots
+    got = ocean.query(xyz, t)
+    assert np.abs(got[:, 0] - exact[:, 0]).max() < INTERPOLATION_ATOL_HS * ocean.hs
+    assert np.abs(got[:, 1:] - exact[:, 1:]).max() < INTERPOLATION_VELOCITY_RTOL * np.abs(exact[:, 1:]).max()
+
+
 def test_same_seed_same_field_other_seed_differs():
   xy = np.random.default_rng(3).uniform(-500, 500, (300, 2))
   a = mjfloat.Ocean.fft(wind_speed=10.0, resolution=64, seed=7).height(xy, 3.3)
