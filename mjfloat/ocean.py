@@ -740,7 +740,7 @@ class _FFTDeviceState:
 
   def invalidate_host_mirror(self):
     """Forgets what the host knows of the slots (after a device-driven refresh changed them)."""
-    self.host_where: dict[int, int] = {}  # snapshot j -> slot holding it
+    self.host_snap = [_NO_SNAPSHOT] * self.grid.shape[0]  # the snapshot each slot holds, as ``slot_index``
     self.host_used = [0] * self.grid.shape[0]  # last use of each slot, in calls of host_plan
     self.host_pair: int | None = None  # the j whose (j, j+1) ``pair`` points at now
     self.host_clocks: dict = {}  # clock -> (its j, tick of its last plan)
@@ -759,30 +759,30 @@ class _FFTDeviceState:
     self.host_tick += 1
     self.host_clocks[clock] = (j, self.host_tick)
     need = (j, j + 1)
-    slots = [self.host_where.get(snap) for snap in need]
-    taken = {s for s in slots if s is not None}
+    slots = [self.host_snap.index(snap) if snap in self.host_snap else None for snap in need]
     work = []
-    for i, snap in enumerate(need):
-      if slots[i] is None:
-        victim = self._victim([s for s in range(len(self.host_used)) if s not in taken])
-        old = next((k for k, v in self.host_where.items() if v == victim), None)
-        if old is not None:
-          del self.host_where[old]
-        self.host_where[snap] = victim
-        slots[i] = victim
-        taken.add(victim)
-        work.append((snap, victim))
+    if None in slots:
+      live = self._live_slots()
+      for i, snap in enumerate(need):
+        if slots[i] is None:
+          victim = self._victim([s for s in range(len(self.host_snap)) if s not in slots], live)
+          self.host_snap[victim] = snap
+          slots[i] = victim
+          work.append((snap, victim))
     for s in slots:
       self.host_used[s] = self.host_tick
     return slots, work
 
-  def _victim(self, free: list[int]) -> int:
-    """The slot, of ``free``, that a missing snapshot overwrites (the order of ``host_plan``)."""
+  def _live_slots(self) -> set[int]:
+    """Slots holding a snapshot of a clock still in use; forgets clocks past ``CLOCK_EXPIRY_ROUNDS``."""
     horizon = self.host_tick - CLOCK_EXPIRY_ROUNDS * len(self.host_clocks)
     for clock in [c for c, (_, tick) in self.host_clocks.items() if tick < horizon]:
       del self.host_clocks[clock]
     needed = {snap for cj, _ in self.host_clocks.values() for snap in (cj, cj + 1)}
-    live = {self.host_where[snap] for snap in needed if snap in self.host_where}
+    return {s for s, snap in enumerate(self.host_snap) if snap in needed}
+
+  def _victim(self, free: list[int], live: set[int]) -> int:
+    """The slot, of ``free``, that a missing snapshot overwrites (the order of ``host_plan``)."""
     left = [s for s in free if s not in live and self.host_used[s] > 0]
     if left:
       return min(left, key=self.host_used.__getitem__)
@@ -1040,10 +1040,7 @@ class Ocean:
         st.target.assign(np.array([slot for _, slot in blocks], dtype=np.int32))
         st.dirty.assign(np.array([1, int(len(work) == 2)], dtype=np.int32))
         self._launch_refresh(st)
-        index = np.full(st.grid.shape[0], _NO_SNAPSHOT, dtype=np.int64)
-        for snap, slot in st.host_where.items():
-          index[slot] = snap
-        st.slot_index.assign(index)
+        st.slot_index.assign(np.array(st.host_snap, dtype=np.int64))
       st.pair.assign(np.array(pair, dtype=np.int32))
       st.now_time.fill_(float("nan"))  # the blended grid is of other snapshots now
       st.host_pair = j

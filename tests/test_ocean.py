@@ -268,7 +268,8 @@ def test_one_clock_stepping_forward_keeps_two_snapshots():
   ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
   for step in range(200):
     ocean.height(np.zeros((1, 2)), 0.05 * step)
-  assert sorted(ocean._state("cpu").host_where) == [39, 40]
+  held = ocean._state("cpu").slot_index.numpy()
+  assert sorted(held[held != ocean_mod._NO_SNAPSHOT]) == [39, 40]
 
 
 OVER_CAPACITY_COMPUTED_PER_ROUND = 4
