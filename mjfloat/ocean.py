@@ -66,8 +66,8 @@ SNAPSHOT_CACHE_BYTES = 48 * 2**20
 """Memory for FFT snapshots of one ocean on the CPU device, bytes (24·N² each; at least two are kept).
 Host-driven refreshes (the CPU path, Python queries) keep the snapshots of every clock in use, so that
 MjData stepped in turn at different times (environments reset at different moments, rollout threads)
-reuse them: with only the two of the current time, eight boats 0.37 s apart took 13.3 ms per step
-instead of 0.50 ms, recomputing two snapshots each time. 48 MiB holds 32 snapshots at 256², i.e. 16
+reuse them: with only the two of the current time, eight boats 0.37 s apart took 13.8 ms per step
+instead of 0.49 ms, recomputing two snapshots each time. 48 MiB holds 32 snapshots at 256², i.e. 16
 clocks; a clock stepping on reuses the slot it left, and pages of slots never used are not touched. CUDA
 devices keep two: their path follows one clock."""
 
