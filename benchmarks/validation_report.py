@@ -59,6 +59,9 @@ def main():
   z = hs._run(model, data, 40.0)[:, 2][4000:]
   h.detach()
   report("wave_following", "heave_amplitude_error_pct", 100 * (0.5 * (z.max() - z.min()) / 0.3 - 1), "%")
+  drops = [hs._drop(floating, seed) for seed in range(3)]
+  report("drift_after_drop", "worst_m_per_min", max(d[0] for d in drops), "m/min")
+  report("drift_after_drop", "worst_settled_tilt_deg", max(d[1] for d in drops), "deg")
   minutes = 1.0 if args.quick else 10.0
   for what in ("box", "boat"):
     if what == "box":

@@ -502,7 +502,7 @@ def point_forces_kernel(
   body_rootid: wp.array(dtype=int),
   tri_vert: wp.array(dtype=wp.mat33),
   tri_normal: wp.array(dtype=wp.vec3),
-  tri_cdf: wp.array(dtype=float),
+  tri_cdf: wp.array(dtype=wp.vec3),
   tri_exposed: wp.array(dtype=float),
   slot_stratum: wp.array(dtype=wp.vec2i),
   slot_tris: wp.array(dtype=wp.vec2i),

@@ -74,7 +74,7 @@ class _DeviceTables:
     types = {
       "hbody_tri": wp.vec2i, "hbody_slot": wp.vec2i, "slot_stratum": wp.vec2i, "slot_tris": wp.vec2i,
       "hbody_added_trans": wp.mat33, "hbody_added_rot": wp.mat33, "tri_vert": wp.mat33,
-      "tri_normal": wp.vec3, "tri_cone": wp.vec4, "body_inertia": wp.vec3, "stratum_share": wp.vec2,
+      "tri_normal": wp.vec3, "tri_cone": wp.vec4, "tri_cdf": wp.vec3, "body_inertia": wp.vec3, "stratum_share": wp.vec2,
       "hbody_cell": wp.vec2i, "cell": wp.vec4, "hbody_cluster": wp.vec2i, "cluster_span": wp.vec2i,
       "cluster_centre": wp.vec3, "cluster_half": wp.vec3, "cluster_cone": wp.vec4, "cluster_cone_moment": wp.vec3,
       "cluster_cone_cross": wp.mat33, "cluster_wet_n": wp.vec3, "cluster_wet_rn": wp.vec3,
@@ -233,7 +233,7 @@ class Hydro:
         cdf = cdf.astype(np.float32)
         tri_vert.append(tris)
         tri_normal.append(cross / (2.0 * tri_area[:, None]))
-        tri_cdf.append(cdf)
+        tri_cdf.append(sampling.cdf_intervals(cdf))
         stratum = len(stratum_share)
         stratum_share.append((1.0 / count, s.area / count))
         slot_stratum += [(stratum, j) for j in range(count)]

@@ -4,10 +4,18 @@ Each floating geom is a stratum with its own point budget (its area share of the
 least ``min_points_per_geom``), so small parts such as fins are sampled on every step. Within a stratum,
 point j of P takes u = (j + U)/P on the area CDF of the stratum's triangles, with one uniform U per stratum
 and step (systematic sampling, e.g. Cochran 1977, *Sampling Techniques*, ch. 8): every triangle receives its
-area share of points, ⌊P·A_i/A⌋ or one more, on every step. The point is then uniform within its triangle (√u barycentric coordinates; Turk 1990, *Graphics Gems*), so each
-point stands for A_stratum/P of surface and the estimate of any surface integral is unbiased.
+area share of points, ⌊P·A_i/A⌋ or one more, on every step.
 
-The random stream is a pure function of (seed, world, step key, point): the callback may run several
+Within its triangle the point is placed from two coordinates in [0, 1): r1, where u falls in the triangle's
+CDF interval, and r2 = frac(V + j·φ), a Weyl sequence (φ the golden ratio) with one more uniform V per stratum
+and step; (r1, r2) map to the triangle by √r1 barycentric coordinates (Turk 1990, *Graphics Gems*). The
+points of one triangle thus form a randomly shifted lattice, as in randomised quasi-Monte Carlo (a
+Cranley–Patterson rotation; Owen 2013, *Monte Carlo theory, methods and examples*, ch. 17), rather than
+independent draws: each point is still uniform on its triangle, so each stands for A_stratum/P of surface and
+the estimate of any surface integral stays unbiased, but a smooth integrand such as the torque of a uniform
+drag over a face has a far smaller error.
+
+The random stream is a pure function of (seed, world, step key, stratum): the callback may run several
 times per step (RK4 stages, extra forward calls) and gives the same points for the same state.
 """
 
@@ -19,14 +27,19 @@ import warp as wp
 wp.set_module_options({"enable_backward": False})
 
 
+WEYL_STEP = wp.constant(wp.uint32(2654435769))
+"""⌊2³²/φ⌋: j·WEYL_STEP mod 2³², over 2³², is frac(j/φ) exactly in integers, for any point count."""
+
+
 @wp.func
-def lower_bound(cdf: wp.array(dtype=float), lo: int, hi: int, u: float) -> int:
-  """First index i in [lo, hi) with cdf[i] >= u (hi − 1 if none): the triangle that u falls in."""
+def lower_bound(cdf: wp.array(dtype=wp.vec3), lo: int, hi: int, u: float) -> int:
+  """First index i in [lo, hi) whose CDF interval ends at or above u (hi − 1 if none): the triangle that u
+  falls in."""
   left = lo
   right = hi - 1
   while left < right:
     mid = (left + right) // 2
-    if cdf[mid] < u:
+    if cdf[mid][1] < u:
       left = mid + 1
     else:
       right = mid
@@ -43,7 +56,7 @@ def point_in_triangle(a: wp.vec3, b: wp.vec3, c: wp.vec3, r1: float, r2: float) 
 @wp.func
 def surface_point(
   tri_vert: wp.array(dtype=wp.mat33),
-  tri_cdf: wp.array(dtype=float),
+  tri_cdf: wp.array(dtype=wp.vec3),
   slot_stratum: wp.array(dtype=wp.vec2i),
   slot_tris: wp.array(dtype=wp.vec2i),
   stratum_share: wp.array(dtype=wp.vec2),
@@ -51,20 +64,21 @@ def surface_point(
   slot: int,
 ):
   """The random surface point of ``slot`` in stream ``stream``: (triangle index, point in the body frame m,
-  area it stands for m²). ``slot_stratum[slot]`` = (stratum, rank j); ``slot_tris[slot]`` = the triangles
-  whose CDF interval meets [j/P, (j+1)/P), so the search is short; ``stratum_share`` = (1/P, A/P)."""
+  area it stands for m²). ``tri_cdf[i]`` = the area-CDF interval of triangle i in its stratum;
+  ``slot_stratum[slot]`` = (stratum, rank j); ``slot_tris[slot]`` = the triangles whose CDF interval meets
+  [j/P, (j+1)/P), so the search is short; ``stratum_share`` = (1/P, A/P)."""
   sr = slot_stratum[slot]
-  # One offset U per stratum and step (systematic sampling): u_j = (j + U)/P, so each triangle gets
-  # ⌊P·A_i/A⌋ or ⌈P·A_i/A⌉ points every step.
-  offset_rng = wp.rand_init(stream, -1 - sr[0])
-  u = (float(sr[1]) + wp.randf(offset_rng)) * stratum_share[sr[0]][0]
-  rng = wp.rand_init(stream, slot)  # owned here: the draws below advance this one state
-  span = slot_tris[slot]
   share = stratum_share[sr[0]]
+  rng = wp.rand_init(stream, -1 - sr[0])  # the stratum's two uniforms of this step, U and V
+  u = (float(sr[1]) + wp.randf(rng)) * share[0]
+  shift = wp.randf(rng)
+  span = slot_tris[slot]
   tri = lower_bound(tri_cdf, span[0], span[1], u)
+  interval = tri_cdf[tri]
+  r1 = wp.clamp((u - interval[0]) * interval[2], 0.0, 1.0)
+  r2 = shift + float(wp.uint32(sr[1]) * WEYL_STEP) * 2.3283064365386963e-10  # V + j/φ, mod 1 below
+  r2 = r2 - wp.floor(r2)
   v = tri_vert[tri]
-  r1 = wp.randf(rng)
-  r2 = wp.randf(rng)
   return tri, point_in_triangle(v[0], v[1], v[2], r1, r2), share[1]
 
 
@@ -86,6 +100,13 @@ def step_key(time: wp.float64, timestep: float) -> int:
   (computed in float64, wrapping after 2³¹ quarter steps)."""
   key = wp.floor(time / wp.float64(timestep) * wp.float64(4.0) + wp.float64(0.5))
   return int(key - wp.float64(2147483648.0) * wp.floor(key / wp.float64(2147483648.0)))
+
+
+def cdf_intervals(cdf: np.ndarray) -> np.ndarray:
+  """(start, end) of each triangle's interval on its stratum's area CDF ``cdf`` (float32, last entry 1)."""
+  lo = np.concatenate([[0.0], cdf[:-1]]).astype(np.float32)
+  width = cdf.astype(np.float64) - lo
+  return np.stack([lo, cdf, np.where(width > 0, 1.0 / np.maximum(width, 1e-30), 0.0)], axis=1).astype(np.float32)
 
 
 def slot_triangle_spans(cdf: np.ndarray, first: int, count: int) -> np.ndarray:

@@ -20,6 +20,8 @@ DRIFT_M_PER_MIN = 0.05
 """Horizontal still-water drift (the seed paper reports 1–2 m/min)."""
 YAW_DEG_PER_MIN = 1.0
 """Yaw still-water drift."""
+SETTLED_TILT_DEG = 0.05
+"""Largest tilt of a stable, symmetric box once the splash of its drop has died down (10 s on)."""
 PERIOD_RTOL = 0.03
 """Heave and roll natural periods against hydrostatic theory."""
 WAVE_FOLLOW_RTOL = 0.05
@@ -102,6 +104,31 @@ def test_still_water_drift(floating, what, models_dir):
     assert abs(yaw) <= YAW_DEG_PER_MIN
   finally:
     hydro.detach()
+
+
+def _drop(floating, seed):
+  """A 1 × 0.8 × 0.3 m barge of 500 kg/m³ released flat 0.35 m above calm water at 500 points, dt = 5 ms:
+  (its drift from 20 s to 60 s in m/min, its largest tilt from 10 s on in degrees)."""
+  xml = box_xml((0.5, 0.4, 0.15), 500.0, pos=(0, 0, 0.5), timestep=0.005)
+  model, data, hydro = floating(xml, points=500, ocean=mjfloat.Ocean.calm(), seed=seed)
+  xy, tilt = [], []
+  for step in range(int(60.0 / model.opt.timestep)):
+    mujoco.mj_step(model, data)
+    if step % 200 == 199:  # once a second
+      xy.append(data.qpos[:2].copy())
+      tilt.append(math.degrees(math.acos(min(1.0, data.xmat[1, 8]))))
+  hydro.detach()
+  return np.linalg.norm(xy[-1] - xy[19]) / (40.0 / 60.0), max(tilt[10:])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_still_water_drift_after_a_drop(floating, seed):
+  """A symmetric barge dropped flat onto calm water must come to rest level and stay put: the splash's drag
+  and lift are random-point estimates, and their noise (in the torque, mostly) must not leave it rolling and
+  gliding. With independent points inside each triangle it drifted 0.05 to 0.24 m/min here."""
+  drift, tilt = _drop(floating, seed)
+  assert drift <= DRIFT_M_PER_MIN
+  assert tilt <= SETTLED_TILT_DEG
 
 
 def _periods(signal, dt):

@@ -10,6 +10,9 @@ from mjfloat import sampling
 
 UNIFORM_TOL = 0.02
 """Mean barycentric coordinate of the points in their triangles against 1/3."""
+SURFACE_MOMENT_TOL = 0.002
+"""RMS error of the points' first moment of area, ∮ r dA, in units of A·√A (independent points within each
+triangle give about 0.004 on these shapes, a lattice per triangle 0.001)."""
 UNBIASED_SIGMA = 4.0
 """Mean random-point wrench over seeds against a 200 000-point reference, in standard errors."""
 
@@ -18,10 +21,13 @@ FINNED = """<mujoco><option density="0"/><worldbody><body name="hull" pos="0 0 0
   <geom name="fin" type="box" size=".05 .005 .08" pos="-1.2 0 -.3" density="500"/>
   <geom name="dome" type="sphere" size=".06" pos="1.1 0 -.3" density="500"/></body></worldbody></mujoco>"""
 
+BARGE = """<mujoco><worldbody><body name="barge"><freejoint/><geom type="box" size=".5 .4 .15"/></body></worldbody>
+  </mujoco>"""
+
 
 @wp.kernel
 def _sample_kernel(
-  tri_vert: wp.array(dtype=wp.mat33), tri_cdf: wp.array(dtype=float), slot_stratum: wp.array(dtype=wp.vec2i),
+  tri_vert: wp.array(dtype=wp.mat33), tri_cdf: wp.array(dtype=wp.vec3), slot_stratum: wp.array(dtype=wp.vec2i),
   slot_tris: wp.array(dtype=wp.vec2i), stratum_share: wp.array(dtype=wp.vec2), stream: int,
   tri_out: wp.array(dtype=int), point_out: wp.array(dtype=wp.vec3),
 ):
@@ -99,6 +105,21 @@ def test_points_are_uniform_in_their_triangles_and_fresh_each_step(finned):
   np.testing.assert_allclose(bary.mean(0), [1 / 3, 1 / 3], atol=UNIFORM_TOL)
   # distinct points within one step: no shared random state between slots
   assert len(np.unique(np.round(p0, 6), axis=0)) == len(p0)
+
+
+@pytest.mark.parametrize("xml", [FINNED, BARGE], ids=["finned", "barge"])
+def test_points_of_a_triangle_integrate_smooth_fields_closely(xml):
+  """The points of a triangle form a randomly shifted lattice: the surface's first moment of area, exact
+  from the triangles, comes out within SURFACE_MOMENT_TOL on every step."""
+  hydro = mjfloat.Hydro(mujoco.MjModel.from_xml_string(xml), points=500)
+  host = hydro._host
+  verts = host["tri_vert"]
+  areas = 0.5 * np.linalg.norm(np.cross(verts[:, 1] - verts[:, 0], verts[:, 2] - verts[:, 0]), axis=1)
+  exact = (verts.mean(axis=1) * areas[:, None]).sum(axis=0)
+  point_area = host["stratum_share"][host["slot_stratum"][:, 0], 1]
+  errors = [(_draw(hydro, sampling_stream(step))[1] * point_area[:, None]).sum(axis=0) - exact for step in range(40)]
+  area = areas.sum()
+  assert np.sqrt(np.mean(np.square(errors))) < SURFACE_MOMENT_TOL * area**1.5
 
 
 def test_random_point_estimate_is_unbiased_on_waves():
