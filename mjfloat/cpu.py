@@ -37,7 +37,8 @@ _PASSIVE = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
 # mjData fields the hooks read (name: (width per row, rows by model size)).
 _FIELDS = {
   "xmat": (9, "nbody"), "xipos": (3, "nbody"), "ximat": (9, "nbody"),
-  "subtree_com": (3, "nbody"), "cvel": (6, "nbody"), "cdof": (6, "nv"), "qfrc_passive": (1, "nv"), "M": (1, "nC"),
+  "subtree_com": (3, "nbody"), "cvel": (6, "nbody"), "cdof": (6, "nv"), "cdof_dot": (6, "nv"), "qvel": (1, "nv"),
+  "qfrc_passive": (1, "nv"), "M": (1, "nC"),
 }
 _VIEW_CACHE = 1024
 """Raw mjData views kept per hook (one per live MjData, about 2 kB; older ones are rebuilt on demand, which
@@ -134,7 +135,8 @@ class CpuHook:
       "xmat": stage((1, m.nbody), wp.mat33),
       "xipos": stage((1, m.nbody), wp.vec3), "ximat": stage((1, m.nbody), wp.mat33),
       "subtree_com": stage((1, m.nbody), wp.vec3), "cvel": stage((1, m.nbody), wp.spatial_vector),
-      "cdof": stage((1, max(m.nv, 1)), wp.spatial_vector),
+      "cdof": stage((1, max(m.nv, 1)), wp.spatial_vector), "cdof_dot": stage((1, max(m.nv, 1)), wp.spatial_vector),
+      "qvel": stage((1, max(m.nv, 1)), float),
     }
     # On the CPU device .numpy() is a view of the same memory: the copies below land in the kernels' inputs.
     self.stage_np = {k: v.numpy().reshape(v.shape[1], -1) for k, v in self.stage.items()}
@@ -143,13 +145,12 @@ class CpuHook:
     self.qfrc = wp.zeros((1, max(m.nv, 1)), dtype=float, device=self.device)
     self.views: collections.OrderedDict = collections.OrderedDict()
     self.results: collections.OrderedDict = collections.OrderedDict()
-    self.madr = hydro._host["dof_madr"]
     self.errors = 0
     self.nan_steps = 0
     self.last_error: BaseException | None = None
     self._record()
     self.np = {"time64": self.time64.numpy(), "timestep": self.timestep.numpy(), "qfrc": self.qfrc.numpy()[0, :m.nv],
-               "flags": self.ws.flags.numpy(), "added_diag": self.ws.added_diag.numpy()[0, :m.nv],
+               "flags": self.ws.flags.numpy(), "added_m": self.ws.added_m.numpy()[0, :m.nC],
                "wrench": self.ws.wrench.numpy()[0], "submerged": self.ws.submerged.numpy()[0]}
 
   def _record(self):
@@ -256,7 +257,7 @@ class CpuHook:
     if self.model.nv:
       views["qfrc_passive"][:, 0] += a["qfrc"]
       if hydro.option.added_mass:
-        views["M"][self.madr, 0] += a["added_diag"]
+        views["M"][:, 0] += a["added_m"]
         self.lib.mj_factorM(m_ptr, d_ptr)
     self.results[key] = (a["wrench"].copy(), a["submerged"].copy(), flags)
     self.results.move_to_end(key)

@@ -44,9 +44,13 @@ bodies M is the segment's own inertia, which errs towards more damping.
 
 Added mass: the body's equivalent ellipsoid (same volume covariance) carries Lamb's (1932, *Hydrodynamics*,
 §373) added mass and added inertia in unbounded fluid, scaled by the submerged volume fraction (at a rigid
-free surface a half-submerged body keeps half its deep added mass: the high-frequency limit). Each dof gets
-the diagonal of Jᵀ·M_a·J added to its mass-matrix entry inside the callback, which also refactors the mass
-matrix, so it is a function of the current state and acts implicitly. Off-diagonal couplings are dropped.
+free surface a half-submerged body keeps half its deep added mass: the high-frequency limit). The body
+carries it as extra inertia: Jᵀ·M_a·J, couplings between dofs included, goes into the mass matrix inside
+the callback, which also refactors it, so it acts implicitly; and the velocity-product terms of that inertia
+(Kirchhoff's equations: the Munk moment v×M_t·v, the gyroscopic ω×M_r·ω, the centripetal accelerations of
+a chain's links) are applied as a force (``added_mass_bias``). Without them a mass matrix that turns with the
+body is not conservative: a tumbling ellipsoid gained 77% of its kinetic energy in 4 s, and a floating
+three-link chain kept swinging.
 In waves the water accelerates too: the Morison inertia term M_a·a_water (Morison et al. 1950), with a_water
 at the COM, is added as a force, so that added mass resists the acceleration relative to the water. As the
 body enters the water its added mass grows; the momentum that mass takes, −ḟ·M_a·v_rel (von Kármán 1929,
@@ -303,10 +307,12 @@ def water_plane_kernel(
   xipos_in: wp.array2d(dtype=wp.vec3),
   # Data out:
   plane_out: wp.array2d(dtype=wp.vec4),
+  water_vel_out: wp.array2d(dtype=wp.vec3),
   water_accel_out: wp.array2d(dtype=wp.vec3),
 ):
   """The plane fitted to the water at each body: (η at the COM, ∂η/∂x, ∂η/∂y by central differences over
-  the body's horizontal reach, ∂η/∂t of the surface there); and the water's acceleration at the COM."""
+  the body's horizontal reach, ∂η/∂t of the surface there); and the water's velocity and acceleration at
+  the COM."""
   world, hb = wp.tid()
   com = xipos_in[world, hbody_body[hb]]
   off = world_offset[world % world_offset.shape[0]]
@@ -318,6 +324,7 @@ def water_plane_kernel(
   ey = water_at(ocean, p + wp.vec3(0.0, r, 0.0), t)[0] - water_at(ocean, p - wp.vec3(0.0, r, 0.0), t)[0]
   rise = water_at(ocean, wp.vec3(p[0], p[1], centre[0] + 1.0), t)[3]  # above the surface: no decay
   plane_out[world, hb] = wp.vec4(centre[0], ex / (2.0 * r), ey / (2.0 * r), rise)
+  water_vel_out[world, hb] = wp.vec3(centre[1], centre[2], centre[3])
   water_accel_out[world, hb] = water_acceleration_at(ocean, p, t)
 
 
@@ -574,6 +581,53 @@ def point_forces_kernel(
     point_out[world, hb] = total
 
 
+@wp.func
+def _bias_acceleration(world: int, last_dof: int, dof_parentid: wp.array(dtype=int),
+                       qvel_in: wp.array2d(dtype=float), cdof_dot_in: wp.array2d(dtype=wp.spatial_vector)):
+  """The body's spatial acceleration at zero joint acceleration, Σ ċdof·q̇ over the dofs from its root
+  (Featherstone 2008, *Rigid Body Dynamics Algorithms*, §5.3; MuJoCo's RNE), in the com-based frame
+  (rad/s², m/s²); no gravity."""
+  acc = wp.spatial_vector()
+  dof = last_dof
+  while dof >= 0:
+    acc += cdof_dot_in[world, dof] * qvel_in[world, dof]
+    dof = dof_parentid[dof]
+  return acc
+
+
+@wp.func
+def added_mass_bias(am_t: wp.mat33, am_r: wp.mat33, inertia: wp.mat33, dt: float, ang: wp.vec3, v_com: wp.vec3,
+                    arm: wp.vec3, v_water: wp.vec3, bias_acc: wp.spatial_vector):
+  """Force (N) and torque (N·m) at the COM, world frame, that move the added mass carried by the body at
+  zero joint acceleration: the velocity-product terms of P = M_t·v_r and L = M_r·ω, with v_r the COM's
+  velocity relative to the water (Kirchhoff's equations, Lamb 1932, *Hydrodynamics*, §124–126):
+
+      F = M_t·a₀ + ω×P − M_t·(ω×v_r),    τ = M_r·α₀ + ω×L + v_r×P,
+
+  with (α₀, a₀) the body's angular and COM accelerations at zero joint acceleration (a₀ = a′ + α₀×arm + ω×v,
+  from the spatial acceleration a′ at the com-frame origin, ``arm`` the COM's offset from it). The M_t·a and
+  M_r·α terms of the joint accelerations go into the mass matrix as Jᵀ·M_a·J. Together they make the added
+  mass an inertia the body carries, so it does no work of its own: its kinetic energy is conserved, where a
+  mass matrix alone, without these terms, pumps energy into a tumbling body or a swinging chain.
+
+  The Munk moment v_r×M_t·v_r turns an elongated body broadside, growing at λ ≈ |v_r|·√(ΔM_t/I) (ΔM_t the
+  spread of the added mass over directions, I the body's inertia with its added inertia, kg·m²). Where an
+  explicit step h cannot follow that (λ·h > ½: a box at 1e4 m/s), the terms are scaled by 1/(2λh), so that
+  they stay stable where MuJoCo integrates them explicitly; at ordinary speeds (a boat at 10 m/s: λ·h ≈ 0.05)
+  they act in full."""
+  alpha0 = wp.spatial_top(bias_acc)
+  a0 = wp.spatial_bottom(bias_acc) + wp.cross(alpha0, arm) + wp.cross(ang, v_com)
+  v_rel = v_com - v_water
+  momentum = am_t * v_rel
+  force = am_t * a0 + wp.cross(ang, momentum) - am_t * wp.cross(ang, v_rel)
+  torque = am_r * alpha0 + wp.cross(ang, am_r * ang) + wp.cross(v_rel, momentum)
+  spread = am_t - wp.identity(3, dtype=float) * (wp.trace(am_t) / 3.0)
+  spread_norm = wp.sqrt(wp.ddot(spread, spread))
+  rate = wp.length(v_rel) * wp.sqrt(spread_norm / wp.max(wp.trace(inertia) / 3.0, 1e-12))
+  scale = wp.min(1.0, 0.5 / wp.max(rate * dt, 1e-12))
+  return force * scale, torque * scale
+
+
 @wp.kernel
 def body_wrench_kernel(
   # Model:
@@ -584,6 +638,8 @@ def body_wrench_kernel(
   body_rootid: wp.array(dtype=int),
   body_mass: wp.array(dtype=float),
   body_inertia: wp.array(dtype=wp.vec3),
+  body_lastdof: wp.array(dtype=int),
+  dof_parentid: wp.array(dtype=int),
   rho: float,
   gravity: float,
   implicit_drag: int,
@@ -594,9 +650,12 @@ def body_wrench_kernel(
   ximat_in: wp.array2d(dtype=wp.mat33),
   subtree_com_in: wp.array2d(dtype=wp.vec3),
   cvel_in: wp.array2d(dtype=wp.spatial_vector),
+  qvel_in: wp.array2d(dtype=float),
+  cdof_dot_in: wp.array2d(dtype=wp.spatial_vector),
   plane_in: wp.array2d(dtype=wp.vec4),
   wet_in: wp.array2d(dtype=wet_sums_t),
   point_in: wp.array2d(dtype=acc_t),
+  water_vel_in: wp.array2d(dtype=wp.vec3),
   water_accel_in: wp.array2d(dtype=wp.vec3),
   # Data out:
   wrench_out: wp.array2d(dtype=wp.spatial_vector),
@@ -652,8 +711,13 @@ def body_wrench_kernel(
   w_vel = implicit_drag_wrench(total, w_vel, wp.identity(3, dtype=float) * body_mass[body] + am_t, inertia, dt,
                                implicit_drag, slam_t, slam_r)
   morison = am_t * water_accel_in[world, hb]  # added mass follows the water's acceleration
-  force = plane_force + morison + wp.vec3(total[0], total[1], total[2]) + wp.spatial_top(w_vel)
-  torque = wp.cross(buoyancy_centre, plane_force) + wp.vec3(total[3], total[4], total[5]) + wp.spatial_bottom(w_vel)
+  carried_force, carried_torque = added_mass_bias(am_t, am_r, inertia, dt, ang, lin + wp.cross(ang, com - root_com),
+                                                  com - root_com, water_vel_in[world, hb],
+                                                  _bias_acceleration(world, body_lastdof[body], dof_parentid,
+                                                                     qvel_in, cdof_dot_in))
+  force = plane_force + morison - carried_force + wp.vec3(total[0], total[1], total[2]) + wp.spatial_top(w_vel)
+  torque = (wp.cross(buoyancy_centre, plane_force) - carried_torque + wp.vec3(total[3], total[4], total[5])
+            + wp.spatial_bottom(w_vel))
   if not (_finite3(force) and _finite3(torque)):
     force = wp.vec3(0.0)
     torque = wp.vec3(0.0)
@@ -671,6 +735,9 @@ def generalized_force_kernel(
   body_rootid: wp.array(dtype=int),
   body_subtreenum: wp.array(dtype=int),
   body_hbody: wp.array(dtype=int),
+  M_rowadr: wp.array(dtype=int),
+  M_rownnz: wp.array(dtype=int),
+  M_colind: wp.array(dtype=int),
   # Data in:
   xipos_in: wp.array2d(dtype=wp.vec3),
   subtree_com_in: wp.array2d(dtype=wp.vec3),
@@ -680,9 +747,11 @@ def generalized_force_kernel(
   added_rot_in: wp.array2d(dtype=wp.mat33),
   # Data out:
   qfrc_out: wp.array2d(dtype=float),
-  added_diag_out: wp.array2d(dtype=float),
+  added_m_out: wp.array2d(dtype=float),
 ):
-  """qfrc += Jᵀ·wrench at each body's COM, exactly as xfrc_applied acts, and diag(Jᵀ·M_a·J) per dof."""
+  """qfrc += Jᵀ·wrench at each body's COM, exactly as xfrc_applied acts, and the added mass Jᵀ·M_a·J in
+  MuJoCo's sparse mass-matrix layout (row ``dof``: the dof and its ancestors, ``M_colind``), off-diagonal
+  couplings included: the bodies that move with dof i are its subtree, and every dof of the row moves them."""
   world, dof = wp.tid()
   body = dof_bodyid[dof]
   cdof = cdof_in[world, dof]
@@ -690,7 +759,6 @@ def generalized_force_kernel(
   lin = wp.spatial_bottom(cdof)
   root_com = subtree_com_in[world, body_rootid[body]]
   force = float(0.0)
-  added = float(0.0)
   # Bodies of a subtree are contiguous in MuJoCo's depth-first order.
   for k in range(body, body + body_subtreenum[body]):
     hb = body_hbody[k]
@@ -699,6 +767,18 @@ def generalized_force_kernel(
     wr = wrench_in[world, k]
     v = lin + wp.cross(ang, xipos_in[world, k] - root_com)
     force += wp.dot(v, wp.spatial_top(wr)) + wp.dot(ang, wp.spatial_bottom(wr))
-    added += wp.dot(v, added_trans_in[world, hb] * v) + wp.dot(ang, added_rot_in[world, hb] * ang)
   qfrc_out[world, dof] += force
-  added_diag_out[world, dof] = added
+  adr = M_rowadr[dof]
+  for entry in range(adr, adr + M_rownnz[dof]):
+    other = cdof_in[world, M_colind[entry]]
+    ang_j = wp.spatial_top(other)
+    lin_j = wp.spatial_bottom(other)
+    added = float(0.0)
+    for k in range(body, body + body_subtreenum[body]):
+      hb = body_hbody[k]
+      if hb < 0:
+        continue
+      arm = xipos_in[world, k] - root_com
+      added += (wp.dot(lin + wp.cross(ang, arm), added_trans_in[world, hb] * (lin_j + wp.cross(ang_j, arm)))
+                + wp.dot(ang, added_rot_in[world, hb] * ang_j))
+    added_m_out[world, entry] = added

@@ -91,25 +91,27 @@ class Workspace:
     plane: (nworld, nhbody) fitted water plane (η m, ∂η/∂x, ∂η/∂y, ∂η/∂t m/s).
     wet: (nworld, nhbody) ``forces.wet_sums_t`` of the surface under that plane (m³, m⁴, m², m³).
     point_sums: (nworld, nhbody) ``forces.acc_t`` sums of the random points (N, N·m; damping kg/s, kg·m/s, kg·m²/s).
+    water_vel: (nworld, nhbody) water velocity at each COM, m/s.
     water_accel: (nworld, nhbody) water acceleration at each COM, m/s².
     wrench: (nworld, nbody) hydro (force N, torque N·m) at each COM, world frame; zero for other bodies.
     submerged: (nworld, nhbody) submerged volume fraction.
     added_trans, added_rot: (nworld, nhbody) world-frame added mass (kg) and inertia (kg·m²), scaled.
-    added_diag: (nworld, nv) added mass-matrix diagonal per dof.
+    added_m: (nworld, nC) added mass matrix Jᵀ·M_a·J in MuJoCo's sparse layout (``M_rowadr``, ``M_colind``).
     flags: (nworld,) bits of ``forces.FLAG_*``.
   """
 
-  def __init__(self, nworld: int, nbody: int, nhbody: int, nv: int, device):
+  def __init__(self, nworld: int, nbody: int, nhbody: int, nc: int, device):
     z = lambda shape, dtype: wp.zeros(shape, dtype=dtype, device=device)  # noqa: E731
     self.plane = z((nworld, nhbody), wp.vec4)
     self.wet = z((nworld, nhbody), forces.wet_sums_t)
     self.point_sums = z((nworld, nhbody), forces.acc_t)
+    self.water_vel = z((nworld, nhbody), wp.vec3)
     self.water_accel = z((nworld, nhbody), wp.vec3)
     self.wrench = z((nworld, nbody), wp.spatial_vector)
     self.submerged = z((nworld, nhbody), float)
     self.added_trans = z((nworld, nhbody), wp.mat33)
     self.added_rot = z((nworld, nhbody), wp.mat33)
-    self.added_diag = z((nworld, max(nv, 1)), float)
+    self.added_m = z((nworld, max(nc, 1)), float)
     self.flags = z(nworld, int)
 
 
@@ -269,7 +271,11 @@ class Hydro:
       subtreenum[model.body_parentid[b]] += subtreenum[b]
     body_hbody = -np.ones(model.nbody, np.int32)
     body_hbody[hbody["body"]] = np.arange(len(hbody["body"]))
-    madr = (model.M_rowadr + model.M_rownnz - 1).astype(np.int32) if model.nv else np.zeros(1, np.int32)
+    lastdof = np.full(model.nbody, -1, np.int32)  # the last dof on the path from the world to each body
+    for b in range(1, model.nbody):
+      dofnum = model.body_dofnum[b]
+      lastdof[b] = model.body_dofadr[b] + dofnum - 1 if dofnum else lastdof[model.body_parentid[b]]
+    dofs = lambda a: i32(a) if model.nv else np.zeros(1, np.int32)  # noqa: E731
     f32 = lambda x: np.asarray(x, np.float32)  # noqa: E731
     i32 = lambda x: np.asarray(x, np.int32)  # noqa: E731
     return {
@@ -285,7 +291,9 @@ class Hydro:
       "hbody_added_trans": f32(hbody["added_trans"]), "hbody_added_rot": f32(hbody["added_rot"]),
       "body_hbody": body_hbody, "body_rootid": i32(model.body_rootid), "body_mass": f32(model.body_mass),
       "body_inertia": f32(model.body_inertia), "body_subtreenum": subtreenum,
-      "dof_bodyid": i32(model.dof_bodyid) if model.nv else np.zeros(1, np.int32), "dof_madr": madr,
+      "dof_bodyid": dofs(model.dof_bodyid), "dof_parentid": dofs(model.dof_parentid), "body_lastdof": lastdof,
+      "M_rowadr": dofs(model.M_rowadr), "M_rownnz": dofs(model.M_rownnz),
+      "M_colind": i32(model.M_colind) if model.nC else np.zeros(1, np.int32),
       "tri_vert": f32(np.concatenate(tri_vert)), "tri_normal": f32(np.concatenate(tri_normal)),
       "tri_cone": f32(_cone_terms(np.concatenate(tri_vert))),
       "tri_cdf": f32(np.concatenate(tri_cdf)), "slot_stratum": i32(slot_stratum),
@@ -315,12 +323,12 @@ class Hydro:
     return len(self.bodies)
 
   def workspace(self, nworld: int, device=None) -> Workspace:
-    return Workspace(nworld, self.model.nbody, self.nhbody, self.model.nv, wp.get_device(device))
+    return Workspace(nworld, self.model.nbody, self.nhbody, self.model.nC, wp.get_device(device))
 
   # -- evaluation ------------------------------------------------------------------------------------------
 
   def launch(self, ws: Workspace, *, ocean_time, timestep, xmat, xipos, ximat, subtree_com, cvel,
-             cdof, qfrc, world_offset, world_base: int = 0, device=None):
+             cdof, cdof_dot, qvel, qfrc, world_offset, world_base: int = 0, device=None):
     """Launches the hydro kernels for every world of the state arrays, adding Jᵀ·wrench into ``qfrc``
     and writing the workspace (``ws.flags`` must be zero on entry). No host synchronisation: capturable in
     a graph (a CUDA graph, or on the CPU device the graph that the CPU hook replays every step)."""
@@ -332,7 +340,7 @@ class Hydro:
     world_block = CUDA_WORLD_BLOCK_DIM if device.is_cuda else 256
     wp.launch(forces.water_plane_kernel, dim=(nworld, self.nhbody),
               inputs=[tab.hbody_body, tab.hbody_reach, world_offset, ocean, ocean_time, xipos],
-              outputs=[ws.plane, ws.water_accel], block_dim=world_block, device=device)
+              outputs=[ws.plane, ws.water_vel, ws.water_accel], block_dim=world_block, device=device)
     wp.launch_tiled(
       forces.submerged_volume_kernel, dim=(nworld, self.nhbody),
       inputs=[tab.hbody_body, tab.hbody_cluster, tab.cluster_span, tab.cluster_tri, tab.cluster_centre,
@@ -350,16 +358,17 @@ class Hydro:
     wp.launch(
       forces.body_wrench_kernel, dim=(nworld, self.nhbody),
       inputs=[tab.hbody_body, tab.hbody_volume, tab.hbody_added_trans, tab.hbody_added_rot, tab.body_rootid,
-              tab.body_mass, tab.body_inertia, opt.density, self.gravity, int(opt.implicit_drag), timestep, xmat,
-              xipos, ximat, subtree_com, cvel, ws.plane, ws.wet, ws.point_sums, ws.water_accel],
+              tab.body_mass, tab.body_inertia, tab.body_lastdof, tab.dof_parentid, opt.density, self.gravity,
+              int(opt.implicit_drag), timestep, xmat, xipos, ximat, subtree_com, cvel, qvel, cdof_dot, ws.plane,
+              ws.wet, ws.point_sums, ws.water_vel, ws.water_accel],
       outputs=[ws.wrench, ws.submerged, ws.added_trans, ws.added_rot, ws.flags], block_dim=world_block,
       device=device)
     if self.model.nv:
       wp.launch(
         forces.generalized_force_kernel, dim=(nworld, self.model.nv),
-        inputs=[tab.dof_bodyid, tab.body_rootid, tab.body_subtreenum, tab.body_hbody, xipos, subtree_com, cdof,
-                ws.wrench, ws.added_trans, ws.added_rot],
-        outputs=[qfrc, ws.added_diag], device=device)
+        inputs=[tab.dof_bodyid, tab.body_rootid, tab.body_subtreenum, tab.body_hbody, tab.M_rowadr, tab.M_rownnz,
+                tab.M_colind, xipos, subtree_com, cdof, ws.wrench, ws.added_trans, ws.added_rot],
+        outputs=[qfrc, ws.added_m], device=device)
 
   # -- hooks -----------------------------------------------------------------------------------------------
 

@@ -60,11 +60,10 @@ def _clock_commit_kernel(
 
 
 @wp.kernel
-def _add_mass_diagonal_kernel(
-  dof_madr: wp.array(dtype=int), added_diag: wp.array2d(dtype=float), m_out: wp.array2d(dtype=float)
-):
-  world, dof = wp.tid()
-  m_out[world, dof_madr[dof]] += added_diag[world, dof]
+def _add_mass_kernel(added_m: wp.array2d(dtype=float), m_out: wp.array2d(dtype=float)):
+  """d.M += Jᵀ·M_a·J, both in MuJoCo's sparse layout."""
+  world, entry = wp.tid()
+  m_out[world, entry] += added_m[world, entry]
 
 
 class _WorldState:
@@ -137,13 +136,13 @@ class WarpHook:
     hydro.ocean.refresh_from_clock(st.clock, dev)
     st.ws.flags.zero_()
     hydro.launch(st.ws, ocean_time=st.clock, timestep=m.opt.timestep, xmat=d.xmat, xipos=d.xipos,
-                 ximat=d.ximat, subtree_com=d.subtree_com, cvel=d.cvel, cdof=d.cdof, qfrc=d.qfrc_passive,
+                 ximat=d.ximat, subtree_com=d.subtree_com, cvel=d.cvel, cdof=d.cdof, cdof_dot=d.cdof_dot,
+                 qvel=d.qvel, qfrc=d.qfrc_passive,
                  world_offset=st.offsets, world_base=self.world_base, device=dev)
     if hydro.option.added_mass and m.nv:
       import mujoco_warp
 
-      wp.launch(_add_mass_diagonal_kernel, dim=(nworld, m.nv), inputs=[self.tables.dof_madr, st.ws.added_diag],
-                outputs=[d.M], device=dev)
+      wp.launch(_add_mass_kernel, dim=(nworld, d.M.shape[1]), inputs=[st.ws.added_m], outputs=[d.M], device=dev)
       mujoco_warp.factor_m(m, d)
 
   # -- results (these read back; not for use inside a captured graph) -------------------------------------

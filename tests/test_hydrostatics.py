@@ -30,6 +30,9 @@ DT_RTOL = 0.02
 """Draft and roll period across time steps of 1, 2, 5 and 10 ms."""
 ENERGY_RISE_TOL = 1e-9
 """Relative rise of mechanical energy allowed per step (round-off only)."""
+CARRIED_ENERGY_RTOL = 1e-4
+"""Kinetic energy change (with added mass) of a body or chain coasting deep in still water, drag off, over
+10 s of RK4 steps (a mass matrix without the velocity-product terms: 50–77%)."""
 
 
 def _sphere_draft(radius, density):
@@ -230,6 +233,29 @@ def test_drag_never_adds_energy(floating):
   energy = np.array(energy)
   assert np.all(np.diff(energy) <= ENERGY_RISE_TOL * energy[0])
   assert energy[-1] < 0.01 * energy[0]
+
+
+ELLIPSOID_CHAIN = """<mujoco><option timestep="0.002" integrator="RK4" gravity="0 0 0" density="0">
+  <flag contact="disable"/></option><worldbody>
+  <body name="head" pos="0 0 -30"><freejoint/><geom type="ellipsoid" size=".3 .1 .06" pos=".3 0 0" density="1000"/>
+  {links}</body></worldbody></mujoco>"""
+CHAIN_LINKS = """<body name="mid" pos=".6 0 0"><joint type="hinge" axis="0 0 1"/>
+    <geom type="ellipsoid" size=".3 .08 .05" pos=".3 0 0" density="1000"/>
+    <body name="tail" pos=".6 0 0"><joint type="hinge" axis="0 1 0"/>
+      <geom type="ellipsoid" size=".3 .06 .04" pos=".3 0 0" density="1000"/></body></body>"""
+
+
+@pytest.mark.parametrize("links", ["", CHAIN_LINKS], ids=["ellipsoid", "chain"])
+def test_added_mass_does_no_work_on_a_coasting_body(floating, links):
+  """Deep in still water with drag off and no gravity, a tumbling ellipsoid (anisotropic added mass: a
+  Munk moment) and a swinging three-link chain keep their kinetic energy, added mass included: the added
+  mass is an inertia the bodies carry (Kirchhoff), not a mass matrix that turns under them."""
+  model, data, _ = floating(ELLIPSOID_CHAIN.format(links=links), drag=(0, 0, 0))
+  data.qvel[:] = [0.3, 0.0, 0.05, 0.3, -0.2, 0.5, 1.5, -1.0][:model.nv]
+  start = _mechanical_energy(model, data)
+  for _ in range(int(10.0 / model.opt.timestep)):
+    mujoco.mj_step(model, data)
+  assert _mechanical_energy(model, data) == pytest.approx(start, rel=CARRIED_ENERGY_RTOL)
 
 
 def test_draft_and_roll_period_independent_of_timestep(floating):

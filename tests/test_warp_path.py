@@ -42,10 +42,11 @@ def _moving_state(model, ocean, seconds=0.52):
 
 
 def _cpu_wrench(model, data, ocean, world):
-  """The CPU path's wrench of ``world`` at ``data``'s state, and the passive generalized force with it."""
+  """The CPU path's wrench of ``world`` at ``data``'s state, the passive generalized force with it, and the
+  mass matrix with the added mass."""
   with mjfloat.Hydro(model, ocean=ocean, points=200).attach(world=world) as hydro:
     mujoco.mj_forward(model, data)
-    return hydro.wrench(data), data.qfrc_passive.copy()
+    return hydro.wrench(data), data.qfrc_passive.copy(), data.M.copy()
 
 
 def _parity(device, model=None, ocean=None):
@@ -59,11 +60,13 @@ def _parity(device, model=None, ocean=None):
     mjw.forward(m, d)
     batched = hydro.wrench(d)
     batched_qfrc = d.qfrc_passive.numpy()
+    batched_mass = d.M.numpy()
     assert np.all(hydro.flags(d) == 0)
   for world in range(NWORLD):
-    cpu, cpu_qfrc = _cpu_wrench(model, data, ocean, world)
+    cpu, cpu_qfrc, cpu_mass = _cpu_wrench(model, data, ocean, world)
     np.testing.assert_allclose(batched[world], cpu, rtol=0, atol=PARITY_RTOL * np.abs(cpu).max())
     np.testing.assert_allclose(batched_qfrc[world], cpu_qfrc, rtol=0, atol=PARITY_RTOL * np.abs(cpu_qfrc).max())
+    np.testing.assert_allclose(batched_mass[world], cpu_mass, rtol=0, atol=PARITY_RTOL * np.abs(cpu_mass).max())
   assert np.abs(batched[1] - batched[0]).max() > 1e-3 * np.abs(batched[0]).max()  # worlds see other seas
 
 
