@@ -275,9 +275,9 @@ class Hydro:
     for b in range(1, model.nbody):
       dofnum = model.body_dofnum[b]
       lastdof[b] = model.body_dofadr[b] + dofnum - 1 if dofnum else lastdof[model.body_parentid[b]]
-    dofs = lambda a: i32(a) if model.nv else np.zeros(1, np.int32)  # noqa: E731
     f32 = lambda x: np.asarray(x, np.float32)  # noqa: E731
     i32 = lambda x: np.asarray(x, np.int32)  # noqa: E731
+    dofs = lambda a: i32(a) if model.nv else np.zeros(1, np.int32)  # noqa: E731  (Warp arrays are never empty)
     return {
       "hbody_body": i32(hbody["body"]), "hbody_tri": i32(hbody["tri"]), "hbody_slot": i32(hbody["slot"]),
       "hbody_cluster": i32(hbody["cluster"]), "cluster_tri": i32(np.concatenate(clusters.pop("cluster_tri"))),

@@ -64,7 +64,8 @@ def surface_point(
   slot: int,
 ):
   """The random surface point of ``slot`` in stream ``stream``: (triangle index, point in the body frame m,
-  area it stands for m²). ``tri_cdf[i]`` = the area-CDF interval of triangle i in its stratum;
+  area it stands for m²). ``tri_cdf[i]`` = the area-CDF interval of triangle i in its stratum (start, end,
+  1/width: ``cdf_intervals``);
   ``slot_stratum[slot]`` = (stratum, rank j); ``slot_tris[slot]`` = the triangles whose CDF interval meets
   [j/P, (j+1)/P), so the search is short; ``stratum_share`` = (1/P, A/P)."""
   sr = slot_stratum[slot]
@@ -103,7 +104,8 @@ def step_key(time: wp.float64, timestep: float) -> int:
 
 
 def cdf_intervals(cdf: np.ndarray) -> np.ndarray:
-  """(start, end) of each triangle's interval on its stratum's area CDF ``cdf`` (float32, last entry 1)."""
+  """(start, end, 1/(end − start)) of each triangle's interval on its stratum's area CDF ``cdf`` (float32,
+  last entry 1); the inverse width is 0 for a triangle too small to have an interval in float32."""
   lo = np.concatenate([[0.0], cdf[:-1]]).astype(np.float32)
   width = cdf.astype(np.float64) - lo
   return np.stack([lo, cdf, np.where(width > 0, 1.0 / np.maximum(width, 1e-30), 0.0)], axis=1).astype(np.float32)
