@@ -613,8 +613,8 @@ def added_mass_bias(am_t: wp.mat33, am_r: wp.mat33, inertia: wp.mat33, dt: float
   The Munk moment v_r×M_t·v_r turns an elongated body broadside, growing at λ ≈ |v_r|·√(ΔM_t/I) (ΔM_t the
   spread of the added mass over directions, I the body's inertia with its added inertia, kg·m²). Where an
   explicit step h cannot follow that (λ·h > ½: a box at 1e4 m/s), the terms are scaled by 1/(2λh), so that
-  they stay stable where MuJoCo integrates them explicitly; at ordinary speeds (a boat at 10 m/s: λ·h ≈ 0.05)
-  they act in full."""
+  they stay stable where MuJoCo integrates them explicitly; at ordinary speeds they act in full (the boat
+  model at 10 m/s and h = 5 ms: λ·h ≤ 0.04)."""
   alpha0 = wp.spatial_top(bias_acc)
   a0 = wp.spatial_bottom(bias_acc) + wp.cross(alpha0, arm) + wp.cross(ang, v_com)
   v_rel = v_com - v_water
