@@ -30,6 +30,8 @@ DT_RTOL = 0.02
 """Draft and roll period across time steps of 1, 2, 5 and 10 ms."""
 ENERGY_RISE_TOL = 1e-9
 """Relative rise of mechanical energy allowed per step (round-off only)."""
+MUNK_RTOL = 1e-3
+"""Angular acceleration of a spheroid gliding at an angle of attack against its Munk moment (float32 sums)."""
 CARRIED_ENERGY_RTOL = 1e-4
 """Kinetic energy change (with added mass) of a body or chain coasting deep in still water, drag off, over
 10 s of RK4 steps (a mass matrix without the velocity-product terms: 50–77%)."""
@@ -243,6 +245,26 @@ CHAIN_LINKS = """<body name="mid" pos=".6 0 0"><joint type="hinge" axis="0 0 1"/
     <geom type="ellipsoid" size=".3 .08 .05" pos=".3 0 0" density="1000"/>
     <body name="tail" pos=".6 0 0"><joint type="hinge" axis="0 1 0"/>
       <geom type="ellipsoid" size=".3 .06 .04" pos=".3 0 0" density="1000"/></body></body>"""
+
+
+def test_a_gliding_spheroid_feels_its_munk_moment(floating):
+  """A 2:1 prolate spheroid gliding deep in still water at 10° to its axis turns broadside under the Munk
+  moment τ = −v×(M_t·v) of its added mass (Lamb 1932, §124): here (M₂₂ − M₁₁)·U²·sin θ·cos θ about z, so
+  that the angle of attack grows (the unstable yaw of an unfinned hull). With ω = 0 there is no force."""
+  xml = """<mujoco><option timestep="0.002" gravity="0 0 0" density="0"/><worldbody><body pos="0 0 -30">
+    <freejoint/><geom type="ellipsoid" size=".4 .2 .2" density="1000"/></body></worldbody></mujoco>"""
+  model, data, hydro = floating(xml, drag=(0, 0, 0))
+  angle, speed = math.radians(10.0), 1.0
+  data.qpos[3:7] = [math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2)]
+  data.qvel[:3] = [speed, 0.0, 0.0]
+  mujoco.mj_forward(model, data)
+  v_body = np.array([speed * math.cos(angle), -speed * math.sin(angle), 0.0])
+  added = hydro._host["hbody_added_trans"][0].astype(float)
+  inertia = np.diag(model.body_inertia[1]) + hydro._host["hbody_added_rot"][0]
+  expected = np.linalg.solve(inertia, -np.cross(v_body, added @ v_body))
+  assert expected[2] > 0  # the angle of attack grows
+  np.testing.assert_allclose(data.qacc[3:], expected, rtol=0, atol=MUNK_RTOL * abs(expected[2]))
+  assert np.abs(data.qacc[:3]).max() < MUNK_RTOL * abs(expected[2]) * 0.4
 
 
 @pytest.mark.parametrize("links", ["", CHAIN_LINKS], ids=["ellipsoid", "chain"])
