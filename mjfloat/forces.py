@@ -45,7 +45,7 @@ bodies M is the segment's own inertia, which errs towards more damping.
 Added mass: the body's equivalent ellipsoid (same volume covariance) carries Lamb's (1932, *Hydrodynamics*,
 §373) added mass and added inertia in unbounded fluid, scaled by the submerged volume fraction (at a rigid
 free surface a half-submerged body keeps half its deep added mass: the high-frequency limit). The body
-carries it as extra inertia: Jᵀ·M_a·J, couplings between dofs included, goes into the mass matrix inside
+carries it as extra inertia at the ellipsoid's centre (1.4 m above the COM of the ballasted spar buoy): Jᵀ·M_a·J, couplings between dofs included, goes into the mass matrix inside
 the callback, which also refactors it, so it acts implicitly; and the velocity-product terms of that inertia
 (Kirchhoff's equations: the Munk moment v×M_t·v, the gyroscopic ω×M_r·ω, the centripetal accelerations of
 a chain's links) are applied as a force (``added_mass_bias``). Without them a mass matrix that turns with the
@@ -635,6 +635,7 @@ def body_wrench_kernel(
   hbody_volume: wp.array(dtype=float),
   hbody_added_trans: wp.array(dtype=wp.mat33),
   hbody_added_rot: wp.array(dtype=wp.mat33),
+  hbody_added_centre: wp.array(dtype=wp.vec3),
   body_rootid: wp.array(dtype=int),
   body_mass: wp.array(dtype=float),
   body_inertia: wp.array(dtype=wp.vec3),
@@ -662,6 +663,7 @@ def body_wrench_kernel(
   submerged_out: wp.array2d(dtype=float),
   added_trans_out: wp.array2d(dtype=wp.mat33),
   added_rot_out: wp.array2d(dtype=wp.mat33),
+  added_centre_out: wp.array2d(dtype=wp.vec3),
   flag_out: wp.array(dtype=int),
 ):
   """One thread per (world, floating body): the wrench at the COM from the exact plane pressure
@@ -679,6 +681,7 @@ def body_wrench_kernel(
     submerged_out[world, hb] = 0.0
     added_trans_out[world, hb] = wp.mat33()
     added_rot_out[world, hb] = wp.mat33()
+    added_centre_out[world, hb] = wp.vec3()
     wp.atomic_or(flag_out, world, FLAG_NAN_STATE)
     return
 
@@ -710,14 +713,18 @@ def body_wrench_kernel(
   inertia = ri * wp.diag(body_inertia[body]) * wp.transpose(ri) + am_r
   w_vel = implicit_drag_wrench(total, w_vel, wp.identity(3, dtype=float) * body_mass[body] + am_t, inertia, dt,
                                implicit_drag, slam_t, slam_r)
+  # The added mass sits at the equivalent ellipsoid's centre, which a ballasted body has off its COM.
+  added_arm = rot * hbody_added_centre[hb]
+  centre = com + added_arm
   morison = am_t * water_accel_in[world, hb]  # added mass follows the water's acceleration
-  carried_force, carried_torque = added_mass_bias(am_t, am_r, inertia, dt, ang, lin + wp.cross(ang, com - root_com),
-                                                  com - root_com, water_vel_in[world, hb],
+  carried_force, carried_torque = added_mass_bias(am_t, am_r, inertia, dt, ang, lin + wp.cross(ang, centre - root_com),
+                                                  centre - root_com, water_vel_in[world, hb],
                                                   _bias_acceleration(world, body_lastdof[body], dof_parentid,
                                                                      qvel_in, cdof_dot_in))
-  force = plane_force + morison - carried_force + wp.vec3(total[0], total[1], total[2]) + wp.spatial_top(w_vel)
-  torque = (wp.cross(buoyancy_centre, plane_force) - carried_torque + wp.vec3(total[3], total[4], total[5])
-            + wp.spatial_bottom(w_vel))
+  added_force = morison - carried_force
+  force = plane_force + added_force + wp.vec3(total[0], total[1], total[2]) + wp.spatial_top(w_vel)
+  torque = (wp.cross(buoyancy_centre, plane_force) + wp.cross(added_arm, added_force) - carried_torque
+            + wp.vec3(total[3], total[4], total[5]) + wp.spatial_bottom(w_vel))
   if not (_finite3(force) and _finite3(torque)):
     force = wp.vec3(0.0)
     torque = wp.vec3(0.0)
@@ -726,6 +733,7 @@ def body_wrench_kernel(
   submerged_out[world, hb] = frac
   added_trans_out[world, hb] = am_t
   added_rot_out[world, hb] = am_r
+  added_centre_out[world, hb] = centre
 
 
 @wp.kernel
@@ -745,12 +753,13 @@ def generalized_force_kernel(
   wrench_in: wp.array2d(dtype=wp.spatial_vector),
   added_trans_in: wp.array2d(dtype=wp.mat33),
   added_rot_in: wp.array2d(dtype=wp.mat33),
+  added_centre_in: wp.array2d(dtype=wp.vec3),
   # Data out:
   qfrc_out: wp.array2d(dtype=float),
   added_m_out: wp.array2d(dtype=float),
 ):
-  """qfrc += Jᵀ·wrench at each body's COM, exactly as xfrc_applied acts, and the added mass Jᵀ·M_a·J in
-  MuJoCo's sparse mass-matrix layout (row ``dof``: the dof and its ancestors, ``M_colind``), off-diagonal
+  """qfrc += Jᵀ·wrench at each body's COM, exactly as xfrc_applied acts, and the added mass Jᵀ·M_a·J (J at
+  the centre that carries it) in MuJoCo's sparse mass-matrix layout (row ``dof``: the dof and its ancestors, ``M_colind``), off-diagonal
   couplings included: the bodies that move with dof i are its subtree, and every dof of the row moves them."""
   world, dof = wp.tid()
   body = dof_bodyid[dof]
@@ -778,7 +787,7 @@ def generalized_force_kernel(
       hb = body_hbody[k]
       if hb < 0:
         continue
-      arm = xipos_in[world, k] - root_com
+      arm = added_centre_in[world, hb] - root_com
       added += (wp.dot(lin + wp.cross(ang, arm), added_trans_in[world, hb] * (lin_j + wp.cross(ang_j, arm)))
                 + wp.dot(ang, added_rot_in[world, hb] * ang_j))
     added_m_out[world, entry] = added

@@ -73,7 +73,8 @@ class _DeviceTables:
   def __init__(self, host: dict, device):
     types = {
       "hbody_tri": wp.vec2i, "hbody_slot": wp.vec2i, "slot_stratum": wp.vec2i, "slot_tris": wp.vec2i,
-      "hbody_added_trans": wp.mat33, "hbody_added_rot": wp.mat33, "tri_vert": wp.mat33,
+      "hbody_added_trans": wp.mat33, "hbody_added_rot": wp.mat33, "hbody_added_centre": wp.vec3,
+      "tri_vert": wp.mat33,
       "tri_normal": wp.vec3, "tri_cone": wp.vec4, "tri_cdf": wp.vec3, "body_inertia": wp.vec3, "stratum_share": wp.vec2,
       "hbody_cell": wp.vec2i, "cell": wp.vec4, "hbody_cluster": wp.vec2i, "cluster_span": wp.vec2i,
       "cluster_centre": wp.vec3, "cluster_half": wp.vec3, "cluster_cone": wp.vec4, "cluster_cone_moment": wp.vec3,
@@ -96,6 +97,7 @@ class Workspace:
     wrench: (nworld, nbody) hydro (force N, torque N·m) at each COM, world frame; zero for other bodies.
     submerged: (nworld, nhbody) submerged volume fraction.
     added_trans, added_rot: (nworld, nhbody) world-frame added mass (kg) and inertia (kg·m²), scaled.
+    added_centre: (nworld, nhbody) world position of the centre that carries the added mass, m.
     added_m: (nworld, nC) added mass matrix Jᵀ·M_a·J in MuJoCo's sparse layout (``M_rowadr``, ``M_colind``).
     flags: (nworld,) bits of ``forces.FLAG_*``.
   """
@@ -111,6 +113,7 @@ class Workspace:
     self.submerged = z((nworld, nhbody), float)
     self.added_trans = z((nworld, nhbody), wp.mat33)
     self.added_rot = z((nworld, nhbody), wp.mat33)
+    self.added_centre = z((nworld, nhbody), wp.vec3)
     self.added_m = z((nworld, max(nc, 1)), float)
     self.flags = z(nworld, int)
 
@@ -210,7 +213,7 @@ class Hydro:
     cells, cell_height = [], []
     clusters = {k: [] for k in _CLUSTER_FIELDS}
     hbody = {k: [] for k in ("body", "tri", "cluster", "slot", "cell", "volume", "reach", "added_trans",
-                             "added_rot")}
+                             "added_rot", "added_centre")}
     self.bodies: list[BodyInfo] = []
     ntri = nslot = ncell = 0
     rng = np.random.default_rng(0)  # load-time geometry only: the same tables whatever the hydro seed
@@ -253,7 +256,8 @@ class Hydro:
       cell_height.append(np.cbrt(body_cells[:, 3]))
       hbody["cell"].append((ncell, ncell + len(body_cells)))
       ncell += len(body_cells)
-      _, semi, axes = surface.equivalent_ellipsoid(all_tris)
+      centre, semi, axes = surface.equivalent_ellipsoid(all_tris)
+      hbody["added_centre"].append(centre - model.body_ipos[body_id])  # body frame, from the COM
       am, ai = forces.ellipsoid_added_mass(semi, opt.density) if opt.added_mass else (np.zeros(3), np.zeros(3))
       # Horizontal reach of the plane fit: the body's extent about its COM, in any orientation.
       reach = float(np.max(np.linalg.norm(all_tris.reshape(-1, 3) - model.body_ipos[body_id], axis=1)))
@@ -289,6 +293,7 @@ class Hydro:
       "tri_exposed": f32(np.concatenate(tri_exposed)),
       "hbody_volume": f32(hbody["volume"]), "hbody_reach": f32(hbody["reach"]),
       "hbody_added_trans": f32(hbody["added_trans"]), "hbody_added_rot": f32(hbody["added_rot"]),
+      "hbody_added_centre": f32(hbody["added_centre"]),
       "body_hbody": body_hbody, "body_rootid": i32(model.body_rootid), "body_mass": f32(model.body_mass),
       "body_inertia": f32(model.body_inertia), "body_subtreenum": subtreenum,
       "dof_bodyid": dofs(model.dof_bodyid), "dof_parentid": dofs(model.dof_parentid), "body_lastdof": lastdof,
@@ -357,17 +362,19 @@ class Hydro:
       outputs=[ws.point_sums], block_dim=CUDA_POINT_BLOCK_DIM if device.is_cuda else 1, device=device)
     wp.launch(
       forces.body_wrench_kernel, dim=(nworld, self.nhbody),
-      inputs=[tab.hbody_body, tab.hbody_volume, tab.hbody_added_trans, tab.hbody_added_rot, tab.body_rootid,
+      inputs=[tab.hbody_body, tab.hbody_volume, tab.hbody_added_trans, tab.hbody_added_rot, tab.hbody_added_centre,
+              tab.body_rootid,
               tab.body_mass, tab.body_inertia, tab.body_lastdof, tab.dof_parentid, opt.density, self.gravity,
               int(opt.implicit_drag), timestep, xmat, xipos, ximat, subtree_com, cvel, qvel, cdof_dot, ws.plane,
               ws.wet, ws.point_sums, ws.water_vel, ws.water_accel],
-      outputs=[ws.wrench, ws.submerged, ws.added_trans, ws.added_rot, ws.flags], block_dim=world_block,
+      outputs=[ws.wrench, ws.submerged, ws.added_trans, ws.added_rot, ws.added_centre, ws.flags],
+      block_dim=world_block,
       device=device)
     if self.model.nv:
       wp.launch(
         forces.generalized_force_kernel, dim=(nworld, self.model.nv),
         inputs=[tab.dof_bodyid, tab.body_rootid, tab.body_subtreenum, tab.body_hbody, tab.M_rowadr, tab.M_rownnz,
-                tab.M_colind, xipos, subtree_com, cdof, ws.wrench, ws.added_trans, ws.added_rot],
+                tab.M_colind, xipos, subtree_com, cdof, ws.wrench, ws.added_trans, ws.added_rot, ws.added_centre],
         outputs=[qfrc, ws.added_m], device=device)
 
   # -- hooks -----------------------------------------------------------------------------------------------

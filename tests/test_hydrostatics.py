@@ -32,6 +32,8 @@ ENERGY_RISE_TOL = 1e-9
 """Relative rise of mechanical energy allowed per step (round-off only)."""
 MUNK_RTOL = 1e-3
 """Angular acceleration of a spheroid gliding at an angle of attack against its Munk moment (float32 sums)."""
+ADDED_INERTIA_RTOL = 1e-4
+"""Kinetic energy of the added mass in the mass matrix against ½v_cᵀM_t·v_c + ½ωᵀM_r·ω at its centre c."""
 CARRIED_ENERGY_RTOL = 1e-4
 """Kinetic energy change (with added mass) of a body or chain coasting deep in still water, drag off, over
 10 s of RK4 steps (a mass matrix without the velocity-product terms: 50–77%)."""
@@ -267,7 +269,37 @@ def test_a_gliding_spheroid_feels_its_munk_moment(floating):
   assert np.abs(data.qacc[:3]).max() < MUNK_RTOL * abs(expected[2]) * 0.4
 
 
-@pytest.mark.parametrize("links", ["", CHAIN_LINKS], ids=["ellipsoid", "chain"])
+def test_added_mass_sits_at_the_ellipsoid_centre_of_a_ballasted_body(floating):
+  """A body whose COM lies 0.25 m below its hull's centre (ballast, as in a spar buoy) carries its added
+  mass at the centre of its equivalent ellipsoid: the mass-matrix part the hook adds holds the kinetic
+  energy of M_t moving with that centre, which a rotation about the COM moves too (parallel axes)."""
+  xml = """<mujoco><option gravity="0 0 0" density="0"/><worldbody><body pos="0 0 -30" euler="20 -10 35">
+    <freejoint/><inertial pos=".3 0 -.25" mass="40" diaginertia="1 2 2"/>
+    <geom type="ellipsoid" size=".6 .3 .2" pos=".3 0 0" euler="0 0 15"/><site name="centre" pos=".3 0 0"/>
+    </body></worldbody></mujoco>"""
+  model, data, hydro = floating(xml, drag=(0, 0, 0))
+  dry = mujoco.MjModel.from_xml_string(xml)  # another model: no hydro, MuJoCo's own mass matrix
+  bare = mujoco.MjData(dry)
+  rng = np.random.default_rng(0)
+  for _ in range(3):
+    data.qvel[:] = bare.qvel[:] = rng.normal(size=6)
+    mujoco.mj_forward(model, data)
+    mujoco.mj_forward(dry, bare)
+    with_hydro, without = np.zeros(model.nv), np.zeros(model.nv)
+    mujoco.mj_mulM(model, data, with_hydro, data.qvel)
+    mujoco.mj_mulM(dry, bare, without, bare.qvel)
+    added = 0.5 * data.qvel @ (with_hydro - without)
+    site_vel = np.zeros(6)
+    mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, 0, site_vel, 0)  # (ω, v) in world
+    rot = data.xmat[1].reshape(3, 3)
+    trans = rot @ hydro._host["hbody_added_trans"][0] @ rot.T
+    spin = rot @ hydro._host["hbody_added_rot"][0] @ rot.T
+    expected = 0.5 * site_vel[3:] @ trans @ site_vel[3:] + 0.5 * site_vel[:3] @ spin @ site_vel[:3]
+    assert added == pytest.approx(expected, rel=ADDED_INERTIA_RTOL)
+
+
+@pytest.mark.parametrize("links", ["", '<inertial pos=".3 0 -.1" mass="60" diaginertia=".3 .8 .8"/>', CHAIN_LINKS],
+                         ids=["ellipsoid", "ballasted", "chain"])
 def test_added_mass_does_no_work_on_a_coasting_body(floating, links):
   """Deep in still water with drag off and no gravity, a tumbling ellipsoid (anisotropic added mass: a
   Munk moment) and a swinging three-link chain keep their kinetic energy, added mass included: the added
