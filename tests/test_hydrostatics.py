@@ -242,7 +242,7 @@ def test_drag_never_adds_energy(floating):
 ELLIPSOID_CHAIN = """<mujoco><option timestep="0.002" integrator="RK4" gravity="0 0 0" density="0">
   <flag contact="disable"/></option><worldbody>
   <body name="head" pos="0 0 -30"><freejoint/><geom type="ellipsoid" size=".3 .1 .06" pos=".3 0 0" density="1000"/>
-  {links}</body></worldbody></mujoco>"""
+  {extra}</body></worldbody></mujoco>"""
 CHAIN_LINKS = """<body name="mid" pos=".6 0 0"><joint type="hinge" axis="0 0 1"/>
     <geom type="ellipsoid" size=".3 .08 .05" pos=".3 0 0" density="1000"/>
     <body name="tail" pos=".6 0 0"><joint type="hinge" axis="0 1 0"/>
@@ -266,7 +266,7 @@ def test_a_gliding_spheroid_feels_its_munk_moment(floating):
   expected = np.linalg.solve(inertia, -np.cross(v_body, added @ v_body))
   assert expected[2] > 0  # the angle of attack grows
   np.testing.assert_allclose(data.qacc[3:], expected, rtol=0, atol=MUNK_RTOL * abs(expected[2]))
-  assert np.abs(data.qacc[:3]).max() < MUNK_RTOL * abs(expected[2]) * 0.4
+  assert np.abs(data.qacc[:3]).max() < MUNK_RTOL * speed**2 / 0.4  # against U²/a, a the semi-major axis
 
 
 def test_added_mass_sits_at_the_ellipsoid_centre_of_a_ballasted_body(floating):
@@ -298,13 +298,14 @@ def test_added_mass_sits_at_the_ellipsoid_centre_of_a_ballasted_body(floating):
     assert added == pytest.approx(expected, rel=ADDED_INERTIA_RTOL)
 
 
-@pytest.mark.parametrize("links", ["", '<inertial pos=".3 0 -.1" mass="60" diaginertia=".3 .8 .8"/>', CHAIN_LINKS],
+@pytest.mark.parametrize("extra", ["", '<inertial pos=".3 0 -.1" mass="60" diaginertia=".3 .8 .8"/>', CHAIN_LINKS],
                          ids=["ellipsoid", "ballasted", "chain"])
-def test_added_mass_does_no_work_on_a_coasting_body(floating, links):
+def test_added_mass_does_no_work_on_a_coasting_body(floating, extra):
   """Deep in still water with drag off and no gravity, a tumbling ellipsoid (anisotropic added mass: a
-  Munk moment) and a swinging three-link chain keep their kinetic energy, added mass included: the added
-  mass is an inertia the bodies carry (Kirchhoff), not a mass matrix that turns under them."""
-  model, data, _ = floating(ELLIPSOID_CHAIN.format(links=links), drag=(0, 0, 0))
+  Munk moment), the same with its COM off its centre, and a swinging three-link chain keep their kinetic
+  energy, added mass included: the added mass is an inertia the bodies carry (Kirchhoff), not a mass matrix
+  that turns under them."""
+  model, data, _ = floating(ELLIPSOID_CHAIN.format(extra=extra), drag=(0, 0, 0))
   data.qvel[:] = [0.3, 0.0, 0.05, 0.3, -0.2, 0.5, 1.5, -1.0][:model.nv]
   start = _mechanical_energy(model, data)
   for _ in range(int(10.0 / model.opt.timestep)):
