@@ -596,8 +596,17 @@ def _bias_acceleration(world: int, last_dof: int, dof_parentid: wp.array(dtype=i
 
 
 @wp.func
-def added_mass_bias(am_t: wp.mat33, am_r: wp.mat33, inertia: wp.mat33, dt: float, ang: wp.vec3, v_com: wp.vec3,
-                    arm: wp.vec3, v_water: wp.vec3, bias_acc: wp.spatial_vector):
+def _eigenvalues(m: wp.mat33):
+  """Eigenvalues of a symmetric 3×3 matrix, smallest to largest."""
+  _, e = wp.eig3(m)
+  lo = wp.min(wp.min(e[0], e[1]), e[2])
+  hi = wp.max(wp.max(e[0], e[1]), e[2])
+  return lo, e[0] + e[1] + e[2] - lo - hi, hi
+
+
+@wp.func
+def added_mass_bias(am_t: wp.mat33, am_r: wp.mat33, mass: float, inertia: wp.mat33, dt: float, ang: wp.vec3,
+                    v_com: wp.vec3, arm: wp.vec3, v_water: wp.vec3, bias_acc: wp.spatial_vector):
   """Force (N) and torque (N·m) at the COM, world frame, that move the added mass carried by the body at
   zero joint acceleration: the velocity-product terms of P = M_t·v_r and L = M_r·ω, with v_r the COM's
   velocity relative to the water (Kirchhoff's equations, Lamb 1932, *Hydrodynamics*, §124–126):
@@ -610,20 +619,28 @@ def added_mass_bias(am_t: wp.mat33, am_r: wp.mat33, inertia: wp.mat33, dt: float
   mass an inertia the body carries, so it does no work of its own: its kinetic energy is conserved, where a
   mass matrix alone, without these terms, pumps energy into a tumbling body or a swinging chain.
 
-  The Munk moment v_r×M_t·v_r turns an elongated body broadside, growing at λ ≈ |v_r|·√(ΔM_t/I) (ΔM_t the
-  spread of the added mass over directions, I the body's inertia with its added inertia, kg·m²). Where an
-  explicit step h cannot follow that (λ·h > ½: a box at 1e4 m/s), the terms are scaled by 1/(2λh), so that
-  they stay stable where MuJoCo integrates them explicitly; at ordinary speeds they act in full (the boat
-  model at 10 m/s and h = 5 ms: λ·h ≤ 0.04)."""
+  These terms exchange momentum between directions at rates set by how unequal the added mass is: the Munk
+  moment turns an elongated body broadside at |v_r|·√(ΔM_t/I_min), ω×P − M_t·(ω×v_r) drives the light
+  direction of a flat body at ΔM_t·|ω|/(m + M_t,min), and ω×M_r·ω tumbles it at ΔM_r·|ω|/√(I_min·I_mid), as
+  Euler's equations do about the intermediate axis (ΔM the spread of the eigenvalues, m the body's mass kg,
+  I its inertia with its added inertia kg·m²). Where an explicit step
+  h cannot follow the fastest, λ (λ·h > ½: a box at 1e4 m/s, a 30 kg/m³ foam plate thrown in at 10 m/s and
+  8 rad/s), the terms are scaled by 1/(2λh), so that they stay stable where MuJoCo integrates them
+  explicitly; at ordinary speeds they act in full (the boat model at 10 m/s and h = 5 ms: λ·h ≤ 0.04)."""
   alpha0 = wp.spatial_top(bias_acc)
   a0 = wp.spatial_bottom(bias_acc) + wp.cross(alpha0, arm) + wp.cross(ang, v_com)
   v_rel = v_com - v_water
   momentum = am_t * v_rel
   force = am_t * a0 + wp.cross(ang, momentum) - am_t * wp.cross(ang, v_rel)
   torque = am_r * alpha0 + wp.cross(ang, am_r * ang) + wp.cross(v_rel, momentum)
-  spread = am_t - wp.identity(3, dtype=float) * (wp.trace(am_t) / 3.0)
-  spread_norm = wp.sqrt(wp.ddot(spread, spread))
-  rate = wp.length(v_rel) * wp.sqrt(spread_norm / wp.max(wp.trace(inertia) / 3.0, 1e-12))
+  mt_min, _, mt_max = _eigenvalues(am_t)
+  mr_min, _, mr_max = _eigenvalues(am_r)
+  i_min, i_mid, _ = _eigenvalues(inertia)
+  i_min = wp.max(i_min, 1e-12)
+  spin = wp.length(ang)
+  rate = wp.max(wp.length(v_rel) * wp.sqrt(wp.max(mt_max - mt_min, 0.0) / i_min)
+                + (mr_max - mr_min) * spin / wp.sqrt(i_min * wp.max(i_mid, i_min)),
+                (mt_max - mt_min) * spin / wp.max(mass + mt_min, 1e-12))
   scale = wp.min(1.0, 0.5 / wp.max(rate * dt, 1e-12))
   return force * scale, torque * scale
 
@@ -717,7 +734,8 @@ def body_wrench_kernel(
   added_arm = rot * hbody_added_centre[hb]
   centre = com + added_arm
   morison = am_t * water_accel_in[world, hb]  # added mass follows the water's acceleration
-  carried_force, carried_torque = added_mass_bias(am_t, am_r, inertia, dt, ang, lin + wp.cross(ang, centre - root_com),
+  carried_force, carried_torque = added_mass_bias(am_t, am_r, body_mass[body], inertia, dt, ang,
+                                                  lin + wp.cross(ang, centre - root_com),
                                                   centre - root_com, water_vel_in[world, hb],
                                                   _bias_acceleration(world, body_lastdof[body], dof_parentid,
                                                                      qvel_in, cdof_dot_in))
