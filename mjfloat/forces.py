@@ -33,13 +33,16 @@ energy. Forces act at the element, so they give torque about the centre of mass.
 Implicit drag: callback forces get no implicit treatment from MuJoCo's integrators, so a stiff drag
 written explicitly diverges (a light foam block at 10 ms) where the same joint damping stays stable. Each
 body's velocity-dependent wrench W (drag and lift) is therefore passed through one backward-Euler step of
-its own damping: with D = Σ_i k_i·J_iᵀ(I + ŵ_i·ŵ_iᵀ)·J_i the tangent 6×6 damping of the points
-(F_i = −k_i·|w_i|·w_i, J_i the point's Jacobian) and M the body's rigid plus added inertia,
+its own damping: with D = Σ_i 2·k_i·|w_i|·J_iᵀJ_i (J_i the point's Jacobian) and M the body's rigid plus
+added inertia,
 
     W_applied = M·(M + h·D)⁻¹·W,
 
-the force that implicit damping would apply (as MuJoCo treats joint damping), h the time step. It equals W as
-h·D/M → 0 and, for any h, can slow the body relative to the water but never reverse it. For articulated
+the force that implicit damping would apply (as MuJoCo treats joint damping), h the time step. The tangent
+damping of a point's F_i = −k_i·|w_i|·w_i is k_i·|w_i|·(I + ŵ_i·ŵ_iᵀ); D takes 2·k_i·|w_i|·I instead, exact
+along the flow and twice the tangent across it (an upper bound: D_tangent ≤ D ≤ 2·D_tangent), so that the
+points sum ten moments of k·|w| over their lever arms rather than the 21 entries of a 6×6 matrix. It equals W
+as h·D/M → 0 and, for any h, can slow the body relative to the water but never reverse it. For articulated
 bodies M is the segment's own inertia, which errs towards more damping.
 
 Added mass: the body's equivalent ellipsoid (same volume covariance) carries Lamb's (1932, *Hydrodynamics*,
@@ -67,9 +70,10 @@ from mjfloat.types import OceanData
 
 wp.set_module_options({"enable_backward": False, "max_unroll": 64})  # unrolled 6×6 loops stay in registers
 
-acc_t = wp.types.vector(length=33, dtype=float)
+acc_t = wp.types.vector(length=22, dtype=float)
 """Per-lane sums of the random points: pressure force (0:3) and torque (3:6), drag and lift force (6:9) and
-torque (9:12), the 21 entries of the upper triangle of the 6×6 drag damping D, row by row (12:33)."""
+torque (9:12), and the moments of the drag damping rates s = k·|w| (kg/s) over the lever arms r: Σs (12),
+Σs·r (13:16) and the upper triangle of Σs·r·rᵀ, xx xy xz yy yz zz (16:22)."""
 
 DAMPING_BASE = 12
 
@@ -205,36 +209,44 @@ def drag_lift(n: wp.vec3, w: wp.vec3, area: float, rho: float, drag_a: float, dr
 
 
 @wp.func
-def accumulate_damping(acc: acc_t, r: wp.vec3, what: wp.vec3, s: float) -> acc_t:
-  """Adds s·Jᵀ(I + ŵŵᵀ)·J, with s = k·|w|, the tangent damping of F = −k·|w|·w at lever r, to the 21
-  upper-triangle entries of D. J maps the twist (v, ω) to the point velocity v + ω × r, so JᵀJ = [[I, −[r]×],
-  [[r]×, |r|²I − r·rᵀ]] and Jᵀŵ = (ŵ, r × ŵ)."""
-  if s <= 0.0:
-    return acc
-  rw = wp.cross(r, what)
-  g = wp.spatial_vector(what, rw)
-  r2 = wp.dot(r, r)
-  jj = wp.spatial_matrix()
-  jj[0, 0] = 1.0
-  jj[1, 1] = 1.0
-  jj[2, 2] = 1.0
-  # upper-right block −[r]× (row i linear, column j angular): (e_i)·(e_j × r)
-  jj[0, 4] = r[2]
-  jj[0, 5] = -r[1]
-  jj[1, 3] = -r[2]
-  jj[1, 5] = r[0]
-  jj[2, 3] = r[1]
-  jj[2, 4] = -r[0]
-  for a in range(3):
-    for b in range(a, 3):
-      jj[3 + a, 3 + b] = -r[a] * r[b]
-    jj[3 + a, 3 + a] += r2
+def accumulate_damping(acc: acc_t, r: wp.vec3, s: float) -> acc_t:
+  """Adds the damping rate s = k·|w| (kg/s) of a point at lever r (m) to the moments Σs, Σs·r, Σs·r·rᵀ."""
   out = acc
-  for i in range(6):
-    for j in range(6):  # constant bounds: unrolled, so every index below is a compile-time constant
-      if j >= i:
-        out[DAMPING_BASE + i * 6 - (i * (i - 1)) // 2 + j - i] += s * (jj[i, j] + g[i] * g[j])
+  sr = r * s
+  out[DAMPING_BASE] += s
+  for k in range(3):
+    out[DAMPING_BASE + 1 + k] += sr[k]
+  out[DAMPING_BASE + 4] += sr[0] * r[0]
+  out[DAMPING_BASE + 5] += sr[0] * r[1]
+  out[DAMPING_BASE + 6] += sr[0] * r[2]
+  out[DAMPING_BASE + 7] += sr[1] * r[1]
+  out[DAMPING_BASE + 8] += sr[1] * r[2]
+  out[DAMPING_BASE + 9] += sr[2] * r[2]
   return out
+
+
+@wp.func
+def damping_matrix(total: acc_t) -> wp.spatial_matrix:
+  """D = 2·Σ s·JᵀJ (kg/s, kg·m/s, kg·m²/s) from the moments of ``accumulate_damping``. J maps the twist
+  (v, ω) to the point velocity v + ω × r, so JᵀJ = [[I, −[r]×], [[r]×, |r|²I − r·rᵀ]]."""
+  b = DAMPING_BASE
+  s = total[b]
+  x = total[b + 1]
+  y = total[b + 2]
+  z = total[b + 3]
+  xx = total[b + 4]
+  xy = total[b + 5]
+  xz = total[b + 6]
+  yy = total[b + 7]
+  yz = total[b + 8]
+  zz = total[b + 9]
+  return wp.spatial_matrix(
+    s, 0.0, 0.0, 0.0, z, -y,
+    0.0, s, 0.0, -z, 0.0, x,
+    0.0, 0.0, s, y, -x, 0.0,
+    0.0, -z, y, yy + zz, -xy, -xz,
+    z, 0.0, -x, -xy, xx + zz, -yz,
+    -y, x, 0.0, -xz, -yz, xx + yy) * 2.0
 
 
 @wp.func
@@ -244,11 +256,7 @@ def implicit_drag_wrench(total: acc_t, w: wp.spatial_vector, mass: wp.mat33, ine
   damping (if ``use_drag``) plus the damping blocks diag(extra_t, extra_r)."""
   a = wp.spatial_matrix()
   if use_drag != 0:
-    for i in range(6):
-      for j in range(6):
-        if j >= i:
-          a[i, j] = dt * total[DAMPING_BASE + i * 6 - (i * (i - 1)) // 2 + j - i]
-          a[j, i] = a[i, j]
+    a = damping_matrix(total) * dt
   for i in range(3):
     for j in range(3):
       a[i, j] += mass[i, j] + dt * extra_t[i, j]
@@ -567,7 +575,7 @@ def point_forces_kernel(
         for k in range(3):
           acc[6 + k] += fd[k]
           acc[9 + k] += td[k]
-        acc = accumulate_damping(acc, r, what, k_drag * speed)
+        acc = accumulate_damping(acc, r, k_drag * speed)
 
   total = wp.tile_sum(wp.tile(acc, preserve_type=True))[0]
   if lane == 0:
