@@ -10,8 +10,10 @@ the viewer's, dm_control's and ``mujoco.rollout``'s.
 
 The callback keeps no state that changes the physics: its random points are a function of the simulation
 time, and the added mass goes into the current mass matrix, refactored here with ``mj_factorM``.
-Threads: evaluations are serialised by a lock (kernels and staging are shared), so ``mujoco.rollout`` with
-several threads is correct but runs the hydro part one data at a time.
+Threads: evaluations of every hook take turns under ``types.HOST_KERNEL_LOCK``, so ``mujoco.rollout`` with
+several threads is correct but runs the hydro part one data at a time. Staging and workspace could be had
+per thread, but Warp 1.19's CPU tile kernels share one static buffer per module for their "shared" memory,
+so two running at once corrupt each other (see ``HOST_KERNEL_LOCK``).
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ import mujoco
 import numpy as np
 import warp as wp
 
+from mjfloat.types import HOST_KERNEL_LOCK
+
 
 _PASSIVE = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
 
@@ -35,8 +39,13 @@ _FIELDS = {
   "xmat": (9, "nbody"), "xipos": (3, "nbody"), "ximat": (9, "nbody"),
   "subtree_com": (3, "nbody"), "cvel": (6, "nbody"), "cdof": (6, "nv"), "qfrc_passive": (1, "nv"), "M": (1, "nC"),
 }
-_VIEW_CACHE = 64
-"""Raw mjData views kept per hook (one per live MjData; older ones are rebuilt on demand)."""
+_VIEW_CACHE = 1024
+"""Raw mjData views kept per hook (one per live MjData, about 2 kB; older ones are rebuilt on demand, which
+took 15–30 µs a call here with 200 MjData stepped in turn against a cap of 64)."""
+_RESULT_CACHE = 4096
+"""Last results kept per hook, one per MjData, for ``wrench``/``submerged``/``flags`` (a few hundred bytes
+each): vectorised environments of thousands of MjData keep theirs. Freed MjData cannot be told apart from
+live ones here, so the oldest results go beyond this count."""
 
 
 def _libmujoco() -> ctypes.CDLL:
@@ -114,7 +123,6 @@ class CpuHook:
     self.model = hydro.model
     self.address = hydro.model._address
     self.lib = _libmujoco()
-    self.lock = threading.Lock()
     m = self.model
     self.sizes = {"nbody": m.nbody, "nv": m.nv, "nC": m.nC}
     self.device = wp.get_device("cpu")
@@ -156,9 +164,10 @@ class CpuHook:
     # Run once first: on the CPU device a capture records launches and copies without running them, so
     # whatever is built on first use (tables, ocean state) must not be built inside it. Each call starts
     # from zeroed qfrc and flags, so this run leaves nothing behind.
-    launch()
-    with wp.ScopedCapture(device=self.device) as capture:
+    with HOST_KERNEL_LOCK:
       launch()
+      with wp.ScopedCapture(device=self.device) as capture:
+        launch()
     self.graph = capture.graph
 
   # -- installation ----------------------------------------------------------------------------------------
@@ -212,7 +221,7 @@ class CpuHook:
 
   def __call__(self, m_ptr: int, d_ptr: int):
     try:
-      with self.lock:
+      with HOST_KERNEL_LOCK:
         self._evaluate(m_ptr, d_ptr)
     except Exception as exc:  # never raise through C
       self.errors += 1
@@ -234,7 +243,7 @@ class CpuHook:
     if hydro.ocean is not self.ocean:
       self._record()
     if np.isfinite(t):
-      hydro.ocean.refresh(t, self.device)
+      hydro.ocean.refresh(t, self.device, clock=key)
     a["qfrc"][:] = 0.0
     a["flags"][0] = 0
     wp.capture_launch(self.graph)
@@ -251,7 +260,7 @@ class CpuHook:
         self.lib.mj_factorM(m_ptr, d_ptr)
     self.results[key] = (a["wrench"].copy(), a["submerged"].copy(), flags)
     self.results.move_to_end(key)
-    while len(self.results) > _VIEW_CACHE:
+    while len(self.results) > _RESULT_CACHE:
       self.results.popitem(last=False)
 
   # -- results ---------------------------------------------------------------------------------------------
@@ -260,7 +269,8 @@ class CpuHook:
     try:
       return self.results[self._key(data._address)]
     except KeyError:
-      raise ValueError("no hydro evaluation yet for this MjData: call mujoco.mj_forward or mj_step first") from None
+      raise ValueError("no hydro evaluation yet for this MjData: call mujoco.mj_forward or mj_step first (results "
+                       f"are kept for the last {_RESULT_CACHE} MjData evaluated)") from None
 
   def wrench(self, data) -> np.ndarray:
     return self._result(data)[0].astype(np.float64)

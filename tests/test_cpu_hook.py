@@ -4,6 +4,7 @@ rollouts, threads, chaining and restoring callbacks, exceptions and NaN states."
 import copy
 import importlib
 import ctypes
+import math
 import threading
 
 import mujoco
@@ -95,6 +96,41 @@ def test_rollout_copies_get_hydro_in_one_and_two_threads(floating):
   assert z[-1] < 0.25  # it fell into the water and floats, not through it
 
 
+def test_data_stepped_in_turn_at_different_times_match_solo_runs_and_share_snapshots(floating, computed_snapshots):
+  """Environments reset at different moments, stepped in turn: each trajectory is the one it has alone, and
+  each FFT snapshot is computed once (not two per step, as when only the current time's two were kept)."""
+  dt = 0.1
+  ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=128.0, ocean_dt=dt)
+  model, _, _ = floating(box_xml((0.5, 0.4, 0.3), 500.0), ocean=ocean, points=200)
+  starts, steps = (0.0, 0.73, 5.41), 100
+  datas = [mujoco.MjData(model) for _ in starts]
+  for d, start in zip(datas, starts):
+    d.time = start
+  needed = set()  # snapshots j and j+1 around each time the callback sees
+  for _ in range(steps):
+    for d in datas:
+      needed |= {math.floor(d.time / dt), math.floor(d.time / dt) + 1}
+      mujoco.mj_step(model, d)
+  assert computed_snapshots[0] == len(needed)
+  for d, start in zip(datas, starts):
+    alone = mujoco.MjData(model)
+    alone.time = start
+    _step(model, alone, steps)
+    np.testing.assert_array_equal(d.qpos, alone.qpos)
+
+
+def test_every_data_of_a_large_vectorised_environment_keeps_its_wrench(floating):
+  """300 MjData evaluated in turn (more than the 64 whose results the hook once kept): each still reports
+  its own last wrench."""
+  model, _, hydro = floating(box_xml(pos=(0.0, 0.0, 0.05)), points=50)
+  datas = [mujoco.MjData(model) for _ in range(300)]
+  for i, d in enumerate(datas):
+    d.qpos[2] = 0.05 - 0.0005 * i  # each a different draft within the 0.4 m hull, so a different wrench
+    mujoco.mj_forward(model, d)
+  heave = [hydro.wrench(d)[1, 2] for d in datas]
+  assert np.all(np.diff(heave) > 0)  # deeper, more buoyancy
+
+
 def test_python_threads_stepping_in_parallel_match_serial(floating):
   model, _, _ = floating(box_xml(pos=(0, 0, 0.3)), points=200)
   serial = mujoco.MjData(model)
@@ -107,6 +143,28 @@ def test_python_threads_stepping_in_parallel_match_serial(floating):
     t.join()
   for d in datas:
     np.testing.assert_array_equal(d.qpos, serial.qpos)
+
+
+def test_two_models_stepped_in_two_threads_match_serial(floating):
+  """Both hooks run Warp CPU tile kernels, which share one static buffer per module: unserialised, this
+  aborted the process. Their clocks also differ, on one shared ocean."""
+  ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=128.0)
+  runs = []
+  for xml, start in ((box_xml((0.5, 0.4, 0.3), 500.0, pos=(0, 0, 0.3)), 0.0),
+                     (box_xml((0.3, 0.6, 0.2), 400.0, pos=(1, 0, 0.3)), 3.3)):
+    model, serial, _ = floating(xml, ocean=ocean, points=400)
+    serial.time = start
+    _step(model, serial, 300)
+    threaded = mujoco.MjData(model)
+    threaded.time = start
+    runs.append((model, serial, threaded))
+  threads = [threading.Thread(target=_step, args=(model, threaded, 300)) for model, _, threaded in runs]
+  for t in threads:
+    t.start()
+  for t in threads:
+    t.join()
+  for _, serial, threaded in runs:
+    np.testing.assert_array_equal(threaded.qpos, serial.qpos)
 
 
 def test_callback_keeps_no_state_between_calls(floating):

@@ -152,10 +152,8 @@ def test_choppy_gerstner_height_matches_the_exact_root(amplitude, wavelength, st
 def _grid_field(ocean, t):
   """Snapshot fields (η, Dx, Dy) at a snapshot time, read back off the device."""
   ocean.refresh(t)
-  j = math.floor(t / ocean.option.ocean_dt)
   st = ocean._state("cpu")
-  slot = j % 2
-  return st.grid.numpy()[slot]
+  return st.grid.numpy()[st.pair.numpy()[0]]  # the earlier of the pair: snapshot floor(t / ocean_dt)
 
 
 def test_choppy_height_matches_brute_force_search():
@@ -249,6 +247,74 @@ def test_heights_are_continuous_across_refreshes():
   for boundary in (2.0, 2.25, 7.5):
     jump = np.abs(ocean.height(xy, boundary + eps) - ocean.height(xy, boundary - eps)).max()
     assert jump < CONTINUITY_GAIN * ocean.hs / ocean.peak_period * 2 * eps
+
+
+def test_clocks_at_interleaved_times_reuse_cached_snapshots(computed_snapshots):
+  ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
+  fresh = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
+  xy = np.random.default_rng(2).uniform(0, 256, (300, 2))
+  clocks = {"a": 0.1, "b": 3.6, "c": 11.3, "d": 0.2}  # three snapshot pairs: (0, 1) twice, (14, 15), (45, 46)
+  expected = {t: fresh.height(xy, t) for t in clocks.values()}
+  computed_snapshots[0] = 0
+  for _ in range(5):
+    for clock, t in clocks.items():
+      ocean.refresh(t, clock=clock)
+      np.testing.assert_array_equal(ocean.height(xy, t), expected[t])
+  assert computed_snapshots[0] == 6  # each of the six snapshots once
+
+
+def test_one_clock_stepping_forward_keeps_two_snapshots():
+  """Memory of the cache grows with the number of clocks, not with simulated time."""
+  ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
+  for step in range(200):
+    ocean.height(np.zeros((1, 2)), 0.05 * step)
+  assert sorted(ocean._state("cpu").host_where) == [39, 40]
+
+
+OVER_CAPACITY_COMPUTED_PER_ROUND = 4
+"""Five clocks taken in turn on a cache of four pairs: snapshots computed per round, at most (of 10)."""
+
+
+def test_more_clocks_than_cached_snapshots_still_give_the_same_water_and_most_hit(monkeypatch, computed_snapshots):
+  """Evicting the least recently used slot here would make every query recompute its pair."""
+  monkeypatch.setattr(ocean_mod, "SNAPSHOT_CACHE_BYTES", 8 * 24 * 64 * 64)
+  ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
+  fresh = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
+  xy = np.random.default_rng(2).uniform(0, 256, (300, 2))
+  times = (0.1, 3.6, 11.3, 20.3, 7.9)
+  expected = {t: fresh.height(xy, t) for t in times}
+  assert ocean._state("cpu").grid.shape[0] == 8
+  for _ in range(3):  # past the first rounds, which fill the cache
+    for clock, t in enumerate(times):
+      ocean.refresh(t, clock=clock)
+  rounds = 6
+  computed_snapshots[0] = 0
+  for _ in range(rounds):
+    for clock, t in enumerate(times):
+      ocean.refresh(t, clock=clock)
+      np.testing.assert_array_equal(ocean.height(xy, t), expected[t])
+  assert computed_snapshots[0] <= OVER_CAPACITY_COMPUTED_PER_ROUND * rounds
+
+
+INTERPOLATION_ATOL_HS = 1e-4
+"""Between snapshots at the default ocean_dt, height against a snapshot taken at the query time, as a
+fraction of Hs (seen: 7e-6 at wind 8 m/s; ocean_dt = 0.2 s gives 1.2e-4)."""
+INTERPOLATION_VELOCITY_RTOL = 1e-3
+"""The same for the water velocity, as a fraction of its largest value (seen: 1.7e-4; 0.2 s gives 1.4e-3)."""
+
+
+@pytest.mark.parametrize("wind_speed", [8.0, 18.0])
+def test_interpolation_between_snapshots_matches_a_snapshot_at_the_query_time(wind_speed):
+  kw = dict(wind_speed=wind_speed, resolution=256, size=256.0, seed=1)
+  ocean = mjfloat.Ocean.fft(**kw)
+  rng = np.random.default_rng(0)
+  xyz = np.c_[rng.uniform(0, 256, (2000, 2)), np.zeros(2000)]
+  dt = ocean.option.ocean_dt
+  for t in (10.0 + 0.5 * dt, 37.0 + 0.3 * dt):
+    exact = mjfloat.Ocean.fft(**kw, ocean_dt=t / round(t / 0.05)).query(xyz, t)  # t is one of its snapshots
+    got = ocean.query(xyz, t)
+    assert np.abs(got[:, 0] - exact[:, 0]).max() < INTERPOLATION_ATOL_HS * ocean.hs
+    assert np.abs(got[:, 1:] - exact[:, 1:]).max() < INTERPOLATION_VELOCITY_RTOL * np.abs(exact[:, 1:]).max()
 
 
 def test_same_seed_same_field_other_seed_differs():
