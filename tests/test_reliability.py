@@ -854,3 +854,26 @@ def test_ocean_seeds_give_equal_statistics_and_different_trajectories(floating):
   assert np.all(np.abs(np.array(drafts) - 2 * STATE_BOX[2] * 500.0 / RHO) < OCEAN_SEED_DRAFT_ATOL)
   for _, z in results[1:]:
     assert np.max(np.abs(z - results[0][1])) > SEED_DRAFT_ATOL
+
+
+THROWN_SETTLED_SPEED = 2.0
+"""Largest speed (m/s) of a thrown foam body 20 s after it hits the water (thrown at 11.6 m/s)."""
+
+
+@pytest.mark.parametrize("sea", ["calm", "fft_14ms"])
+@pytest.mark.parametrize("timestep", [0.002, 0.01])
+@pytest.mark.parametrize("shape, size", [("ellipsoid", "0.6 0.1 0.03"), ("capsule", "0.04 0.5")],
+                         ids=["flat_ellipsoid", "thin_rod"])
+def test_thrown_light_foam_bodies_stay_healthy(floating, shape, size, timestep, sea):
+  """30 kg/m³ foam, a flat ellipsoid (added mass 100 times its own, very unequal over directions) and a thin
+  rod, thrown tumbling into the water. Their added mass's velocity terms (Munk moment, the light direction's
+  coupling) and the lift's stiffness across the flow are far beyond what one explicit step resolves; both
+  made MuJoCo reset its state before they were made stable (the rod spun up to 170 rad/s at 10 ms)."""
+  ocean = mjfloat.Ocean.calm() if sea == "calm" else mjfloat.Ocean.fft(wind_speed=14.0, resolution=128, size=128.0)
+  xml = f"""<mujoco><option timestep="{timestep}"/><worldbody><body pos="0 0 0.5" euler="10 20 30"><freejoint/>
+    <geom type="{shape}" size="{size}" density="30"/></body></worldbody></mujoco>"""
+  model, data, hydro = floating(xml, ocean=ocean)
+  data.qvel[:] = [10.0, 3.0, -5.0, 5.0, -8.0, 2.0]
+  run(model, data, 20.0)
+  assert_healthy(data, hydro)
+  assert np.linalg.norm(data.qvel[:3]) < THROWN_SETTLED_SPEED
