@@ -48,8 +48,9 @@ bodies M is the segment's own inertia, which errs towards more damping.
 Added mass: the body's equivalent ellipsoid (same volume covariance) carries Lamb's (1932, *Hydrodynamics*,
 §373) added mass and added inertia in unbounded fluid, scaled by the submerged volume fraction (at a rigid
 free surface a half-submerged body keeps half its deep added mass: the high-frequency limit). The body
-carries it as extra inertia at the ellipsoid's centre (1.4 m above the COM of the ballasted spar buoy): Jᵀ·M_a·J, couplings between dofs included, goes into the mass matrix inside
-the callback, which also refactors it, so it acts implicitly; and the velocity-product terms of that inertia
+carries it as extra inertia at the ellipsoid's centre (1.4 m above the COM of the ballasted spar buoy):
+Jᵀ·M_a·J, couplings between dofs included, goes into the mass matrix inside the callback, which also
+refactors it, so it acts implicitly; and the velocity-product terms of that inertia
 (Kirchhoff's equations: the Munk moment v×M_t·v, the gyroscopic ω×M_r·ω, the centripetal accelerations of
 a chain's links) are applied as a force (``added_mass_bias``). Without them a mass matrix that turns with the
 body is not conservative: a tumbling ellipsoid gained 77% of its kinetic energy in 4 s, and a floating
@@ -613,16 +614,18 @@ def _eigenvalues(m: wp.mat33):
 
 
 @wp.func
-def added_mass_bias(am_t: wp.mat33, am_r: wp.mat33, mass: float, inertia: wp.mat33, dt: float, ang: wp.vec3,
-                    v_com: wp.vec3, arm: wp.vec3, v_water: wp.vec3, bias_acc: wp.spatial_vector):
-  """Force (N) and torque (N·m) at the COM, world frame, that move the added mass carried by the body at
-  zero joint acceleration: the velocity-product terms of P = M_t·v_r and L = M_r·ω, with v_r the COM's
+def added_mass_bias(am_t: wp.mat33, am_r: wp.mat33, spread: wp.vec4, mass: float, inertia: wp.mat33, dt: float,
+                    ang: wp.vec3, v_centre: wp.vec3, arm: wp.vec3, v_water: wp.vec3, bias_acc: wp.spatial_vector):
+  """Force (N) and torque (N·m) at the centre that carries the added mass, world frame, that move it at
+  zero joint acceleration: the velocity-product terms of P = M_t·v_r and L = M_r·ω, with v_r the centre's
   velocity relative to the water (Kirchhoff's equations, Lamb 1932, *Hydrodynamics*, §124–126):
 
       F = M_t·a₀ + ω×P − M_t·(ω×v_r),    τ = M_r·α₀ + ω×L + v_r×P,
 
-  with (α₀, a₀) the body's angular and COM accelerations at zero joint acceleration (a₀ = a′ + α₀×arm + ω×v,
-  from the spatial acceleration a′ at the com-frame origin, ``arm`` the COM's offset from it). The M_t·a and
+  with (α₀, a₀) the body's angular acceleration and the centre's acceleration at zero joint acceleration
+  (a₀ = a′ + α₀×arm + ω×v, from the spatial acceleration a′ at the com-frame origin, ``arm`` the centre's
+  offset from it). ``spread`` = (min, max) eigenvalues of M_t and of M_r scaled by the submerged fraction
+  (kg, kg·m²), constant per body up to that fraction. The M_t·a and
   M_r·α terms of the joint accelerations go into the mass matrix as Jᵀ·M_a·J. Together they make the added
   mass an inertia the body carries, so it does no work of its own: its kinetic energy is conserved, where a
   mass matrix alone, without these terms, pumps energy into a tumbling body or a swinging chain.
@@ -631,18 +634,20 @@ def added_mass_bias(am_t: wp.mat33, am_r: wp.mat33, mass: float, inertia: wp.mat
   moment turns an elongated body broadside at |v_r|·√(ΔM_t/I_min), ω×P − M_t·(ω×v_r) drives the light
   direction of a flat body at ΔM_t·|ω|/(m + M_t,min), and ω×M_r·ω tumbles it at ΔM_r·|ω|/√(I_min·I_mid), as
   Euler's equations do about the intermediate axis (ΔM the spread of the eigenvalues, m the body's mass kg,
-  I its inertia with its added inertia kg·m²). Where an explicit step
-  h cannot follow the fastest, λ (λ·h > ½: a box at 1e4 m/s, a 30 kg/m³ foam plate thrown in at 10 m/s and
-  8 rad/s), the terms are scaled by 1/(2λh), so that they stay stable where MuJoCo integrates them
-  explicitly; at ordinary speeds they act in full (the boat model at 10 m/s and h = 5 ms: λ·h ≤ 0.04)."""
+  I its inertia with its added inertia kg·m²). Where an explicit step h cannot follow the fastest, λ
+  (λ·h > ½: a box at 1e4 m/s, a 30 kg/m³ foam plate thrown in at 10 m/s and 8 rad/s), the terms are scaled
+  by 1/(2λh), so that they stay stable where MuJoCo integrates them explicitly; at ordinary speeds they act
+  in full (the boat model at 10 m/s and h = 5 ms: λ·h ≤ 0.04)."""
   alpha0 = wp.spatial_top(bias_acc)
-  a0 = wp.spatial_bottom(bias_acc) + wp.cross(alpha0, arm) + wp.cross(ang, v_com)
-  v_rel = v_com - v_water
+  a0 = wp.spatial_bottom(bias_acc) + wp.cross(alpha0, arm) + wp.cross(ang, v_centre)
+  v_rel = v_centre - v_water
   momentum = am_t * v_rel
   force = am_t * a0 + wp.cross(ang, momentum) - am_t * wp.cross(ang, v_rel)
   torque = am_r * alpha0 + wp.cross(ang, am_r * ang) + wp.cross(v_rel, momentum)
-  mt_min, _, mt_max = _eigenvalues(am_t)
-  mr_min, _, mr_max = _eigenvalues(am_r)
+  mt_min = spread[0]
+  mt_max = spread[1]
+  mr_min = spread[2]
+  mr_max = spread[3]
   i_min, i_mid, _ = _eigenvalues(inertia)
   i_min = wp.max(i_min, 1e-12)
   spin = wp.length(ang)
@@ -661,6 +666,7 @@ def body_wrench_kernel(
   hbody_added_trans: wp.array(dtype=wp.mat33),
   hbody_added_rot: wp.array(dtype=wp.mat33),
   hbody_added_centre: wp.array(dtype=wp.vec3),
+  hbody_added_spread: wp.array(dtype=wp.vec4),
   body_rootid: wp.array(dtype=int),
   body_mass: wp.array(dtype=float),
   body_inertia: wp.array(dtype=wp.vec3),
@@ -738,11 +744,13 @@ def body_wrench_kernel(
   inertia = ri * wp.diag(body_inertia[body]) * wp.transpose(ri) + am_r
   w_vel = implicit_drag_wrench(total, w_vel, wp.identity(3, dtype=float) * body_mass[body] + am_t, inertia, dt,
                                implicit_drag, slam_t, slam_r)
-  # The added mass sits at the equivalent ellipsoid's centre, which a ballasted body has off its COM.
+  # The added mass sits at the equivalent ellipsoid's centre, which a ballasted body has off its COM; the
+  # water's velocity and acceleration are those at the COM.
   added_arm = rot * hbody_added_centre[hb]
   centre = com + added_arm
   morison = am_t * water_accel_in[world, hb]  # added mass follows the water's acceleration
-  carried_force, carried_torque = added_mass_bias(am_t, am_r, body_mass[body], inertia, dt, ang,
+  carried_force, carried_torque = added_mass_bias(am_t, am_r, hbody_added_spread[hb] * frac, body_mass[body],
+                                                  inertia, dt, ang,
                                                   lin + wp.cross(ang, centre - root_com),
                                                   centre - root_com, water_vel_in[world, hb],
                                                   _bias_acceleration(world, body_lastdof[body], dof_parentid,
@@ -785,8 +793,9 @@ def generalized_force_kernel(
   added_m_out: wp.array2d(dtype=float),
 ):
   """qfrc += Jᵀ·wrench at each body's COM, exactly as xfrc_applied acts, and the added mass Jᵀ·M_a·J (J at
-  the centre that carries it) in MuJoCo's sparse mass-matrix layout (row ``dof``: the dof and its ancestors, ``M_colind``), off-diagonal
-  couplings included: the bodies that move with dof i are its subtree, and every dof of the row moves them."""
+  the centre that carries it) in MuJoCo's sparse mass-matrix layout (row ``dof``: the dof and its ancestors,
+  ``M_colind``), off-diagonal couplings included: the bodies that move with dof i are its subtree, and every
+  dof of the row moves them."""
   world, dof = wp.tid()
   body = dof_bodyid[dof]
   cdof = cdof_in[world, dof]

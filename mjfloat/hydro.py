@@ -73,7 +73,7 @@ class _DeviceTables:
   def __init__(self, host: dict, device):
     types = {
       "hbody_tri": wp.vec2i, "hbody_slot": wp.vec2i, "slot_stratum": wp.vec2i, "slot_tris": wp.vec2i,
-      "hbody_added_trans": wp.mat33, "hbody_added_rot": wp.mat33, "hbody_added_centre": wp.vec3,
+      "hbody_added_trans": wp.mat33, "hbody_added_rot": wp.mat33, "hbody_added_centre": wp.vec3, "hbody_added_spread": wp.vec4,
       "tri_vert": wp.mat33,
       "tri_normal": wp.vec3, "tri_cone": wp.vec4, "tri_cdf": wp.vec3, "body_inertia": wp.vec3, "stratum_share": wp.vec2,
       "hbody_cell": wp.vec2i, "cell": wp.vec4, "hbody_cluster": wp.vec2i, "cluster_span": wp.vec2i,
@@ -213,7 +213,7 @@ class Hydro:
     cells, cell_height = [], []
     clusters = {k: [] for k in _CLUSTER_FIELDS}
     hbody = {k: [] for k in ("body", "tri", "cluster", "slot", "cell", "volume", "reach", "added_trans",
-                             "added_rot", "added_centre")}
+                             "added_rot", "added_centre", "added_spread")}
     self.bodies: list[BodyInfo] = []
     ntri = nslot = ncell = 0
     rng = np.random.default_rng(0)  # load-time geometry only: the same tables whatever the hydro seed
@@ -268,6 +268,7 @@ class Hydro:
       hbody["reach"].append(max(reach, 1e-3))
       hbody["added_trans"].append(axes @ np.diag(am) @ axes.T)
       hbody["added_rot"].append(axes @ np.diag(ai) @ axes.T)
+      hbody["added_spread"].append((am.min(), am.max(), ai.min(), ai.max()))  # eigenvalues, fully submerged
       self.bodies.append(BodyInfo(body_id, model.body(body_id).name, [s.geom_id for s in geoms], volume,
                                   float(areas.sum()), nslot - slot0, ntri - tri0, am, ai, overlap))
     subtreenum = np.ones(model.nbody, np.int32)
@@ -293,7 +294,7 @@ class Hydro:
       "tri_exposed": f32(np.concatenate(tri_exposed)),
       "hbody_volume": f32(hbody["volume"]), "hbody_reach": f32(hbody["reach"]),
       "hbody_added_trans": f32(hbody["added_trans"]), "hbody_added_rot": f32(hbody["added_rot"]),
-      "hbody_added_centre": f32(hbody["added_centre"]),
+      "hbody_added_centre": f32(hbody["added_centre"]), "hbody_added_spread": f32(hbody["added_spread"]),
       "body_hbody": body_hbody, "body_rootid": i32(model.body_rootid), "body_mass": f32(model.body_mass),
       "body_inertia": f32(model.body_inertia), "body_subtreenum": subtreenum,
       "dof_bodyid": dofs(model.dof_bodyid), "dof_parentid": dofs(model.dof_parentid), "body_lastdof": lastdof,
@@ -363,7 +364,7 @@ class Hydro:
     wp.launch(
       forces.body_wrench_kernel, dim=(nworld, self.nhbody),
       inputs=[tab.hbody_body, tab.hbody_volume, tab.hbody_added_trans, tab.hbody_added_rot, tab.hbody_added_centre,
-              tab.body_rootid,
+              tab.hbody_added_spread, tab.body_rootid,
               tab.body_mass, tab.body_inertia, tab.body_lastdof, tab.dof_parentid, opt.density, self.gravity,
               int(opt.implicit_drag), timestep, xmat, xipos, ximat, subtree_com, cvel, qvel, cdof_dot, ws.plane,
               ws.wet, ws.point_sums, ws.water_vel, ws.water_accel],
