@@ -53,8 +53,9 @@ def _libmujoco() -> ctypes.CDLL:
   folder = os.path.dirname(mujoco.__file__)
   name = next(f for f in os.listdir(folder) if f.startswith("libmujoco.so") or (f.startswith("libmujoco") and f.endswith(".dylib")))
   lib = ctypes.CDLL(os.path.join(folder, name))
-  lib.mj_factorM.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
-  lib.mj_factorM.restype = None
+  for name in ("mj_factorM", "mj_projectConstraint"):
+    getattr(lib, name).argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+    getattr(lib, name).restype = None
   return lib
 
 
@@ -259,6 +260,8 @@ class CpuHook:
       if hydro.option.added_mass:
         views["M"][:, 0] += a["added_m"]
         self.lib.mj_factorM(m_ptr, d_ptr)
+        if mujoco.mj_isDual(self.model):  # PGS and noslip use efc_AR = J·M⁻¹·Jᵀ, computed before this stage
+          self.lib.mj_projectConstraint(m_ptr, d_ptr)
     self.results[key] = (a["wrench"].copy(), a["submerged"].copy(), flags)
     self.results.move_to_end(key)
     while len(self.results) > _RESULT_CACHE:

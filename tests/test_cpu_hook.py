@@ -291,3 +291,21 @@ def test_replacing_the_ocean_takes_effect_at_the_next_step(floating):
   mujoco.mj_forward(model, data)
   raised = hydro.wrench(data)[1, 2]
   assert raised == pytest.approx(calm + 1025.0 * 9.81 * 1.0 * 1.0 * 0.1, rel=1e-4)  # 0.1 m more of a 1×1 m box
+
+
+SOLVER_AGREEMENT_M = 1e-3
+"""Position of a box pushed into a wall after 1.5 s, PGS against Newton (m): without added mass they agree
+to 1e-4; with the inverse constraint inertia from before the hook added its mass, PGS was centimetres off."""
+
+
+def test_pgs_sees_the_added_mass_as_newton_does(floating):
+  wall = '<geom type="box" size="0.1 5 5" pos="1.0 0 0"/>'
+  final = {}
+  for solver in ("Newton", "PGS"):
+    xml = box_xml((0.5, 0.5, 0.2), 410.0, extra=wall).replace('viscosity="0"', f'viscosity="0" solver="{solver}"')
+    model, data, hydro = floating(xml, points=300)
+    data.qvel[0] = 1.0
+    _step(model, data, 750)
+    final[solver] = data.qpos[0]
+    hydro.detach()
+  assert final["PGS"] == pytest.approx(final["Newton"], abs=SOLVER_AGREEMENT_M)
