@@ -139,6 +139,35 @@ def ellipsoid_added_mass(axes: np.ndarray, density: float) -> tuple[np.ndarray, 
   return mass, inertia
 
 
+def _cross_matrix(v: np.ndarray) -> np.ndarray:
+  return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def pieces_added_mass(pieces: list[tuple[np.ndarray, np.ndarray, np.ndarray]], density: float):
+  """Added mass of a body made of pieces, each given by its equivalent ellipsoid (centre m, semi-axes m,
+  axes as columns): (centre m, M_t kg, M_r kg·m²), 3×3 in the pieces' frame, the added mass carried at
+  ``centre``. The pieces' added masses add, without interaction between them (as in strip theory): a piece
+  at d from the centre adds M_t,i to M_t and M_r,i − [d]×·M_t,i·[d]× to M_r (the kinetic energy of its
+  added mass as the body turns). The centre is the point that minimises the coupling Σ M_t,i·[d_i]×
+  between translation and rotation (least squares), which is left out: zero for one piece and for pieces
+  placed symmetrically, such as a catamaran's hulls."""
+  trans, rot, centres = [], [], []
+  for centre, semi, axes in pieces:
+    am, ai = ellipsoid_added_mass(semi, density)
+    trans.append(axes @ np.diag(am) @ axes.T)
+    rot.append(axes @ np.diag(ai) @ axes.T)
+    centres.append(np.asarray(centre, float))
+  total = sum(trans)
+  if len(pieces) == 1 or not np.any(total):
+    centre = centres[0] if len(pieces) == 1 else np.mean(centres, axis=0)
+  else:
+    basis = np.stack([(total @ _cross_matrix(e)).ravel() for e in np.eye(3)], axis=1)
+    target = sum(t @ _cross_matrix(c) for t, c in zip(trans, centres)).ravel()
+    centre = np.linalg.lstsq(basis, target, rcond=None)[0]
+  inertia = sum(r - _cross_matrix(c - centre) @ t @ _cross_matrix(c - centre) for t, r, c in zip(trans, rot, centres))
+  return centre, total, 0.5 * (inertia + inertia.T)
+
+
 # ----------------------------------------------------------------------------------------------------------
 # Device: per-element forces
 # ----------------------------------------------------------------------------------------------------------

@@ -50,9 +50,10 @@ class BodyInfo:
     area: their area, m².
     points: random surface points per step.
     triangles: triangles of its surface.
-    added_mass: Lamb added mass along the equivalent ellipsoid's axes when fully submerged, kg.
-    added_inertia: Lamb added inertia about those axes, kg·m².
+    added_mass: principal values of its added mass when fully submerged, kg (Lamb's, of its ellipsoids).
+    added_inertia: principal values of its added inertia about the centre that carries it, kg·m².
     overlap: volume shared by its geoms, counted once in ``volume``, m³ (0 for one geom).
+    ellipsoids: pieces whose equivalent ellipsoids give its added mass (``surface.ellipsoid_pieces``).
   """
 
   body_id: int
@@ -65,6 +66,7 @@ class BodyInfo:
   added_mass: np.ndarray
   added_inertia: np.ndarray
   overlap: float = 0.0
+  ellipsoids: int = 1
 
 
 class _DeviceTables:
@@ -256,9 +258,13 @@ class Hydro:
       cell_height.append(np.cbrt(body_cells[:, 3]))
       hbody["cell"].append((ncell, ncell + len(body_cells)))
       ncell += len(body_cells)
-      centre, semi, axes = surface.equivalent_ellipsoid(all_tris)
+      pieces = [all_tris] if self.allow_open else surface.ellipsoid_pieces(all_tris)
+      centre, added_t, added_r = forces.pieces_added_mass([surface.equivalent_ellipsoid(p) for p in pieces],
+                                                          opt.density)
+      if not opt.added_mass:
+        added_t, added_r = np.zeros((3, 3)), np.zeros((3, 3))
+      am, ai = np.linalg.eigvalsh(added_t), np.linalg.eigvalsh(added_r)
       hbody["added_centre"].append(centre - model.body_ipos[body_id])  # body frame, from the COM
-      am, ai = forces.ellipsoid_added_mass(semi, opt.density) if opt.added_mass else (np.zeros(3), np.zeros(3))
       # Horizontal reach of the plane fit: the body's extent about its COM, in any orientation.
       reach = float(np.max(np.linalg.norm(all_tris.reshape(-1, 3) - model.body_ipos[body_id], axis=1)))
       hbody["body"].append(body_id)
@@ -266,11 +272,11 @@ class Hydro:
       hbody["slot"].append((slot0, nslot))
       hbody["volume"].append(volume)
       hbody["reach"].append(max(reach, 1e-3))
-      hbody["added_trans"].append(axes @ np.diag(am) @ axes.T)
-      hbody["added_rot"].append(axes @ np.diag(ai) @ axes.T)
+      hbody["added_trans"].append(added_t)
+      hbody["added_rot"].append(added_r)
       hbody["added_spread"].append((am.min(), am.max(), ai.min(), ai.max()))  # eigenvalues, fully submerged
       self.bodies.append(BodyInfo(body_id, model.body(body_id).name, [s.geom_id for s in geoms], volume,
-                                  float(areas.sum()), nslot - slot0, ntri - tri0, am, ai, overlap))
+                                  float(areas.sum()), nslot - slot0, ntri - tri0, am, ai, overlap, len(pieces)))
     subtreenum = np.ones(model.nbody, np.int32)
     for b in range(model.nbody - 1, 0, -1):  # bodies are in depth-first order: children after parents
       subtreenum[model.body_parentid[b]] += subtreenum[b]

@@ -305,6 +305,92 @@ def equivalent_ellipsoid(tris: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
   return centroid, np.sqrt(5.0 * np.maximum(eigval, 1e-12)), eigvec
 
 
+def ellipsoid_excess(tris: np.ndarray) -> tuple[float, float]:
+  """(V, V_e/V − 1) of a closed solid: its volume (m³) and how much larger the equivalent ellipsoid is.
+  Of all solids with one covariance the ellipsoid has the largest volume, so the excess is ≥ 0: zero for an
+  ellipsoid, 0.13 for any box, 0.08 for a cylinder, 2.0 for a lifebuoy's ring, 2.6 for two hulls 0.6 m wide
+  and 2 m apart."""
+  volume, _, cov = solid_moments(tris)
+  ellipsoid = 4.0 / 3.0 * math.pi * math.sqrt(max(np.linalg.det(5.0 * cov), 0.0))
+  return volume, ellipsoid / volume - 1.0 if volume > 0 else 0.0
+
+
+def clip_closed(tris: np.ndarray, normal: np.ndarray, offset: float) -> np.ndarray:
+  """The closed triangles of the part of a closed solid where x·normal ≤ offset: each crossing triangle is
+  clipped, and the cut is capped by a fan from one point of the plane to each cut segment (a fan of signed
+  triangles integrates any closed loops of the cut exactly, holes and several loops included)."""
+  s = tris @ normal - offset
+  inside = s <= 0.0
+  count = inside.sum(axis=1)
+  kept = [tris[count == 3]]
+  cuts = []
+  for lone_inside in (True, False):
+    sel = np.nonzero(count == (1 if lone_inside else 2))[0]
+    if not len(sel):
+      continue
+    lone = np.argmax(inside[sel] == lone_inside, axis=1)  # the vertex alone on its side
+    order = (lone[:, None] + np.arange(3)[None, :]) % 3  # cyclic: keeps the orientation
+    v = np.take_along_axis(tris[sel], order[:, :, None], axis=1)
+    d = np.take_along_axis(s[sel], order, axis=1)
+    p01 = v[:, 0] + (v[:, 1] - v[:, 0]) * (d[:, 0] / (d[:, 0] - d[:, 1]))[:, None]
+    p02 = v[:, 0] + (v[:, 2] - v[:, 0]) * (d[:, 0] / (d[:, 0] - d[:, 2]))[:, None]
+    if lone_inside:  # kept: (v0, p01, p02); its boundary runs along the cut from p01 to p02
+      kept.append(np.stack([v[:, 0], p01, p02], axis=1))
+      cuts.append(np.stack([p02, p01], axis=1))
+    else:  # kept: the quad (p01, v1, v2, p02); its boundary runs along the cut from p02 to p01
+      kept += [np.stack([p01, v[:, 1], v[:, 2]], axis=1), np.stack([p01, v[:, 2], p02], axis=1)]
+      cuts.append(np.stack([p01, p02], axis=1))
+  if cuts:
+    seg = np.concatenate(cuts)
+    apex = seg.reshape(-1, 3).mean(axis=0)
+    apex = apex - (apex @ normal - offset) * normal
+    kept.append(np.concatenate([np.broadcast_to(apex, (len(seg), 1, 3)), seg], axis=1))
+  return np.concatenate(kept)
+
+
+ELLIPSOID_SPLIT_GAIN = 2.0
+"""Pieces replace a solid only where they divide its ellipsoid excess at least by this factor."""
+ELLIPSOID_SPLIT_DEPTH = 4
+"""At most this many successive cuts: up to 16 pieces."""
+ELLIPSOID_CUT_NOISE = 1e-3
+"""A cut is followed further only if it lowers the excess by more than this fraction: a box or a cylinder
+cut across leaves boxes or cylinders, of the same excess (up to tessellation), so compact shapes stay whole."""
+
+
+def _summed_excess(parts: list[tuple[float, float]]) -> float:
+  """The excess of pieces taken together: their ellipsoids' summed volume over theirs, minus one."""
+  return sum(v * (1.0 + e) for v, e in parts) / sum(v for v, _ in parts) - 1.0
+
+
+def ellipsoid_pieces(tris: np.ndarray, depth: int = ELLIPSOID_SPLIT_DEPTH) -> list[np.ndarray]:
+  """Closed solids whose equivalent ellipsoids describe ``tris`` (closed, body frame) where one does not.
+  Two hulls side by side, or a ring, have an equivalent ellipsoid that is a wide flat disc of several times
+  their volume, whose added mass in heave is the disc's: 17 times the hulls' own for a catamaran of two
+  4 m hulls 2 m apart, 13 times a slender ring's. So the solid is cut through its centroid across the
+  principal axis that leaves the smallest summed excess, and each side likewise, as long as cuts lower the
+  excess; the pieces are kept where they divide it by ``ELLIPSOID_SPLIT_GAIN``, else the solid stays whole
+  (a ring needs two cuts: its halves are still bent)."""
+  volume, excess = ellipsoid_excess(tris)
+  if depth <= 0 or volume <= 0.0 or excess <= 0.0:
+    return [tris]
+  _, centroid, cov = solid_moments(tris)
+  best = None
+  for axis in np.linalg.eigh(cov)[1].T:
+    halves = [clip_closed(tris, axis, axis @ centroid), clip_closed(tris, -axis, -(axis @ centroid))]
+    parts = [ellipsoid_excess(h) for h in halves]
+    if min(v for v, _ in parts) <= 1e-9 * volume:
+      continue
+    summed = _summed_excess(parts)
+    if best is None or summed < best[0]:
+      best = (summed, halves)
+  if best is None or best[0] >= excess * (1.0 - ELLIPSOID_CUT_NOISE):
+    return [tris]
+  pieces = [piece for half in best[1] for piece in ellipsoid_pieces(half, depth - 1)]
+  if _summed_excess([ellipsoid_excess(p) for p in pieces]) * ELLIPSOID_SPLIT_GAIN > excess:
+    return [tris]
+  return pieces
+
+
 def _bounds(tris: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
   return tris.min(axis=(0, 1)), tris.max(axis=(0, 1))
 

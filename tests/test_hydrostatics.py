@@ -353,6 +353,91 @@ def test_added_mass_coefficients_match_lamb():
   np.testing.assert_allclose(prolate / (1000.0 * 4 / 3 * np.pi * 2), [0.2100, 0.7042, 0.7042], rtol=LAMB_RTOL)
 
 
+CLIP_RTOL = 1e-9
+"""Volume and first moment of the two sides of a clipped solid against the whole (float64)."""
+
+
+def test_clipped_solids_keep_volume_and_first_moment():
+  from mjfloat import surface
+
+  rng = np.random.default_rng(0)
+  for geom_type, size in [(mujoco.mjtGeom.mjGEOM_BOX, [1.0, 0.5, 0.25]), (mujoco.mjtGeom.mjGEOM_CAPSULE, [0.3, 1.0, 0]),
+                          (mujoco.mjtGeom.mjGEOM_ELLIPSOID, [0.6, 0.1, 0.03])]:
+    verts, faces = surface.primitive_mesh(geom_type, np.array(size))
+    tris = verts[faces]
+    volume, centroid, _ = surface.solid_moments(tris)
+    for _ in range(5):
+      normal = rng.normal(size=3)
+      normal /= np.linalg.norm(normal)
+      offset = normal @ centroid + rng.uniform(-0.5, 0.5) * np.ptp(tris @ normal) / 2
+      sides = [surface.solid_moments(surface.clip_closed(tris, n, o)) for n, o in ((normal, offset), (-normal, -offset))]
+      assert sum(v for v, _, _ in sides) == pytest.approx(volume, rel=CLIP_RTOL)
+      np.testing.assert_allclose(sum(v * c for v, c, _ in sides), volume * centroid, atol=CLIP_RTOL * volume)
+
+
+def _torus_tris(major: float, minor: float, around: int = 48, tube: int = 24) -> np.ndarray:
+  u, w = np.meshgrid(np.arange(around) * 2 * np.pi / around, np.arange(tube) * 2 * np.pi / tube, indexing="ij")
+  verts = np.stack([(major + minor * np.cos(w)) * np.cos(u), (major + minor * np.cos(w)) * np.sin(u),
+                    minor * np.sin(w)], -1).reshape(-1, 3)
+  i, j = np.meshgrid(np.arange(around), np.arange(tube), indexing="ij")
+  at = lambda a, b: (a % around) * tube + b % tube  # noqa: E731
+  faces = np.concatenate([np.stack([at(i, j), at(i + 1, j), at(i + 1, j + 1)], -1).reshape(-1, 3),
+                          np.stack([at(i, j), at(i + 1, j + 1), at(i, j + 1)], -1).reshape(-1, 3)])
+  return verts[faces]
+
+
+def test_compact_shapes_keep_one_equivalent_ellipsoid():
+  """Boxes, cylinders, capsules, spheres and ellipsoids are not cut: their added mass stays Lamb's for one
+  ellipsoid (exact for an ellipsoid)."""
+  from mjfloat import surface
+
+  for geom_type, size in [(mujoco.mjtGeom.mjGEOM_BOX, [2.0, 0.5, 0.25]), (mujoco.mjtGeom.mjGEOM_CYLINDER, [0.3, 2.0, 0]),
+                          (mujoco.mjtGeom.mjGEOM_CAPSULE, [0.3, 1.0, 0]), (mujoco.mjtGeom.mjGEOM_SPHERE, [1.0, 0, 0]),
+                          (mujoco.mjtGeom.mjGEOM_ELLIPSOID, [0.6, 0.1, 0.03])]:
+    verts, faces = surface.primitive_mesh(geom_type, np.array(size))
+    assert len(surface.ellipsoid_pieces(verts[faces])) == 1, geom_type
+
+
+CATAMARAN_RTOL = 1e-6
+"""Added mass of two separate hulls in one body against twice one hull's (float64 tables)."""
+
+
+def test_catamaran_hulls_add_their_own_added_mass():
+  """Two capsule hulls 3 m apart in one body: the equivalent ellipsoid of both was a flat disc with 17
+  times their heave added mass. Each hull now carries its own; rolling, each hull's added mass moves with it
+  (the parallel-axis term of the roll inertia)."""
+  hull = '<geom type="capsule" size="0.3 1.5" euler="0 90 0" pos="0 {y} 0" density="300"/>'
+  one = mujoco.MjModel.from_xml_string(f"<mujoco><worldbody><body><freejoint/>{hull.format(y=0)}</body></worldbody></mujoco>")
+  two = mujoco.MjModel.from_xml_string(
+    f"<mujoco><worldbody><body><freejoint/>{hull.format(y=1.5)}{hull.format(y=-1.5)}</body></worldbody></mujoco>")
+  single, pair = mjfloat.Hydro(one)._host, mjfloat.Hydro(two)._host
+  trans = single["hbody_added_trans"][0].astype(float)
+  np.testing.assert_allclose(pair["hbody_added_trans"][0], 2 * trans, rtol=CATAMARAN_RTOL, atol=1e-6 * trans.max())
+  arm = np.array([0.0, 1.5, 0.0])
+  cross = np.array([[0, -arm[2], arm[1]], [arm[2], 0, -arm[0]], [-arm[1], arm[0], 0]])
+  roll = 2 * (single["hbody_added_rot"][0].astype(float) - cross @ trans @ cross)
+  np.testing.assert_allclose(pair["hbody_added_rot"][0], roll, rtol=CATAMARAN_RTOL, atol=1e-5 * roll.max())
+  np.testing.assert_allclose(pair["hbody_added_centre"][0], 0.0, atol=1e-6)
+
+
+RING_ADDED_MASS_RTOL = 0.3
+"""A slender ring's added mass along its axis against strip theory, ρ·πr²·2πR (each section moves across
+its own axis; the 2-D added mass of a circle is its displaced mass): the pieces' ellipsoids are short arcs,
+whose cross-flow added mass is below the slender value, and their interaction is left out (measured −24%).
+The single equivalent ellipsoid, a disc, gave 13 times the strip value."""
+
+
+def test_ring_axial_added_mass_against_strip_theory():
+  from mjfloat import forces, surface
+
+  major, minor, density = 0.35, 0.071, 1025.0
+  pieces = surface.ellipsoid_pieces(_torus_tris(major, minor))
+  _, trans, _ = forces.pieces_added_mass([surface.equivalent_ellipsoid(p) for p in pieces], density)
+  strip = density * np.pi * minor**2 * 2 * np.pi * major
+  assert trans[2, 2] == pytest.approx(strip, rel=RING_ADDED_MASS_RTOL)
+  assert abs(trans[0, 0] - trans[1, 1]) < 1e-3 * trans[2, 2]  # the ring is round in its plane
+
+
 HULL_VOLUME_RTOL = 2e-5
 """Submerged volume of a 2086-triangle hull, float32 kernel sums against float64 clipping."""
 
