@@ -46,7 +46,9 @@ as h·D/M → 0 and, for any h, can slow the body relative to the water but neve
 bodies M is the segment's own inertia, which errs towards more damping.
 
 Added mass: the body's equivalent ellipsoid (same volume covariance) carries Lamb's (1932, *Hydrodynamics*,
-§373) added mass and added inertia in unbounded fluid, scaled by the submerged volume fraction (at a rigid
+§373) added mass and added inertia in unbounded fluid; where that ellipsoid is far larger than the body (two
+hulls side by side, a ring), pieces of the body carry theirs (``surface.ellipsoid_pieces``,
+``pieces_added_mass``). It is scaled by the submerged volume fraction (at a rigid
 free surface a half-submerged body keeps half its deep added mass: the high-frequency limit). The body
 carries it as extra inertia at the ellipsoid's centre (1.4 m above the COM of the ballasted spar buoy):
 Jᵀ·M_a·J, couplings between dofs included, goes into the mass matrix inside the callback, which also
