@@ -122,6 +122,9 @@ def ocean_from_config(cfg: dict) -> Ocean:
   """The ocean a model's custom fields describe (calm water when they name none)."""
   kind = cfg.get("ocean", "fft" if ("wind_speed" in cfg or "hs" in cfg) else "calm")
   level = cfg.get("level", 0.0)
+  if "waves" in cfg and kind != "gerstner":
+    raise ValueError(f"custom field 'mjfloat/waves' describes Gerstner waves, but mjfloat/ocean is '{kind}'; "
+                     "add <text name=\"mjfloat/ocean\" data=\"gerstner\"/> or remove mjfloat/waves")
   if kind == "calm":
     return Ocean.calm(level=level)
   if kind == "gerstner":

@@ -927,11 +927,12 @@ class Ocean:
       nyquist = math.sqrt(GRAVITY * math.pi * opt.resolution / opt.size)
       above = PM_ALPHA * GRAVITY**2 / (4.0 * nyquist**4) / m0  # tail ∫ α·g²·ω⁻⁵ dω above the grid
       wavelength = 2.0 * math.pi / ocean.peak_wavenumber
-      fix = (f"raise resolution above {opt.resolution} (cells of {opt.size / opt.resolution:.2g} m) or shrink size"
-             if above > 1.0 - captured - above else f"use size >= {2 * wavelength:.0f} m")
+      fix = (f"its cells of {opt.size / opt.resolution:.3g} m miss the short waves: raise resolution above "
+             f"{opt.resolution} or shrink size towards a few peak wavelengths"
+             if above > 1.0 - captured - above else f"use size >= {2 * wavelength:.3g} m")
       warnings.warn(
         f"Ocean.fft: the {opt.size} m patch at resolution {opt.resolution} carries only {100 * captured:.0f}% "
-        f"of the spectrum's variance (peak wavelength {wavelength:.0f} m); {fix}",
+        f"of the spectrum's variance (peak wavelength {wavelength:.3g} m); {fix}",
         stacklevel=2,
       )
     rng = np.random.default_rng(opt.seed)

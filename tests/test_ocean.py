@@ -419,3 +419,11 @@ def test_surface_grid_is_the_height_on_a_grid_rows_y():
   row = ocean.height(np.stack([x, np.full(9, y[2])], axis=1), 12.5)  # row iy = 2, every ix
   np.testing.assert_array_equal(grid[2], row)
   assert grid.shape == (9, 9) and grid.std() > NOT_FLAT_STD_HS * ocean.hs
+
+
+def test_a_patch_that_misses_the_spectrum_warns_with_the_fix():
+  with pytest.warns(UserWarning, match=r"peak wavelength 0\.208 m\); its cells of 1 m miss the short waves: raise "
+                                       r"resolution above 256"):
+    mjfloat.Ocean.fft(wind_speed=0.5)
+  with pytest.warns(UserWarning, match=r"peak wavelength 213 m\); use size >= 426 m"):
+    mjfloat.Ocean.fft(wind_speed=16.0, resolution=64, size=128.0)

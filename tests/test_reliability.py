@@ -198,6 +198,10 @@ CONFIG_CASES = [
   Case("gerstner_without_waves", "gerstner, no waves", "ValueError naming mjfloat/waves", GERSTNER),
   Case("gerstner_four_numbers", "gerstner wave of 4 numbers", "ValueError naming mjfloat/waves",
        GERSTNER + '<numeric name="mjfloat/waves" data="1 10 0 0"/>'),
+  Case("waves_without_gerstner", "waves, ocean not named", "ValueError naming mjfloat/waves and mjfloat/ocean",
+       '<numeric name="mjfloat/waves" data="1 40 0 0 0.5"/>'),
+  Case("waves_on_fft_ocean", "waves with ocean 'fft'", "ValueError naming mjfloat/waves and mjfloat/ocean",
+       FFT + '<numeric name="mjfloat/waves" data="1 40 0 0 0.5"/>'),
   Case("gerstner_breaking", "gerstner A 5 m on λ 10 m", "ValueError: too steep",
        GERSTNER + '<numeric name="mjfloat/waves" data="5 10 0 0 0.5"/>'),
   Case("level_1e5", "level 1e5 m", "ValueError naming level", '<numeric name="mjfloat/level" data="1e5"/>'),
@@ -260,6 +264,8 @@ CONFIG_ERRORS = {
   "groups_fractional": r"mjfloat/groups",
   "hs_and_wind_speed": r"'mjfloat/hs' and 'mjfloat/wind_speed' both set the sea state",
   "fft_field_on_calm_ocean": r"mjfloat/hs",
+  "waves_without_gerstner": r"'mjfloat/waves' describes Gerstner waves, but mjfloat/ocean is 'calm'",
+  "waves_on_fft_ocean": r"'mjfloat/waves' describes Gerstner waves, but mjfloat/ocean is 'fft'",
 }
 
 
