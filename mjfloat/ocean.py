@@ -182,12 +182,12 @@ INV_TWO_PI_F64 = wp.constant(wp.float64(1.0 / (2.0 * math.pi)))
 
 
 @wp.func
-def _phase(omega: float, t: wp.float64) -> float:
+def _phase(omega: wp.float64, t: wp.float64) -> float:
   """ω·t reduced modulo 2π in float64, rad: phases stay exact to float32 round-off (1e-7 rad) after 30 years
   of simulated time. The quotient is a product with 1/(2π): where it rounds across an integer the result
   is off by a whole 2π, the same angle; a float64 division in its place made a 12-component Gerstner query
   6% slower on one CPU core."""
-  phase = wp.float64(omega) * t
+  phase = omega * t
   return float(phase - TWO_PI_F64 * wp.floor(phase * INV_TWO_PI_F64))
 
 
@@ -258,7 +258,7 @@ def _spectrum_kernel(
       continue
     mirror_y = (n - my) % n
     w = omega[mx, my]
-    phase = _phase(w, t)
+    phase = _phase(wp.float64(w), t)
     e = wp.vec2(wp.cos(phase), -wp.sin(phase))  # e^{-iωt}
     a = _cmul(h0[mx, my], e)
     b = _cmul(_conj(h0[mirror_x, mirror_y]), _conj(e))
@@ -509,11 +509,11 @@ def _blended_choppy_sample(ocean: OceanData, xy: wp.vec2) -> vec6:
 
 
 @wp.func
-def _gerstner_theta(wave: wp.vec4, wave_dir: wp.vec3, x0: wp.vec2, t: wp.float64) -> float:
+def _gerstner_theta(wave: wp.vec4, wave_dir: wp.vec3, omega: wp.float64, x0: wp.vec2, t: wp.float64) -> float:
   """Phase θ = k·(d·x0) − ω·t + φ (rad) of one Gerstner component, ``OceanData.wave`` / ``wave_dir`` entries
   ``wave`` = (A, k, ω, φ) and ``wave_dir`` = (d, Q), at surface label x0 (m) and time t (s) (Tessendorf 2001,
   *Simulating Ocean Water*, §3.1)."""
-  return wave[1] * (wave_dir[0] * x0[0] + wave_dir[1] * x0[1]) - _phase(wave[2], t) + wave[3]
+  return wave[1] * (wave_dir[0] * x0[0] + wave_dir[1] * x0[1]) - _phase(omega, t) + wave[3]
 
 
 @wp.func
@@ -529,7 +529,7 @@ def _gerstner_label(ocean: OceanData, xy: wp.vec2, t: wp.float64) -> wp.vec2:
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
-      theta = _gerstner_theta(w, dq, x0, t)
+      theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
       direction = wp.vec2(dq[0], dq[1])
       qa = dq[2] * w[0]
       d -= direction * (qa * wp.sin(theta))
@@ -593,13 +593,13 @@ def water_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, 
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
-      theta = _gerstner_theta(w, dq, x0, t)
+      theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
       eta += w[0] * wp.cos(theta)
     u = wp.vec3(0.0)
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
-      theta = _gerstner_theta(w, dq, x0, t)
+      theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
       amp = w[0] * w[2] * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
       u += wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta)) * amp
     return wp.vec4(eta, u[0], u[1], u[2])
@@ -634,7 +634,7 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
-      theta = _gerstner_theta(w, dq, x0, t)
+      theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
       eta += w[0] * wp.cos(theta)
       eta_rate += w[0] * w[2] * wp.sin(theta)
     below = float(p[2] < eta)
@@ -642,7 +642,7 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
-      theta = _gerstner_theta(w, dq, x0, t)
+      theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
       amp = w[0] * w[2] * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
       orbit = wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta))
       turn = wp.vec3(dq[0] * wp.sin(theta), dq[1] * wp.sin(theta), -wp.cos(theta))
@@ -821,6 +821,7 @@ class Ocean:
     self.peak_wavenumber = 0.0
     self._wave_table = np.zeros((1, 4), np.float32)
     self._dir_table = np.zeros((1, 3), np.float32)
+    self._omega_table = np.zeros(1, np.float64)
     self._h0 = None
     self._states: dict[str, _FFTDeviceState] = {}
     self._data: dict[str, OceanData] = {}
@@ -869,6 +870,7 @@ class Ocean:
       dirs.append((math.cos(a), math.sin(a), w.steepness))
     ocean._wave_table = np.array(table, np.float32)
     ocean._dir_table = np.array(dirs, np.float32)
+    ocean._omega_table = np.array([row[2] for row in table], np.float64)  # float32 ω drifts: 15 cm in 116 days
     ocean.hs = ocean.hs_spectrum = 4.0 * math.sqrt(sum(0.5 * w.amplitude**2 for w in waves))
     longest = max(waves, key=lambda w: w.wavelength)
     ocean.peak_period = 2.0 * math.pi / math.sqrt(GRAVITY * 2.0 * math.pi / longest.wavelength)
@@ -971,6 +973,7 @@ class Ocean:
     d.nwave = len(self.waves)
     d.wave = wp.array(self._wave_table, dtype=wp.vec4, device=device)
     d.wave_dir = wp.array(self._dir_table, dtype=wp.vec3, device=device)
+    d.wave_omega = wp.array(self._omega_table, dtype=wp.float64, device=device)
     d.search_iters = SEARCH_ITERS
     if self.kind == OceanKind.FFT:
       st = self._state(device)

@@ -113,15 +113,17 @@ def test_gerstner_wave_is_analytic_and_travels_at_phase_speed():
 
 
 LATE_PHASE_ATOL = 2e-6
-"""m: a 0.4 m Gerstner wave's height at t up to 1e9 s (30 years) against float64: a phase reduced modulo a
-float32 2π is off by 1.7e-7 rad per wave period, 3.4 mrad after a day, radians after years."""
+"""m: a 0.4 m Gerstner wave's height at t up to 1e9 s (30 years) against float64 ω = √(g·k): a phase reduced
+modulo a float32 2π is off by 1.7e-7 rad per wave period, 3.4 mrad after a day, radians after years; a float32
+ω, off by 3e-8 of itself, moved the wave 1.3 mm after a day and 15 cm after 116 days."""
 
 
 @pytest.mark.parametrize("t", [1e5, 1e7, 3e8, 1e9])
 def test_gerstner_phase_stays_exact_at_late_times(t):
   ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(amplitude=0.4, wavelength=30.0, direction=0.0, phase=0.3,
                                                        steepness=0.0)])
-  amplitude, k, omega, phase = ocean._wave_table[0].astype(np.float64)  # the float32 values the kernels use
+  amplitude, k, _, phase = ocean._wave_table[0].astype(np.float64)  # the float32 values the kernels use
+  omega = math.sqrt(9.81 * 2.0 * math.pi / 30.0)  # float64, the dispersion relation's
   x = np.linspace(0.0, 30.0, 7)
   expected = amplitude * np.cos(k * x - np.mod(omega * t, 2.0 * np.pi) + phase)
   np.testing.assert_allclose(ocean.height(np.stack([x, np.zeros_like(x)], 1), t), expected, atol=LATE_PHASE_ATOL)
