@@ -25,8 +25,8 @@ def boxes_xml(n: int) -> str:
 
 def load(mjcf) -> mujoco.MjModel:
   if isinstance(mjcf, str) and mjcf.startswith("boxes"):
-    return mujoco.MjModel.from_xml_string(boxes_xml(10))
-  return mujoco.MjModel.from_xml_path(str(mjcf))
+    return mjfloat.compile_model(boxes_xml(10))
+  return mjfloat.compile_model(mjcf)
 
 
 def median_time(fn, repeats: int = 7, inner: int = 1) -> float:

@@ -105,7 +105,7 @@ def build(model_arg, args):
   """Compiles the model and attaches its hydro: (path, model, data, hydro)."""
   path = resolve_model(model_arg)
   try:
-    model = mujoco.MjModel.from_xml_path(str(path))
+    model = mjcf.compile_model(path)
   except ValueError as exc:  # MuJoCo's message names the file and line
     raise CliError(f"cannot load MJCF '{path}': {exc}") from None
   try:

@@ -42,8 +42,10 @@ the force that implicit damping would apply (as MuJoCo treats joint damping), h 
 damping of a point's F_i = −k_i·|w_i|·w_i is k_i·|w_i|·(I + ŵ_i·ŵ_iᵀ); D takes 2·k_i·|w_i|·I instead, exact
 along the flow and twice the tangent across it (an upper bound: D_tangent ≤ D ≤ 2·D_tangent), so that the
 points sum ten moments of k·|w| over their lever arms rather than the 21 entries of a 6×6 matrix. It equals W
-as h·D/M → 0 and, for any h, can slow the body relative to the water but never reverse it. For articulated
-bodies M is the segment's own inertia, which errs towards more damping.
+as h·D/M → 0 and, for any h, can slow the body relative to the water but never reverse it. M is the inertia of
+the rigid body the floating body belongs to (itself and the bodies welded to it); for a segment of an
+articulated body it is that segment's, which takes away more of a light segment's drag than the whole tree's
+inertia would.
 
 Added mass: the body's equivalent ellipsoid (same volume covariance) carries Lamb's (1932, *Hydrodynamics*,
 §373) added mass and added inertia in unbounded fluid; where that ellipsoid is far larger than the body (two
@@ -286,10 +288,11 @@ def damping_matrix(total: acc_t) -> wp.spatial_matrix:
 
 
 @wp.func
-def implicit_drag_wrench(total: acc_t, w: wp.spatial_vector, mass: wp.mat33, inertia: wp.mat33, dt: float,
-                         use_drag: int, extra_t: wp.mat33, extra_r: wp.mat33):
-  """M·(M + h·D)⁻¹·W by a 6×6 Cholesky solve; M = diag(mass, inertia) about the COM, D the points' drag
-  damping (if ``use_drag``) plus the damping blocks diag(extra_t, extra_r)."""
+def implicit_drag_wrench(total: acc_t, w: wp.spatial_vector, mass: wp.mat33, coupling: wp.mat33, inertia: wp.mat33,
+                         dt: float, use_drag: int, extra_t: wp.mat33, extra_r: wp.mat33):
+  """M·(M + h·D)⁻¹·W by a 6×6 Cholesky solve; M = [[mass, coupling], [couplingᵀ, inertia]] about the COM
+  (twist order (v, ω)), D the points' drag damping (if ``use_drag``) plus the damping blocks
+  diag(extra_t, extra_r)."""
   a = wp.spatial_matrix()
   if use_drag != 0:
     a = damping_matrix(total) * dt
@@ -297,6 +300,8 @@ def implicit_drag_wrench(total: acc_t, w: wp.spatial_vector, mass: wp.mat33, ine
     for j in range(3):
       a[i, j] += mass[i, j] + dt * extra_t[i, j]
       a[i + 3, j + 3] += inertia[i, j] + dt * extra_r[i, j]
+      a[i, j + 3] += coupling[i, j]
+      a[i + 3, j] += coupling[j, i]
   # Cholesky A = L·Lᵀ in place (lower triangle), then two triangular solves.
   for j in range(6):
     d = a[j, j]
@@ -322,7 +327,9 @@ def implicit_drag_wrench(total: acc_t, w: wp.spatial_vector, mass: wp.mat33, ine
     for k in range(i + 1, 6):
       v -= a[k, i] * x[k]
     x[i] = v / a[i, i]
-  return wp.spatial_vector(mass * wp.spatial_top(x), inertia * wp.spatial_bottom(x))
+  top = wp.spatial_top(x)
+  bottom = wp.spatial_bottom(x)
+  return wp.spatial_vector(mass * top + coupling * bottom, wp.transpose(coupling) * top + inertia * bottom)
 
 
 @wp.func
@@ -699,8 +706,9 @@ def body_wrench_kernel(
   hbody_added_centre: wp.array(dtype=wp.vec3),
   hbody_added_spread: wp.array(dtype=wp.vec4),
   body_rootid: wp.array(dtype=int),
-  body_mass: wp.array(dtype=float),
-  body_inertia: wp.array(dtype=wp.vec3),
+  hbody_rigid_mass: wp.array(dtype=float),
+  hbody_rigid_com: wp.array(dtype=wp.vec3),
+  hbody_rigid_inertia: wp.array(dtype=wp.mat33),
   body_lastdof: wp.array(dtype=int),
   dof_parentid: wp.array(dtype=int),
   rho: float,
@@ -771,16 +779,19 @@ def body_wrench_kernel(
   slam_r = deep_r * entry
   w_vel = wp.spatial_vector(wp.vec3(total[6], total[7], total[8]) - slam_t * v_rel,
                             wp.vec3(total[9], total[10], total[11]) - slam_r * ang)
+  # The rigid body that the body is part of (itself and what is welded to it), about this body's COM.
   ri = ximat_in[world, body]
-  inertia = ri * wp.diag(body_inertia[body]) * wp.transpose(ri) + am_r
-  w_vel = implicit_drag_wrench(total, w_vel, wp.identity(3, dtype=float) * body_mass[body] + am_t, inertia, dt,
-                               implicit_drag, slam_t, slam_r)
+  rigid_mass = hbody_rigid_mass[hb]
+  offset = wp.skew(ri * hbody_rigid_com[hb])
+  inertia = ri * hbody_rigid_inertia[hb] * wp.transpose(ri) - rigid_mass * offset * offset + am_r
+  w_vel = implicit_drag_wrench(total, w_vel, wp.identity(3, dtype=float) * rigid_mass + am_t, -rigid_mass * offset,
+                               inertia, dt, implicit_drag, slam_t, slam_r)
   # The added mass sits at the equivalent ellipsoid's centre, which a ballasted body has off its COM; the
   # water's velocity and acceleration are those at the COM.
   added_arm = rot * hbody_added_centre[hb]
   centre = com + added_arm
   morison = am_t * water_accel_in[world, hb]  # added mass follows the water's acceleration
-  carried_force, carried_torque = added_mass_bias(am_t, am_r, hbody_added_spread[hb] * frac, body_mass[body],
+  carried_force, carried_torque = added_mass_bias(am_t, am_r, hbody_added_spread[hb] * frac, rigid_mass,
                                                   inertia, dt, ang,
                                                   lin + wp.cross(ang, centre - root_com),
                                                   centre - root_com, water_vel_in[world, hb],

@@ -77,7 +77,7 @@ class _DeviceTables:
       "hbody_tri": wp.vec2i, "hbody_slot": wp.vec2i, "slot_stratum": wp.vec2i, "slot_tris": wp.vec2i,
       "hbody_added_trans": wp.mat33, "hbody_added_rot": wp.mat33, "hbody_added_centre": wp.vec3, "hbody_added_spread": wp.vec4,
       "tri_vert": wp.mat33,
-      "tri_normal": wp.vec3, "tri_cone": wp.vec4, "tri_cdf": wp.vec3, "body_inertia": wp.vec3, "stratum_share": wp.vec2,
+      "tri_normal": wp.vec3, "tri_cone": wp.vec4, "tri_cdf": wp.vec3, "hbody_rigid_com": wp.vec3, "hbody_rigid_inertia": wp.mat33, "stratum_share": wp.vec2,
       "hbody_cell": wp.vec2i, "cell": wp.vec4, "hbody_cluster": wp.vec2i, "cluster_span": wp.vec2i,
       "cluster_centre": wp.vec3, "cluster_half": wp.vec3, "cluster_cone": wp.vec4, "cluster_cone_moment": wp.vec3,
       "cluster_cone_cross": wp.mat33, "cluster_wet_n": wp.vec3, "cluster_wet_rn": wp.vec3,
@@ -118,6 +118,55 @@ class Workspace:
     self.added_centre = z((nworld, nhbody), wp.vec3)
     self.added_m = z((nworld, max(nc, 1)), float)
     self.flags = z(nworld, int)
+
+
+UNCOUPLED_WARNING = "mjfloat: the added mass cannot be coupled across the dofs of"
+
+
+def _drops_couplings(model: mujoco.MjModel, body: int, added_t: np.ndarray, added_r: np.ndarray,
+                     centre: np.ndarray) -> bool:
+  """Whether MuJoCo's sparse mass matrix has no room for the off-diagonal entries of this body's added
+  mass: its dofs are 'simple' (stored as a diagonal), and the added mass is not diagonal in them (a free
+  body's translation dofs are world axes, so any anisotropic M_t is, once it turns; its rotation dofs are
+  body axes, where M_r must be diagonal; and a centre off the COM couples translation and rotation)."""
+  dofs = range(model.body_dofadr[body], model.body_dofadr[body] + model.body_dofnum[body])
+  if not any(model.dof_simplenum[d] > 0 for d in dofs):
+    return False
+  scale = max(np.abs(added_t).max(), 1e-30)
+  eig = np.linalg.eigvalsh(added_t)
+  rot = np.abs(added_r - np.diag(np.diag(added_r))).max() / max(np.abs(added_r).max(), 1e-30)
+  return bool(eig[-1] - eig[0] > 1e-6 * scale or rot > 1e-6 or np.linalg.norm(centre) > 1e-6 * model.stat.extent)
+
+
+def _welded_groups(model: mujoco.MjModel, bodies: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+  """For each of ``bodies``, the rigid body it belongs to: itself and every body welded to it (no joint in
+  between), whose inertia its drag step and added-mass bound use. Geoms are often carried by a light child
+  body welded to a heavy one; with the child's own inertia, its drag was scaled nearly away (a 0.1 kg child
+  of a 256 kg hull kept 2% of it). Returns the group's mass (kg) and, in the body's inertial frame, its
+  centre of mass relative to the body's (m) and its inertia about that centre (kg·m²), from qpos0."""
+  data = mujoco.MjData(model)
+  mujoco.mj_kinematics(model, data)
+  mujoco.mj_comPos(model, data)
+  root = np.arange(model.nbody)
+  for b in range(1, model.nbody):  # parents come first
+    parent = model.body_parentid[b]
+    if model.body_dofnum[b] == 0 and parent != 0:
+      root[b] = root[parent]
+  masses, coms, inertias = [], [], []
+  for b in bodies:
+    members = [k for k in range(1, model.nbody) if root[k] == root[b]]
+    mass = float(sum(model.body_mass[k] for k in members))
+    com = sum(model.body_mass[k] * data.xipos[k] for k in members) / max(mass, 1e-30)
+    inertia = np.zeros((3, 3))
+    for k in members:
+      rot = data.ximat[k].reshape(3, 3)
+      d = data.xipos[k] - com
+      inertia += rot @ np.diag(model.body_inertia[k]) @ rot.T + model.body_mass[k] * (d @ d * np.eye(3) - np.outer(d, d))
+    frame = data.ximat[b].reshape(3, 3)
+    masses.append(mass)
+    coms.append(frame.T @ (com - data.xipos[b]))
+    inertias.append(frame.T @ inertia @ frame)
+  return np.array(masses), np.array(coms).reshape(-1, 3), np.array(inertias).reshape(-1, 3, 3)
 
 
 class Hydro:
@@ -198,6 +247,14 @@ class Hydro:
         raise ValueError(f"{exc}; {mjcf.default_selection_hint(model)}") from None
       raise
     self._host = self._build_tables()
+    if self.uncoupled_bodies:
+      names = [model.body(b).name or f"body {b}" for b in self.uncoupled_bodies]
+      warnings.warn(
+        f"{UNCOUPLED_WARNING} {names}: MuJoCo stores their mass matrix as a diagonal (a 'simple' body: one body "
+        "whose inertia frame is its own frame), so the couplings of their added mass are lost as they turn, and "
+        "the added mass does work (a box tumbling deep lost 34% of its kinetic energy in 10 s); load the model "
+        "with mjfloat.load or compile it with mjfloat.compile_model, which add an empty child <body/> to each "
+        "so that MuJoCo keeps them, or add one yourself", stacklevel=2)
     self._devices: dict[str, _DeviceTables] = {}
     self._offsets: dict[tuple[str, int], wp.array] = {}
     self._cpu_hook = None
@@ -217,6 +274,7 @@ class Hydro:
     hbody = {k: [] for k in ("body", "tri", "cluster", "slot", "cell", "volume", "reach", "added_trans",
                              "added_rot", "added_centre", "added_spread")}
     self.bodies: list[BodyInfo] = []
+    self.uncoupled_bodies: list[int] = []
     ntri = nslot = ncell = 0
     rng = np.random.default_rng(0)  # load-time geometry only: the same tables whatever the hydro seed
     for body_id in sorted(by_body):
@@ -274,9 +332,12 @@ class Hydro:
       hbody["reach"].append(max(reach, 1e-3))
       hbody["added_trans"].append(added_t)
       hbody["added_rot"].append(added_r)
+      if opt.added_mass and _drops_couplings(model, body_id, added_t, added_r, centre - model.body_ipos[body_id]):
+        self.uncoupled_bodies.append(body_id)
       hbody["added_spread"].append((am.min(), am.max(), ai.min(), ai.max()))  # eigenvalues, fully submerged
       self.bodies.append(BodyInfo(body_id, model.body(body_id).name, [s.geom_id for s in geoms], volume,
                                   float(areas.sum()), nslot - slot0, ntri - tri0, am, ai, overlap, len(pieces)))
+    rigid = _welded_groups(model, hbody["body"])
     subtreenum = np.ones(model.nbody, np.int32)
     for b in range(model.nbody - 1, 0, -1):  # bodies are in depth-first order: children after parents
       subtreenum[model.body_parentid[b]] += subtreenum[b]
@@ -301,8 +362,8 @@ class Hydro:
       "hbody_volume": f32(hbody["volume"]), "hbody_reach": f32(hbody["reach"]),
       "hbody_added_trans": f32(hbody["added_trans"]), "hbody_added_rot": f32(hbody["added_rot"]),
       "hbody_added_centre": f32(hbody["added_centre"]), "hbody_added_spread": f32(hbody["added_spread"]),
-      "body_hbody": body_hbody, "body_rootid": i32(model.body_rootid), "body_mass": f32(model.body_mass),
-      "body_inertia": f32(model.body_inertia), "body_subtreenum": subtreenum,
+      "body_hbody": body_hbody, "body_rootid": i32(model.body_rootid), "hbody_rigid_mass": f32(rigid[0]),
+      "hbody_rigid_com": f32(rigid[1]), "hbody_rigid_inertia": f32(rigid[2]), "body_subtreenum": subtreenum,
       "dof_bodyid": dofs(model.dof_bodyid), "dof_parentid": dofs(model.dof_parentid), "body_lastdof": lastdof,
       "M_rowadr": dofs(model.M_rowadr), "M_rownnz": dofs(model.M_rownnz),
       "M_colind": i32(model.M_colind) if model.nC else np.zeros(1, np.int32),
@@ -371,7 +432,8 @@ class Hydro:
       forces.body_wrench_kernel, dim=(nworld, self.nhbody),
       inputs=[tab.hbody_body, tab.hbody_volume, tab.hbody_added_trans, tab.hbody_added_rot, tab.hbody_added_centre,
               tab.hbody_added_spread, tab.body_rootid,
-              tab.body_mass, tab.body_inertia, tab.body_lastdof, tab.dof_parentid, opt.density, self.gravity,
+              tab.hbody_rigid_mass, tab.hbody_rigid_com, tab.hbody_rigid_inertia, tab.body_lastdof, tab.dof_parentid,
+              opt.density, self.gravity,
               int(opt.implicit_drag), timestep, xmat, xipos, ximat, subtree_com, cvel, qvel, cdof_dot, ws.plane,
               ws.wet, ws.point_sums, ws.water_vel, ws.water_accel],
       outputs=[ws.wrench, ws.submerged, ws.added_trans, ws.added_rot, ws.added_centre, ws.flags],
@@ -509,8 +571,10 @@ def _cone_terms(tris: np.ndarray) -> np.ndarray:
 
 def load(path: str, attach: bool = True, **overrides) -> tuple[mujoco.MjModel, Hydro]:
   """Loads an MJCF and its hydro configuration; Python keywords override the file's ``mjfloat/`` fields.
-  With ``attach`` (default) the CPU hook is installed, so ``mujoco.mj_step`` floats the bodies at once."""
-  model = mujoco.MjModel.from_xml_path(str(path))
+  With ``attach`` (default) the CPU hook is installed, so ``mujoco.mj_step`` floats the bodies at once.
+  The model is compiled by ``mjcf.compile_model``, so that the couplings of every body's added mass have a
+  place in MuJoCo's mass matrix."""
+  model = mjcf.compile_model(path)
   hydro = Hydro(model, **overrides)
   if attach:
     hydro.attach()

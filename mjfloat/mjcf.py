@@ -118,6 +118,29 @@ def read_custom(model: mujoco.MjModel) -> dict:
   return out
 
 
+def compile_model(source) -> mujoco.MjModel:
+  """MuJoCo's compile of an MJCF (a path, an XML string or an ``mujoco.MjSpec``), with an empty child body in
+  each body that MuJoCo would make 'simple' and that has several dofs and a geom. MuJoCo stores the mass
+  matrix of a simple body as a diagonal, with no place for the couplings of its added mass
+  (``Hydro.uncoupled_bodies``); the empty body, with no mass, geom or joint, changes nothing else. Body ids
+  after a body that gets one shift by one; names do not change."""
+  if isinstance(source, mujoco.MjSpec):
+    spec = source
+  elif isinstance(source, str) and source.lstrip().startswith("<"):
+    spec = mujoco.MjSpec.from_string(source)
+  else:
+    spec = mujoco.MjSpec.from_file(str(source))
+  bodies = list(spec.bodies)  # in the order of the compiled model's body ids
+  model = spec.compile()
+  simple = [b for b in range(1, model.nbody)
+            if model.body_simple[b] and model.body_dofnum[b] > 1 and model.body_geomnum[b]]
+  if not simple:
+    return model
+  for b in simple:
+    bodies[b].add_body()
+  return spec.compile()
+
+
 def ocean_from_config(cfg: dict) -> Ocean:
   """The ocean a model's custom fields describe (calm water when they name none)."""
   kind = cfg.get("ocean", "fft" if ("wind_speed" in cfg or "hs" in cfg) else "calm")

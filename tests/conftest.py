@@ -29,14 +29,12 @@ def box_xml(size=(0.5, 0.5, 0.2), density=500.0, pos=(0.0, 0.0, 0.0), timestep=0
 
 @pytest.fixture
 def floating():
-  """Factory: (model, data, hydro) for inline XML or a path, attached on the CPU path, detached at teardown."""
+  """Factory: (model, data, hydro) for inline XML or a path, compiled by ``mjfloat.compile_model`` and
+  attached on the CPU path, detached at teardown."""
   made = []
 
   def make(xml_or_path, **hydro_kwargs):
-    if xml_or_path.lstrip().startswith("<"):
-      model = mujoco.MjModel.from_xml_string(xml_or_path)
-    else:
-      model = mujoco.MjModel.from_xml_path(xml_or_path)
+    model = mjfloat.compile_model(xml_or_path)  # as mjfloat.load compiles: couplings of added mass kept
     hydro_kwargs.setdefault("seed", 0)
     hydro = mjfloat.Hydro(model, **hydro_kwargs).attach()
     made.append(hydro)

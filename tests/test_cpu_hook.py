@@ -185,7 +185,7 @@ def test_two_models_with_hydro_in_one_process(floating):
   alone = {}
   for xml, key in ((box_xml((0.5, 0.5, 0.2), 300.0, pos=(0, 0, 0.2)), "a"),
                    (box_xml((0.3,), 700.0, pos=(0, 0, 0.3), shape="sphere"), "b")):
-    m = mujoco.MjModel.from_xml_string(xml)
+    m = mjfloat.compile_model(xml)
     with mjfloat.Hydro(m, seed=0).attach():
       d = mujoco.MjData(m)
       _step(m, d, 300)

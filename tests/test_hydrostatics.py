@@ -1,6 +1,7 @@
 """Hydro on the CPU path against analytic hydrostatics: Archimedes, restoring periods, drift, passivity."""
 
 import math
+import warnings
 
 import mujoco
 import numpy as np
@@ -311,6 +312,63 @@ def test_added_mass_does_no_work_on_a_coasting_body(floating, extra):
   for _ in range(int(10.0 / model.opt.timestep)):
     mujoco.mj_step(model, data)
   assert _mechanical_energy(model, data) == pytest.approx(start, rel=CARRIED_ENERGY_RTOL)
+
+
+SIMPLE_BOX_XML = """<mujoco><option timestep="0.002" gravity="0 0 0" integrator="RK4" density="0"/><worldbody>
+  <body name="box" pos="0 0 -30"><freejoint/><geom type="box" size="0.6 0.3 0.1" density="1025"/></body>
+  </worldbody></mujoco>"""
+
+
+def test_a_simple_box_keeps_its_added_mass_couplings():
+  """A free box whose inertia frame is its own is 'simple' in MuJoCo, which stores its mass matrix as a
+  diagonal: the world-frame couplings of its turning added mass had no place, and tumbling deep it lost
+  34% of its kinetic energy in 10 s. ``mjfloat.compile_model`` gives it an empty child body, so MuJoCo
+  keeps the couplings; a plain compile warns, naming the body."""
+  plain = mujoco.MjModel.from_xml_string(SIMPLE_BOX_XML)
+  with pytest.warns(UserWarning, match=r"added mass cannot be coupled across the dofs of \['box'\].*mjfloat.load"):
+    mjfloat.Hydro(plain, ocean=mjfloat.Ocean.calm())
+  model = mjfloat.compile_model(SIMPLE_BOX_XML)
+  assert model.nv == 6 and model.M_rownnz.tolist() == [1, 2, 3, 4, 5, 6]
+  with warnings.catch_warnings():
+    warnings.simplefilter("error")
+    hydro = mjfloat.Hydro(model, ocean=mjfloat.Ocean.calm(), drag=(0, 0, 0)).attach()
+  try:
+    data = mujoco.MjData(model)
+    data.qvel[:] = [1.0, 0.5, 0.3, 0.4, 0.7, -0.5]
+    start = _mechanical_energy(model, data)
+    for _ in range(int(10.0 / model.opt.timestep)):
+      mujoco.mj_step(model, data)
+    assert _mechanical_energy(model, data) == pytest.approx(start, rel=CARRIED_ENERGY_RTOL)
+  finally:
+    hydro.detach()
+
+
+WELDED_RTOL = 1e-3
+"""Speed after 2 s of a hull coasting on calm water as a geom of its heavy body against the same hull as the
+only geom of a light child welded to it (measured 2.5e-4)."""
+
+
+@pytest.mark.parametrize("added_mass", [True, False])
+def test_a_hull_on_a_light_welded_child_keeps_its_drag(added_mass):
+  """A 2 × 1 × 0.5 m hull coasting at 2 m/s, carried by its 256 kg body or by a 0.1 kg child body welded
+  to it: the same rigid body. The drag step had used the child's own inertia, which scaled its drag nearly
+  away (it kept 2%, and coasted on at 1.9 m/s where the hull on the body slowed to 0.4)."""
+  hull = '<geom type="box" size="1 0.5 0.25" mass="{mass}"/>'
+  speeds = []
+  for carried in (hull.format(mass=0), f"<body>{hull.format(mass=0.1)}</body>"):
+    model = mjfloat.compile_model(f"""<mujoco><option timestep="0.005" density="0"/><worldbody><body><freejoint/>
+      <inertial pos="0 0 0" mass="256" diaginertia="30 90 100"/>{carried}</body></worldbody></mujoco>""")
+    hydro = mjfloat.Hydro(model, ocean=mjfloat.Ocean.calm(), points=2000, added_mass=added_mass).attach()
+    try:
+      data = mujoco.MjData(model)
+      data.qvel[0] = 2.0
+      for _ in range(400):
+        mujoco.mj_step(model, data)
+      speeds.append(data.qvel[0])
+    finally:
+      hydro.detach()
+  assert speeds[1] == pytest.approx(speeds[0], rel=WELDED_RTOL)
+  assert speeds[0] < 0.5
 
 
 def test_draft_and_roll_period_independent_of_timestep(floating):
