@@ -73,7 +73,8 @@ import functools
 import numpy as np
 import warp as wp
 
-from mjfloat.ocean import query_clock, water_acceleration_at, water_at, water_at_clocked
+from mjfloat.ocean import (query_clock, water_acceleration_at, water_and_head_at, water_and_head_at_clocked,
+                           water_at)
 from mjfloat.sampling import step_key, stream_seed, surface_point
 from mjfloat.types import OceanData
 
@@ -349,6 +350,7 @@ def water_plane_kernel(
   hbody_reach: wp.array(dtype=float),
   world_offset: wp.array(dtype=wp.vec2),
   ocean: OceanData,
+  linear_pressure: int,
   # Data in:
   ocean_time_in: wp.array(dtype=wp.float64),
   xipos_in: wp.array2d(dtype=wp.vec3),
@@ -357,20 +359,30 @@ def water_plane_kernel(
   water_vel_out: wp.array2d(dtype=wp.vec3),
   water_accel_out: wp.array2d(dtype=wp.vec3),
 ):
-  """The plane fitted to the water at each body: (η at the COM, ∂η/∂x, ∂η/∂y by central differences over
-  the body's horizontal reach, ∂η/∂t of the surface there); and the water's velocity and acceleration at
-  the COM."""
+  """The plane fitted to the water's pressure at each body: (height at the COM, ∂/∂x, ∂/∂y by central
+  differences over the body's horizontal reach, ∂/∂t), of the surface whose hydrostatic pressure at the COM's
+  depth is the water's there, z_c + h(x, z_c) (``linear_pressure``; the water surface itself if the COM is
+  above it, and for the seed paper's hydrostatic pressure); and the water's velocity and acceleration at the
+  COM. A deep body's plane is thus the mean level, tilted and raised by what its waves still press there."""
   world, hb = wp.tid()
   com = xipos_in[world, hbody_body[hb]]
   off = world_offset[world % world_offset.shape[0]]
   t = ocean_time_in[world % ocean_time_in.shape[0]]
   p = wp.vec3(com[0] + off[0], com[1] + off[1], com[2])
-  centre = water_at(ocean, p, t)
   r = hbody_reach[hb]
-  ex = water_at(ocean, p + wp.vec3(r, 0.0, 0.0), t)[0] - water_at(ocean, p - wp.vec3(r, 0.0, 0.0), t)[0]
-  ey = water_at(ocean, p + wp.vec3(0.0, r, 0.0), t)[0] - water_at(ocean, p - wp.vec3(0.0, r, 0.0), t)[0]
-  rise = water_at(ocean, wp.vec3(p[0], p[1], centre[0] + 1.0), t)[3]  # above the surface: no decay
-  plane_out[world, hb] = wp.vec4(centre[0], ex / (2.0 * r), ey / (2.0 * r), rise)
+  centre = water_and_head_at(ocean, p, t)
+  east = water_and_head_at(ocean, p + wp.vec3(r, 0.0, 0.0), t)
+  west = water_and_head_at(ocean, p - wp.vec3(r, 0.0, 0.0), t)
+  north = water_and_head_at(ocean, p + wp.vec3(0.0, r, 0.0), t)
+  south = water_and_head_at(ocean, p - wp.vec3(0.0, r, 0.0), t)
+  if linear_pressure != 0:  # the heads at one depth: their differences are the pressure surface's
+    rise = centre[3]  # the water's vertical velocity at the COM, decayed as the head is
+    plane_out[world, hb] = wp.vec4(p[2] + centre[4], (east[4] - west[4]) / (2.0 * r), (north[4] - south[4]) / (2.0 * r),
+                                   rise)
+  else:
+    rise = water_at(ocean, wp.vec3(p[0], p[1], centre[0] + 1.0), t)[3]  # above the surface: no decay
+    plane_out[world, hb] = wp.vec4(centre[0], (east[0] - west[0]) / (2.0 * r), (north[0] - south[0]) / (2.0 * r),
+                                   rise)
   water_vel_out[world, hb] = wp.vec3(centre[1], centre[2], centre[3])
   water_accel_out[world, hb] = water_acceleration_at(ocean, p, t)
 
@@ -568,6 +580,7 @@ def point_forces_kernel(
   drag_a: float,
   drag_b: float,
   lift_c: float,
+  linear_pressure: int,
   seed: int,
   world_base: int,
   timestep_in: wp.array(dtype=float),
@@ -603,11 +616,14 @@ def point_forces_kernel(
       r = rot * r_body
       n = rot * tri_normal[tri]
       p = com + r
-      water = water_at_clocked(ocean, wp.vec3(p[0] + off[0], p[1] + off[1], p[2]), t_ocean, blended, slots, value,
-                               rate)
+      water = water_and_head_at_clocked(ocean, wp.vec3(p[0] + off[0], p[1] + off[1], p[2]), t_ocean, blended,
+                                        slots, value, rate)
       depth = water[0] - p[2]
+      head = depth
+      if linear_pressure != 0:
+        head = water[4]
       depth_plane = plane[0] + plane[1] * r[0] + plane[2] * r[1] - p[2]
-      dp = wp.max(depth, 0.0) - wp.max(depth_plane, 0.0)
+      dp = wp.max(head, 0.0) - wp.max(depth_plane, 0.0)
       f = n * (-rho_g * dp * area)
       tq = wp.cross(r, f)
       for k in range(3):

@@ -91,7 +91,8 @@ class Workspace:
   """Per-world scratch and outputs of one evaluation, on one device.
 
   Attributes:
-    plane: (nworld, nhbody) fitted water plane (η m, ∂η/∂x, ∂η/∂y, ∂η/∂t m/s).
+    plane: (nworld, nhbody) plane fitted to the water pressure at each body (height m, ∂/∂x, ∂/∂y, ∂/∂t m/s;
+      ``forces.water_plane_kernel``).
     wet: (nworld, nhbody) ``forces.wet_sums_t`` of the surface under that plane (m³, m⁴, m², m³).
     point_sums: (nworld, nhbody) ``forces.acc_t`` sums of the random points (N, N·m; damping kg/s, kg·m/s, kg·m²/s).
     water_vel: (nworld, nhbody) water velocity at each COM, m/s.
@@ -189,6 +190,8 @@ class Hydro:
     implicit_drag: treat drag implicitly per body, stable at any time step (default True).
     world_offsets: on the batched path, a seeded per-world offset into the sea (default True).
     overlap: "union" (default): volume shared by geoms of one body displaces once; "sum": each geom its own.
+    pressure: "linear" (default): the wave's pressure decays with depth (Froude–Krylov); "hydrostatic": the
+      seed paper's ρ·g·(η − z) at any depth.
     allow_open: accept open meshes (their buoyancy is then wrong).
   """
 
@@ -196,15 +199,15 @@ class Hydro:
                seed: int | None = None, *, density: float | None = None, drag=None, geoms=None, groups=None,
                points_per_area: float | None = None, min_points_per_geom: int | None = None,
                added_mass: bool | None = None, implicit_drag: bool | None = None, world_offsets: bool | None = None,
-               overlap: str | None = None, allow_open: bool = False):
+               overlap: str | None = None, pressure: str | None = None, allow_open: bool = False):
     if not isinstance(model, mujoco.MjModel):
       raise ValueError(f"Hydro needs a mujoco.MjModel, got {type(model).__name__}")
     cfg = mjcf.read_custom(model)
     args = {"points": points, "seed": seed, "density": density, "points_per_area": points_per_area,
             "min_points_per_geom": min_points_per_geom, "added_mass": added_mass, "implicit_drag": implicit_drag,
-            "world_offsets": world_offsets, "overlap": overlap}
+            "world_offsets": world_offsets, "overlap": overlap, "pressure": pressure}
     opt = {}
-    for key in ("points", "seed", "density", "points_per_area", "min_points_per_geom", "overlap"):
+    for key in ("points", "seed", "density", "points_per_area", "min_points_per_geom", "overlap", "pressure"):
       if args[key] is not None:
         opt[key] = args[key]
       elif key in cfg:
@@ -412,7 +415,8 @@ class Hydro:
     ocean = self.ocean.data(device)
     world_block = CUDA_WORLD_BLOCK_DIM if device.is_cuda else 256
     wp.launch(forces.water_plane_kernel, dim=(nworld, self.nhbody),
-              inputs=[tab.hbody_body, tab.hbody_reach, world_offset, ocean, ocean_time, xipos],
+              inputs=[tab.hbody_body, tab.hbody_reach, world_offset, ocean, int(opt.pressure == "linear"), ocean_time,
+                      xipos],
               outputs=[ws.plane, ws.water_vel, ws.water_accel], block_dim=world_block, device=device)
     wp.launch_tiled(
       forces.submerged_volume_kernel, dim=(nworld, self.nhbody),
@@ -425,7 +429,8 @@ class Hydro:
       forces.point_forces_kernel, dim=(nworld, self.nhbody),
       inputs=[tab.hbody_body, tab.hbody_slot, tab.body_rootid, tab.tri_vert, tab.tri_normal, tab.tri_cdf,
               tab.tri_exposed, tab.slot_stratum, tab.slot_tris, tab.stratum_share, world_offset, ocean,
-              opt.density, self.gravity, opt.drag_a, opt.drag_b, opt.lift_c, opt.seed, world_base, timestep,
+              opt.density, self.gravity, opt.drag_a, opt.drag_b, opt.lift_c, int(opt.pressure == "linear"), opt.seed,
+              world_base, timestep,
               ocean_time, xmat, xipos, subtree_com, cvel, ws.plane],
       outputs=[ws.point_sums], block_dim=CUDA_POINT_BLOCK_DIM if device.is_cuda else 1, device=device)
     wp.launch(

@@ -7,6 +7,7 @@
       <numeric name="mjfloat/density" data="1025"/>     water density, kg/m³
       <numeric name="mjfloat/drag" data="1 0.1 1"/>     a, b, c of C_drag = a·cos α + b, C_lift = c·sin 2α
       <text name="mjfloat/overlap" data="union"/>       union | sum: volume shared by geoms of a body
+      <text name="mjfloat/pressure" data="linear"/>     linear | hydrostatic: wave pressure with depth
       <text name="mjfloat/ocean" data="fft"/>           calm | fft | gerstner
       <numeric name="mjfloat/wind_speed" data="10"/>    … and the other ocean parameters below
     </custom>
@@ -21,7 +22,7 @@ import mujoco
 import numpy as np
 
 from mjfloat.ocean import Ocean
-from mjfloat.types import OVERLAP_RULES, GerstnerWave
+from mjfloat.types import OVERLAP_RULES, PRESSURE_MODELS, GerstnerWave
 
 PREFIX = "mjfloat/"
 
@@ -51,6 +52,7 @@ TEXT_KEYS = {
   "ocean": "calm | fft | gerstner",
   "spectrum": "pierson_moskowitz | jonswap",
   "overlap": "union | sum",
+  "pressure": "linear | hydrostatic",
 }
 OCEAN_KINDS = ("calm", "fft", "gerstner")
 FFT_KEYS = ("wind_speed", "hs", "wind_direction", "resolution", "size", "choppiness", "ocean_seed", "ocean_dt",
@@ -106,6 +108,8 @@ def read_custom(model: mujoco.MjModel) -> dict:
     out[key] = bytes(model.text_data[adr:adr + size]).split(b"\0")[0].decode()
   if "overlap" in out and out["overlap"] not in OVERLAP_RULES:
     raise ValueError(f"custom field 'mjfloat/overlap' must be one of {OVERLAP_RULES}, got '{out['overlap']}'")
+  if "pressure" in out and out["pressure"] not in PRESSURE_MODELS:
+    raise ValueError(f"custom field 'mjfloat/pressure' must be one of {PRESSURE_MODELS}, got '{out['pressure']}'")
   if "ocean" in out and out["ocean"] not in OCEAN_KINDS:
     raise ValueError(f"custom field 'mjfloat/ocean' must be one of {OCEAN_KINDS}, got '{out['ocean']}'")
   if "hs" in out and "wind_speed" in out:

@@ -23,7 +23,7 @@ from typing import Any, Sequence
 import numpy as np
 import warp as wp
 
-from mjfloat.types import HOST_KERNEL_LOCK, SPECTRA, FFTOption, GerstnerWave, OceanData, OceanKind, check_range, vec6
+from mjfloat.types import HOST_KERNEL_LOCK, SPECTRA, FFTOption, GerstnerWave, OceanData, OceanKind, check_range, vec5, vec6
 
 GRAVITY = 9.81
 """Gravity used by the dispersion relation, m/s²."""
@@ -581,12 +581,29 @@ def water_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, 
   FFT ocean. Non-finite input gives NaN.
   (blended, slots, value, rate) are ``query_clock(ocean, t)``.
   """
+  w = water_and_head_at_clocked(ocean, p, t, blended, slots, value, rate)
+  return wp.vec4(w[0], w[1], w[2], w[3])
+
+
+@wp.func
+def water_and_head_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, slots: wp.vec2i,
+                              value: wp.vec4, rate: wp.vec4) -> vec5:
+  """``water_at_clocked``'s (η, u) and the pressure head h (m) at p, p = ρ·g·h where h > 0: linear wave
+  theory's pressure, hydrostatic under the mean level plus the wave's part decayed with depth like the
+  velocity (Froude–Krylov; e.g. Dean & Dalrymple 1991, *Water Wave Mechanics*, §4.4), with the same Wheeler
+  stretching, so that h = 0 at the surface:
+
+      h = (η − level)·e^{k·(z − η)} + (level − z)   (per component for Gerstner waves),
+
+  where the paper's hydrostatic p = ρ·g·(η − z) keeps the wave's full pressure at any depth (a body 60 m
+  under a 50 m wave swayed as much as one at 20 m)."""
   nan = wp.nan
   if not (wp.isfinite(p[0]) and wp.isfinite(p[1]) and wp.isfinite(p[2]) and wp.isfinite(t)):
-    return wp.vec4(nan, nan, nan, nan)
+    return vec5(nan, nan, nan, nan, nan)
   xy = wp.vec2(p[0], p[1])
+  below_level = ocean.level - p[2]
   if ocean.kind == 0:
-    return wp.vec4(ocean.level, 0.0, 0.0, 0.0)
+    return vec5(ocean.level, 0.0, 0.0, 0.0, below_level)
   if ocean.kind == 1:
     x0 = _gerstner_label(ocean, xy, t)
     eta = ocean.level
@@ -596,13 +613,16 @@ def water_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, 
       theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
       eta += w[0] * wp.cos(theta)
     u = wp.vec3(0.0)
+    head = below_level
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
       theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
-      amp = w[0] * w[2] * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
+      decay = wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
+      amp = w[0] * w[2] * decay
       u += wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta)) * amp
-    return wp.vec4(eta, u[0], u[1], u[2])
+      head += w[0] * wp.cos(theta) * decay
+    return vec5(eta, u[0], u[1], u[2], head)
   s = vec6()
   if ocean.choppiness > 0.0 and blended == 2:
     s = _blended_choppy_sample(ocean, xy)
@@ -613,7 +633,14 @@ def water_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, 
     s = _fft_sample(ocean, blended != 0, slots, value, rate, x0)
   eta = ocean.level + s[0]
   decay = wp.exp(ocean.decay * wp.min(p[2] - eta, 0.0))
-  return wp.vec4(eta, s[4] * decay, s[5] * decay, s[3] * decay)
+  return vec5(eta, s[4] * decay, s[5] * decay, s[3] * decay, s[0] * decay + below_level)
+
+
+@wp.func
+def water_and_head_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> vec5:
+  """``water_and_head_at_clocked`` with its clock computed here."""
+  blended, slots, value, rate = query_clock(ocean, t)
+  return water_and_head_at_clocked(ocean, p, t, blended, slots, value, rate)
 
 
 @wp.func

@@ -13,6 +13,8 @@ import threading
 
 import warp as wp
 
+vec5 = wp.types.vector(length=5, dtype=float)
+"""(η m, u_x, u_y, u_z m/s, pressure head m) of a water query with its pressure."""
 vec6 = wp.types.vector(length=6, dtype=float)
 """(η, Dx, Dy, ∂η/∂t, ∂Dx/∂t, ∂Dy/∂t) of one FFT grid cell: metres and metres per second."""
 
@@ -35,6 +37,9 @@ SPECTRA = ("pierson_moskowitz", "jonswap")
 
 OVERLAP_RULES = ("union", "sum")
 """How the buoyant volume of a body treats geoms that overlap (``HydroOption.overlap``)."""
+
+PRESSURE_MODELS = ("linear", "hydrostatic")
+"""The water pressure under waves (``HydroOption.pressure``)."""
 
 
 def _check_finite(name: str, value: float) -> float:
@@ -150,6 +155,9 @@ class HydroOption:
     added_mass: add the equivalent-ellipsoid added mass into the mass matrix.
     implicit_drag: pass drag and lift through one backward-Euler step of the body's drag damping, so
       that explicit steps stay stable (see ``forces``).
+    pressure: "linear": linear wave theory's pressure, whose wave part decays with depth like the water's
+      velocity (Froude–Krylov); "hydrostatic": the seed paper's ρ·g·(η − z), the wave's full pressure at any
+      depth (``ocean.water_and_head_at_clocked``).
     world_offsets: on the batched path, give each world a seeded offset in the sea.
     seed: seed of the per-step random surface points.
     overlap: "union": volume shared by geoms of one body displaces water once, and surface inside another
@@ -166,6 +174,7 @@ class HydroOption:
   min_points_per_geom: int = 8
   added_mass: bool = True
   implicit_drag: bool = True
+  pressure: str = "linear"
   world_offsets: bool = True
   seed: int = 0
   overlap: str = "union"
@@ -183,6 +192,8 @@ class HydroOption:
       raise ValueError(f"seed must be a non-negative int, got {self.seed!r}")
     if self.overlap not in OVERLAP_RULES:
       raise ValueError(f"overlap must be one of {OVERLAP_RULES}, got {self.overlap!r}")
+    if self.pressure not in PRESSURE_MODELS:
+      raise ValueError(f"pressure must be one of {PRESSURE_MODELS}, got {self.pressure!r}")
 
 
 @wp.struct

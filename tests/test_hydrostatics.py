@@ -371,6 +371,35 @@ def test_a_hull_on_a_light_welded_child_keeps_its_drag(added_mass):
   assert speeds[0] < 0.5
 
 
+FROUDE_KRYLOV_RTOL = 0.03
+"""Horizontal wave force amplitude on a small sphere held deep under a long wave against linear theory."""
+
+
+@pytest.mark.parametrize("depth", [5.0, 20.0, 60.0])
+def test_wave_force_on_a_deep_sphere_decays_as_linear_theory(floating, depth):
+  """A 0.5 m sphere held at rest under a 1 m, 50 m Gerstner wave (drag off): Froude–Krylov plus added
+  mass give (ρV + M_a)·A·ω²·e^{−k·d} (M_a = ρV/2; e.g. Newman 1977, *Marine Hydrodynamics*, §4.17). The
+  seed paper's p = ρg(η − z) (``pressure="hydrostatic"``) gives 840, 690 and 660 N: 1.6, 8.6 and 1250 times
+  that (measured 1.006 times it here)."""
+  radius, amplitude, wavelength = 0.5, 1.0, 50.0
+  volume = 4.0 / 3.0 * np.pi * radius**3
+  ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(amplitude, wavelength, 0.0, 0.0, 0.0)])
+  model, data, hydro = floating(box_xml((radius,), RHO, pos=(0, 0, -depth), shape="sphere"), ocean=ocean,
+                                drag=(0, 0, 0), points=500)
+  k = 2 * np.pi / wavelength
+  omega = np.sqrt(9.81 * k)
+  fx = []
+  for t in np.linspace(0.0, 2 * np.pi / omega, 24, endpoint=False):
+    data.time = t
+    mujoco.mj_forward(model, data)
+    fx.append(hydro.wrench(data)[1, 0])
+  fx = np.array(fx)
+  phase = np.exp(-1j * omega * np.linspace(0.0, 2 * np.pi / omega, 24, endpoint=False))
+  measured = 2 * abs(np.mean(fx * phase))  # the first harmonic
+  expected = 1.5 * RHO * volume * amplitude * omega**2 * np.exp(-k * depth)
+  assert measured == pytest.approx(expected, rel=FROUDE_KRYLOV_RTOL)
+
+
 def test_draft_and_roll_period_independent_of_timestep(floating):
   drafts, periods = [], []
   for dt in (0.001, 0.002, 0.005, 0.01):

@@ -198,6 +198,8 @@ CONFIG_CASES = [
   Case("gerstner_without_waves", "gerstner, no waves", "ValueError naming mjfloat/waves", GERSTNER),
   Case("gerstner_four_numbers", "gerstner wave of 4 numbers", "ValueError naming mjfloat/waves",
        GERSTNER + '<numeric name="mjfloat/waves" data="1 10 0 0"/>'),
+  Case("pressure_unknown", "pressure 'bernoulli'", "ValueError naming mjfloat/pressure",
+       '<text name="mjfloat/pressure" data="bernoulli"/>'),
   Case("waves_without_gerstner", "waves, ocean not named", "ValueError naming mjfloat/waves and mjfloat/ocean",
        '<numeric name="mjfloat/waves" data="1 40 0 0 0.5"/>'),
   Case("waves_on_fft_ocean", "waves with ocean 'fft'", "ValueError naming mjfloat/waves and mjfloat/ocean",
@@ -264,6 +266,7 @@ CONFIG_ERRORS = {
   "groups_fractional": r"mjfloat/groups",
   "hs_and_wind_speed": r"'mjfloat/hs' and 'mjfloat/wind_speed' both set the sea state",
   "fft_field_on_calm_ocean": r"mjfloat/hs",
+  "pressure_unknown": r"custom field 'mjfloat/pressure' must be one of \('linear', 'hydrostatic'\), got 'bernoulli'",
   "waves_without_gerstner": r"'mjfloat/waves' describes Gerstner waves, but mjfloat/ocean is 'calm'",
   "waves_on_fft_ocean": r"'mjfloat/waves' describes Gerstner waves, but mjfloat/ocean is 'fft'",
 }
