@@ -39,7 +39,7 @@ def per_body(points: int, ocean_spec: dict, steps: int):
   timed run gets a fresh ocean, so that none reuses the FFT snapshots of an earlier run over the same times."""
   setups = []
   for n in (1, 10):
-    model = mujoco.MjModel.from_xml_string(boxes_xml(n))
+    model = mjfloat.compile_model(boxes_xml(n))
     setups.append((n, model, mjfloat.Hydro(model, ocean=make_ocean(ocean_spec), points=points)))
   best: dict = {}
   for _ in range(ROUNDS):

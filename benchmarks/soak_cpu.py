@@ -65,7 +65,7 @@ def main():
     args.seconds = QUICK_SECONDS
   wp.init()
   wp.set_device("cpu")
-  model = mujoco.MjModel.from_xml_path(str(MODELS / "fleet.xml"))
+  model = mjfloat.compile_model(MODELS / "fleet.xml")
   ocean = mjfloat.Ocean.fft(hs=HS, size=OCEAN_SIZE, resolution=OCEAN_RESOLUTION)
   hydro = mjfloat.Hydro(model, ocean=ocean).attach()
   data = mujoco.MjData(model)

@@ -30,7 +30,7 @@ def main():
   if args.quick:
     args.steps, args.nworld = 200, 16
   wp.config.log_level = wp.LOG_WARNING  # no module-load chatter (wp.config.quiet is a no-op in Warp 1.19)
-  mjm = mujoco.MjModel.from_xml_path(str(MODELS / "boat.xml"))
+  mjm = mjfloat.compile_model(MODELS / "boat.xml")
   mjd = mujoco.MjData(mjm)
   mujoco.mj_forward(mjm, mjd)
   poisoned = [w for w in POISONED if w < args.nworld]

@@ -21,7 +21,7 @@ from common import report  # noqa: E402
 
 
 def floating(xml, **kw):
-  model = mujoco.MjModel.from_xml_string(xml)
+  model = mjfloat.compile_model(xml)
   kw.setdefault("seed", 0)
   hydro = mjfloat.Hydro(model, **kw).attach()
   return model, mujoco.MjData(model), hydro
@@ -68,7 +68,7 @@ def main():
       model, data, h = floating(conftest.box_xml((0.6, 0.6, 0.3), 500.0, pos=(0, 0, 0.02), timestep=0.002),
                                 points=500, ocean=mjfloat.Ocean.calm())
     else:
-      model = mujoco.MjModel.from_xml_path(str(Path(__file__).resolve().parent.parent / "models" / "boat.xml"))
+      model = mjfloat.compile_model(Path(__file__).resolve().parent.parent / "models" / "boat.xml")
       model.opt.timestep = 0.002
       h = mjfloat.Hydro(model, ocean=mjfloat.Ocean.calm(), points=500).attach()
       data = mujoco.MjData(model)

@@ -30,7 +30,7 @@ def main(argv=None) -> int:
   args = ap.parse_args(argv)
   if args.quick:
     args.nworld, args.seconds, args.points = 4, 0.5, 100
-  model = mujoco.MjModel.from_xml_path(str(MODELS / "boat.xml"))
+  model = mjfloat.compile_model(MODELS / "boat.xml")
   hydro = mjfloat.Hydro(model, ocean=mjfloat.Ocean.fft(hs=args.hs, resolution=256, size=256.0), points=args.points)
   nstep = int(args.seconds / model.opt.timestep)
   every = max(1, nstep // 50)
