@@ -10,7 +10,6 @@ import sys
 import time
 from pathlib import Path
 
-import mujoco
 import numpy as np
 import warp as wp
 
