@@ -77,7 +77,8 @@ class _DeviceTables:
       "hbody_tri": wp.vec2i, "hbody_slot": wp.vec2i, "slot_stratum": wp.vec2i, "slot_tris": wp.vec2i,
       "hbody_added_trans": wp.mat33, "hbody_added_rot": wp.mat33, "hbody_added_centre": wp.vec3, "hbody_added_spread": wp.vec4,
       "tri_vert": wp.mat33,
-      "tri_normal": wp.vec3, "tri_cone": wp.vec4, "tri_cdf": wp.vec3, "hbody_rigid_com": wp.vec3, "hbody_rigid_inertia": wp.mat33, "stratum_share": wp.vec2,
+      "tri_normal": wp.vec3, "tri_cone": wp.vec4, "tri_cdf": wp.vec3, "stratum_share": wp.vec2,
+      "hbody_rigid_com": wp.vec3, "hbody_rigid_inertia": wp.mat33,
       "hbody_cell": wp.vec2i, "cell": wp.vec4, "hbody_cluster": wp.vec2i, "cluster_span": wp.vec2i,
       "cluster_centre": wp.vec3, "cluster_half": wp.vec3, "cluster_cone": wp.vec4, "cluster_cone_moment": wp.vec3,
       "cluster_cone_cross": wp.mat33, "cluster_wet_n": wp.vec3, "cluster_wet_rn": wp.vec3,
@@ -162,7 +163,8 @@ def _welded_groups(model: mujoco.MjModel, bodies: list[int]) -> tuple[np.ndarray
     for k in members:
       rot = data.ximat[k].reshape(3, 3)
       d = data.xipos[k] - com
-      inertia += rot @ np.diag(model.body_inertia[k]) @ rot.T + model.body_mass[k] * (d @ d * np.eye(3) - np.outer(d, d))
+      inertia += rot @ np.diag(model.body_inertia[k]) @ rot.T
+      inertia += model.body_mass[k] * (d @ d * np.eye(3) - np.outer(d, d))  # parallel axes
     frame = data.ximat[b].reshape(3, 3)
     masses.append(mass)
     coms.append(frame.T @ (com - data.xipos[b]))
@@ -193,6 +195,11 @@ class Hydro:
     pressure: "linear" (default): the wave's pressure decays with depth (Froude–Krylov); "hydrostatic": the
       seed paper's ρ·g·(η − z) at any depth.
     allow_open: accept open meshes (their buoyancy is then wrong).
+
+  Attributes:
+    bodies: a ``BodyInfo`` per floating body.
+    uncoupled_bodies: ids of floating bodies that MuJoCo stores as 'simple' (a diagonal mass matrix), which
+      drop the couplings of their added mass (a warning names them; ``mjfloat.compile_model`` avoids them).
   """
 
   def __init__(self, model: mujoco.MjModel, ocean: Ocean | None = None, points: int | None = None,

@@ -23,7 +23,8 @@ from typing import Any, Sequence
 import numpy as np
 import warp as wp
 
-from mjfloat.types import HOST_KERNEL_LOCK, SPECTRA, FFTOption, GerstnerWave, OceanData, OceanKind, check_range, vec5, vec6
+from mjfloat.types import (HOST_KERNEL_LOCK, SPECTRA, FFTOption, GerstnerWave, OceanData, OceanKind, check_range, vec5,
+                           vec6)
 
 GRAVITY = 9.81
 """Gravity used by the dispersion relation, m/s²."""
