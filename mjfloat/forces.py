@@ -68,7 +68,7 @@ and goes through the same backward-Euler step as the drag, so it can slow an ent
 
 from __future__ import annotations
 
-import functools
+import math
 
 import numpy as np
 import warp as wp
@@ -107,22 +107,37 @@ FLAG_NAN_FORCE = 2
 # ----------------------------------------------------------------------------------------------------------
 
 
-@functools.cache
-def _gauss_legendre_unit(nodes: int) -> tuple[np.ndarray, np.ndarray]:
-  """Gauss–Legendre nodes and weights on [0, 1] (computed once: leggauss is slow)."""
-  u, w = np.polynomial.legendre.leggauss(nodes)
-  return 0.5 * (u + 1.0), 0.5 * w
+def carlson_rd(x: float, y: float, z: float) -> float:
+  """Carlson's symmetric elliptic integral R_D(x, y, z) = (3/2)∫₀^∞ dt / ((t + z)·√((t + x)(t + y)(t + z))),
+  by the duplication theorem (Carlson 1995, *Numerical computation of real or complex elliptic integrals*,
+  Numer. Algorithms 10, algorithm for R_D), to float64 round-off for any x, y ≥ 0 (not both zero), z > 0."""
+  total, power = 0.0, 1.0
+  for _ in range(200):
+    sx, sy, sz = math.sqrt(x), math.sqrt(y), math.sqrt(z)
+    lam = sx * sy + sx * sz + sy * sz
+    total += power / (sz * (z + lam))
+    power *= 0.25
+    x, y, z = 0.25 * (x + lam), 0.25 * (y + lam), 0.25 * (z + lam)
+    mean = 0.2 * (x + y + 3.0 * z)
+    if max(abs(x - mean), abs(y - mean), abs(z - mean)) < 1e-4 * mean:
+      break
+  dx, dy, dz = (mean - x) / mean, (mean - y) / mean, (mean - z) / mean
+  ea, eb = dx * dy, dz * dz
+  ec, ed, ee = ea - eb, ea - 6.0 * eb, ea - 6.0 * eb + 2.0 * (ea - eb)
+  series = (1.0 + ed * (-3.0 / 14.0 + 9.0 / 88.0 * ed - 4.5 / 26.0 * dz * ee)
+            + dz * (ee / 6.0 + dz * (-9.0 / 22.0 * ec + 3.0 / 26.0 * dz * ea)))
+  return 3.0 * total + power * series / (mean * math.sqrt(mean))
 
 
-def lamb_integrals(axes: np.ndarray, nodes: int = 400) -> np.ndarray:
-  """α_i = a1·a2·a3 ∫₀^∞ dλ / ((a_i² + λ)·Δ(λ)), Δ = √Π(a_j² + λ) (Lamb 1932, §373); Σα_i = 2."""
+def lamb_integrals(axes: np.ndarray) -> np.ndarray:
+  """α_i = a1·a2·a3 ∫₀^∞ dλ / ((a_i² + λ)·Δ(λ)), Δ = √Π(a_j² + λ) (Lamb 1932, §373); Σα_i = 2. As Carlson's
+  α_i = (2/3)·a1·a2·a3·R_D(a_j², a_k², a_i²), exact for plates and needles too (a fixed 400-node quadrature
+  had lost 77% of a 1000:1 disc's heave)."""
   a2 = np.asarray(axes, float) ** 2
-  scale = a2.mean()
-  u, w = _gauss_legendre_unit(nodes)
-  lam = scale * u / (1.0 - u)
-  dlam = scale / (1.0 - u) ** 2
-  delta = np.sqrt(np.prod(a2[:, None] + lam[None, :], axis=0))
-  return np.array([np.prod(np.sqrt(a2)) * np.sum(w * dlam / ((a2[i] + lam) * delta)) for i in range(3)])
+  scale = a2.max()  # R_D is homogeneous of degree −3/2: work on O(1) numbers
+  product = math.sqrt(float(np.prod(a2 / scale)))
+  return np.array([2.0 / 3.0 * product * carlson_rd(a2[(i + 1) % 3] / scale, a2[(i + 2) % 3] / scale, a2[i] / scale)
+                   for i in range(3)])
 
 
 def ellipsoid_added_mass(axes: np.ndarray, density: float) -> tuple[np.ndarray, np.ndarray]:
@@ -795,16 +810,20 @@ def body_wrench_kernel(
   slam_r = deep_r * entry
   w_vel = wp.spatial_vector(wp.vec3(total[6], total[7], total[8]) - slam_t * v_rel,
                             wp.vec3(total[9], total[10], total[11]) - slam_r * ang)
-  # The rigid body that the body is part of (itself and what is welded to it), about this body's COM.
+  # The added mass sits at the equivalent ellipsoid's centre, which a ballasted body has off its COM; the
+  # water's velocity and acceleration are those at the COM.
+  added_arm = rot * hbody_added_centre[hb]
+  arm_x = wp.skew(added_arm)
+  # The inertia of the drag step, about this body's COM: the rigid body it is part of (itself and what is
+  # welded to it, with its COM offset) and the added mass at its centre (parallel axes: a twist (v, ω) moves
+  # that centre at v + ω × arm).
   ri = ximat_in[world, body]
   rigid_mass = hbody_rigid_mass[hb]
   offset = wp.skew(ri * hbody_rigid_com[hb])
   inertia = ri * hbody_rigid_inertia[hb] * wp.transpose(ri) - rigid_mass * offset * offset + am_r
-  w_vel = implicit_drag_wrench(total, w_vel, wp.identity(3, dtype=float) * rigid_mass + am_t, -rigid_mass * offset,
-                               inertia, dt, implicit_drag, slam_t, slam_r)
-  # The added mass sits at the equivalent ellipsoid's centre, which a ballasted body has off its COM; the
-  # water's velocity and acceleration are those at the COM.
-  added_arm = rot * hbody_added_centre[hb]
+  w_vel = implicit_drag_wrench(total, w_vel, wp.identity(3, dtype=float) * rigid_mass + am_t,
+                               -rigid_mass * offset - am_t * arm_x, inertia - arm_x * am_t * arm_x, dt, implicit_drag,
+                               slam_t, slam_r)
   centre = com + added_arm
   morison = am_t * water_accel_in[world, hb]  # added mass follows the water's acceleration
   carried_force, carried_torque = added_mass_bias(am_t, am_r, hbody_added_spread[hb] * frac, rigid_mass,

@@ -525,6 +525,24 @@ def test_ring_axial_added_mass_against_strip_theory():
   assert abs(trans[0, 0] - trans[1, 1]) < 1e-3 * trans[2, 2]  # the ring is round in its plane
 
 
+PLATE_RTOL = 1e-3
+"""A 1000:1 disc and needle against the thin limits of Lamb's added mass."""
+
+
+def test_added_mass_of_plates_and_needles_reaches_the_thin_limits():
+  """Lamb's integrals by Carlson's R_D: a disc of radius a has heave added mass (8/3)·ρ·a³ and rotational
+  (16/45)·ρ·a⁵ about a diameter, a needle its displaced mass across (e.g. Newman 1977, §4.15). A fixed
+  quadrature had given a 1000:1 disc 0.3% of its heave added mass, and a 3 × 3 m, 2 mm plate 18 kg."""
+  from mjfloat import forces
+
+  rho = 1000.0
+  disc, disc_spin = forces.ellipsoid_added_mass(np.array([1.0, 1.0, 1e-3]), rho)
+  assert disc[2] == pytest.approx(8.0 / 3.0 * rho, rel=PLATE_RTOL)
+  np.testing.assert_allclose(disc_spin[:2], 16.0 / 45.0 * rho, rtol=PLATE_RTOL)
+  needle, _ = forces.ellipsoid_added_mass(np.array([1.0, 1e-3, 1e-3]), rho)
+  np.testing.assert_allclose(needle[1:], rho * 4.0 / 3.0 * np.pi * 1e-6, rtol=PLATE_RTOL)
+
+
 HULL_VOLUME_RTOL = 2e-5
 """Submerged volume of a 2086-triangle hull, float32 kernel sums against float64 clipping."""
 
