@@ -326,8 +326,9 @@ class Hydro:
       cell_height.append(np.cbrt(body_cells[:, 3]))
       hbody["cell"].append((ncell, ncell + len(body_cells)))
       ncell += len(body_cells)
-      pieces = [all_tris] if self.allow_open else surface.ellipsoid_pieces(all_tris)
-      centre, added_t, added_r = forces.pieces_added_mass([surface.equivalent_ellipsoid(p) for p in pieces],
+      shared = body_cells if union and len(body_cells) else None  # counted twice by the geoms' triangles
+      pieces = [(all_tris, shared)] if self.allow_open else surface.ellipsoid_pieces(all_tris, shared)
+      centre, added_t, added_r = forces.pieces_added_mass([surface.equivalent_ellipsoid(*p) for p in pieces],
                                                           opt.density)
       if not opt.added_mass:
         added_t, added_r = np.zeros((3, 3)), np.zeros((3, 3))

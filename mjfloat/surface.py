@@ -297,20 +297,36 @@ def solid_moments(tris: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
   return float(volume), centroid, cov
 
 
-def equivalent_ellipsoid(tris: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _union_moments(tris: np.ndarray, cells: np.ndarray | None) -> tuple[float, np.ndarray, np.ndarray]:
+  """``solid_moments`` of closed triangles less ``cells`` (n, 4: centre m, volume m³), point volumes that
+  they count twice (the shared volume of overlapping geoms, ``overlap_cells``)."""
+  volume, centroid, cov = solid_moments(tris)
+  if cells is None or not len(cells):
+    return volume, centroid, cov
+  shared = cells[:, 3].sum()
+  first = volume * centroid - (cells[:, :3] * cells[:, 3:]).sum(axis=0)
+  second = volume * (cov + np.outer(centroid, centroid)) - np.einsum("i,ij,ik->jk", cells[:, 3], cells[:, :3],
+                                                                    cells[:, :3])
+  volume -= shared
+  centroid = first / volume
+  return float(volume), centroid, second / volume - np.outer(centroid, centroid)
+
+
+def equivalent_ellipsoid(tris: np.ndarray, cells: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
   """Centre (m), semi-axes (m) and axes (columns, body frame) of the uniform ellipsoid with the same
-  volume covariance: a solid ellipsoid has covariance diag(a², b², c²)/5."""
-  _, centroid, cov = solid_moments(tris)
+  volume covariance as the solid (less ``cells``: see ``_union_moments``): a solid ellipsoid has covariance
+  diag(a², b², c²)/5."""
+  _, centroid, cov = _union_moments(tris, cells)
   eigval, eigvec = np.linalg.eigh(cov)
   return centroid, np.sqrt(5.0 * np.maximum(eigval, 1e-12)), eigvec
 
 
-def ellipsoid_excess(tris: np.ndarray) -> tuple[float, float]:
-  """(V, V_e/V − 1) of a closed solid: its volume (m³) and how much larger the equivalent ellipsoid is.
-  Of all solids with one covariance the ellipsoid has the largest volume, so the excess is ≥ 0: zero for an
-  ellipsoid, 0.13 for any box, 0.08 for a cylinder, 2.0 for a lifebuoy's ring, 2.6 for two hulls 0.6 m wide
-  and 2 m apart."""
-  volume, _, cov = solid_moments(tris)
+def ellipsoid_excess(tris: np.ndarray, cells: np.ndarray | None = None) -> tuple[float, float]:
+  """(V, V_e/V − 1) of a closed solid (less ``cells``): its volume (m³) and how much larger the equivalent
+  ellipsoid is. Of all solids with one covariance the ellipsoid has the largest volume, so the excess is ≥ 0:
+  zero for an ellipsoid, 0.13 for any box, 0.08 for a cylinder, 2.0 for a lifebuoy's ring, 2.6 for two hulls
+  0.6 m wide and 2 m apart."""
+  volume, _, cov = _union_moments(tris, cells)
   ellipsoid = 4.0 / 3.0 * math.pi * math.sqrt(max(np.linalg.det(5.0 * cov), 0.0))
   return volume, ellipsoid / volume - 1.0 if volume > 0 else 0.0
 
@@ -362,32 +378,62 @@ def _summed_excess(parts: list[tuple[float, float]]) -> float:
   return sum(v * (1.0 + e) for v, e in parts) / sum(v for v, _ in parts) - 1.0
 
 
-def ellipsoid_pieces(tris: np.ndarray, depth: int = ELLIPSOID_SPLIT_DEPTH) -> list[np.ndarray]:
-  """Closed solids whose equivalent ellipsoids describe ``tris`` (closed, body frame) where one does not.
-  Two hulls side by side, or a ring, have an equivalent ellipsoid that is a wide flat disc of several times
-  their volume, whose added mass in heave is the disc's: 17 times the hulls' own for a catamaran of two
-  4 m hulls 2 m apart, 13 times a slender ring's. So the solid is cut through its centroid across the
-  principal axis that leaves the smallest summed excess, and each side likewise, as long as cuts lower the
-  excess; the pieces are kept where they divide it by ``ELLIPSOID_SPLIT_GAIN``, else the solid stays whole
-  (a ring needs two cuts: its halves are still bent)."""
-  volume, excess = ellipsoid_excess(tris)
+CUT_GAPS = 4
+"""Besides the centroid, each axis is tried for a cut in the middle of its widest gaps between triangles (up
+to this many): three hulls in a row part there, where a cut through the centroid halves the middle one."""
+
+
+def _cut_offsets(tris: np.ndarray, axis: np.ndarray, centroid: np.ndarray) -> list[float]:
+  """Where to try a cut across ``axis``: through the centroid, and through the middle of the widest gaps
+  of the triangles' extents along it (a cut there crosses no triangle)."""
+  proj = tris @ axis
+  lo, hi = proj.min(axis=1), proj.max(axis=1)
+  order = np.argsort(lo)
+  reach = np.maximum.accumulate(hi[order])
+  start = lo[order][1:]
+  width = start - reach[:-1]
+  gaps = np.nonzero(width > 0.0)[0]
+  widest = gaps[np.argsort(width[gaps])[::-1][:CUT_GAPS]]
+  return [float(axis @ centroid)] + [float(0.5 * (reach[g] + start[g])) for g in widest]
+
+
+def _side(cells: np.ndarray | None, axis: np.ndarray, offset: float, below: bool) -> np.ndarray | None:
+  if cells is None or not len(cells):
+    return cells
+  keep = (cells[:, :3] @ axis <= offset) if below else (cells[:, :3] @ axis > offset)
+  return cells[keep]
+
+
+def ellipsoid_pieces(tris: np.ndarray, cells: np.ndarray | None = None,
+                     depth: int = ELLIPSOID_SPLIT_DEPTH) -> list[tuple[np.ndarray, np.ndarray | None]]:
+  """(triangles, cells) of closed solids whose equivalent ellipsoids describe ``tris`` (closed, body frame,
+  less the twice-counted ``cells`` of overlapping geoms) where one does not. Two hulls side by side, or a
+  ring, have an equivalent ellipsoid that is a wide flat disc of several times their volume, whose added
+  mass in heave is the disc's: 17 times the hulls' own for a catamaran of two 4 m hulls 2 m apart, 13 times
+  a slender ring's. So the solid is cut across a principal axis, through its centroid or a gap between
+  triangles (``_cut_offsets``), where that leaves the smallest summed excess, and each side likewise, as
+  long as cuts lower the excess; the pieces are kept where they divide it by ``ELLIPSOID_SPLIT_GAIN``, else
+  the solid stays whole (a ring needs two cuts: its halves are still bent)."""
+  volume, excess = ellipsoid_excess(tris, cells)
   if depth <= 0 or volume <= 0.0 or excess <= 0.0:
-    return [tris]
-  _, centroid, cov = solid_moments(tris)
+    return [(tris, cells)]
+  _, centroid, cov = _union_moments(tris, cells)
   best = None
   for axis in np.linalg.eigh(cov)[1].T:
-    halves = [clip_closed(tris, axis, axis @ centroid), clip_closed(tris, -axis, -(axis @ centroid))]
-    parts = [ellipsoid_excess(h) for h in halves]
-    if min(v for v, _ in parts) <= 1e-9 * volume:
-      continue
-    summed = _summed_excess(parts)
-    if best is None or summed < best[0]:
-      best = (summed, halves)
+    for offset in _cut_offsets(tris, axis, centroid):
+      halves = [(clip_closed(tris, axis, offset), _side(cells, axis, offset, True)),
+                (clip_closed(tris, -axis, -offset), _side(cells, axis, offset, False))]
+      parts = [ellipsoid_excess(*h) for h in halves]
+      if min(v for v, _ in parts) <= 1e-9 * volume:
+        continue
+      summed = _summed_excess(parts)
+      if best is None or summed < best[0]:
+        best = (summed, halves)
   if best is None or best[0] >= excess * (1.0 - ELLIPSOID_CUT_NOISE):
-    return [tris]
-  pieces = [piece for half in best[1] for piece in ellipsoid_pieces(half, depth - 1)]
-  if _summed_excess([ellipsoid_excess(p) for p in pieces]) * ELLIPSOID_SPLIT_GAIN > excess:
-    return [tris]
+    return [(tris, cells)]
+  pieces = [piece for half in best[1] for piece in ellipsoid_pieces(*half, depth=depth - 1)]
+  if _summed_excess([ellipsoid_excess(*p) for p in pieces]) * ELLIPSOID_SPLIT_GAIN > excess:
+    return [(tris, cells)]
   return pieces
 
 

@@ -486,25 +486,47 @@ def test_compact_shapes_keep_one_equivalent_ellipsoid():
 
 
 CATAMARAN_RTOL = 1e-6
-"""Added mass of two separate hulls in one body against twice one hull's (float64 tables)."""
+"""Added mass of separate hulls in one body against the sum of one hull's (float64 tables)."""
 
 
-def test_catamaran_hulls_add_their_own_added_mass():
-  """Two capsule hulls 3 m apart in one body: the equivalent ellipsoid of both was a flat disc with 17
-  times their heave added mass. Each hull now carries its own; rolling, each hull's added mass moves with it
-  (the parallel-axis term of the roll inertia)."""
+@pytest.mark.parametrize("offsets", [(-1.5, 1.5), (-3.0, 0.0, 3.0)], ids=["catamaran", "trimaran"])
+def test_hulls_side_by_side_add_their_own_added_mass(offsets):
+  """Capsule hulls 3 m apart in one body: the equivalent ellipsoid of all of them was a flat disc with
+  17–33 times their heave added mass (and a cut through the centroid halves a trimaran's middle hull). Each
+  hull now carries its own; rolling, each hull's added mass moves with it (the parallel-axis term)."""
   hull = '<geom type="capsule" size="0.3 1.5" euler="0 90 0" pos="0 {y} 0" density="300"/>'
   one = mujoco.MjModel.from_xml_string(f"<mujoco><worldbody><body><freejoint/>{hull.format(y=0)}</body></worldbody></mujoco>")
-  two = mujoco.MjModel.from_xml_string(
-    f"<mujoco><worldbody><body><freejoint/>{hull.format(y=1.5)}{hull.format(y=-1.5)}</body></worldbody></mujoco>")
-  single, pair = mjfloat.Hydro(one)._host, mjfloat.Hydro(two)._host
+  many = mujoco.MjModel.from_xml_string(
+    f"<mujoco><worldbody><body><freejoint/>{''.join(hull.format(y=y) for y in offsets)}</body></worldbody></mujoco>")
+  with warnings.catch_warnings():
+    warnings.simplefilter("ignore")  # simple bodies: the tables are what is checked here
+    single, hulls = mjfloat.Hydro(one)._host, mjfloat.Hydro(many)._host
   trans = single["hbody_added_trans"][0].astype(float)
-  np.testing.assert_allclose(pair["hbody_added_trans"][0], 2 * trans, rtol=CATAMARAN_RTOL, atol=1e-6 * trans.max())
-  arm = np.array([0.0, 1.5, 0.0])
-  cross = np.array([[0, -arm[2], arm[1]], [arm[2], 0, -arm[0]], [-arm[1], arm[0], 0]])
-  roll = 2 * (single["hbody_added_rot"][0].astype(float) - cross @ trans @ cross)
-  np.testing.assert_allclose(pair["hbody_added_rot"][0], roll, rtol=CATAMARAN_RTOL, atol=1e-5 * roll.max())
-  np.testing.assert_allclose(pair["hbody_added_centre"][0], 0.0, atol=1e-6)
+  np.testing.assert_allclose(hulls["hbody_added_trans"][0], len(offsets) * trans, rtol=CATAMARAN_RTOL,
+                             atol=1e-6 * trans.max())
+  roll = np.zeros((3, 3))
+  for y in offsets:
+    cross = np.array([[0, 0, y], [0, 0, 0], [-y, 0, 0]])
+    roll += single["hbody_added_rot"][0].astype(float) - cross @ trans @ cross
+  np.testing.assert_allclose(hulls["hbody_added_rot"][0], roll, rtol=CATAMARAN_RTOL, atol=1e-5 * roll.max())
+  np.testing.assert_allclose(hulls["hbody_added_centre"][0], 0.0, atol=1e-6)
+
+
+UNION_ADDED_MASS_RTOL = 0.01
+"""Added mass of a sphere with a smaller sphere inside it (overlap union) against the sphere's alone: the
+shared volume's cells are points, whose own second moments are left out."""
+
+
+def test_a_geom_inside_another_leaves_the_added_mass_alone():
+  """The outer surface is the sphere's, so is the added mass: ρV/2 in every direction. Counting the inner
+  sphere's volume twice, as the two geoms' triangles do, made it 15% low and anisotropic."""
+  xml = """<mujoco><worldbody><body><freejoint/><geom type="sphere" size="0.5" density="300"/>
+    <geom type="sphere" size="0.3" pos="0.1 0 0" density="300"/></body></worldbody></mujoco>"""
+  with warnings.catch_warnings():
+    warnings.simplefilter("ignore")
+    hydro = mjfloat.Hydro(mujoco.MjModel.from_xml_string(xml))
+  sphere = RHO * 4.0 / 3.0 * np.pi * 0.5**3 / 2.0
+  np.testing.assert_allclose(np.diag(hydro._host["hbody_added_trans"][0]), sphere, rtol=UNION_ADDED_MASS_RTOL)
 
 
 RING_ADDED_MASS_RTOL = 0.3
@@ -519,7 +541,7 @@ def test_ring_axial_added_mass_against_strip_theory():
 
   major, minor, density = 0.35, 0.071, 1025.0
   pieces = surface.ellipsoid_pieces(_torus_tris(major, minor))
-  _, trans, _ = forces.pieces_added_mass([surface.equivalent_ellipsoid(p) for p in pieces], density)
+  _, trans, _ = forces.pieces_added_mass([surface.equivalent_ellipsoid(*p) for p in pieces], density)
   strip = density * np.pi * minor**2 * 2 * np.pi * major
   assert trans[2, 2] == pytest.approx(strip, rel=RING_ADDED_MASS_RTOL)
   assert abs(trans[0, 0] - trans[1, 1]) < 1e-3 * trans[2, 2]  # the ring is round in its plane
