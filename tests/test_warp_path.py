@@ -1,6 +1,8 @@
 """The batched mujoco-warp path: CPU–GPU parity on Warp's CPU device (and on CUDA where there is one),
 per-world isolation, resets, determinism, graph replay and the rollout helper."""
 
+from pathlib import Path
+
 import mujoco
 import mujoco_warp as mjw
 import numpy as np
@@ -50,7 +52,7 @@ def _cpu_wrench(model, data, ocean, world):
 
 
 def _parity(device, model=None, ocean=None):
-  model = model if model is not None else mujoco.MjModel.from_xml_string(TWO_BODIES)
+  model = model if model is not None else mjfloat.compile_model(TWO_BODIES)
   ocean = ocean if ocean is not None else _ocean()
   data = _moving_state(model, ocean)
   with wp.ScopedDevice(device):
@@ -92,6 +94,13 @@ def test_batched_wrench_matches_cpu_path_on_a_dm_control_humanoid():
   suite = pytest.importorskip("dm_control.suite")
   model = suite.load("humanoid", "stand").physics.model.ptr
   _parity("cpu", model, mjfloat.Ocean.fft(wind_speed=8.0, resolution=64, size=64.0, level=1.3, seed=1))
+
+
+def test_batched_wrench_matches_cpu_path_on_the_default_scene():
+  """The demo's scene on a sea of 2 m: a mesh boat, a ballasted spar buoy whose added mass sits off its COM,
+  and two lifebuoys whose added mass comes from pieces of their rings, with linear-theory wave pressure."""
+  model = mjfloat.compile_model(Path(__file__).resolve().parent.parent / "models" / "scene.xml")
+  _parity("cpu", model, mjfloat.Ocean.fft(hs=2.0, resolution=64, size=128.0, seed=3))
 
 
 def _batched(device, nworld=NWORLD, seed=0, poison=None, steps=20):
