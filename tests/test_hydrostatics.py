@@ -400,6 +400,36 @@ def test_wave_force_on_a_deep_sphere_decays_as_linear_theory(floating, depth):
   assert measured == pytest.approx(expected, rel=FROUDE_KRYLOV_RTOL)
 
 
+OFFSET_HULL_RTOL = 1e-3
+"""Generalized hydro force of a hull 4 m off its body's COM, on the body against on a 1 g welded child."""
+
+
+def test_the_drag_step_carries_the_added_mass_at_its_centre():
+  """A 2 × 0.8 × 0.5 m hull 4 m off the COM of a 300 kg body (roll inertia 60 kg·m²), deep and moving, as a
+  geom of the body or of a 1 g child welded there: the same rigid body with the same added mass, so the same
+  force. The drag step had put the added mass at the COM, without its parallel-axis terms, and with the hull
+  on the body it kept about a third of the drag's roll moment."""
+  hull = '<geom type="box" size="1 0.4 0.25" pos="{p}" mass="0"/>'
+  inertial = '<inertial pos="0 0 0" mass="{m}" diaginertia="60 80 100"/>'
+  builds = [f'<body><freejoint/>{inertial.format(m=300)}{hull.format(p="0 4 0")}</body>',
+            f'<body><freejoint/>{inertial.format(m=299.999)}<body pos="0 4 0"><inertial pos="0 0 0" mass="0.001" '
+            f'diaginertia="1e-6 1e-6 1e-6"/>{hull.format(p="0 0 0")}</body></body>']
+  forces_ = []
+  for body in builds:
+    model = mjfloat.compile_model(f'<mujoco><option timestep="0.005" density="0" gravity="0 0 0"/><worldbody>'
+                                  f'{body}</worldbody></mujoco>')
+    hydro = mjfloat.Hydro(model, ocean=mjfloat.Ocean.calm(), points=2000).attach()
+    try:
+      data = mujoco.MjData(model)
+      data.qpos[:] = [0, 0, -5, 1, 0, 0, 0]
+      data.qvel[:] = [1.0, 0.3, 0.2, 0.1, 0.05, 0.4]
+      mujoco.mj_forward(model, data)
+      forces_.append(data.qfrc_passive[:6].copy())
+    finally:
+      hydro.detach()
+  np.testing.assert_allclose(forces_[0], forces_[1], rtol=0, atol=OFFSET_HULL_RTOL * np.abs(forces_[1]).max())
+
+
 def test_draft_and_roll_period_independent_of_timestep(floating):
   drafts, periods = [], []
   for dt in (0.001, 0.002, 0.005, 0.01):
