@@ -312,7 +312,8 @@ def _union_moments(tris: np.ndarray, cells: np.ndarray | None) -> tuple[float, n
   return float(volume), centroid, second / volume - np.outer(centroid, centroid)
 
 
-def equivalent_ellipsoid(tris: np.ndarray, cells: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def equivalent_ellipsoid(tris: np.ndarray,
+                         cells: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
   """Centre (m), semi-axes (m) and axes (columns, body frame) of the uniform ellipsoid with the same
   volume covariance as the solid (less ``cells``: see ``_union_moments``): a solid ellipsoid has covariance
   diag(a², b², c²)/5."""
@@ -398,6 +399,7 @@ def _cut_offsets(tris: np.ndarray, axis: np.ndarray, centroid: np.ndarray) -> li
 
 
 def _side(cells: np.ndarray | None, axis: np.ndarray, offset: float, below: bool) -> np.ndarray | None:
+  """The cells whose centres lie on one side of the cut x·axis = offset (m)."""
   if cells is None or not len(cells):
     return cells
   keep = (cells[:, :3] @ axis <= offset) if below else (cells[:, :3] @ axis > offset)
