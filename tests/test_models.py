@@ -251,3 +251,39 @@ def test_fleet_stays_finite_on_its_sea():
     assert np.all(np.abs(heights) < FLEET_MAX_HEIGHT_M)
   finally:
     hydro.detach()
+
+
+COMPILE_XML = """<mujoco><worldbody>
+  <body name="box" pos="0 0 1"><freejoint/><geom type="box" size=".5 .3 .2"/><site name="tip" pos=".5 0 0"/></body>
+  <body name="arm" pos="2 0 1"><joint name="hinge" type="hinge" axis="0 1 0"/><geom type="capsule" size=".1 .4"/></body>
+  <body name="ball" pos="4 0 1"><freejoint/><geom type="sphere" size=".3"/></body>
+</worldbody>
+<actuator><motor joint="hinge"/></actuator>
+<sensor><framepos objtype="site" objname="tip"/><subtreecom body="box"/></sensor>
+<keyframe><key name="up" qpos="0 0 2 1 0 0 0 0.3 4 0 3 1 0 0 0"/></keyframe></mujoco>"""
+
+
+def test_compile_model_keeps_the_model_and_makes_room_for_added_mass_couplings():
+  """``compile_model`` adds an empty child body to 'simple' bodies with several dofs (the free box and the
+  ball), and to nothing else: the same dofs, actuators, sensors and keyframes, bodies found by name, and
+  MuJoCo's own trajectory."""
+  plain = mujoco.MjModel.from_xml_string(COMPILE_XML)
+  model = mjfloat.compile_model(COMPILE_XML)
+  assert (model.nq, model.nv, model.nu, model.nsensordata, model.nkey) == (plain.nq, plain.nv, plain.nu,
+                                                                         plain.nsensordata, plain.nkey)
+  assert model.nbody == plain.nbody + 2
+  for name in ("box", "arm", "ball"):
+    body = model.body(name).id
+    assert model.body_dofnum[body] == plain.body_dofnum[plain.body(name).id]
+    assert not model.body_simple[body] or model.body_dofnum[body] == 1
+  np.testing.assert_array_equal(model.key_qpos, plain.key_qpos)
+  runs = []
+  for m in (plain, model):
+    data = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, data, 0)
+    data.ctrl[:] = 0.5
+    for _ in range(200):
+      mujoco.mj_step(m, data)
+    runs.append((data.qpos.copy(), data.sensordata.copy()))
+  np.testing.assert_allclose(runs[1][0], runs[0][0], atol=1e-9)
+  np.testing.assert_allclose(runs[1][1], runs[0][1], atol=1e-9)
