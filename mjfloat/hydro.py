@@ -147,8 +147,7 @@ def _welded_groups(model: mujoco.MjModel, bodies: list[int]) -> tuple[np.ndarray
   of a 256 kg hull kept 2% of it). Returns the group's mass (kg) and, in the body's inertial frame, its
   centre of mass relative to the body's (m) and its inertia about that centre (kg·m²), from qpos0."""
   data = mujoco.MjData(model)
-  mujoco.mj_kinematics(model, data)
-  mujoco.mj_comPos(model, data)
+  mujoco.mj_kinematics(model, data)  # xipos, ximat
   root = np.arange(model.nbody)
   for b in range(1, model.nbody):  # parents come first
     parent = model.body_parentid[b]
@@ -156,9 +155,9 @@ def _welded_groups(model: mujoco.MjModel, bodies: list[int]) -> tuple[np.ndarray
       root[b] = root[parent]
   masses, coms, inertias = [], [], []
   for b in bodies:
-    members = [k for k in range(1, model.nbody) if root[k] == root[b]]
-    mass = float(sum(model.body_mass[k] for k in members))
-    com = sum(model.body_mass[k] * data.xipos[k] for k in members) / max(mass, 1e-30)
+    members = np.nonzero(root[1:] == root[b])[0] + 1
+    mass = float(model.body_mass[members].sum())
+    com = model.body_mass[members] @ data.xipos[members] / max(mass, 1e-30)
     inertia = np.zeros((3, 3))
     for k in members:
       rot = data.ximat[k].reshape(3, 3)
