@@ -53,9 +53,9 @@ def _libmujoco() -> ctypes.CDLL:
   folder = os.path.dirname(mujoco.__file__)
   name = next(f for f in os.listdir(folder) if f.startswith("libmujoco.so") or (f.startswith("libmujoco") and f.endswith(".dylib")))
   lib = ctypes.CDLL(os.path.join(folder, name))
-  for name in ("mj_factorM", "mj_projectConstraint"):
-    getattr(lib, name).argtypes = [ctypes.c_void_p, ctypes.c_void_p]
-    getattr(lib, name).restype = None
+  for function in (lib.mj_factorM, lib.mj_projectConstraint):
+    function.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+    function.restype = None
   return lib
 
 
