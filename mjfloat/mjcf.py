@@ -170,8 +170,12 @@ def ocean_from_config(cfg: dict) -> Ocean:
   return Ocean.fft(level=level, **kwargs)
 
 
+_UNBOUNDED = (int(mujoco.mjtGeom.mjGEOM_PLANE), int(mujoco.mjtGeom.mjGEOM_HFIELD))
+
+
 def floating_geoms(model: mujoco.MjModel, names=None, groups=None) -> list[int]:
-  """Geom ids that float: by name, by group, or every geom of every body but the world."""
+  """Geom ids that float: by name, by group, or every geom of every body but the world (by group or by
+  default, planes and height fields are left out)."""
   if names is not None:
     if isinstance(names, str):
       names = names.split()
@@ -182,17 +186,19 @@ def floating_geoms(model: mujoco.MjModel, names=None, groups=None) -> list[int]:
         known = [nm for _, nm in _names(model, mujoco.mjtObj.mjOBJ_GEOM, model.ngeom) if nm]
         raise ValueError(f"mjfloat/geoms names geom '{n}', which the model does not have; geoms: {known}")
       ids.append(gid)
-  elif groups is not None:
-    groups = {int(g) for g in np.atleast_1d(groups)}
-    ids = [g for g in range(model.ngeom) if int(model.geom_group[g]) in groups and model.geom_bodyid[g] != 0]
   else:
-    planes = (mujoco.mjtGeom.mjGEOM_PLANE, mujoco.mjtGeom.mjGEOM_HFIELD)
-    ids = [g for g in range(model.ngeom) if model.geom_bodyid[g] != 0 and model.geom_type[g] not in planes]
+    # Planes and height fields bound no volume: a seabed or dock in a static body never floats.
+    solid = [g for g in range(model.ngeom) if model.geom_bodyid[g] != 0 and int(model.geom_type[g]) not in _UNBOUNDED]
+    if groups is not None:
+      groups = {int(g) for g in np.atleast_1d(groups)}
+      ids = [g for g in solid if int(model.geom_group[g]) in groups]
+    else:
+      ids = solid
   ids = sorted(set(ids))
   if not ids and groups is not None and names is None:
     present = sorted({int(model.geom_group[g]) for g in range(model.ngeom) if model.geom_bodyid[g] != 0})
-    raise ValueError(f"mjfloat/groups {sorted(groups)} selects no geom outside the world body; the model's "
-                     f"other geoms are in groups {present}")
+    raise ValueError(f"mjfloat/groups {sorted(groups)} selects no geom that can float (outside the world "
+                     f"body, not a plane or height field); the model's other geoms are in groups {present}")
   if not ids:
     raise ValueError("the model has no floating geoms: name them in <custom><text name=\"mjfloat/geoms\" "
                      "data=\"...\"/></custom> or put geoms in bodies other than the world")

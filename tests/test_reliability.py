@@ -244,8 +244,8 @@ CONFIG_ERRORS = {
   "density_negative": r"density must be in \[1\.0, 20000\.0\], got -1025\.0",
   "geoms_missing": r"mjfloat/geoms names geom 'keel', which the model does not have; geoms: \['hull'\]",
   "geoms_empty": r"XML Error: text field cannot be empty",
-  "groups_without_geoms": r"mjfloat/groups \[7\] selects no geom outside the world body; the model's other geoms "
-                          r"are in groups \[0\]",
+  "groups_without_geoms": r"mjfloat/groups \[7\] selects no geom that can float \(outside the world body, not a "
+                          r"plane or height field\); the model's other geoms are in groups \[0\]",
   "fft_resolution_100": r"resolution must be a power of two in \[64, 1024\], got 100",
   "hs_50": r"hs must be in \[0\.01, 30\.0\], got 50\.0",
   "wind_zero": r"wind_speed must be > 0",
@@ -437,16 +437,19 @@ def test_open_visual_mesh_floated_by_default_points_to_the_colliding_groups(tmp_
 SCENERY_HFIELD = '<asset><hfield name="terrain" nrow="8" ncol="8" size="20 20 1 0.5"/></asset>'
 
 
-def test_scenery_does_not_float_and_bodies_beside_it_do(floating):
-  """A seabed plane and a heightfield in the world, a mocap body and a jointless body: the world's geoms stay
-  out, the others float, and the free box among them settles at its Archimedes draft."""
+@pytest.mark.parametrize("selection", [{}, {"groups": [0]}], ids=["default", "by_group"])
+def test_scenery_does_not_float_and_bodies_beside_it_do(floating, selection):
+  """A seabed plane and a heightfield, in the world and in a static body of their own (a dock placed with a
+  body), a mocap body and a jointless body: planes and heightfields stay out, by default and by group, the
+  others float, and the free box among them settles at its Archimedes draft."""
   box = f'type="box" size="{BOX_HALF[0]} {BOX_HALF[1]} {BOX_HALF[2]}" density="{BOX_DENSITY}"'
   xml = f"""<mujoco><option density="0" viscosity="0"/>{SCENERY_HFIELD}<worldbody>
   {SEABED}<geom type="hfield" hfield="terrain" pos="0 0 -15"/>
+  <body name="dock" pos="10 0 -12"><geom type="plane" size="5 5 1"/><geom type="hfield" hfield="terrain"/></body>
   <body name="float"><freejoint/><geom name="hull" {box}/></body>
   <body name="moving_target" mocap="true" pos="4 0 0"><geom {box}/></body>
   <body name="pier" pos="-4 0 0"><geom {box}/></body></worldbody></mujoco>"""
-  model, data, hydro = floating(xml, points=200)
+  model, data, hydro = floating(xml, points=200, **selection)
   assert [b.name for b in hydro.bodies] == ["float", "moving_target", "pier"]
   check_floats_at_archimedes(model, data, hydro)
 
