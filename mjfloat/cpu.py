@@ -143,6 +143,7 @@ class CpuHook:
     self.stage_np = {k: v.numpy().reshape(v.shape[1], -1) for k, v in self.stage.items()}
     self.time64 = wp.zeros(1, dtype=wp.float64, device=self.device)
     self.timestep = wp.array([m.opt.timestep], dtype=float, device=self.device)
+    self.gravity = wp.zeros(1, dtype=wp.vec3, device=self.device)
     self.qfrc = wp.zeros((1, max(m.nv, 1)), dtype=float, device=self.device)
     self.views: collections.OrderedDict = collections.OrderedDict()
     self.results: collections.OrderedDict = collections.OrderedDict()
@@ -150,7 +151,8 @@ class CpuHook:
     self.nan_steps = 0
     self.last_error: BaseException | None = None
     self._record()
-    self.np = {"time64": self.time64.numpy(), "timestep": self.timestep.numpy(), "qfrc": self.qfrc.numpy()[0, :m.nv],
+    self.np = {"time64": self.time64.numpy(), "timestep": self.timestep.numpy(), "gravity": self.gravity.numpy(),
+               "qfrc": self.qfrc.numpy()[0, :m.nv],
                "flags": self.ws.flags.numpy(), "added_m": self.ws.added_m.numpy()[0, :m.nC],
                "wrench": self.ws.wrench.numpy()[0], "submerged": self.ws.submerged.numpy()[0]}
 
@@ -161,6 +163,7 @@ class CpuHook:
     each one anew (30 µs, more than the kernels of a 500-point body)."""
     self.ocean = self.hydro.ocean
     launch = functools.partial(self.hydro.launch, self.ws, ocean_time=self.time64, timestep=self.timestep,
+                               gravity=self.gravity,
                                qfrc=self.qfrc, world_offset=self.offset, world_base=self.world,
                                device=self.device, **self.stage)
     # Run once first: on the CPU device a capture records launches and copies without running them, so
@@ -240,7 +243,9 @@ class CpuHook:
         np.copyto(arr, views[name])
     a = self.np
     a["time64"][0] = t
-    a["timestep"][0] = self.model.opt.timestep  # the user may change it after attach()
+    opt = self.model.opt  # the user may change these after attach()
+    a["timestep"][0] = opt.timestep
+    a["gravity"][0] = 0.0 if opt.disableflags & mujoco.mjtDisableBit.mjDSBL_GRAVITY else opt.gravity
     hydro = self.hydro
     if hydro.ocean is not self.ocean:
       self._record()

@@ -575,6 +575,13 @@ def submerged_volume_kernel(
     wet_out[world, hb] = total
 
 
+@wp.func
+def vertical_gravity(gravity_in: wp.array(dtype=wp.vec3), world: int) -> float:
+  """The model's gravity along -z for this world, m/s² (MuJoCo's opt.gravity, read every step so that a
+  changed or per-world gravity holds; zero where gravity is disabled or points up)."""
+  return wp.max(-gravity_in[world % gravity_in.shape[0]][2], 0.0)
+
+
 @wp.kernel(cuda_max_registers=POINT_KERNEL_MAX_REGISTERS)
 def point_forces_kernel(
   # Model:
@@ -591,7 +598,7 @@ def point_forces_kernel(
   world_offset: wp.array(dtype=wp.vec2),
   ocean: OceanData,
   rho: float,
-  gravity: float,
+  gravity_in: wp.array(dtype=wp.vec3),
   drag_a: float,
   drag_b: float,
   lift_c: float,
@@ -618,7 +625,7 @@ def point_forces_kernel(
   off = world_offset[world % world_offset.shape[0]]
   t_ocean = ocean_time_in[world % ocean_time_in.shape[0]]
   dt = timestep_in[world % timestep_in.shape[0]]
-  rho_g = rho * gravity
+  rho_g = rho * vertical_gravity(gravity_in, world)
   acc = acc_t()  # stays zero for a world whose state is not finite: body_wrench_kernel flags it
 
   if ok:
@@ -743,7 +750,7 @@ def body_wrench_kernel(
   body_lastdof: wp.array(dtype=int),
   dof_parentid: wp.array(dtype=int),
   rho: float,
-  gravity: float,
+  gravity_in: wp.array(dtype=wp.vec3),
   implicit_drag: int,
   timestep_in: wp.array(dtype=float),
   # Data in:
@@ -774,7 +781,7 @@ def body_wrench_kernel(
   body, rot, com, ang, lin, root_com, plane, ok = _body_state(world, hb, hbody_body, body_rootid, xmat_in,
                                                               xipos_in, subtree_com_in, cvel_in, plane_in)
   dt = timestep_in[world % timestep_in.shape[0]]
-  rho_g = rho * gravity
+  rho_g = rho * vertical_gravity(gravity_in, world)
   total = point_in[world, hb]
 
   if not ok:

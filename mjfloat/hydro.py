@@ -242,8 +242,7 @@ class Hydro:
         f"opt.viscosity={model.opt.viscosity}): its forces add to mjfloat's and count the water twice; "
         "set <option density=\"0\" viscosity=\"0\"/>", stacklevel=2)
     g = np.array(model.opt.gravity, float)
-    self.gravity = float(np.linalg.norm(g))
-    if self.gravity > 0 and abs(g[2] + self.gravity) > 1e-6 * self.gravity:
+    if np.linalg.norm(g) > 0 and abs(g[2] + np.linalg.norm(g)) > 1e-6 * np.linalg.norm(g):
       raise ValueError(f"mjfloat needs gravity along -z (the water surface is horizontal), got opt.gravity={g.tolist()}")
     names = geoms if geoms is not None else (None if groups is not None else cfg.get("geoms"))
     groups = groups if groups is not None else cfg.get("groups")
@@ -410,11 +409,13 @@ class Hydro:
 
   # -- evaluation ------------------------------------------------------------------------------------------
 
-  def launch(self, ws: Workspace, *, ocean_time, timestep, xmat, xipos, ximat, subtree_com, cvel,
+  def launch(self, ws: Workspace, *, ocean_time, timestep, gravity, xmat, xipos, ximat, subtree_com, cvel,
              cdof, cdof_dot, qvel, qfrc, world_offset, world_base: int = 0, device=None):
     """Launches the hydro kernels for every world of the state arrays, adding Jᵀ·wrench into ``qfrc``
     and writing the workspace (``ws.flags`` must be zero on entry). No host synchronisation: capturable in
-    a graph (a CUDA graph, or on the CPU device the graph that the CPU hook replays every step)."""
+    a graph (a CUDA graph, or on the CPU device the graph that the CPU hook replays every step).
+    ``timestep`` (s) and ``gravity`` (m/s², vec3) are device arrays read per world, index modulo their length,
+    like mujoco_warp's ``opt`` fields."""
     device = wp.get_device(device)
     tab = self.tables(device)
     opt = self.option
@@ -436,7 +437,7 @@ class Hydro:
       forces.point_forces_kernel, dim=(nworld, self.nhbody),
       inputs=[tab.hbody_body, tab.hbody_slot, tab.body_rootid, tab.tri_vert, tab.tri_normal, tab.tri_cdf,
               tab.tri_exposed, tab.slot_stratum, tab.slot_tris, tab.stratum_share, world_offset, ocean,
-              opt.density, self.gravity, opt.drag_a, opt.drag_b, opt.lift_c, int(opt.pressure == "linear"), opt.seed,
+              opt.density, gravity, opt.drag_a, opt.drag_b, opt.lift_c, int(opt.pressure == "linear"), opt.seed,
               world_base, timestep,
               ocean_time, xmat, xipos, subtree_com, cvel, ws.plane],
       outputs=[ws.point_sums], block_dim=CUDA_POINT_BLOCK_DIM if device.is_cuda else 1, device=device)
@@ -445,7 +446,7 @@ class Hydro:
       inputs=[tab.hbody_body, tab.hbody_volume, tab.hbody_added_trans, tab.hbody_added_rot, tab.hbody_added_centre,
               tab.hbody_added_spread, tab.body_rootid,
               tab.hbody_rigid_mass, tab.hbody_rigid_com, tab.hbody_rigid_inertia, tab.body_lastdof, tab.dof_parentid,
-              opt.density, self.gravity,
+              opt.density, gravity,
               int(opt.implicit_drag), timestep, xmat, xipos, ximat, subtree_com, cvel, qvel, cdof_dot, ws.plane,
               ws.wet, ws.point_sums, ws.water_vel, ws.water_accel],
       outputs=[ws.wrench, ws.submerged, ws.added_trans, ws.added_rot, ws.added_centre, ws.flags],

@@ -99,6 +99,7 @@ class WarpHook:
                        f"(nv={hydro.model.nv}, nbody={hydro.model.nbody})")
     self.tables = hydro.tables(self.device)
     self.states: dict[int, tuple] = {}  # id(Data) -> (weakref to it, _WorldState): own clock and outputs
+    self._no_gravity = wp.zeros(1, dtype=wp.vec3, device=self.device)
     self.previous = m.callback.passive
     m.callback.passive = self._passive
 
@@ -123,6 +124,13 @@ class WarpHook:
     self.states[id(d)] = (weakref.ref(d), st)
     return st
 
+  def _gravity(self, m):
+    """m.opt.gravity (per world where batched), or zeros where the model disables gravity: its flags are
+    fixed at capture, as mujoco_warp reads them."""
+    import mujoco
+
+    return self._no_gravity if m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_GRAVITY else m.opt.gravity
+
   def _passive(self, m, d):
     if self.previous is not None:
       self.previous(m, d)
@@ -135,7 +143,8 @@ class WarpHook:
     wp.launch(_clock_commit_kernel, dim=1, inputs=[st.started, st.advance, st.first], outputs=[st.clock], device=dev)
     hydro.ocean.refresh_from_clock(st.clock, dev)
     st.ws.flags.zero_()
-    hydro.launch(st.ws, ocean_time=st.clock, timestep=m.opt.timestep, xmat=d.xmat, xipos=d.xipos,
+    hydro.launch(st.ws, ocean_time=st.clock, timestep=m.opt.timestep, gravity=self._gravity(m), xmat=d.xmat,
+                 xipos=d.xipos,
                  ximat=d.ximat, subtree_com=d.subtree_com, cvel=d.cvel, cdof=d.cdof, cdof_dot=d.cdof_dot,
                  qvel=d.qvel, qfrc=d.qfrc_passive,
                  world_offset=st.offsets, world_base=self.world_base, device=dev)

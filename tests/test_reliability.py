@@ -772,6 +772,22 @@ def test_timestep_changed_after_attach_still_draws_new_points_every_step(floatin
   assert len(wrenches) == 20
 
 
+GRAVITY_RTOL = 1e-5
+"""Buoyancy of a fully submerged box on calm water against ρ·g·V for the model's current gravity (float32)."""
+
+
+def test_buoyancy_follows_the_models_gravity_changed_after_attach_and_vanishes_when_disabled(floating):
+  """Domain randomization of gravity: buoyancy is ρ·g·V for the gravity of the step, not of the attach."""
+  model, data, hydro = state_box(floating, pos=(0.0, 0.0, -3.0), points=50)
+  for g in (9.81, 1.62, 24.79):
+    model.opt.gravity[:] = (0.0, 0.0, -g)
+    mujoco.mj_forward(model, data)
+    assert hydro.wrench(data)[1, 2] == pytest.approx(RHO * g * STATE_VOLUME, rel=GRAVITY_RTOL)
+  model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_GRAVITY
+  mujoco.mj_forward(model, data)
+  assert abs(hydro.wrench(data)[1, 2]) < GRAVITY_RTOL * RHO * 9.81 * STATE_VOLUME
+
+
 # ------------------------------------------------------------------------------------------------------------
 # Callback hygiene: memory, caches, attach cycles
 # ------------------------------------------------------------------------------------------------------------

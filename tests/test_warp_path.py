@@ -127,6 +127,27 @@ def test_a_nan_world_gets_zero_force_and_a_flag_and_leaves_the_others_alone():
   np.testing.assert_array_equal(poisoned[[0, 1, 3]], clean[[0, 1, 3]])
 
 
+GRAVITY_RTOL = 1e-5
+"""Buoyancy of a fully submerged box on calm water against ρ·g·V for each world's gravity (float32)."""
+
+
+def test_each_world_floats_in_its_own_gravity():
+  """Batched gravity (one per world, as domain randomization sets it in m.opt.gravity): buoyancy ρ·g·V per
+  world; with gravity disabled, none."""
+  model = mjfloat.compile_model(box_xml(size=(0.5, 0.5, 0.25), pos=(0.0, 0.0, -3.0)))
+  gravity = np.array([9.81, 1.62, 3.71, 24.79])
+  with wp.ScopedDevice("cpu"):
+    m = mjw.put_model(model)
+    d = mjw.make_data(model, nworld=len(gravity))
+    m.opt.gravity = wp.array([(0.0, 0.0, -g) for g in gravity], dtype=wp.vec3)
+    hydro = mjfloat.Hydro(model, points=50).attach(m)
+    mjw.forward(m, d)
+    np.testing.assert_allclose(hydro.wrench(d)[:, 1, 2], 1025.0 * gravity * 0.5, rtol=GRAVITY_RTOL)
+    m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_GRAVITY)
+    mjw.forward(m, d)
+    assert np.all(np.abs(hydro.wrench(d)[:, 1, 2]) < GRAVITY_RTOL * 1025.0 * 9.81 * 0.5)
+
+
 def _determinism(device):
   _, _, a = _batched(device, seed=3)
   _, _, b = _batched(device, seed=3)
