@@ -114,6 +114,11 @@ def _trampoline(m_ptr, d_ptr):
 _c_trampoline = _PASSIVE(_trampoline)
 
 
+def attached_hook(model: mujoco.MjModel) -> "CpuHook | None":
+  """The hook attached to this MjModel on the CPU path, if any."""
+  return _registry.get(model._address)
+
+
 class CpuHook:
   """Hydro on every MjData of one MjModel, through the shared trampoline."""
 
@@ -181,7 +186,8 @@ class CpuHook:
     global _previous, _c_previous
     with _registry_lock:
       if self.address in _registry:
-        raise ValueError("this MjModel already has a Hydro attached on the CPU path; detach it first")
+        raise ValueError("this MjModel already has a Hydro attached on the CPU path; detach it first: "
+                         "hydro.detach(), or mjfloat.detach(model) where that Hydro is out of reach")
       if not _registry:
         _previous = mujoco.get_mjcb_passive()
         if _previous is not None and not isinstance(_previous, ctypes._CFuncPtr):

@@ -11,6 +11,7 @@ on the model's device with all of them: the same kernels, so the two paths agree
 from __future__ import annotations
 
 import dataclasses
+import sys
 import warnings
 
 import mujoco
@@ -267,6 +268,8 @@ class Hydro:
     self._offsets: dict[tuple[str, int], wp.array] = {}
     self._cpu_hook = None
     self._warp_hooks = []
+    self._attached_at = (None, None)  # (caller's frame and line, hook) of the last attach(), for __enter__
+    self._with_hooks = []  # per open with statement: the hook it detaches on exit, or None
 
   # -- tables ----------------------------------------------------------------------------------------------
 
@@ -468,16 +471,26 @@ class Hydro:
     ``world`` is a global world index: on the CPU path, the batched world whose random stream and sea
     offset to reproduce; on the GPU path, the index of the model's first world when a batch is sharded
     over several devices."""
+    flags = (self.model.opt if m_warp is None else m_warp.opt).disableflags
+    both = int(mujoco.mjtDisableBit.mjDSBL_SPRING) | int(mujoco.mjtDisableBit.mjDSBL_DAMPER)
+    if flags & both == both:
+      raise ValueError("the model disables both springs and dampers (<flag spring=\"disable\" damper=\"disable\"/>), "
+                       "and MuJoCo then skips the passive stage with its callback, so hydro would add nothing; "
+                       "enable either (zero stiffness and damping in the MJCF turn them off instead)")
     if m_warp is None:
       from mjfloat import cpu
 
       if self._cpu_hook is None:
-        self._cpu_hook = cpu.CpuHook(self, world)
-        self._cpu_hook.install()
+        hook = cpu.CpuHook(self, world)
+        hook.install()
+        self._cpu_hook = hook
+      hook = self._cpu_hook
     else:
       from mjfloat import warp as warp_hook
 
-      self._warp_hooks.append(warp_hook.WarpHook(self, m_warp, world))
+      hook = warp_hook.WarpHook(self, m_warp, world)
+      self._warp_hooks.append(hook)
+    self._attached_at = (_caller_site(), hook)
     return self
 
   def _hook_for_model(self, m_warp):
@@ -500,14 +513,32 @@ class Hydro:
     while self._warp_hooks:
       self._warp_hooks.pop().uninstall()
 
+  def _detach_hook(self, hook):
+    if hook is self._cpu_hook:
+      hook.uninstall()
+      self._cpu_hook = None
+    elif hook in self._warp_hooks:
+      self.detach_model(hook.m)
+
   def __enter__(self):
-    """``with hydro:`` attaches on the CPU path unless a hook is already installed (``with hydro.attach(m):``)."""
-    if self._cpu_hook is None and not self._warp_hooks:
+    """``with hydro.attach(...):`` detaches that attachment on exit; ``with hydro:`` attaches on the CPU path
+    if nothing is attached, and detaches on exit only what it attached itself."""
+    site, hook = self._attached_at
+    self._attached_at = (None, None)
+    if site is not None and site == _caller_site():  # this with statement's own attach()
+      self._with_hooks.append(hook)
+    elif self._cpu_hook is None and not self._warp_hooks:
       self.attach()
+      self._attached_at = (None, None)
+      self._with_hooks.append(self._cpu_hook)
+    else:
+      self._with_hooks.append(None)
     return self
 
   def __exit__(self, *exc):
-    self.detach()
+    hook = self._with_hooks.pop()
+    if hook is not None:
+      self._detach_hook(hook)
 
   def _hook_for(self, data):
     if isinstance(data, mujoco.MjData):
@@ -580,6 +611,33 @@ def _cone_terms(tris: np.ndarray) -> np.ndarray:
   n = (np.cross(a, b) + np.cross(b, c) + np.cross(c, a)) / 6.0
   v0 = np.einsum("ij,ij->i", a, np.cross(b, c)) / 6.0
   return np.concatenate([n, v0[:, None]], axis=1)
+
+
+def _caller_site() -> tuple[int, int]:
+  """The frame and line that called the public method calling this: ``with hydro.attach():`` calls attach()
+  and __enter__ from one frame and line."""
+  frame = sys._getframe(2)
+  return id(frame), frame.f_lineno
+
+
+def detach(model) -> Hydro | None:
+  """Detaches whatever Hydro is attached to ``model`` (a ``mujoco.MjModel``: its CPU hook; a mujoco_warp
+  Model: its passive callback), for when that Hydro object is out of reach. Returns it, or None."""
+  if isinstance(model, mujoco.MjModel):
+    from mjfloat import cpu
+
+    hook = cpu.attached_hook(model)
+    if hook is None:
+      return None
+    hook.hydro._detach_hook(hook)
+    return hook.hydro
+  from mjfloat import warp as warp_hook
+
+  hook = warp_hook.attached_hook(model)
+  if hook is None:
+    return None
+  hook.hydro.detach_model(model)
+  return hook.hydro
 
 
 def load(path: str, attach: bool = True, **overrides) -> tuple[mujoco.MjModel, Hydro]:

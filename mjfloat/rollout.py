@@ -65,6 +65,19 @@ def rollout(model: mujoco.MjModel, hydro: Hydro | None, nworld: int, nstep: int,
 
   if nworld < 1 or nstep < 1 or record_every < 1:
     raise ValueError(f"nworld, nstep and record_every must be >= 1, got {nworld}, {nstep}, {record_every}")
+  if nstep < record_every:
+    raise ValueError(f"nstep ({nstep}) is less than record_every ({record_every}): nothing would be recorded; "
+                     "take nstep >= record_every")
+  known = {f.name for f in dataclasses.fields(mujoco_warp.Data)}
+  for field in record:
+    if field not in known:
+      raise ValueError(f"record names '{field}', which mujoco_warp Data does not have; e.g. qpos, qvel, time, "
+                       "xpos, sensordata")
+  if ctrl is not None:
+    ctrl = np.asarray(ctrl, np.float32)
+    if ctrl.shape not in ((model.nu,), (nworld, model.nu)):
+      raise ValueError(f"ctrl must have shape (nu,) = ({model.nu},) or (nworld, nu) = ({nworld}, {model.nu}), "
+                       f"got {ctrl.shape}")
   devs = _devices(devices)
   if len(devs) > nworld:
     devs = devs[:nworld]
@@ -73,19 +86,28 @@ def rollout(model: mujoco.MjModel, hydro: Hydro | None, nworld: int, nstep: int,
     mujoco.mj_forward(model, data)
   bounds = np.linspace(0, nworld, len(devs) + 1).round().astype(int)
   shards: list[_Shard] = []
+  try:
+    return _run(model, hydro, data, ctrl, record, record_every, nworld, nstep, graph, progress, devs, bounds, shards)
+  finally:
+    if hydro is not None:  # every hook this call attached, also when it fails part way
+      for sh in shards:
+        if any(hook.m is sh.m for hook in hydro._warp_hooks):
+          hydro.detach_model(sh.m)
+
+
+def _run(model, hydro, data, ctrl, record, record_every, nworld, nstep, graph, progress, devs, bounds, shards):
+  import mujoco_warp
+
   for dev, lo, hi in zip(devs, bounds[:-1], bounds[1:]):
     with wp.ScopedDevice(dev):
       m = mujoco_warp.put_model(model)
       d = mujoco_warp.put_data(model, data, nworld=int(hi - lo))
       if ctrl is not None:
-        c = np.broadcast_to(np.asarray(ctrl, np.float32), (nworld, model.nu))[lo:hi]
+        c = np.broadcast_to(ctrl, (nworld, model.nu))[lo:hi]
         d.ctrl.assign(np.ascontiguousarray(c))
+      shards.append(_Shard(dev, int(lo), int(hi - lo), m, d))
       if hydro is not None:
         hydro.attach(m, world=int(lo))
-      shards.append(_Shard(dev, int(lo), int(hi - lo), m, d))
-  for field in record:
-    if not hasattr(shards[0].d, field):
-      raise ValueError(f"record names '{field}', which mujoco_warp Data does not have")
   for sh in shards:
     with wp.ScopedDevice(sh.device):
       if hydro is not None:
@@ -117,9 +139,6 @@ def rollout(model: mujoco.MjModel, hydro: Hydro | None, nworld: int, nstep: int,
       bar.update(record_every)
   finally:
     bar.close()
-    if hydro is not None:
-      for sh in shards:
-        hydro.detach_model(sh.m)
   result = {f: np.stack(v) for f, v in out.items()}
   result["flags"] = flags
   return result

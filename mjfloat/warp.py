@@ -79,6 +79,12 @@ class _WorldState:
     self.clock = wp.zeros(1, dtype=wp.float64, device=device)
 
 
+def attached_hook(m) -> "WarpHook | None":
+  """The hydro hook that is the passive callback of this mujoco_warp Model, if any."""
+  hook = getattr(m.callback.passive, "__self__", None)
+  return hook if isinstance(hook, WarpHook) else None
+
+
 class WarpHook:
   """Hydro as the passive callback of one mujoco_warp Model (chained after any earlier one).
 
@@ -97,6 +103,9 @@ class WarpHook:
     if m.nv != hydro.model.nv or m.nbody != hydro.model.nbody:
       raise ValueError(f"the mujoco_warp Model (nv={m.nv}, nbody={m.nbody}) is not of this Hydro's MjModel "
                        f"(nv={hydro.model.nv}, nbody={hydro.model.nbody})")
+    if attached_hook(m) is not None:
+      raise ValueError("this mujoco_warp Model already has a Hydro attached; detach it first: "
+                       "hydro.detach_model(m), or mjfloat.detach(m) where that Hydro is out of reach")
     self.tables = hydro.tables(self.device)
     self.states: dict[int, tuple] = {}  # id(Data) -> (weakref to it, _WorldState): own clock and outputs
     self._no_gravity = wp.zeros(1, dtype=wp.vec3, device=self.device)

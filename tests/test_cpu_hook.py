@@ -224,7 +224,45 @@ def test_with_hydro_attaches_on_the_cpu_path_and_detaches_on_exit():
 
 def test_attaching_twice_to_one_model_raises(floating):
   model, _, _ = floating(box_xml())
+  with pytest.raises(ValueError, match=r"already has a Hydro attached.*mjfloat\.detach\(model\)"):
+    mjfloat.Hydro(model).attach()
+
+
+def test_a_with_block_leaves_an_earlier_attachment_attached():
+  """``with hydro:`` inside an attachment made earlier detaches nothing on exit; ``with hydro.attach():``
+  detaches its own attachment."""
+  model = mjfloat.compile_model(box_xml(pos=(0, 0, 0.1)))
+  data = mujoco.MjData(model)
+  hydro = mjfloat.Hydro(model).attach()
+  try:
+    with hydro:
+      mujoco.mj_forward(model, data)
+    mujoco.mj_forward(model, data)
+    assert data.qfrc_passive[2] > 0
+  finally:
+    hydro.detach()
+  with hydro.attach():
+    mujoco.mj_forward(model, data)
+  mujoco.mj_forward(model, data)
+  assert data.qfrc_passive[2] == 0 and mujoco.get_mjcb_passive() is None
+
+
+def test_a_hydro_dropped_while_attached_can_be_detached_by_model():
+  """A notebook rebuilds its Hydro with new settings and loses the old object: mjfloat.detach(model)."""
+  model = mjfloat.compile_model(box_xml(pos=(0, 0, 0.1)))
+  mjfloat.Hydro(model, points=50).attach()
   with pytest.raises(ValueError, match="already has a Hydro attached"):
+    mjfloat.Hydro(model).attach()
+  assert mjfloat.detach(model).option.points == 50
+  assert mjfloat.detach(model) is None
+  with mjfloat.Hydro(model).attach():
+    pass
+
+
+def test_disabling_springs_and_dampers_which_skips_the_passive_callback_is_refused():
+  model = mjfloat.compile_model(box_xml().replace("<option ", '<option><flag spring="disable" damper="disable"/>'
+                                                  '</option><option '))
+  with pytest.raises(ValueError, match=r"disables both springs and dampers.*skips the passive stage"):
     mjfloat.Hydro(model).attach()
 
 

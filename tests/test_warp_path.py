@@ -148,6 +148,31 @@ def test_each_world_floats_in_its_own_gravity():
     assert np.all(np.abs(hydro.wrench(d)[:, 1, 2]) < GRAVITY_RTOL * 1025.0 * 9.81 * 0.5)
 
 
+def test_a_second_hydro_on_one_mujoco_warp_model_is_refused_and_detach_by_model_works():
+  model = mjfloat.compile_model(box_xml())
+  with wp.ScopedDevice("cpu"):
+    m = mjw.put_model(model)
+    hydro = mjfloat.Hydro(model, points=50).attach(m)
+    for again in (hydro, mjfloat.Hydro(model, points=50)):
+      with pytest.raises(ValueError, match=r"already has a Hydro attached.*mjfloat\.detach\(m\)"):
+        again.attach(m)
+    assert mjfloat.detach(m) is hydro and m.callback.passive is None and not hydro._warp_hooks
+
+
+@pytest.mark.parametrize("kwargs, match", [
+  ({"nstep": 3, "record_every": 5}, r"nstep \(3\) is less than record_every \(5\)"),
+  ({"record": ("nosuch",)}, r"record names 'nosuch', which mujoco_warp Data does not have"),
+  ({"ctrl": np.zeros((3, 2))}, r"ctrl must have shape \(nu,\) = \(0,\) or \(nworld, nu\) = \(2, 0\), got \(3, 2\)"),
+], ids=["nstep_below_record_every", "unknown_field", "ctrl_shape"])
+def test_rollout_bad_arguments_raise_before_anything_is_attached(kwargs, match):
+  model = mjfloat.compile_model(box_xml())
+  hydro = mjfloat.Hydro(model, points=50)
+  args = {"nworld": 2, "nstep": 10, "devices": ["cpu"], "progress": False, **kwargs}
+  with pytest.raises(ValueError, match=match):
+    mjfloat.rollout(model, hydro, **args)
+  assert not hydro._warp_hooks
+
+
 def _determinism(device):
   _, _, a = _batched(device, seed=3)
   _, _, b = _batched(device, seed=3)
