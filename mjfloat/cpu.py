@@ -155,15 +155,25 @@ class CpuHook:
     self.errors = 0
     self.nan_steps = 0
     self.last_error: BaseException | None = None
+    self._watch_model()
     self._record()
     self.np = {"time64": self.time64.numpy(), "timestep": self.timestep.numpy(), "gravity": self.gravity.numpy(),
                "qfrc": self.qfrc.numpy()[0, :m.nv],
                "flags": self.ws.flags.numpy(), "added_m": self.ws.added_m.numpy()[0, :m.nC],
                "wrench": self.ws.wrench.numpy()[0], "submerged": self.ws.submerged.numpy()[0]}
 
+  def _watch_model(self):
+    """Views of the model fields the tables come from, and their bytes when the tables were built (comparing
+    them costs ~1 µs a step)."""
+    from mjfloat.hydro import MODEL_FIELDS
+
+    self.model_views = [getattr(self.model, f) for f in MODEL_FIELDS]
+    self.model_bytes = [self.hydro.built_from[f].tobytes() for f in MODEL_FIELDS]
+
   def _record(self):
     """Captures the kernel launches on the staging arrays into a CPU graph, replayed every call, for the
-    ocean in use; ``hydro.ocean`` may be replaced between steps, which captures them again. A replay is one
+    ocean and tables in use; ``hydro.ocean`` may be replaced between steps, and the model's geometry and
+    inertia changed (the tables are then rebuilt), which captures them again. A replay is one
     native call (3 µs here for the five kernels), where launching them from Python packs every argument of
     each one anew (30 µs, more than the kernels of a 500-point body)."""
     self.ocean = self.hydro.ocean
@@ -253,7 +263,11 @@ class CpuHook:
     a["timestep"][0] = opt.timestep
     a["gravity"][0] = 0.0 if opt.disableflags & mujoco.mjtDisableBit.mjDSBL_GRAVITY else opt.gravity
     hydro = self.hydro
-    if hydro.ocean is not self.ocean:
+    if any(v.tobytes() != b for v, b in zip(self.model_views, self.model_bytes)):  # domain randomization
+      hydro.rebuild()
+      self._watch_model()
+      self._record()
+    elif hydro.ocean is not self.ocean:
       self._record()
     if np.isfinite(t):
       hydro.ocean.refresh(t, self.device, clock=key)

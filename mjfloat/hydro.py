@@ -133,7 +133,7 @@ def _drops_couplings(model: mujoco.MjModel, body: int, added_t: np.ndarray, adde
   body's translation dofs are world axes, so any anisotropic M_t is, once it turns; its rotation dofs are
   body axes, where M_r must be diagonal; and a centre off the COM couples translation and rotation)."""
   dofs = range(model.body_dofadr[body], model.body_dofadr[body] + model.body_dofnum[body])
-  if not any(model.dof_simplenum[d] > 0 for d in dofs):
+  if len(dofs) < 2 or not any(model.dof_simplenum[d] > 0 for d in dofs):  # one dof: nothing to couple
     return False
   scale = max(np.abs(added_t).max(), 1e-30)
   eig = np.linalg.eigvalsh(added_t)
@@ -170,6 +170,14 @@ def _welded_groups(model: mujoco.MjModel, bodies: list[int]) -> tuple[np.ndarray
     coms.append(frame.T @ (com - data.xipos[b]))
     inertias.append(frame.T @ inertia @ frame)
   return np.array(masses), np.array(coms).reshape(-1, 3), np.array(inertias).reshape(-1, 3, 3)
+
+
+MODEL_FIELDS = ("geom_size", "geom_pos", "geom_quat", "body_pos", "body_quat", "body_ipos", "body_iquat", "body_mass",
+                "body_inertia")
+"""MjModel fields the surfaces, volumes and inertias of a Hydro are built from; the CPU hook rebuilds them when
+any of these changes (gravity and the time step are read at every step)."""
+GEOMETRY_FIELDS = MODEL_FIELDS[:6]
+"""Those that place the surfaces: per-world values on the batched path are refused."""
 
 
 class Hydro:
@@ -250,12 +258,11 @@ class Hydro:
     self.geom_ids = mjcf.floating_geoms(model, names, groups)
     self.allow_open = bool(allow_open)
     try:
-      self.surfaces = [surface.geom_surface(model, gid, allow_open) for gid in self.geom_ids]
+      self._build()
     except ValueError as exc:
       if names is None and groups is None:
         raise ValueError(f"{exc}; {mjcf.default_selection_hint(model)}") from None
       raise
-    self._host = self._build_tables()
     if self.uncoupled_bodies:
       names = [model.body(b).name or f"body {b}" for b in self.uncoupled_bodies]
       warnings.warn(
@@ -264,7 +271,6 @@ class Hydro:
         "the added mass does work (a box tumbling deep lost 34% of its kinetic energy in 10 s); load the model "
         "with mjfloat.load or compile it with mjfloat.compile_model, which add an empty child <body/> to each "
         "so that MuJoCo keeps them, or add one yourself", stacklevel=2)
-    self._devices: dict[str, _DeviceTables] = {}
     self._offsets: dict[tuple[str, int], wp.array] = {}
     self._cpu_hook = None
     self._warp_hooks = []
@@ -272,6 +278,18 @@ class Hydro:
     self._with_hooks = []  # per open with statement: the hook it detaches on exit, or None
 
   # -- tables ----------------------------------------------------------------------------------------------
+
+  def _build(self):
+    """Surfaces and tables from the model's current geometry and inertia (``MODEL_FIELDS``)."""
+    self.surfaces = [surface.geom_surface(self.model, gid, self.allow_open) for gid in self.geom_ids]
+    self._host = self._build_tables()
+    self._devices: dict[str, _DeviceTables] = {}
+    self.built_from = {f: getattr(self.model, f).copy() for f in MODEL_FIELDS}
+
+  def rebuild(self):
+    """Rebuilds surfaces and tables after the model's geometry or inertia changed (domain randomization).
+    The CPU hook does this itself when it sees such a change; on the batched path, attach again."""
+    self._build()
 
   def _build_tables(self) -> dict:
     model, opt = self.model, self.option

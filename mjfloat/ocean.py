@@ -646,10 +646,11 @@ def water_and_head_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> vec5:
 
 @wp.func
 def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec3:
-  """Acceleration ∂u/∂t of the water at p, m/s²: the time derivative of ``water_at``'s velocity, i.e. the
-  surface particle's acceleration (the second derivative of the same Hermite interpolant for the FFT ocean;
-  analytic for Gerstner waves) decayed with depth as the velocity is, plus the change of that decay as the
-  surface rises and falls. Between FFT snapshots it is linear in time; at a snapshot it may jump by
+  """Acceleration of the water at p, m/s²: that of the surface particle whose label lies above p (the
+  second derivative of the same Hermite interpolant for the FFT ocean; analytic for Gerstner waves), decayed
+  with depth as the velocity is, plus the change of that decay as the surface rises and falls. It is the
+  particle's (material) acceleration Du/Dt that Morison's inertia term uses, not ∂u/∂t at the fixed point p:
+  under choppy waves the label above p moves, and the two differ by 16–19% rms at choppiness 1 (none at 0). Between FFT snapshots it is linear in time; at a snapshot it may jump by
   O((ω·ocean_dt)²) of itself, as the interpolant is C¹. The added-mass (Morison) force M_a·a needs it, so that added mass resists the body's
   acceleration relative to the water, not to the world."""
   if ocean.kind == 0 or not (wp.isfinite(p[0]) and wp.isfinite(p[1]) and wp.isfinite(p[2]) and wp.isfinite(t)):
@@ -939,7 +940,7 @@ class Ocean:
     if wind_speed is not None and (not math.isfinite(wind_speed) or wind_speed <= 0):
       raise ValueError(f"wind_speed must be > 0 m/s, in (0, 60], got {wind_speed}")
     opt = FFTOption(
-      wind_speed=float(wind_speed), wind_direction=wind_direction, resolution=resolution, size=size,
+      wind_speed=wind_speed, wind_direction=wind_direction, resolution=resolution, size=size,
       choppiness=choppiness, seed=seed, spectrum=spectrum, spreading=spreading, gamma=gamma, ocean_dt=ocean_dt,
     )
     ocean = cls(OceanKind.FFT, level)
@@ -953,10 +954,10 @@ class Ocean:
     ocean.peak_period = 2.0 * math.pi / omega_p
     ocean.peak_wavenumber = omega_p**2 / GRAVITY
     captured = variance.sum() / m0
+    wavelength = 2.0 * math.pi / ocean.peak_wavenumber
     if captured < 0.9:
       nyquist = math.sqrt(GRAVITY * math.pi * opt.resolution / opt.size)
       above = PM_ALPHA * GRAVITY**2 / (4.0 * nyquist**4) / m0  # tail ∫ α·g²·ω⁻⁵ dω above the grid
-      wavelength = 2.0 * math.pi / ocean.peak_wavenumber
       fix = (f"its cells of {opt.size / opt.resolution:.3g} m miss the short waves: raise resolution above "
              f"{opt.resolution} or shrink size towards a few peak wavelengths"
              if above > 1.0 - captured - above else f"use size >= {2 * wavelength:.3g} m")
@@ -965,6 +966,12 @@ class Ocean:
         f"of the spectrum's variance (peak wavelength {wavelength:.3g} m); {fix}",
         stacklevel=2,
       )
+    elif opt.size < wavelength:  # the variance lands in the longest cells, but at shorter periods
+      longest = 2.0 * math.pi / math.sqrt(GRAVITY * 2.0 * math.pi / opt.size)
+      warnings.warn(
+        f"Ocean.fft: the {opt.size} m patch is shorter than the peak wavelength {wavelength:.3g} m, so the sea "
+        f"holds no wave at the peak period {ocean.peak_period:.3g} s (its longest, {opt.size} m, has a period of "
+        f"{longest:.3g} s); use size >= {2 * wavelength:.3g} m", stacklevel=2)
     rng = np.random.default_rng(opt.seed)
     xi = rng.standard_normal((2, opt.resolution, opt.resolution))
     # Tessendorf eq. 25 with E|h0|² = ½·F·Δk², so that Σ_k E|h(k,t)|² = Σ F·Δk² = m0.
@@ -1107,7 +1114,10 @@ class Ocean:
     t = float(t)
     if not math.isfinite(t):
       raise ValueError(f"t must be a finite time in seconds, got {t}")
-    pts = np.ascontiguousarray(np.asarray(xyz, dtype=np.float32).reshape(-1, 3))
+    pts = np.asarray(xyz, dtype=np.float32)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+      raise ValueError(f"xyz must have shape (n, 3) (points in m), got {pts.shape}")
+    pts = np.ascontiguousarray(pts)
     device = wp.get_device(device)
     with HOST_KERNEL_LOCK:  # the refresh and the query read the same pair of snapshots
       self.refresh(t, device)
@@ -1121,7 +1131,8 @@ class Ocean:
     return self._launch_points(_query_kernel, wp.vec4, xyz, t, device)
 
   def acceleration(self, xyz, t: float, device=None) -> np.ndarray:
-    """Water acceleration at points ``xyz`` (n, 3) in m, at time ``t`` in s: (n, 3) in m/s²."""
+    """Water acceleration at points ``xyz`` (n, 3) in m, at time ``t`` in s: (n, 3) in m/s², that of the
+    water particle (``water_acceleration_at``), not the rate of ``velocity`` at a fixed point."""
     return self._launch_points(_accel_kernel, wp.vec3, xyz, t, device)
 
   def height(self, xy, t: float, device=None) -> np.ndarray:
@@ -1134,9 +1145,6 @@ class Ocean:
 
   def velocity(self, xyz, t: float, device=None) -> np.ndarray:
     """Water velocity at points ``xyz`` (n, 3) in m, at time ``t`` in s: (n, 3) in m/s."""
-    xyz = np.asarray(xyz, dtype=np.float64)
-    if xyz.ndim != 2 or xyz.shape[1] != 3:
-      raise ValueError(f"xyz must have shape (n, 3), got {xyz.shape}")
     return self.query(xyz, t, device)[:, 1:]
 
   def surface_grid(self, t: float, extent: float, n: int, center=(0.0, 0.0), device=None) -> np.ndarray:

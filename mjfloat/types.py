@@ -11,6 +11,7 @@ import enum
 import math
 import threading
 
+import numpy as np
 import warp as wp
 
 vec5 = wp.types.vector(length=5, dtype=float)
@@ -43,6 +44,8 @@ PRESSURE_MODELS = ("linear", "hydrostatic")
 
 
 def _check_finite(name: str, value: float) -> float:
+  if isinstance(value, (bool, np.bool_)):  # float(True) is 1.0: a flag passed where a quantity belongs
+    raise ValueError(f"{name} must be a number, got {value!r}")
   value = float(value)
   if not math.isfinite(value):
     raise ValueError(f"{name} must be a finite number, got {value}")

@@ -16,8 +16,10 @@ that all ocean kinds behave alike.
 
 from __future__ import annotations
 
+import warnings
 import weakref
 
+import numpy as np
 import warp as wp
 
 wp.set_module_options({"enable_backward": False})
@@ -79,6 +81,27 @@ class _WorldState:
     self.clock = wp.zeros(1, dtype=wp.float64, device=device)
 
 
+def _check_model_fields(hydro, m):
+  """The mujoco_warp Model must hold the geometry the Hydro was built from (read back once, at attach):
+  its surfaces and volumes are one table for all worlds. Per-world masses and inertias only change the
+  inertia of the implicit drag step, which then uses the MjModel's: a warning."""
+  from mjfloat.hydro import GEOMETRY_FIELDS, MODEL_FIELDS
+
+  for field in MODEL_FIELDS:
+    ours = np.asarray(hydro.built_from[field], np.float32)
+    theirs = getattr(m, field).numpy().reshape((-1,) + ours.shape)
+    differs = ~np.all(np.isclose(theirs, ours[None], rtol=1e-6, atol=1e-6).reshape(len(theirs), -1), axis=1)
+    if not differs.any():
+      continue
+    where = f"in worlds {np.flatnonzero(differs)[:8].tolist()}" if len(theirs) > 1 else "there"
+    if field in GEOMETRY_FIELDS:
+      raise ValueError(f"m.{field} differs from the MjModel the Hydro was built from ({where}): hydro's surfaces "
+                       "and volumes are built once for all worlds; change the MjModel, then rebuild the Hydro "
+                       "(hydro.rebuild()) and put_model it again; per-world geometry is not supported")
+    warnings.warn(f"m.{field} differs from the MjModel the Hydro was built from ({where}): buoyancy, drag and "
+                  "added mass are unaffected, but the implicit drag step uses the MjModel's inertia", stacklevel=4)
+
+
 def attached_hook(m) -> "WarpHook | None":
   """The hydro hook that is the passive callback of this mujoco_warp Model, if any."""
   hook = getattr(m.callback.passive, "__self__", None)
@@ -106,6 +129,7 @@ class WarpHook:
     if attached_hook(m) is not None:
       raise ValueError("this mujoco_warp Model already has a Hydro attached; detach it first: "
                        "hydro.detach_model(m), or mjfloat.detach(m) where that Hydro is out of reach")
+    _check_model_fields(hydro, m)
     self.tables = hydro.tables(self.device)
     self.states: dict[int, tuple] = {}  # id(Data) -> (weakref to it, _WorldState): own clock and outputs
     self._no_gravity = wp.zeros(1, dtype=wp.vec3, device=self.device)

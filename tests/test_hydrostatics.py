@@ -343,6 +343,13 @@ def test_a_simple_box_keeps_its_added_mass_couplings():
     hydro.detach()
 
 
+def test_a_body_on_one_slide_joint_has_no_couplings_to_lose_and_no_warning():
+  xml = SIMPLE_BOX_XML.replace("<freejoint/>", '<joint type="slide" axis="0 0 1"/>')
+  with warnings.catch_warnings():
+    warnings.simplefilter("error")
+    assert mjfloat.Hydro(mjfloat.compile_model(xml), ocean=mjfloat.Ocean.calm()).uncoupled_bodies == []
+
+
 WELDED_RTOL = 1e-3
 """Speed after 2 s of a hull coasting on calm water as a geom of its heavy body against the same hull as the
 only geom of a light child welded to it (measured 2.5e-4)."""

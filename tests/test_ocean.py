@@ -360,6 +360,7 @@ def test_hs_parameter_sets_the_wind():
     ({"spectrum": "phillips"}, r"spectrum must be one of \('pierson_moskowitz', 'jonswap'\), got 'phillips'"),
     ({"choppiness": 5.0}, r"choppiness must be in \[0.0, 2.0\], got 5.0"),
     ({"wind_speed": 5.0, "hs": 1.0}, r"either wind_speed or hs"),
+    ({"wind_speed": True}, r"wind_speed must be a number, got True"),
   ],
 )
 def test_bad_fft_parameters_raise(kwargs, match):
@@ -367,10 +368,24 @@ def test_bad_fft_parameters_raise(kwargs, match):
     mjfloat.Ocean.fft(**kwargs)
 
 
+def test_a_patch_shorter_than_the_peak_wavelength_warns():
+  """Hs 8 m on 256 m: 94% of the variance is there, in 256 m waves of 12.8 s, and none at the 14.1 s peak."""
+  with pytest.warns(UserWarning, match=r"256.0 m patch is shorter than the peak wavelength 312 m.*no wave at the "
+                                       r"peak period 14.1 s.*use size >= 624 m"):
+    mjfloat.Ocean.fft(hs=8.0, resolution=64)
+
+
 def test_nan_time_raises():
   ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=64)
   with pytest.raises(ValueError, match=r"t must be a finite time in seconds, got nan"):
     ocean.height(np.zeros((1, 2)), float("nan"))
+
+
+@pytest.mark.parametrize("query", ["query", "velocity", "acceleration"])
+def test_point_queries_name_xyz_when_given_horizontal_points(query):
+  ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=64)
+  with pytest.raises(ValueError, match=r"xyz must have shape \(n, 3\) \(points in m\), got \(2, 2\)"):
+    getattr(ocean, query)(np.zeros((2, 2)), 1.0)
 
 
 def test_gerstner_bad_input_raises():

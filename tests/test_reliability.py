@@ -459,9 +459,11 @@ def test_heightfield_on_a_floating_body_is_refused_by_name():
   <geom name="hull" type="box" size="{BOX_HALF[0]} {BOX_HALF[1]} {BOX_HALF[2]}"/>
   <geom name="terrain" type="hfield" hfield="terrain"/>
   </body></worldbody></mujoco>"""
+  model = mujoco.MjModel.from_xml_string(xml)
   with pytest.raises(ValueError, match=r"geom 'terrain': a hfield has no closed surface and cannot float; leave "
                                        r"it out of mjfloat/geoms"):
-    mjfloat.Hydro(mujoco.MjModel.from_xml_string(xml))
+    mjfloat.Hydro(model, geoms=["hull", "terrain"])
+  assert [g for b in mjfloat.Hydro(model).bodies for g in b.geoms] == [0]  # by default it stays out
 
 
 # ------------------------------------------------------------------------------------------------------------
@@ -786,6 +788,23 @@ def test_buoyancy_follows_the_models_gravity_changed_after_attach_and_vanishes_w
   model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_GRAVITY
   mujoco.mj_forward(model, data)
   assert abs(hydro.wrench(data)[1, 2]) < GRAVITY_RTOL * RHO * 9.81 * STATE_VOLUME
+
+
+def test_geometry_and_mass_changed_after_attach_are_followed(floating):
+  """Domain randomization on the CPU path: a resized geom displaces its new volume, a geom moved in its body
+  pushes at its new place (torque ρ·g·V·offset about the COM), and the drag step's inertia is the new mass."""
+  model, data, hydro = state_box(floating, pos=(0.0, 0.0, -3.0), points=50)
+  model.geom_size[0] = np.array(STATE_BOX) / 2
+  mujoco.mj_forward(model, data)
+  assert hydro.wrench(data)[1, 2] == pytest.approx(RHO * 9.81 * STATE_VOLUME / 8, rel=GRAVITY_RTOL)
+  model.geom_size[0] = STATE_BOX
+  model.geom_pos[0] = (0.3, 0.0, 0.0)
+  mujoco.mj_forward(model, data)
+  lift = RHO * 9.81 * STATE_VOLUME
+  assert hydro.wrench(data)[1, 4] == pytest.approx(-0.3 * lift, rel=GRAVITY_RTOL)
+  model.body_mass[1] *= 0.25
+  mujoco.mj_forward(model, data)
+  assert hydro._host["hbody_rigid_mass"][0] == pytest.approx(model.body_mass[1:].sum(), rel=1e-6)
 
 
 # ------------------------------------------------------------------------------------------------------------

@@ -173,6 +173,22 @@ def test_rollout_bad_arguments_raise_before_anything_is_attached(kwargs, match):
   assert not hydro._warp_hooks
 
 
+def test_a_mujoco_warp_model_whose_geometry_differs_from_the_hydros_is_refused():
+  """Surfaces are one table for all worlds: per-world geometry raises at attach, naming the field; per-world
+  masses only warn (they change no more than the implicit drag step's inertia)."""
+  model = mjfloat.compile_model(box_xml())
+  hydro = mjfloat.Hydro(model, points=50)
+  with wp.ScopedDevice("cpu"):
+    m = mjw.put_model(model)
+    m.geom_size = wp.array(np.array([[[0.5, 0.5, 0.2]], [[0.4, 0.5, 0.2]]]).reshape(2, 1, 3), dtype=wp.vec3)
+    with pytest.raises(ValueError, match=r"m\.geom_size differs from the MjModel .*in worlds \[1\].*per-world geometry"):
+      hydro.attach(m)
+    m = mjw.put_model(model)
+    m.body_mass = wp.array(np.outer([1.0, 2.0], model.body_mass), dtype=float)
+    with pytest.warns(UserWarning, match=r"m\.body_mass differs .*in worlds \[1\].*implicit drag step"):
+      hydro.attach(m)
+
+
 def _determinism(device):
   _, _, a = _batched(device, seed=3)
   _, _, b = _batched(device, seed=3)
