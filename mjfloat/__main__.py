@@ -41,6 +41,8 @@ SAMPLE_INTERVAL = 0.05
 DEMO_SECONDS = 20.0
 DEMO_GIF = {"seconds": 4.0, "fps": 12.0, "width": 480, "height": 320}
 DEMO_PNG = {"width": 960, "height": 640}
+MAX_RENDER_SIDE = 8192
+"""Largest --width or --height, pixels: OpenGL implementations cap offscreen buffers at 8192–16384."""
 QUICK = {"seconds": 3.0, "gif": {"seconds": 1.5, "fps": 8.0, "width": 320, "height": 240},
          "png": {"width": 480, "height": 320}}
 
@@ -391,8 +393,9 @@ def cmd_render(args) -> int:
     raise CliError(str(exc)) from None
   for name in ("--seconds", "--fps"):
     _check_positive(name, getattr(args, name[2:]))
-  if args.width < 1 or args.height < 1:
-    raise CliError(f"--width and --height must be positive, got {args.width}x{args.height}")
+  if not (1 <= args.width <= MAX_RENDER_SIDE and 1 <= args.height <= MAX_RENDER_SIDE):
+    raise CliError(f"--width and --height must be in [1, {MAX_RENDER_SIDE}] pixels (an offscreen OpenGL buffer), "
+                   f"got {args.width}x{args.height}")
   path, model, data, hydro = build(args.model, args)
   try:
     try:
@@ -433,8 +436,10 @@ def cmd_bench(args) -> int:
   if args.only:
     scripts = [p for p in scripts if args.only in p.stem]
   if not scripts:
-    what = f" matching '{args.only}'" if args.only else ""
-    print(f"no benchmark scripts{what} in {BENCHMARKS}/ (nothing to run)")
+    if args.only:
+      names = " ".join(p.stem for p in benchmark_scripts())
+      raise CliError(f"--only '{args.only}' matches no benchmark script in {BENCHMARKS}/; they are: {names}")
+    print(f"no benchmark scripts in {BENCHMARKS}/ (nothing to run)")
     return 0
   env = dict(os.environ)
   env["PYTHONPATH"] = str(ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")

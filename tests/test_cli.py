@@ -232,6 +232,17 @@ def test_render_unknown_camera(capsys, tmp_path):
   assert "no camera named 'nope'" in capsys.readouterr().err
 
 
+def test_render_size_beyond_an_offscreen_buffer(capsys, tmp_path):
+  assert cli.main(["render", "boat", "-o", str(tmp_path / "x.png"), "--width", "100000", "--height", "100000"]) == 2
+  assert "--width and --height must be in [1, 8192] pixels" in capsys.readouterr().err
+
+
+def test_bench_only_matching_nothing_names_the_scripts(capsys):
+  assert cli.main(["bench", "--only", "nosuchbench"]) == 2
+  err = capsys.readouterr().err
+  assert "--only 'nosuchbench' matches no benchmark script" in err and "bench_cpu" in err
+
+
 def test_unknown_model(capsys):
   assert cli.main(["view", "no/such/model.xml", "--dry-run"]) == 2
   err = capsys.readouterr().err
