@@ -288,7 +288,8 @@ class Hydro:
 
   def rebuild(self):
     """Rebuilds surfaces and tables after the model's geometry or inertia changed (domain randomization).
-    The CPU hook does this itself when it sees such a change; on the batched path, attach again."""
+    The CPU hook does this itself when it sees such a change. On the batched path: ``detach_model(m)``,
+    ``put_model`` the changed MjModel and attach that."""
     self._build()
 
   def _build_tables(self) -> dict:
