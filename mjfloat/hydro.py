@@ -251,7 +251,8 @@ class Hydro:
         f"opt.viscosity={model.opt.viscosity}): its forces add to mjfloat's and count the water twice; "
         "set <option density=\"0\" viscosity=\"0\"/>", stacklevel=2)
     g = np.array(model.opt.gravity, float)
-    if np.linalg.norm(g) > 0 and abs(g[2] + np.linalg.norm(g)) > 1e-6 * np.linalg.norm(g):
+    g_norm = np.linalg.norm(g)
+    if g_norm > 0 and abs(g[2] + g_norm) > 1e-6 * g_norm:
       raise ValueError(f"mjfloat needs gravity along -z (the water surface is horizontal), got opt.gravity={g.tolist()}")
     names = geoms if geoms is not None else (None if groups is not None else cfg.get("geoms"))
     groups = groups if groups is not None else cfg.get("groups")
