@@ -59,11 +59,16 @@ refactors it, so it acts implicitly; and the velocity-product terms of that iner
 a chain's links) are applied as a force (``added_mass_bias``). Without them a mass matrix that turns with the
 body is not conservative: a tumbling ellipsoid gained 77% of its kinetic energy in 4 s, and a floating
 three-link chain kept swinging.
-In waves the water accelerates too: the Morison inertia term M_a·a_water (Morison et al. 1950), with a_water
-at the COM, is added as a force, so that added mass resists the acceleration relative to the water. As the
-body enters the water its added mass grows; the momentum that mass takes, −ḟ·M_a·v_rel (von Kármán 1929,
-water entry), is applied too, so a growing mass matrix never adds kinetic energy. It is a damping, ḟ·M_a,
-and goes through the same backward-Euler step as the drag, so it can slow an entry but not reverse it.
+In waves the water accelerates too: the Morison inertia term M_a·a_water (Morison et al. 1950) is added as a
+force, so that added mass resists the acceleration relative to the water. The water's motion that the added
+mass answers is the hull's average, not the COM's, as a hull as long as the wave spans crests and troughs that
+cancel: a_water is the average over the volume under the water surface, which linear theory gives exactly
+from the wave part of the pressure force (F_wave/(ρ·V_η), so the term is the Froude–Krylov force scaled by the
+added-mass coefficients), and the water velocity in v_rel is the average over the wet surface. As the body
+enters the water its added mass grows; the momentum that mass takes, −ḟ·M_a·v_rel (von Kármán 1929, water
+entry), is applied too, so a growing mass matrix never adds kinetic energy; ḟ is the rate at which the wet
+surface sweeps through the water. It is a damping, ḟ·M_a, and goes through the same backward-Euler step as
+the drag, so it can slow an entry but not reverse it.
 """
 
 from __future__ import annotations
@@ -73,19 +78,26 @@ import math
 import numpy as np
 import warp as wp
 
-from mjfloat.ocean import (query_clock, water_acceleration_at, water_and_head_at, water_and_head_at_clocked,
-                           water_at)
+from mjfloat.ocean import query_clock, water_and_head_at, water_and_head_at_clocked, water_at
 from mjfloat.sampling import step_key, stream_seed, surface_point
 from mjfloat.types import OceanData
 
 wp.set_module_options({"enable_backward": False, "max_unroll": 64})  # unrolled 6×6 loops stay in registers
 
-acc_t = wp.types.vector(length=22, dtype=float)
+acc_t = wp.types.vector(length=28, dtype=float)
 """Per-lane sums of the random points: pressure force (0:3) and torque (3:6), drag and lift force (6:9) and
-torque (9:12), and the moments of the drag damping rates s = k·|w| (kg/s) over the lever arms r: Σs (12),
-Σs·r (13:16) and the upper triangle of Σs·r·rᵀ, xx xy xz yy yz zz (16:22)."""
+torque (9:12), the moments of the drag damping rates s = k·|w| (kg/s) over the lever arms r: Σs (12),
+Σs·r (13:16) and the upper triangle of Σs·r·rᵀ, xx xy xz yy yz zz (16:22); the water velocity over the wet
+exposed area, Σu·dA (22:25, m³/s) and Σ dA (25, m²); and the wave-minus-plane part of the volume under the
+water surface, Σ −n_z·((η − z)⁺ − (η_p − z)⁺)·dA (26, m³); and the rate at which the wet exposed surface sweeps
+through the water, Σ w·n·dA (27, m³/s; w the point's velocity relative to the water) less its control variate,
+the same with the water at the COM over the surface under the plane."""
 
 DAMPING_BASE = 12
+WATER_FLUX_BASE = 22
+WET_AREA = 25
+VOLUME_CORRECTION = 26
+SWEPT_RATE = 27
 
 POINT_KERNEL_MAX_REGISTERS = 128
 """Register cap of the random-point kernel on CUDA. Uncapped it takes 164 per lane, so fewer warps hide its
@@ -372,13 +384,12 @@ def water_plane_kernel(
   # Data out:
   plane_out: wp.array2d(dtype=wp.vec4),
   water_vel_out: wp.array2d(dtype=wp.vec3),
-  water_accel_out: wp.array2d(dtype=wp.vec3),
 ):
   """The plane fitted to the water's pressure at each body: (height at the COM, ∂/∂x, ∂/∂y by central
   differences over the body's horizontal reach, ∂/∂t), of the surface whose hydrostatic pressure at the COM's
   depth is the water's there, z_c + h(x, z_c) (``linear_pressure``; the water surface itself if the COM is
-  above it, and for the seed paper's hydrostatic pressure); and the water's velocity and acceleration at the
-  COM. A deep body's plane is thus the mean level, tilted and raised by what its waves still press there."""
+  above it, and for the seed paper's hydrostatic pressure); and the water's velocity at the COM. A deep body's
+  plane is thus the mean level, tilted and raised by what its waves still press there."""
   world, hb = wp.tid()
   com = xipos_in[world, hbody_body[hb]]
   off = world_offset[world % world_offset.shape[0]]
@@ -399,7 +410,6 @@ def water_plane_kernel(
     plane_out[world, hb] = wp.vec4(centre[0], (east[0] - west[0]) / (2.0 * r), (north[0] - south[0]) / (2.0 * r),
                                    rise)
   water_vel_out[world, hb] = wp.vec3(centre[1], centre[2], centre[3])
-  water_accel_out[world, hb] = water_acceleration_at(ocean, p, t)
 
 
 @wp.func
@@ -613,6 +623,7 @@ def point_forces_kernel(
   subtree_com_in: wp.array2d(dtype=wp.vec3),
   cvel_in: wp.array2d(dtype=wp.spatial_vector),
   plane_in: wp.array2d(dtype=wp.vec4),
+  water_vel_in: wp.array2d(dtype=wp.vec3),
   # Data out:
   point_out: wp.array2d(dtype=acc_t),
 ):
@@ -626,6 +637,7 @@ def point_forces_kernel(
   t_ocean = ocean_time_in[world % ocean_time_in.shape[0]]
   dt = timestep_in[world % timestep_in.shape[0]]
   rho_g = rho * vertical_gravity(gravity_in, world)
+  water_com = water_vel_in[world, hb]
   acc = acc_t()  # stays zero for a world whose state is not finite: body_wrench_kernel flags it
 
   if ok:
@@ -651,14 +663,22 @@ def point_forces_kernel(
       for k in range(3):
         acc[k] += f[k]
         acc[3 + k] += tq[k]
+      acc[VOLUME_CORRECTION] -= n[2] * (wp.max(depth, 0.0) - wp.max(depth_plane, 0.0)) * area
+      exposed_area = area * tri_exposed[tri]  # none inside another geom
+      v_point = lin + wp.cross(ang, p - root_com)
+      if depth_plane > 0.0:  # the swept rate's control variate: the COM's water under the plane, exact there
+        acc[SWEPT_RATE] -= wp.dot(v_point - water_com, n) * exposed_area
       if depth > 0.0:
-        v_point = lin + wp.cross(ang, p - root_com)
-        w = v_point - wp.vec3(water[1], water[2], water[3])
-        fd, k_drag, speed, what = drag_lift(n, w, area * tri_exposed[tri], rho, drag_a, drag_b, lift_c)  # none inside
+        u_water = wp.vec3(water[1], water[2], water[3])
+        w = v_point - u_water
+        fd, k_drag, speed, what = drag_lift(n, w, exposed_area, rho, drag_a, drag_b, lift_c)
         td = wp.cross(r, fd)
         for k in range(3):
           acc[6 + k] += fd[k]
           acc[9 + k] += td[k]
+          acc[WATER_FLUX_BASE + k] += u_water[k] * exposed_area
+        acc[WET_AREA] += exposed_area
+        acc[SWEPT_RATE] += wp.dot(w, n) * exposed_area
         acc = accumulate_damping(acc, r, k_drag * speed)
 
   total = wp.tile_sum(wp.tile(acc, preserve_type=True))[0]
@@ -765,7 +785,6 @@ def body_wrench_kernel(
   wet_in: wp.array2d(dtype=wet_sums_t),
   point_in: wp.array2d(dtype=acc_t),
   water_vel_in: wp.array2d(dtype=wp.vec3),
-  water_accel_in: wp.array2d(dtype=wp.vec3),
   # Data out:
   wrench_out: wp.array2d(dtype=wp.spatial_vector),
   submerged_out: wp.array2d(dtype=float),
@@ -805,20 +824,27 @@ def body_wrench_kernel(
   am_t = deep_t * frac
   am_r = deep_r * frac
 
-  # Water entry: the submerged fraction grows at ḟ = (v_rel·∫n dA + ω·∫r×n dA)/V (Reynolds transport over
-  # the waterplane), and the added mass it gains must be brought up to speed: −ḟ·M_a·v_rel (von Kármán
-  # 1929). Keeping the velocity while the mass matrix grows would otherwise add energy every wave. It is a
-  # damping, ḟ·M_a, so it is taken implicitly with the drag: it slows the entry, never reverses it.
-  v_rel = lin + wp.cross(ang, com - root_com) - wp.vec3(0.0, 0.0, plane[3])
-  frac_rate = (wp.dot(v_rel, wp.vec3(wet[4], wet[5], wet[6]))
-               + wp.dot(ang, wp.vec3(wet[7], wet[8], wet[9]))) / hbody_volume[hb]
-  entry = wp.max(frac_rate, 0.0)
+  # The water's motion that the added mass answers is the hull's average, not the COM's: a hull as long as
+  # the wave spans crests and troughs that cancel. The velocity is the average over the wet exposed surface.
+  water_vel = water_vel_in[world, hb]
+  if total[WET_AREA] > 0.0:
+    water_vel = wp.vec3(total[WATER_FLUX_BASE], total[WATER_FLUX_BASE + 1], total[WATER_FLUX_BASE + 2]) / total[WET_AREA]
+  # Water entry: the submerged volume grows at the rate the wet surface sweeps through the water,
+  # V̇ = ∮ w·n dA over it (Reynolds transport: the water and a rigid motion are both divergence-free, so their
+  # fluxes through the waterplane equal those through the wet hull; integrated exactly with the COM's water
+  # under the plane, the points adding the rest), and the added mass it gains must be brought up to speed:
+  # −ḟ·M_a·v_rel (von Kármán 1929), ḟ = V̇/V_body. Keeping the velocity while the mass matrix grows would
+  # otherwise add energy every wave. It is a damping, ḟ·M_a, so it is taken implicitly with the drag: it slows
+  # the entry, never reverses it. On exit the water keeps that momentum (the wake), so ḟ < 0 adds nothing.
+  v_rel = lin + wp.cross(ang, com - root_com) - water_vel
+  swept = (wp.dot(lin + wp.cross(ang, com - root_com) - water_vel_in[world, hb], wp.vec3(wet[4], wet[5], wet[6]))
+           + wp.dot(ang, wp.vec3(wet[7], wet[8], wet[9])) + total[SWEPT_RATE])
+  entry = wp.max(swept / hbody_volume[hb], 0.0)
   slam_t = deep_t * entry
   slam_r = deep_r * entry
   w_vel = wp.spatial_vector(wp.vec3(total[6], total[7], total[8]) - slam_t * v_rel,
                             wp.vec3(total[9], total[10], total[11]) - slam_r * ang)
-  # The added mass sits at the equivalent ellipsoid's centre, which a ballasted body has off its COM; the
-  # water's velocity and acceleration are those at the COM.
+  # The added mass sits at the equivalent ellipsoid's centre, which a ballasted body has off its COM.
   added_arm = rot * hbody_added_centre[hb]
   arm_x = wp.skew(added_arm)
   # The inertia of the drag step, about this body's COM: the rigid body it is part of (itself and what is
@@ -832,11 +858,19 @@ def body_wrench_kernel(
                                -rigid_mass * offset - am_t * arm_x, inertia - arm_x * am_t * arm_x, dt, implicit_drag,
                                slam_t, slam_r)
   centre = com + added_arm
-  morison = am_t * water_accel_in[world, hb]  # added mass follows the water's acceleration
+  # The water's acceleration averaged over the volume V_η under its surface is the wave part of the pressure
+  # force over ρ·V_η (linear theory: −∇p = ρ·g·ẑ + ρ·∂u/∂t, integrated over V_η by the divergence theorem),
+  # so the Morison inertia term is M_a·F_wave/(ρ·V_η): the Froude–Krylov force scaled by the added-mass
+  # coefficients (the FK-scaling approximation of diffraction, e.g. Journée & Massie 2001, *Offshore
+  # Hydromechanics*, §6.3.2). With M_a = frac·M_deep and frac = V/V_body, that is M_deep·F_wave/(ρ·V_body).
+  pressure_force = plane_force + wp.vec3(total[0], total[1], total[2])
+  volume_under_surface = volume + total[VOLUME_CORRECTION]
+  wave_force = pressure_force - wp.vec3(0.0, 0.0, rho_g * volume_under_surface)
+  morison = deep_t * wave_force * (1.0 / (rho * hbody_volume[hb]))
   carried_force, carried_torque = added_mass_bias(am_t, am_r, hbody_added_spread[hb] * frac, rigid_mass,
                                                   inertia, dt, ang,
                                                   lin + wp.cross(ang, centre - root_com),
-                                                  centre - root_com, water_vel_in[world, hb],
+                                                  centre - root_com, water_vel,
                                                   _bias_acceleration(world, body_lastdof[body], dof_parentid,
                                                                      qvel_in, cdof_dot_in))
   added_force = morison - carried_force

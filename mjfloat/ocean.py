@@ -649,10 +649,10 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
   """Acceleration of the water at p, m/s²: that of the surface particle whose label lies above p (the
   second derivative of the same Hermite interpolant for the FFT ocean; analytic for Gerstner waves), decayed
   with depth as the velocity is, plus the change of that decay as the surface rises and falls. It is the
-  particle's (material) acceleration Du/Dt that Morison's inertia term uses, not ∂u/∂t at the fixed point p:
-  under choppy waves the label above p moves, and the two differ by 16–19% rms at choppiness 1 (none at 0). Between FFT snapshots it is linear in time; at a snapshot it may jump by
-  O((ω·ocean_dt)²) of itself, as the interpolant is C¹. The added-mass (Morison) force M_a·a needs it, so that added mass resists the body's
-  acceleration relative to the water, not to the world."""
+  particle's (material) acceleration Du/Dt, not ∂u/∂t at the fixed point p: under choppy waves the label above p
+  moves, and the two differ by 16–19% rms at choppiness 1 (none at 0). Between FFT snapshots it is linear in
+  time; at a snapshot it may jump by O((ω·ocean_dt)²) of itself, as the interpolant is C¹. A point query
+  (``Ocean.acceleration``): the hydro kernels take the hull's average from the pressure force instead."""
   if ocean.kind == 0 or not (wp.isfinite(p[0]) and wp.isfinite(p[1]) and wp.isfinite(p[2]) and wp.isfinite(t)):
     return wp.vec3(0.0)
   xy = wp.vec2(p[0], p[1])

@@ -407,6 +407,41 @@ def test_wave_force_on_a_deep_sphere_decays_as_linear_theory(floating, depth):
   assert measured == pytest.approx(expected, rel=FROUDE_KRYLOV_RTOL)
 
 
+SHORT_WAVE_HEAVE_FRACTION = 0.01
+"""First-harmonic heave force on a held 20 m barge in waves of 10 and 20 m (its length spans two and one of
+them, so Froude–Krylov integrates to zero), against ρ·g·A·B·L, the force of a wave longer than the barge;
+added mass on, 500 points. With the water's acceleration at the COM it was 1.8 and 0.91; measured 2e-3 and
+4e-4 (random points; 2000 points: 2e-4)."""
+SHORT_WAVE_MEAN_RTOL = 0.015
+"""Mean heave force on the same held barge against ρ·g·V; measured −0.7% and −0.5%: the wave pressure's
+second-order mean (linear theory's set-down under Wheeler stretching), which the Froude–Krylov-scaled
+added-mass term multiplies. A water-entry rate taken from the COM's rise, rectified, gave +7.6% at 10 m."""
+
+
+@pytest.mark.parametrize("wavelength", [10.0, 20.0])
+def test_a_held_hull_spanning_whole_waves_feels_no_heave_force(floating, wavelength):
+  """A 20 × 6 × 2 m barge held at its draft in head waves whose crests and troughs its length spans in
+  equal parts: the Froude–Krylov heave force, ρ·g·A·B·e^{−kd}·sin(kL/2)/(k/2), is zero, and so is the
+  added mass's share, which answers the water's motion averaged over the hull, not at its COM."""
+  length, beam, height, density, amplitude = 20.0, 6.0, 2.0, 500.0, 0.1
+  draft = height * density / RHO
+  xml = box_xml((length / 2, beam / 2, height / 2), density, pos=(0, 0, height / 2 - draft), timestep=0.01)
+  xml = xml.replace("<freejoint/>", '<joint type="slide" axis="0 0 1"/>')
+  ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(amplitude, wavelength, 0.0, 0.0, 0.0)])
+  model, data, hydro = floating(xml, ocean=ocean, drag=(0, 0, 0), points=500)
+  omega = math.sqrt(G * 2 * math.pi / wavelength)
+  times = np.linspace(0.0, 2 * math.pi / omega, 32, endpoint=False)
+  heave = []
+  for t in times:
+    data.time, data.qpos[:], data.qvel[:] = t, 0.0, 0.0
+    mujoco.mj_forward(model, data)
+    heave.append(hydro.wrench(data)[1, 2])
+  heave = np.array(heave)
+  first_harmonic = 2 * abs(np.mean(heave * np.exp(-1j * omega * times)))
+  assert first_harmonic < SHORT_WAVE_HEAVE_FRACTION * RHO * G * amplitude * beam * length
+  assert heave.mean() == pytest.approx(RHO * G * length * beam * draft, rel=SHORT_WAVE_MEAN_RTOL)
+
+
 OFFSET_HULL_RTOL = 1e-3
 """Generalized hydro force of a hull 4 m off its body's COM, on the body against on a 1 g welded child."""
 
