@@ -561,6 +561,30 @@ def query_clock(ocean: OceanData, t: wp.float64):
 
 
 @wp.func
+def velocity_profile(k: float, z: float, eta: float, level: float) -> wp.vec2:
+  """(f, ∂f/∂η): the factor that carries linear theory's surface velocity (at the mean level) to height z under
+  a surface at η, for a component of wavenumber k (rad/m): e^{k·(z − level)} below the mean level, and its
+  linear extrapolation 1 + k·(z − level) above it, up to the surface (a point above takes the surface's).
+  DNV-RP-C205 (2010), §3.2.3, 'linear extrapolation'. Unlike Wheeler stretching, e^{k·(z − η)}, it keeps the
+  second-order mass transport: a particle's mean velocity is the Stokes drift k·ω·a²·e^{2kz} (Wheeler's
+  field carries a mean return flow against the waves and leaves half of it at the surface, none 3 m down
+  in a 30 m wave)."""
+  z_at = wp.min(z, eta)
+  above_level = z_at - level
+  f = float(0.0)
+  slope = float(0.0)
+  if above_level <= 0.0:
+    f = wp.exp(k * above_level)
+    slope = k * f
+  else:
+    f = 1.0 + k * above_level
+    slope = k
+  if z < eta:
+    slope = 0.0  # the point's own height sets the factor, not the surface's
+  return wp.vec2(f, slope)
+
+
+@wp.func
 def water_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec4:
   """``water_at_clocked`` with its clock computed here: the query of one point."""
   blended, slots, value, rate = query_clock(ocean, t)
@@ -577,9 +601,9 @@ def water_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, 
   position lies over the query is found by iterative search, as the paper does for Gerstner waves (there by
   the fixed point x0 ← x − D(x0)): Newton's method here, on the analytic displacement of Gerstner waves and on
   the bilinear field of the FFT ocean; both converge while the surface does not fold (λ·|∇D| < 1). The
-  velocity is the surface particle velocity, decayed below the local surface as e^{k·(z − η)} (linear theory
-  with Wheeler 1970 stretching): per component for Gerstner waves, with the spectral peak wavenumber for the
-  FFT ocean. Non-finite input gives NaN.
+  velocity is linear theory's at the mean level, carried to depth by ``velocity_profile`` (e^{k·(z − level)},
+  linearly extrapolated up to the surface): per component for Gerstner waves, with the spectral peak
+  wavenumber for the FFT ocean. Non-finite input gives NaN.
   (blended, slots, value, rate) are ``query_clock(ocean, t)``.
   """
   w = water_and_head_at_clocked(ocean, p, t, blended, slots, value, rate)
@@ -590,9 +614,9 @@ def water_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, 
 def water_and_head_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, slots: wp.vec2i,
                               value: wp.vec4, rate: wp.vec4) -> vec5:
   """``water_at_clocked``'s (η, u) and the pressure head h (m) at p, p = ρ·g·h where h > 0: linear wave
-  theory's pressure, hydrostatic under the mean level plus the wave's part decayed with depth like the
-  velocity (Froude–Krylov; e.g. Dean & Dalrymple 1991, *Water Wave Mechanics*, §4.4), with the same Wheeler
-  stretching, so that h = 0 at the surface:
+  theory's pressure, hydrostatic under the mean level plus the wave's part decayed with depth (Froude–Krylov;
+  e.g. Dean & Dalrymple 1991, *Water Wave Mechanics*, §4.4), with Wheeler (1970) stretching, so that h = 0 at
+  the surface:
 
       h = (η − level)·e^{k·(z − η)} + (level − z)   (per component for Gerstner waves),
 
@@ -619,10 +643,9 @@ def water_and_head_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blend
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
       theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
-      decay = wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
-      amp = w[0] * w[2] * decay
+      amp = w[0] * w[2] * velocity_profile(w[1], p[2], eta, ocean.level)[0]
       u += wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta)) * amp
-      head += w[0] * wp.cos(theta) * decay
+      head += w[0] * wp.cos(theta) * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
     return vec5(eta, u[0], u[1], u[2], head)
   s = vec6()
   if ocean.choppiness > 0.0 and blended == 2:
@@ -633,8 +656,8 @@ def water_and_head_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blend
       x0 = _choppy_label(ocean, blended != 0, slots, value, xy)
     s = _fft_sample(ocean, blended != 0, slots, value, rate, x0)
   eta = ocean.level + s[0]
-  decay = wp.exp(ocean.decay * wp.min(p[2] - eta, 0.0))
-  return vec5(eta, s[4] * decay, s[5] * decay, s[3] * decay, s[0] * decay + below_level)
+  f = velocity_profile(ocean.decay, p[2], eta, ocean.level)[0]
+  return vec5(eta, s[4] * f, s[5] * f, s[3] * f, s[0] * wp.exp(ocean.decay * wp.min(p[2] - eta, 0.0)) + below_level)
 
 
 @wp.func
@@ -666,16 +689,15 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
       theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
       eta += w[0] * wp.cos(theta)
       eta_rate += w[0] * w[2] * wp.sin(theta)
-    below = float(p[2] < eta)
     a = wp.vec3(0.0)
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
       theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
-      amp = w[0] * w[2] * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
+      profile = velocity_profile(w[1], p[2], eta, ocean.level)
       orbit = wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta))
       turn = wp.vec3(dq[0] * wp.sin(theta), dq[1] * wp.sin(theta), -wp.cos(theta))
-      a += (turn * w[2] - orbit * (below * w[1] * eta_rate)) * amp
+      a += (turn * (w[2] * profile[0]) + orbit * (profile[1] * eta_rate)) * (w[0] * w[2])
     return a
   slots, value, rate, accel = _time_weights(ocean, t)
   x0 = xy
@@ -684,11 +706,10 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
   second = _fft_sample(ocean, False, slots, accel, accel, x0)  # rows 0–2: the Hermite second derivatives
   first = _fft_sample(ocean, False, slots, value, rate, x0)
   eta = ocean.level + first[0]
-  below = float(p[2] < eta)
   surface_accel = wp.vec3(second[1], second[2], second[0])
   surface_vel = wp.vec3(first[4], first[5], first[3])
-  decay = wp.exp(ocean.decay * wp.min(p[2] - eta, 0.0))
-  return (surface_accel - surface_vel * (below * ocean.decay * first[3])) * decay
+  profile = velocity_profile(ocean.decay, p[2], eta, ocean.level)
+  return surface_accel * profile[0] + surface_vel * (profile[1] * first[3])
 
 
 @wp.kernel

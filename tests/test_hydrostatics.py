@@ -407,6 +407,38 @@ def test_wave_force_on_a_deep_sphere_decays_as_linear_theory(floating, depth):
   assert measured == pytest.approx(expected, rel=FROUDE_KRYLOV_RTOL)
 
 
+STOKES_DRIFT_RTOL = 0.05
+"""Mean drift of a small neutrally buoyant sphere under a regular wave against the Stokes drift at its mean
+depth; measured +2.7% (added mass off) and −1.8% (on). Wheeler-stretched water velocity gave 3% of it."""
+
+
+@pytest.mark.parametrize("added_mass", [True, False])
+def test_a_small_neutral_sphere_drifts_with_the_stokes_drift(floating, added_mass):
+  """A 0.25 m sphere of the water's density, 2 m under a 0.5 m, 30 m wave, free to move along the wave and
+  held at its depth by a soft spring (20 s period), drag on: it rides the water's orbits, and its mean speed
+  is the water particles' mean speed, the Stokes drift k·ω·a²·e^{2kz} (Stokes 1847; e.g. Dean & Dalrymple
+  1991, §12.3). A water velocity carried below the surface by Wheeler stretching, e^{k(z − η)}, has a mean
+  return flow that left 3% of it."""
+  radius, depth, amplitude, wavelength, timestep = 0.25, 2.0, 0.5, 30.0, 0.01
+  k = 2 * math.pi / wavelength
+  omega = math.sqrt(G * k)
+  mass = RHO * 4.0 / 3.0 * math.pi * radius**3
+  stiffness = 1.5 * mass * (2 * math.pi / 20.0) ** 2  # with its added mass: a 20 s heave period
+  joints = f'<joint type="slide" axis="1 0 0"/><joint type="slide" axis="0 0 1" stiffness="{stiffness}"/>'
+  xml = box_xml((radius,), RHO, pos=(0, 0, -depth), timestep=timestep, shape="sphere").replace("<freejoint/>", joints)
+  ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(amplitude, wavelength, 0.0, 0.0, 0.0)])
+  model, data, _ = floating(xml, ocean=ocean, points=500, added_mass=added_mass)
+  steps = int(100.0 / timestep)
+  times, along, heave = np.empty(steps), np.empty(steps), np.empty(steps)
+  for i in range(steps):
+    mujoco.mj_step(model, data)
+    times[i], along[i], heave[i] = data.time, data.qpos[0], data.qpos[1]
+  settled = times > 30.0
+  drift = np.polyfit(times[settled], along[settled], 1)[0]
+  mean_z = -depth + heave[settled].mean()
+  assert drift == pytest.approx(k * omega * amplitude**2 * math.exp(2 * k * mean_z), rel=STOKES_DRIFT_RTOL)
+
+
 SHORT_WAVE_HEAVE_FRACTION = 0.01
 """First-harmonic heave force on a held 20 m barge in waves of 10 and 20 m (its length spans two and one of
 them, so Froude–Krylov integrates to zero), against ρ·g·A·B·L, the force of a wave longer than the barge;

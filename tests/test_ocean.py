@@ -218,13 +218,15 @@ def test_newton_early_exit_changes_the_water_by_float_noise(hs, monkeypatch):
 
 @pytest.mark.parametrize("t", [6.02, 6.05, 6.099])
 def test_vertical_velocity_is_the_time_derivative_of_height(t):
+  """Linear theory's kinematic surface condition, w = ∂η/∂t at the mean level, with w decaying as e^{k·z}
+  below it (k the FFT sea's decay wavenumber): queried 2 m down, under every crest and trough."""
   ocean = mjfloat.Ocean.fft(wind_speed=9.0, resolution=64, size=256.0, choppiness=0.0, seed=2)
   xy = np.random.default_rng(1).uniform(0, 256, (400, 2))
-  h = 1e-3
+  h, depth = 1e-3, 2.0
   fd = (ocean.height(xy, t + h) - ocean.height(xy, t - h)) / (2 * h)
-  eta = ocean.height(xy, t)
-  w = ocean.velocity(np.concatenate([xy, eta[:, None]], 1), t)[:, 2]
-  assert np.linalg.norm(w - fd) / np.linalg.norm(fd) < RATE_RTOL
+  w = ocean.velocity(np.concatenate([xy, np.full((len(xy), 1), -depth)], 1), t)[:, 2]
+  w_level = w * np.exp(ocean.peak_wavenumber * depth)
+  assert np.linalg.norm(w_level - fd) / np.linalg.norm(fd) < RATE_RTOL
 
 
 @pytest.mark.parametrize("kind", ["fft", "gerstner"])
