@@ -78,7 +78,7 @@ import math
 import numpy as np
 import warp as wp
 
-from mjfloat.ocean import query_clock, water_and_head_at, water_and_head_at_clocked, water_at
+from mjfloat.ocean import query_clock, water_and_head_at, water_and_head_at_clocked
 from mjfloat.sampling import step_key, stream_seed, surface_point
 from mjfloat.types import OceanData
 
@@ -382,11 +382,11 @@ def water_plane_kernel(
   ocean_time_in: wp.array(dtype=wp.float64),
   xipos_in: wp.array2d(dtype=wp.vec3),
   # Data out:
-  plane_out: wp.array2d(dtype=wp.vec4),
+  plane_out: wp.array2d(dtype=wp.vec3),
   water_vel_out: wp.array2d(dtype=wp.vec3),
 ):
   """The plane fitted to the water's pressure at each body: (height at the COM, ∂/∂x, ∂/∂y by central
-  differences over the body's horizontal reach, ∂/∂t), of the surface whose hydrostatic pressure at the COM's
+  differences over the body's horizontal reach), of the surface whose hydrostatic pressure at the COM's
   depth is the water's there, z_c + h(x, z_c) (``linear_pressure``; the water surface itself if the COM is
   above it, and for the seed paper's hydrostatic pressure); and the water's velocity at the COM. A deep body's
   plane is thus the mean level, tilted and raised by what its waves still press there."""
@@ -402,18 +402,14 @@ def water_plane_kernel(
   north = water_and_head_at(ocean, p + wp.vec3(0.0, r, 0.0), t)
   south = water_and_head_at(ocean, p - wp.vec3(0.0, r, 0.0), t)
   if linear_pressure != 0:  # the heads at one depth: their differences are the pressure surface's
-    rise = centre[3]  # the water's vertical velocity at the COM, decayed as the head is
-    plane_out[world, hb] = wp.vec4(p[2] + centre[4], (east[4] - west[4]) / (2.0 * r), (north[4] - south[4]) / (2.0 * r),
-                                   rise)
+    plane_out[world, hb] = wp.vec3(p[2] + centre[4], (east[4] - west[4]) / (2.0 * r), (north[4] - south[4]) / (2.0 * r))
   else:
-    rise = water_at(ocean, wp.vec3(p[0], p[1], centre[0] + 1.0), t)[3]  # above the surface: no decay
-    plane_out[world, hb] = wp.vec4(centre[0], (east[0] - west[0]) / (2.0 * r), (north[0] - south[0]) / (2.0 * r),
-                                   rise)
+    plane_out[world, hb] = wp.vec3(centre[0], (east[0] - west[0]) / (2.0 * r), (north[0] - south[0]) / (2.0 * r))
   water_vel_out[world, hb] = wp.vec3(centre[1], centre[2], centre[3])
 
 
 @wp.func
-def _body_state_ok(rot: wp.mat33, com: wp.vec3, plane: wp.vec4) -> bool:
+def _body_state_ok(rot: wp.mat33, com: wp.vec3, plane: wp.vec3) -> bool:
   ok = _finite3(com) and wp.isfinite(plane[0]) and wp.isfinite(plane[1]) and wp.isfinite(plane[2])
   for i in range(3):
     ok = ok and _finite3(rot[i])
@@ -424,7 +420,7 @@ def _body_state_ok(rot: wp.mat33, com: wp.vec3, plane: wp.vec4) -> bool:
 def _body_state(world: int, hb: int, hbody_body: wp.array(dtype=int), body_rootid: wp.array(dtype=int),
                 xmat_in: wp.array2d(dtype=wp.mat33), xipos_in: wp.array2d(dtype=wp.vec3),
                 subtree_com_in: wp.array2d(dtype=wp.vec3), cvel_in: wp.array2d(dtype=wp.spatial_vector),
-                plane_in: wp.array2d(dtype=wp.vec4)):
+                plane_in: wp.array2d(dtype=wp.vec3)):
   """A floating body's state: (body, orientation, COM m, angular rad/s and linear m/s velocity, its root's
   subtree COM m, fitted water plane, whether all of it is finite)."""
   body = hbody_body[hb]
@@ -505,7 +501,7 @@ def submerged_volume_kernel(
   # Data in:
   xmat_in: wp.array2d(dtype=wp.mat33),
   xipos_in: wp.array2d(dtype=wp.vec3),
-  plane_in: wp.array2d(dtype=wp.vec4),
+  plane_in: wp.array2d(dtype=wp.vec3),
   # Data out:
   wet_out: wp.array2d(dtype=wet_sums_t),
 ):
@@ -622,7 +618,7 @@ def point_forces_kernel(
   xipos_in: wp.array2d(dtype=wp.vec3),
   subtree_com_in: wp.array2d(dtype=wp.vec3),
   cvel_in: wp.array2d(dtype=wp.spatial_vector),
-  plane_in: wp.array2d(dtype=wp.vec4),
+  plane_in: wp.array2d(dtype=wp.vec3),
   water_vel_in: wp.array2d(dtype=wp.vec3),
   # Data out:
   point_out: wp.array2d(dtype=acc_t),
@@ -781,7 +777,7 @@ def body_wrench_kernel(
   cvel_in: wp.array2d(dtype=wp.spatial_vector),
   qvel_in: wp.array2d(dtype=float),
   cdof_dot_in: wp.array2d(dtype=wp.spatial_vector),
-  plane_in: wp.array2d(dtype=wp.vec4),
+  plane_in: wp.array2d(dtype=wp.vec3),
   wet_in: wp.array2d(dtype=wet_sums_t),
   point_in: wp.array2d(dtype=acc_t),
   water_vel_in: wp.array2d(dtype=wp.vec3),

@@ -93,7 +93,7 @@ class Workspace:
   """Per-world scratch and outputs of one evaluation, on one device.
 
   Attributes:
-    plane: (nworld, nhbody) plane fitted to the water pressure at each body (height m, ∂/∂x, ∂/∂y, ∂/∂t m/s;
+    plane: (nworld, nhbody) plane fitted to the water pressure at each body (height m, ∂/∂x, ∂/∂y;
       ``forces.water_plane_kernel``).
     wet: (nworld, nhbody) ``forces.wet_sums_t`` of the surface under that plane (m³, m⁴, m², m³).
     point_sums: (nworld, nhbody) ``forces.acc_t`` sums of the random points (N, N·m; damping kg/s, kg·m/s, kg·m²/s).
@@ -108,7 +108,7 @@ class Workspace:
 
   def __init__(self, nworld: int, nbody: int, nhbody: int, nc: int, device):
     z = lambda shape, dtype: wp.zeros(shape, dtype=dtype, device=device)  # noqa: E731
-    self.plane = z((nworld, nhbody), wp.vec4)
+    self.plane = z((nworld, nhbody), wp.vec3)
     self.wet = z((nworld, nhbody), forces.wet_sums_t)
     self.point_sums = z((nworld, nhbody), forces.acc_t)
     self.water_vel = z((nworld, nhbody), wp.vec3)
