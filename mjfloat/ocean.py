@@ -561,27 +561,27 @@ def query_clock(ocean: OceanData, t: wp.float64):
 
 
 @wp.func
-def velocity_profile(k: float, z: float, eta: float, level: float) -> wp.vec2:
-  """(f, ∂f/∂η): the factor that carries linear theory's surface velocity (at the mean level) to height z under
-  a surface at η, for a component of wavenumber k (rad/m): e^{k·(z − level)} below the mean level, and its
-  linear extrapolation 1 + k·(z − level) above it, up to the surface (a point above takes the surface's).
+def velocity_profile(k: float, z: float, eta: float, level: float) -> float:
+  """The factor that carries linear theory's surface velocity (at the mean level) to height z under a surface
+  at η, for a component of wavenumber k (rad/m): e^{k·(z − level)} below the mean level, and its linear
+  extrapolation 1 + k·(z − level) above it, up to the surface (a point above takes the surface's).
   DNV-RP-C205 (2010), §3.2.3, 'linear extrapolation'. Unlike Wheeler stretching, e^{k·(z − η)}, it keeps the
   second-order mass transport: a particle's mean velocity is the Stokes drift k·ω·a²·e^{2kz} (Wheeler's
   field carries a mean return flow against the waves and leaves half of it at the surface, none 3 m down
   in a 30 m wave)."""
-  z_at = wp.min(z, eta)
-  above_level = z_at - level
-  f = float(0.0)
-  slope = float(0.0)
-  if above_level <= 0.0:
-    f = wp.exp(k * above_level)
-    slope = k * f
-  else:
-    f = 1.0 + k * above_level
-    slope = k
+  above_level = wp.min(z, eta) - level
+  return wp.exp(k * wp.min(above_level, 0.0)) + k * wp.max(above_level, 0.0)
+
+
+@wp.func
+def velocity_profile_slope(k: float, z: float, eta: float, level: float) -> float:
+  """∂/∂η of ``velocity_profile``: nonzero only above the surface, whose height then sets the factor."""
   if z < eta:
-    slope = 0.0  # the point's own height sets the factor, not the surface's
-  return wp.vec2(f, slope)
+    return 0.0
+  above_level = eta - level
+  if above_level <= 0.0:
+    return k * wp.exp(k * above_level)
+  return k
 
 
 @wp.func
@@ -643,7 +643,7 @@ def water_and_head_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blend
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
       theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
-      amp = w[0] * w[2] * velocity_profile(w[1], p[2], eta, ocean.level)[0]
+      amp = w[0] * w[2] * velocity_profile(w[1], p[2], eta, ocean.level)
       u += wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta)) * amp
       head += w[0] * wp.cos(theta) * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
     return vec5(eta, u[0], u[1], u[2], head)
@@ -656,7 +656,7 @@ def water_and_head_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blend
       x0 = _choppy_label(ocean, blended != 0, slots, value, xy)
     s = _fft_sample(ocean, blended != 0, slots, value, rate, x0)
   eta = ocean.level + s[0]
-  f = velocity_profile(ocean.decay, p[2], eta, ocean.level)[0]
+  f = velocity_profile(ocean.decay, p[2], eta, ocean.level)
   return vec5(eta, s[4] * f, s[5] * f, s[3] * f, s[0] * wp.exp(ocean.decay * wp.min(p[2] - eta, 0.0)) + below_level)
 
 
@@ -694,10 +694,10 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
       theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
-      profile = velocity_profile(w[1], p[2], eta, ocean.level)
       orbit = wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta))
       turn = wp.vec3(dq[0] * wp.sin(theta), dq[1] * wp.sin(theta), -wp.cos(theta))
-      a += (turn * (w[2] * profile[0]) + orbit * (profile[1] * eta_rate)) * (w[0] * w[2])
+      a += (turn * (w[2] * velocity_profile(w[1], p[2], eta, ocean.level))
+            + orbit * (velocity_profile_slope(w[1], p[2], eta, ocean.level) * eta_rate)) * (w[0] * w[2])
     return a
   slots, value, rate, accel = _time_weights(ocean, t)
   x0 = xy
@@ -708,8 +708,8 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
   eta = ocean.level + first[0]
   surface_accel = wp.vec3(second[1], second[2], second[0])
   surface_vel = wp.vec3(first[4], first[5], first[3])
-  profile = velocity_profile(ocean.decay, p[2], eta, ocean.level)
-  return surface_accel * profile[0] + surface_vel * (profile[1] * first[3])
+  return (surface_accel * velocity_profile(ocean.decay, p[2], eta, ocean.level)
+          + surface_vel * (velocity_profile_slope(ocean.decay, p[2], eta, ocean.level) * first[3]))
 
 
 @wp.kernel
