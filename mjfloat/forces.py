@@ -832,8 +832,9 @@ def body_wrench_kernel(
   # −ḟ·M_a·v_rel (von Kármán 1929), ḟ = V̇/V_body. Keeping the velocity while the mass matrix grows would
   # otherwise add energy every wave. It is a damping, ḟ·M_a, so it is taken implicitly with the drag: it slows
   # the entry, never reverses it. On exit the water keeps that momentum (the wake), so ḟ < 0 adds nothing.
-  v_rel = lin + wp.cross(ang, com - root_com) - water_vel
-  swept = (wp.dot(lin + wp.cross(ang, com - root_com) - water_vel_in[world, hb], wp.vec3(wet[4], wet[5], wet[6]))
+  v_com = lin + wp.cross(ang, com - root_com)
+  v_rel = v_com - water_vel
+  swept = (wp.dot(v_com - water_vel_in[world, hb], wp.vec3(wet[4], wet[5], wet[6]))
            + wp.dot(ang, wp.vec3(wet[7], wet[8], wet[9])) + total[SWEPT_RATE])
   entry = wp.max(swept / hbody_volume[hb], 0.0)
   slam_t = deep_t * entry
