@@ -62,12 +62,14 @@ three-link chain kept swinging.
 In waves the water accelerates too: the Morison inertia term M_a·a_water (Morison et al. 1950) is added as a
 force, so that added mass resists the acceleration relative to the water. The water's motion that the added
 mass answers is the hull's average, not the COM's, as a hull as long as the wave spans crests and troughs that
-cancel: a_water is the average over the volume under the water surface, which linear theory gives exactly
-from the wave part of the pressure force (F_wave/(ρ·V_η), so the term is the Froude–Krylov force scaled by the
-added-mass coefficients), and the water velocity in v_rel is the average over the wet surface. As the body
-enters the water its added mass grows; the momentum that mass takes, −ḟ·M_a·v_rel (von Kármán 1929, water
-entry), is applied too, so a growing mass matrix never adds kinetic energy; ḟ is the rate at which the wet
-surface sweeps through the water. It is a damping, ḟ·M_a, and goes through the same backward-Euler step as
+cancel: a_water is the average over the volume under the water surface, which linear theory gives from the
+wave part of the pressure force (F_wave/(ρ·V_η), so the term is the Froude–Krylov force scaled by the
+added-mass coefficients), plus, at the centre of buoyancy, the part of the water's acceleration that its
+pressure field does not give (the FFT sea's pressure decays with one wavenumber, so its short waves move the
+water more than they push it); and the water velocity in v_rel is the average over the wet surface. As the
+body enters the water its added mass grows; the momentum that mass takes, −ḟ·M_a·v_rel (von Kármán 1929,
+water entry), is applied too, so a growing mass matrix never adds kinetic energy; ḟ is the rate at which the
+wet surface sweeps through the water. It is a damping, ḟ·M_a, and goes through the same backward-Euler step as
 the drag, so it can slow an entry but not reverse it.
 """
 
@@ -78,7 +80,7 @@ import math
 import numpy as np
 import warp as wp
 
-from mjfloat.ocean import query_clock, water_and_head_at, water_and_head_at_clocked
+from mjfloat.ocean import query_clock, water_acceleration_at, water_and_head_at, water_and_head_at_clocked
 from mjfloat.sampling import step_key, stream_seed, surface_point
 from mjfloat.types import OceanData
 
@@ -89,7 +91,7 @@ acc_t = wp.types.vector(length=28, dtype=float)
 torque (9:12), the moments of the drag damping rates s = k·|w| (kg/s) over the lever arms r: Σs (12),
 Σs·r (13:16) and the upper triangle of Σs·r·rᵀ, xx xy xz yy yz zz (16:22); the water velocity over the wet
 exposed area, Σu·dA (22:25, m³/s) and Σ dA (25, m²); and the wave-minus-plane part of the volume under the
-water surface, Σ −n_z·((η − z)⁺ − (η_p − z)⁺)·dA (26, m³); and the rate at which the wet exposed surface sweeps
+water surface, Σ −n_z·((η − z)⁺ − (η_p − z)⁺)·dA (26, m³; summed in a form of equal sum, see the kernel); and the rate at which the wet exposed surface sweeps
 through the water, Σ w·n·dA (27, m³/s; w the point's velocity relative to the water) less its control variate,
 the same with the water at the COM over the surface under the plane."""
 
@@ -107,6 +109,10 @@ on an H100, and caps of 96 and 80 were slower again (``benchmarks/profile_gpu.py
 wet_sums_t = wp.types.vector(length=10, dtype=float)
 """Of the body's surface under the water plane (world frame, about the COM): submerged volume (0), its first
 moment from the apex (1:4), ∫n dA of the wet surface (4:7) and ∫r × n dA (7:10)."""
+
+FD_STEP = 0.05
+"""Half-step of the central differences of the pressure head at the centre of buoyancy, m: short against the FFT sea's 1 m
+cells and any Gerstner wave, long enough for float32 heads at 100 m depth."""
 
 FLAG_NAN_STATE = 1
 """World flag bit: a floating body's state was not finite; its hydro wrench was set to zero."""
@@ -370,6 +376,13 @@ def _finite3(v: wp.vec3) -> bool:
 # ----------------------------------------------------------------------------------------------------------
 
 
+@wp.func
+def vertical_gravity(gravity_in: wp.array(dtype=wp.vec3), world: int) -> float:
+  """The model's gravity along -z for this world, m/s² (MuJoCo's opt.gravity, read every step so that a
+  changed or per-world gravity holds; zero where gravity is disabled or points up)."""
+  return wp.max(-gravity_in[world % gravity_in.shape[0]][2], 0.0)
+
+
 @wp.kernel
 def water_plane_kernel(
   # Model:
@@ -581,13 +594,6 @@ def submerged_volume_kernel(
     wet_out[world, hb] = total
 
 
-@wp.func
-def vertical_gravity(gravity_in: wp.array(dtype=wp.vec3), world: int) -> float:
-  """The model's gravity along -z for this world, m/s² (MuJoCo's opt.gravity, read every step so that a
-  changed or per-world gravity holds; zero where gravity is disabled or points up)."""
-  return wp.max(-gravity_in[world % gravity_in.shape[0]][2], 0.0)
-
-
 @wp.kernel(cuda_max_registers=POINT_KERNEL_MAX_REGISTERS)
 def point_forces_kernel(
   # Model:
@@ -634,6 +640,7 @@ def point_forces_kernel(
   dt = timestep_in[world % timestep_in.shape[0]]
   rho_g = rho * vertical_gravity(gravity_in, world)
   water_com = water_vel_in[world, hb]
+  com_under_plane = plane[0] > com[2]
   acc = acc_t()  # stays zero for a world whose state is not finite: body_wrench_kernel flags it
 
   if ok:
@@ -659,7 +666,13 @@ def point_forces_kernel(
       for k in range(3):
         acc[k] += f[k]
         acc[3 + k] += tq[k]
-      acc[VOLUME_CORRECTION] -= n[2] * (wp.max(depth, 0.0) - wp.max(depth_plane, 0.0)) * area
+      # Of the two forms equal in sum, −n_z·((η − z)⁺ − (η_p − z)⁺) and −n_z·((z − η)⁺ − (z − η_p)⁺) (they differ
+      # by −n_z·(η − η_p), which integrates to zero over a closed surface), the one that is zero where most of
+      # the body is: under both surfaces for a body whose COM is under the plane, above both otherwise.
+      if com_under_plane:
+        acc[VOLUME_CORRECTION] -= n[2] * (wp.max(-depth, 0.0) - wp.max(-depth_plane, 0.0)) * area
+      else:
+        acc[VOLUME_CORRECTION] -= n[2] * (wp.max(depth, 0.0) - wp.max(depth_plane, 0.0)) * area
       exposed_area = area * tri_exposed[tri]  # none inside another geom
       v_point = lin + wp.cross(ang, p - root_com)
       if depth_plane > 0.0:  # the swept rate's control variate: the COM's water under the plane, exact there
@@ -769,7 +782,10 @@ def body_wrench_kernel(
   gravity_in: wp.array(dtype=wp.vec3),
   implicit_drag: int,
   timestep_in: wp.array(dtype=float),
+  world_offset: wp.array(dtype=wp.vec2),
+  ocean: OceanData,
   # Data in:
+  ocean_time_in: wp.array(dtype=wp.float64),
   xmat_in: wp.array2d(dtype=wp.mat33),
   xipos_in: wp.array2d(dtype=wp.vec3),
   ximat_in: wp.array2d(dtype=wp.mat33),
@@ -863,7 +879,22 @@ def body_wrench_kernel(
   pressure_force = plane_force + wp.vec3(total[0], total[1], total[2])
   volume_under_surface = volume + total[VOLUME_CORRECTION]
   wave_force = pressure_force - wp.vec3(0.0, 0.0, rho_g * volume_under_surface)
-  morison = deep_t * wave_force * (1.0 / (rho * hbody_volume[hb]))
+  # Plus the part of the water's acceleration that its pressure field misses, at the centre of buoyancy (on the
+  # FFT sea the pressure decays with one wavenumber, so its short waves push less than they move the water;
+  # for Gerstner waves it is second order): there the acceleration less −g·(∇h + ẑ), the one the pressure
+  # head's gradient (central differences) gives.
+  off = world_offset[world % world_offset.shape[0]]
+  t_ocean = ocean_time_in[world % ocean_time_in.shape[0]]
+  g = vertical_gravity(gravity_in, world)
+  at = com + buoyancy_centre + wp.vec3(off[0], off[1], 0.0)
+  dx = wp.vec3(FD_STEP, 0.0, 0.0)
+  dy = wp.vec3(0.0, FD_STEP, 0.0)
+  dz = wp.vec3(0.0, 0.0, FD_STEP)
+  head_gradient = wp.vec3(water_and_head_at(ocean, at + dx, t_ocean)[4] - water_and_head_at(ocean, at - dx, t_ocean)[4],
+                          water_and_head_at(ocean, at + dy, t_ocean)[4] - water_and_head_at(ocean, at - dy, t_ocean)[4],
+                          water_and_head_at(ocean, at + dz, t_ocean)[4] - water_and_head_at(ocean, at - dz, t_ocean)[4])
+  unpushed = water_acceleration_at(ocean, at, t_ocean) + (head_gradient / (2.0 * FD_STEP) + wp.vec3(0.0, 0.0, 1.0)) * g
+  morison = deep_t * wave_force * (1.0 / (rho * hbody_volume[hb])) + am_t * unpushed
   carried_force, carried_torque = added_mass_bias(am_t, am_r, hbody_added_spread[hb] * frac, rigid_mass,
                                                   inertia, dt, ang,
                                                   lin + wp.cross(ang, centre - root_com),

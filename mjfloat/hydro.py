@@ -468,7 +468,7 @@ class Hydro:
               tab.hbody_added_spread, tab.body_rootid,
               tab.hbody_rigid_mass, tab.hbody_rigid_com, tab.hbody_rigid_inertia, tab.body_lastdof, tab.dof_parentid,
               opt.density, gravity,
-              int(opt.implicit_drag), timestep, xmat, xipos, ximat, subtree_com, cvel, qvel, cdof_dot, ws.plane,
+              int(opt.implicit_drag), timestep, world_offset, ocean, ocean_time, xmat, xipos, ximat, subtree_com, cvel, qvel, cdof_dot, ws.plane,
               ws.wet, ws.point_sums, ws.water_vel],
       outputs=[ws.wrench, ws.submerged, ws.added_trans, ws.added_rot, ws.added_centre, ws.flags],
       block_dim=world_block,

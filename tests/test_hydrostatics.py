@@ -439,15 +439,50 @@ def test_a_small_neutral_sphere_drifts_with_the_stokes_drift(floating, added_mas
   assert drift == pytest.approx(k * omega * amplitude**2 * math.exp(2 * k * mean_z), rel=STOKES_DRIFT_RTOL)
 
 
+SMALL_BODY_MORISON_RTOL = 0.05
+"""Rms of the added mass's heave force on a 1 m box held 3 m deep in the FFT sea against M_a·a_z of the water
+at its centre; measured +0.2% (the Froude–Krylov-scaled term alone: 0.28 of it, the FFT's pressure decaying
+with one wavenumber)."""
+SMALL_BODY_MORISON_ERR = 0.25
+"""Rms difference of the same two series over the rms of the second (random points); measured 0.13."""
+
+
+def test_a_small_body_in_the_fft_sea_gets_the_water_acceleration_in_full(floating):
+  """A 1 × 1 × 0.4 m box held 3 m under a 15 m/s FFT sea, drag off: the added mass's heave force (with
+  against without it) is M_a·a_z of the water at the box (Morison), where the short waves that dominate the
+  acceleration push less through the FFT's pressure field than they move the water."""
+  ocean = mjfloat.Ocean.fft(wind_speed=15.0, choppiness=0.0, seed=1)
+  xml = box_xml((0.5, 0.5, 0.2), RHO, pos=(0, 0, -3.0), timestep=0.01).replace(
+    "<freejoint/>", '<joint type="slide" axis="0 0 1"/>')
+  times = np.arange(0.0, 30.0, 0.1)
+  heave = {}
+  for added_mass in (True, False):
+    model, data, hydro = floating(xml, ocean=ocean, points=500, added_mass=added_mass, drag=(0, 0, 0))
+    series = []
+    for t in times:
+      data.time, data.qpos[:], data.qvel[:] = t, 0.0, 0.0
+      mujoco.mj_forward(model, data)
+      series.append(hydro.wrench(data)[1, 2])
+    heave[added_mass] = np.array(series)
+    if added_mass:
+      added_heave_mass = hydro._host["hbody_added_trans"][0][2, 2] * hydro.submerged(data)[0]
+  accel = np.array([ocean.acceleration(np.array([[0.0, 0.0, -3.0]]), t)[0, 2] for t in times])
+  added, expected = heave[True] - heave[False], added_heave_mass * accel
+  assert added.std() == pytest.approx(expected.std(), rel=SMALL_BODY_MORISON_RTOL)
+  assert np.sqrt(np.mean((added - expected) ** 2)) < SMALL_BODY_MORISON_ERR * expected.std()
+
+
 SHORT_WAVE_HEAVE_FRACTION = 0.01
 """First-harmonic heave force on a held 20 m barge in waves of 10 and 20 m (its length spans two and one of
 them, so Froude–Krylov integrates to zero), against ρ·g·A·B·L, the force of a wave longer than the barge;
-added mass on, 500 points. With the water's acceleration at the COM it was 1.8 and 0.91; measured 2e-3 and
-4e-4 (random points; 2000 points: 2e-4)."""
+added mass on, 500 points. With the water's acceleration at the COM it was 1.8 and 0.91; measured 7e-3 and
+7e-3 (the Froude–Krylov-scaled term alone: 2e-3 and 4e-4; the rest is the acceleration the pressure field
+misses at the centre of buoyancy, second order in a Gerstner wave)."""
 SHORT_WAVE_MEAN_RTOL = 0.015
-"""Mean heave force on the same held barge against ρ·g·V; measured −0.7% and −0.5%: the wave pressure's
-second-order mean (linear theory's set-down under Wheeler stretching), which the Froude–Krylov-scaled
-added-mass term multiplies. A water-entry rate taken from the COM's rise, rectified, gave +7.6% at 10 m."""
+"""Mean heave force on the same held barge against ρ·g·V; measured −1.1% and −0.6%: second-order means of the
+wave pressure (linear theory's set-down under Wheeler stretching), which the Froude–Krylov-scaled added-mass
+term multiplies, and of the water's acceleration against its pressure gradient. A water-entry rate taken from
+the COM's rise, rectified, gave +7.6% at 10 m."""
 
 
 @pytest.mark.parametrize("wavelength", [10.0, 20.0])
