@@ -90,10 +90,10 @@ acc_t = wp.types.vector(length=28, dtype=float)
 """Per-lane sums of the random points: pressure force (0:3) and torque (3:6), drag and lift force (6:9) and
 torque (9:12), the moments of the drag damping rates s = k·|w| (kg/s) over the lever arms r: Σs (12),
 Σs·r (13:16) and the upper triangle of Σs·r·rᵀ, xx xy xz yy yz zz (16:22); the water velocity over the wet
-exposed area, Σu·dA (22:25, m³/s) and Σ dA (25, m²); and the wave-minus-plane part of the volume under the
-water surface, Σ −n_z·((η − z)⁺ − (η_p − z)⁺)·dA (26, m³; summed in a form of equal sum, see the kernel); and the rate at which the wet exposed surface sweeps
-through the water, Σ w·n·dA (27, m³/s; w the point's velocity relative to the water) less its control variate,
-the same with the water at the COM over the surface under the plane."""
+exposed area, Σu·dA (22:25, m³/s) and Σ dA (25, m²); the wave-minus-plane part of the volume under the water
+surface, Σ −n_z·((η − z)⁺ − (η_p − z)⁺)·dA (26, m³; summed in a form of equal sum, see the kernel); and the rate
+at which the wet exposed surface sweeps through the water, Σ w·n·dA (27, m³/s; w the point's velocity relative
+to the water) less its control variate, the same with the water at the COM over the surface under the plane."""
 
 DAMPING_BASE = 12
 WATER_FLUX_BASE = 22
@@ -111,8 +111,8 @@ wet_sums_t = wp.types.vector(length=10, dtype=float)
 moment from the apex (1:4), ∫n dA of the wet surface (4:7) and ∫r × n dA (7:10)."""
 
 FD_STEP = 0.05
-"""Half-step of the central differences of the pressure head at the centre of buoyancy, m: short against the FFT sea's 1 m
-cells and any Gerstner wave, long enough for float32 heads at 100 m depth."""
+"""Half-step of the central differences of the pressure head (``pressure_acceleration``), m: short against the
+FFT sea's 1 m cells and any Gerstner wave, long enough for float32 heads at 100 m depth."""
 
 FLAG_NAN_STATE = 1
 """World flag bit: a floating body's state was not finite; its hydro wrench was set to zero."""
@@ -381,6 +381,19 @@ def vertical_gravity(gravity_in: wp.array(dtype=wp.vec3), world: int) -> float:
   """The model's gravity along -z for this world, m/s² (MuJoCo's opt.gravity, read every step so that a
   changed or per-world gravity holds; zero where gravity is disabled or points up)."""
   return wp.max(-gravity_in[world % gravity_in.shape[0]][2], 0.0)
+
+
+@wp.func
+def pressure_acceleration(ocean: OceanData, p: wp.vec3, t: wp.float64, g: float) -> wp.vec3:
+  """The water acceleration at p (m/s²) that the pressure field gives, −∇p/ρ − g·ẑ = −g·(∇h + ẑ), h the
+  pressure head (``water_and_head_at``), by central differences over ``FD_STEP``."""
+  dx = wp.vec3(FD_STEP, 0.0, 0.0)
+  dy = wp.vec3(0.0, FD_STEP, 0.0)
+  dz = wp.vec3(0.0, 0.0, FD_STEP)
+  gradient = wp.vec3(water_and_head_at(ocean, p + dx, t)[4] - water_and_head_at(ocean, p - dx, t)[4],
+                     water_and_head_at(ocean, p + dy, t)[4] - water_and_head_at(ocean, p - dy, t)[4],
+                     water_and_head_at(ocean, p + dz, t)[4] - water_and_head_at(ocean, p - dz, t)[4])
+  return -(gradient / (2.0 * FD_STEP) + wp.vec3(0.0, 0.0, 1.0)) * g
 
 
 @wp.kernel
@@ -812,7 +825,8 @@ def body_wrench_kernel(
   body, rot, com, ang, lin, root_com, plane, ok = _body_state(world, hb, hbody_body, body_rootid, xmat_in,
                                                               xipos_in, subtree_com_in, cvel_in, plane_in)
   dt = timestep_in[world % timestep_in.shape[0]]
-  rho_g = rho * vertical_gravity(gravity_in, world)
+  g = vertical_gravity(gravity_in, world)
+  rho_g = rho * g
   total = point_in[world, hb]
 
   if not ok:
@@ -840,7 +854,8 @@ def body_wrench_kernel(
   # the wave spans crests and troughs that cancel. The velocity is the average over the wet exposed surface.
   water_vel = water_vel_in[world, hb]
   if total[WET_AREA] > 0.0:
-    water_vel = wp.vec3(total[WATER_FLUX_BASE], total[WATER_FLUX_BASE + 1], total[WATER_FLUX_BASE + 2]) / total[WET_AREA]
+    flux = wp.vec3(total[WATER_FLUX_BASE], total[WATER_FLUX_BASE + 1], total[WATER_FLUX_BASE + 2])
+    water_vel = flux / total[WET_AREA]
   # Water entry: the submerged volume grows at the rate the wet surface sweeps through the water,
   # V̇ = ∮ w·n dA over it (Reynolds transport: the water and a rigid motion are both divergence-free, so their
   # fluxes through the waterplane equal those through the wet hull; integrated exactly with the COM's water
@@ -879,22 +894,16 @@ def body_wrench_kernel(
   pressure_force = plane_force + wp.vec3(total[0], total[1], total[2])
   volume_under_surface = volume + total[VOLUME_CORRECTION]
   wave_force = pressure_force - wp.vec3(0.0, 0.0, rho_g * volume_under_surface)
-  # Plus the part of the water's acceleration that its pressure field misses, at the centre of buoyancy (on the
-  # FFT sea the pressure decays with one wavenumber, so its short waves push less than they move the water;
-  # for Gerstner waves it is second order): there the acceleration less −g·(∇h + ẑ), the one the pressure
-  # head's gradient (central differences) gives.
-  off = world_offset[world % world_offset.shape[0]]
-  t_ocean = ocean_time_in[world % ocean_time_in.shape[0]]
-  g = vertical_gravity(gravity_in, world)
-  at = com + buoyancy_centre + wp.vec3(off[0], off[1], 0.0)
-  dx = wp.vec3(FD_STEP, 0.0, 0.0)
-  dy = wp.vec3(0.0, FD_STEP, 0.0)
-  dz = wp.vec3(0.0, 0.0, FD_STEP)
-  head_gradient = wp.vec3(water_and_head_at(ocean, at + dx, t_ocean)[4] - water_and_head_at(ocean, at - dx, t_ocean)[4],
-                          water_and_head_at(ocean, at + dy, t_ocean)[4] - water_and_head_at(ocean, at - dy, t_ocean)[4],
-                          water_and_head_at(ocean, at + dz, t_ocean)[4] - water_and_head_at(ocean, at - dz, t_ocean)[4])
-  unpushed = water_acceleration_at(ocean, at, t_ocean) + (head_gradient / (2.0 * FD_STEP) + wp.vec3(0.0, 0.0, 1.0)) * g
-  morison = deep_t * wave_force * (1.0 / (rho * hbody_volume[hb])) + am_t * unpushed
+  morison = deep_t * wave_force * (1.0 / (rho * hbody_volume[hb]))
+  if frac > 0.0 and hbody_added_spread[hb][1] > 0.0:  # seven ocean queries, for a body with added mass only
+    # Plus, at the centre of buoyancy, the part of the water's acceleration that its pressure field misses (on
+    # the FFT sea the pressure decays with one wavenumber, so its short waves push less than they move the
+    # water; for Gerstner waves it is second order).
+    off = world_offset[world % world_offset.shape[0]]
+    at = com + buoyancy_centre + wp.vec3(off[0], off[1], 0.0)
+    t_ocean = ocean_time_in[world % ocean_time_in.shape[0]]
+    unpushed = water_acceleration_at(ocean, at, t_ocean) - pressure_acceleration(ocean, at, t_ocean, g)
+    morison += am_t * unpushed
   carried_force, carried_torque = added_mass_bias(am_t, am_r, hbody_added_spread[hb] * frac, rigid_mass,
                                                   inertia, dt, ang,
                                                   lin + wp.cross(ang, centre - root_com),

@@ -467,9 +467,9 @@ class Hydro:
       inputs=[tab.hbody_body, tab.hbody_volume, tab.hbody_added_trans, tab.hbody_added_rot, tab.hbody_added_centre,
               tab.hbody_added_spread, tab.body_rootid,
               tab.hbody_rigid_mass, tab.hbody_rigid_com, tab.hbody_rigid_inertia, tab.body_lastdof, tab.dof_parentid,
-              opt.density, gravity,
-              int(opt.implicit_drag), timestep, world_offset, ocean, ocean_time, xmat, xipos, ximat, subtree_com, cvel, qvel, cdof_dot, ws.plane,
-              ws.wet, ws.point_sums, ws.water_vel],
+              opt.density, gravity, int(opt.implicit_drag), timestep, world_offset, ocean,
+              ocean_time, xmat, xipos, ximat, subtree_com, cvel, qvel, cdof_dot, ws.plane, ws.wet, ws.point_sums,
+              ws.water_vel],
       outputs=[ws.wrench, ws.submerged, ws.added_trans, ws.added_rot, ws.added_centre, ws.flags],
       block_dim=world_block,
       device=device)
@@ -645,16 +645,13 @@ def detach(model) -> Hydro | None:
     from mjfloat import cpu
 
     hook = cpu.attached_hook(model)
-    if hook is None:
-      return None
-    hook.hydro._detach_hook(hook)
-    return hook.hydro
-  from mjfloat import warp as warp_hook
+  else:
+    from mjfloat import warp as warp_hook
 
-  hook = warp_hook.attached_hook(model)
+    hook = warp_hook.attached_hook(model)
   if hook is None:
     return None
-  hook.hydro.detach_model(model)
+  hook.hydro._detach_hook(hook)
   return hook.hydro
 
 
