@@ -409,7 +409,7 @@ def test_wave_force_on_a_deep_sphere_decays_as_linear_theory(floating, depth):
 
 STOKES_DRIFT_RTOL = 0.05
 """Mean drift of a small neutrally buoyant sphere under a regular wave against the Stokes drift at its mean
-depth; measured +2.7% (added mass off) and −1.8% (on). Wheeler-stretched water velocity gave 3% of it."""
+depth; measured +2.7% (added mass off) and −4.1% (on). Wheeler-stretched water velocity gave 3% of it."""
 
 
 @pytest.mark.parametrize("added_mass", [True, False])
@@ -476,8 +476,8 @@ SHORT_WAVE_HEAVE_FRACTION = 0.01
 """First-harmonic heave force on a held 20 m barge in waves of 10 and 20 m (its length spans two and one of
 them, so Froude–Krylov integrates to zero), against ρ·g·A·B·L, the force of a wave longer than the barge;
 added mass on, 500 points. With the water's acceleration at the COM it was 1.8 and 0.91; measured 7e-3 and
-7e-3 (the Froude–Krylov-scaled term alone: 2e-3 and 4e-4; the rest is the acceleration the pressure field
-misses at the centre of buoyancy, second order in a Gerstner wave)."""
+3e-3, most of it from the acceleration the pressure field misses at the centre of buoyancy (second order in a
+Gerstner wave), added to the Froude–Krylov-scaled term."""
 SHORT_WAVE_MEAN_RTOL = 0.015
 """Mean heave force on the same held barge against ρ·g·V; measured −1.1% and −0.6%: second-order means of the
 wave pressure (linear theory's set-down under Wheeler stretching), which the Froude–Krylov-scaled added-mass
