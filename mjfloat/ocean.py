@@ -657,7 +657,8 @@ def water_and_head_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blend
     s = _fft_sample(ocean, blended != 0, slots, value, rate, x0)
   eta = ocean.level + s[0]
   f = velocity_profile(ocean.decay, p[2], eta, ocean.level)
-  return vec5(eta, s[4] * f, s[5] * f, s[3] * f, s[0] * wp.exp(ocean.decay * wp.min(p[2] - eta, 0.0)) + below_level)
+  head = s[0] * wp.exp(ocean.decay * wp.min(p[2] - eta, 0.0)) + below_level  # Wheeler-stretched, zero at η
+  return vec5(eta, s[4] * f, s[5] * f, s[3] * f, head)
 
 
 @wp.func
