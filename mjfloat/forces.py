@@ -86,29 +86,39 @@ from mjfloat.types import OceanData
 
 wp.set_module_options({"enable_backward": False, "max_unroll": 64})  # unrolled 6×6 loops stay in registers
 
-acc_t = wp.types.vector(length=28, dtype=float)
+acc_t = wp.types.vector(length=29, dtype=float)
 """Per-lane sums of the random points: pressure force (0:3) and torque (3:6), drag and lift force (6:9) and
 torque (9:12), the moments of the drag damping rates s = k·|w| (kg/s) over the lever arms r: Σs (12),
 Σs·r (13:16) and the upper triangle of Σs·r·rᵀ, xx xy xz yy yz zz (16:22); the water velocity over the wet
 exposed area, Σu·dA (22:25, m³/s) and Σ dA (25, m²); the wave-minus-plane part of the volume under the water
 surface, Σ −n_z·((η − z)⁺ − (η_p − z)⁺)·dA (26, m³; summed in a form of equal sum, see the kernel); and the rate
 at which the wet exposed surface sweeps through the water, Σ w·n·dA (27, m³/s; w the point's velocity relative
-to the water) less its control variate, the same with the water at the COM over the surface under the plane."""
+to the water) less its control variate, the same with the water at the COM over the surface under the plane;
+and the vertical water velocity over the wet exposed surface weighted by its normal's z, Σ u_z·n_z·dA (28, m³/s:
+the water's heave as the hull's bottom feels it)."""
 
 DAMPING_BASE = 12
 WATER_FLUX_BASE = 22
 WET_AREA = 25
 VOLUME_CORRECTION = 26
 SWEPT_RATE = 27
+HEAVE_WATER_FLUX = 28
 
 POINT_KERNEL_MAX_REGISTERS = 128
 """Register cap of the random-point kernel on CUDA. Uncapped it takes 164 per lane, so fewer warps hide its
 grid-read latency; capped at 128 (144 B spilled) the hydro stage at 8192 worlds × 1000 points ran 8% faster
 on an H100, and caps of 96 and 80 were slower again (``benchmarks/profile_gpu.py --sweep caps``)."""
 
-wet_sums_t = wp.types.vector(length=10, dtype=float)
+wet_sums_t = wp.types.vector(length=16, dtype=float)
 """Of the body's surface under the water plane (world frame, about the COM): submerged volume (0), its first
-moment from the apex (1:4), ∫n dA of the wet surface (4:7) and ∫r × n dA (7:10)."""
+moment from the apex (1:4), ∫n dA of the wet surface (4:7) and ∫r × n dA (7:10); and of its waterplane (the
+plane's section of the body) seen from above, relative to the apex in world x and y: area (10, m²), first
+moments ∫x dA, ∫y dA (11:13, m³) and second moments ∫x² dA, ∫xy dA, ∫y² dA (13:16, m⁴)."""
+
+LID_BASE = 10
+
+lid_t = wp.types.vector(length=6, dtype=float)
+"""Waterplane moments (``wet_sums_t`` 10:16) of one waterline segment."""
 
 FD_STEP = 0.05
 """Half-step of the central differences of the pressure head (``pressure_acceleration``), m: short against the
@@ -233,6 +243,17 @@ def _edge_zero(pa: wp.vec3, pb: wp.vec3, ha: float, hb: float) -> wp.vec3:
 
 
 @wp.func
+def _odd_vertex_first(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, h0: float, h1: float, h2: float, odd_wet: bool):
+  """The triangle rotated (keeping its orientation) so that vertex a is the one on its own side of h = 0:
+  (a, b, c, h_a, h_b, h_c)."""
+  if (h1 > 0.0) == odd_wet and (h0 > 0.0) != odd_wet:
+    return p1, p2, p0, h1, h2, h0
+  if (h2 > 0.0) == odd_wet and (h0 > 0.0) != odd_wet:
+    return p2, p0, p1, h2, h0, h1
+  return p0, p1, p2, h0, h1, h2
+
+
+@wp.func
 def submerged_cone(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, h0: float, h1: float, h2: float) -> wet_t:
   """``wet_t`` of the part of triangle p0p1p2 where the linear depth h is positive, with the cone from the
   origin. With the origin on the water plane, the cones of a closed surface sum to the submerged volume and
@@ -242,21 +263,46 @@ def submerged_cone(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, h0: float, h1: float, 
     return wet_t()
   if n_wet == 3:
     return _cone_moments(p0, p1, p2)
-  # Rotate (keeping orientation) so that vertex a is the odd one out.
-  a, b, c = p0, p1, p2
-  ha, hb, hc = h0, h1, h2
   odd_wet = n_wet == 1
-  if (h1 > 0.0) == odd_wet and (h0 > 0.0) != odd_wet:
-    a, b, c = p1, p2, p0
-    ha, hb, hc = h1, h2, h0
-  elif (h2 > 0.0) == odd_wet and (h0 > 0.0) != odd_wet:
-    a, b, c = p2, p0, p1
-    ha, hb, hc = h2, h0, h1
+  a, b, c, ha, hb, hc = _odd_vertex_first(p0, p1, p2, h0, h1, h2, odd_wet)
   qb = _edge_zero(a, b, ha, hb)
   qc = _edge_zero(a, c, ha, hc)
   if odd_wet:
     return _cone_moments(a, qb, qc)
   return _cone_moments(b, c, qc) + _cone_moments(b, qc, qb)
+
+
+@wp.func
+def waterline_moments(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, h0: float, h1: float, h2: float, ex: wp.vec3,
+                      ey: wp.vec3) -> lid_t:
+  """``lid_t`` of the waterline segment where the plane h = 0 crosses triangle p0p1p2 (zero if it does not).
+  Each segment is the edge of the waterplane that its triangle's wet part shares, taken in the waterplane's
+  own sense (counter-clockwise seen from above the water: the reverse of the wet part's boundary), so that
+  the segments of a closed outward surface close the waterplane and Green's theorem sums its moments
+  exactly: A = ½∮(u dv − v du), ∫u dA = ⅙∮…, ∫u² dA = ¹⁄₁₂∮… (the polygon-moment formulas, e.g. Steger 1996,
+  *On the calculation of arbitrary moments of polygons*). (u, v) = (ex·p, ey·p): world x and y of the points,
+  relative to the apex."""
+  n_wet = int(h0 > 0.0) + int(h1 > 0.0) + int(h2 > 0.0)
+  if n_wet == 0 or n_wet == 3:
+    return lid_t()
+  odd_wet = n_wet == 1
+  a, b, c, ha, hb, hc = _odd_vertex_first(p0, p1, p2, h0, h1, h2, odd_wet)
+  qb = _edge_zero(a, b, ha, hb)
+  qc = _edge_zero(a, c, ha, hc)
+  start = qb
+  end = qc
+  if odd_wet:  # the wet part a→qb→qc runs qb→qc along the waterline
+    start = qc
+    end = qb
+  u0 = wp.dot(ex, start)
+  v0 = wp.dot(ey, start)
+  u1 = wp.dot(ex, end)
+  v1 = wp.dot(ey, end)
+  cross = u0 * v1 - u1 * v0
+  return lid_t(cross / 2.0, cross * (u0 + u1) / 6.0, cross * (v0 + v1) / 6.0,
+               cross * (u0 * u0 + u0 * u1 + u1 * u1) / 12.0,
+               cross * (2.0 * u0 * v0 + u0 * v1 + u1 * v0 + 2.0 * u1 * v1) / 24.0,
+               cross * (v0 * v0 + v0 * v1 + v1 * v1) / 12.0)
 
 
 @wp.func
@@ -469,16 +515,25 @@ CROSSED_STACK = wp.constant(256)
 @wp.func
 def _wet_sums(vol: float, moment: wp.vec3, n_area: wp.vec3, rn_area: wp.vec3) -> wet_sums_t:
   return wet_sums_t(vol, moment[0], moment[1], moment[2], n_area[0], n_area[1], n_area[2], rn_area[0],
-                    rn_area[1], rn_area[2])
+                    rn_area[1], rn_area[2], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@wp.func
+def _lid_sums(lid: lid_t) -> wet_sums_t:
+  out = wet_sums_t()
+  for k in range(6):
+    out[LID_BASE + k] = lid[k]
+  return out
 
 
 @wp.func
 def _crossed_cluster(span: wp.vec2i, cluster_tri: wp.array(dtype=int), tri_vert: wp.array(dtype=wp.mat33),
                      tri_normal: wp.array(dtype=wp.vec3), tri_cone: wp.array(dtype=wp.vec4),
                      tri_exposed: wp.array(dtype=float), apex_z: float, alpha: wp.vec3,
-                     apex_body: wp.vec3) -> wet_sums_t:
-  """``wet_sums_t`` (body frame) of the cluster's triangles under the plane of depth h(v) = apex_z − α·v,
-  triangle by triangle: whole cones for wholly wet ones, clipped ones for those the plane crosses."""
+                     apex_body: wp.vec3, ex: wp.vec3, ey: wp.vec3) -> wet_sums_t:
+  """``wet_sums_t`` (body frame, but the waterplane's in world x and y along ``ex``, ``ey``) of the cluster's
+  triangles under the plane of depth h(v) = apex_z − α·v, triangle by triangle: whole cones for wholly wet
+  ones, clipped ones and their waterline for those the plane crosses."""
   out = wet_sums_t()
   for k in range(span[0], span[1]):
     tri = cluster_tri[k]
@@ -497,9 +552,13 @@ def _crossed_cluster(span: wp.vec2i, cluster_tri: wp.array(dtype=int), tri_vert:
       area = 0.5 * wp.dot(n_body, wp.cross(v[1] - v[0], v[2] - v[0])) * exposed
       out += _wet_sums(vol, (centre - apex_body) * (0.75 * vol), n_body * area, wp.cross(centre, n_body) * area)
     else:
-      part = submerged_cone(v[0] - apex_body, v[1] - apex_body, v[2] - apex_body, h0, h1, h2)
+      a = v[0] - apex_body
+      b = v[1] - apex_body
+      c = v[2] - apex_body
+      part = submerged_cone(a, b, c, h0, h1, h2)
       out += _wet_sums(part[0], wp.vec3(part[1], part[2], part[3]), n_body * (part[4] * exposed),
                        wp.cross(wp.vec3(part[5], part[6], part[7]) + apex_body * part[4], n_body) * exposed)
+      out += _lid_sums(waterline_moments(a, b, c, h0, h1, h2, ex, ey) * exposed)
   return out
 
 
@@ -576,12 +635,12 @@ def submerged_volume_kernel(
       while wp.tile_stack_count(crossed_clusters) >= lanes:
         cl_crossed, slot = wp.tile_stack_pop(crossed_clusters)
         wet_body += _crossed_cluster(cluster_span[cl_crossed], cluster_tri, tri_vert, tri_normal, tri_cone,
-                                     tri_exposed, apex[2], alpha, apex_body)
+                                     tri_exposed, apex[2], alpha, apex_body, rot[0], rot[1])
     while wp.tile_stack_count(crossed_clusters) > 0:
       cl_crossed, slot = wp.tile_stack_pop(crossed_clusters)
       if slot >= 0:
         wet_body += _crossed_cluster(cluster_span[cl_crossed], cluster_tri, tri_vert, tri_normal, tri_cone,
-                                     tri_exposed, apex[2], alpha, apex_body)
+                                     tri_exposed, apex[2], alpha, apex_body, rot[0], rot[1])
     # Volume shared by geoms of the body was counted by each of their surfaces: take off the cells' wet
     # part, as a cell of height l whose centre lies at depth h is wet by clamp(h/l + ½, 0, 1).
     # Summed apart, then taken off once: many small terms off a large float32 sum would lose their low bits.
@@ -602,6 +661,8 @@ def submerged_volume_kernel(
       sums[1 + k] = moment_world[k]
       sums[4 + k] = wet_n[k]
       sums[7 + k] = wet_rn[k]
+    for k in range(6):
+      sums[LID_BASE + k] = wet_body[LID_BASE + k]
   total = wp.tile_sum(wp.tile(sums, preserve_type=True))[0]
   if lane == 0:
     wet_out[world, hb] = total
@@ -700,6 +761,7 @@ def point_forces_kernel(
           acc[9 + k] += td[k]
           acc[WATER_FLUX_BASE + k] += u_water[k] * exposed_area
         acc[WET_AREA] += exposed_area
+        acc[HEAVE_WATER_FLUX] += u_water[2] * n[2] * exposed_area
         acc[SWEPT_RATE] += wp.dot(w, n) * exposed_area
         acc = accumulate_damping(acc, r, k_drag * speed)
 
@@ -720,6 +782,129 @@ def _bias_acceleration(world: int, last_dof: int, dof_parentid: wp.array(dtype=i
     acc += cdof_dot_in[world, dof] * qvel_in[world, dof]
     dof = dof_parentid[dof]
   return acc
+
+
+HASKIND_DIRECTIONS = 32
+"""Wave directions over a quarter turn in the Haskind integral (midpoint rule; the equivalent box is
+symmetric): the beam-sea lobe of a hull kL long is 4π/(kL) wide, so kL up to ~50 (a 100 m ship at 12 s and
+faster) keeps ≥ 5 directions on it."""
+
+
+@wp.func
+def _sinc(s: float) -> float:
+  if wp.abs(s) < 1e-4:
+    return 1.0 - s * s / 6.0
+  return wp.sin(s) / s
+
+
+@wp.func
+def _sinc_slope(s: float) -> float:
+  """d/ds (sin s / s)."""
+  if wp.abs(s) < 1e-2:
+    return -s / 3.0 + s * s * s / 30.0
+  return (wp.cos(s) - wp.sin(s) / s) / s
+
+
+@wp.func
+def haskind_damping(mode: int, stiffness: float, inertia: float, rho: float, g: float, area: float, length: float,
+                    beam: float, draft: float, buoyancy_height: float, com_height: float) -> float:
+  """Wave-radiation damping (kg/s in heave, kg·m²/s in a rotation) of one mode at its natural frequency
+  ω = √(C/I) (C N/m or N·m/rad, I kg or kg·m², added mass included), by the Haskind relation in deep water
+  (Newman 1977, *Marine Hydrodynamics*, §6.18; c_g = g/(2ω)):
+
+      B = k/(8π·ρ·g·c_g) · ∫₀^2π |X(θ)|² dθ = k²/(4π·ρ·g·ω) · ∫ |X(θ)|² dθ,   k = ω²/g,
+
+  X(θ) the exciting force (moment) of a unit wave from θ, taken as its Froude–Krylov part on the equivalent
+  wall-sided box: the waterplane's area A (m²) over a rectangle ``length`` × ``beam`` (m) of its principal
+  second moments (L = √(12·I₁/A)), the draft d = V/A (m), the centre of buoyancy and the COM at
+  ``buoyancy_height`` and ``com_height`` (m, relative to the waterplane). The wave pressure ρ·g·e^(kz)·e^(ik·x)
+  integrated over that box's bottom and sides, in closed form per direction:
+
+      heave:  X = ρ·g·A·e^(−kd)·S(q_x L/2)·S(q_y B/2),                        S(s) = sin s / s
+      roll:   X = ρ·g·A·S(q_x L/2)·[−(B/2)·e^(−kd)·S′(s) + 2·Z·sin(s)/B],    s = q_y B/2,
+              Z = ∫_−d^0 e^(kz)·(z·2z_B/(−d) − z_G) dz  (sides; pitch the same with x and y, L and B swapped).
+
+  For a box this is its exact Froude–Krylov force; for any hull the low-frequency limits are the exact
+  ones (heave ρ·g·A, rotation i·q·C/(...) with C = ρ·g·(I + V·(z_B − z_G))), so that a small body's heave
+  damping is ρ·ω³·A²/(2g). ``mode`` 0: heave; 1: pitch (the rotation about the waterplane's minor axis, lever
+  along its length); 2: roll. Zero where C ≤ 0 (no waterplane, or unstable)."""
+  if stiffness <= 0.0 or inertia <= 0.0 or area <= 0.0 or g <= 0.0:
+    return 0.0
+  omega = wp.sqrt(stiffness / inertia)
+  k = omega * omega / g
+  decay = wp.exp(-k * draft)
+  lever = beam  # the dimension a rotation's lever runs along, and the other one
+  across = length
+  if mode == 1:
+    lever = length
+    across = beam
+  # Z of the sides, its z-moment scaled so that Z·A → V·(z_B − z_G) as k → 0 for any hull.
+  kd = k * draft
+  z0 = draft * (1.0 - kd * (0.5 - kd / 6.0))  # ∫ e^(kz) dz and ∫ z·e^(kz) dz over [−d, 0], by series where
+  zz = draft * draft * (-0.5 + kd * (1.0 / 3.0 - kd / 8.0))  # the closed forms would cancel in float32
+  if kd > 0.05:
+    z0 = (1.0 - decay) / k
+    zz = (draft * decay - z0) / k
+  side = zz * (2.0 * buoyancy_height / (-draft)) - com_height * z0
+  total = float(0.0)
+  for j in range(HASKIND_DIRECTIONS):
+    theta = (float(j) + 0.5) * (0.5 * wp.pi / float(HASKIND_DIRECTIONS))
+    qx = k * wp.cos(theta)
+    qy = k * wp.sin(theta)
+    x = float(0.0)
+    if mode == 0:
+      x = decay * _sinc(0.5 * qx * length) * _sinc(0.5 * qy * beam)
+    else:
+      q_lever = qy
+      q_across = qx
+      if mode == 1:
+        q_lever = qx
+        q_across = qy
+      s = 0.5 * q_lever * lever
+      x = _sinc(0.5 * q_across * across) * (-0.5 * lever * decay * _sinc_slope(s) + 2.0 * side * wp.sin(s) / lever)
+    total += x * x
+  # ∫₀^2π = 4·∫₀^(π/2) by the box's symmetry; |X|² = (ρ·g·A)²·x².
+  integral = 4.0 * total * (0.5 * wp.pi / float(HASKIND_DIRECTIONS)) * (rho * g * area) * (rho * g * area)
+  return k * k / (4.0 * wp.pi * rho * g * omega) * integral
+
+
+@wp.func
+def radiation_damping(wet: wet_sums_t, volume: float, buoyancy_height: float, com_height: float, mass: float,
+                      inertia: wp.mat33, rho: float, g: float):
+  """The body's wave-radiation damping in heave, pitch and roll (``haskind_damping``), as world-frame blocks
+  (translation kg/s, rotation kg·m²/s) about its COM: heave along z, the rotations about the principal axes of
+  its waterplane (``wet_sums_t`` 10:16), each at its own natural frequency. Stiffness from the hydrostatics of
+  the current waterplane: heave ρ·g·A, rotation ρ·g·(I_axis + V·(z_B − z_G)), I_axis the waterplane's second
+  moment about that axis through its centroid; ``mass`` and ``inertia`` (kg, kg·m² about the COM) include the
+  added mass; heights (m) relative to the waterplane. Surge, sway and yaw, which have no restoring, are left
+  to drag."""
+  area = wet[LID_BASE]
+  if area <= 0.0 or volume <= 0.0:
+    return wp.mat33(), wp.mat33()
+  cx = wet[LID_BASE + 1] / area
+  cy = wet[LID_BASE + 2] / area
+  jxx = wp.max(wet[LID_BASE + 3] - area * cx * cx, 0.0)
+  jxy = wet[LID_BASE + 4] - area * cx * cy
+  jyy = wp.max(wet[LID_BASE + 5] - area * cy * cy, 0.0)
+  mean = 0.5 * (jxx + jyy)
+  half_diff = wp.sqrt(0.25 * (jxx - jyy) * (jxx - jyy) + jxy * jxy)
+  moment_major = mean + half_diff
+  moment_minor = wp.max(mean - half_diff, 0.0)
+  phi = 0.5 * wp.atan2(2.0 * jxy, jxx - jyy)
+  major = wp.vec3(wp.cos(phi), wp.sin(phi), 0.0)
+  minor = wp.vec3(-wp.sin(phi), wp.cos(phi), 0.0)
+  length = wp.sqrt(12.0 * moment_major / area)
+  beam = wp.sqrt(12.0 * moment_minor / area)
+  draft = volume / area
+  rho_g = rho * g
+  restoring = volume * (buoyancy_height - com_height)
+  heave = haskind_damping(0, rho_g * area, mass, rho, g, area, length, beam, draft, buoyancy_height, com_height)
+  pitch = haskind_damping(1, rho_g * (moment_major + restoring), wp.dot(minor, inertia * minor), rho, g, area,
+                          length, beam, draft, buoyancy_height, com_height)
+  roll = haskind_damping(2, rho_g * (moment_minor + restoring), wp.dot(major, inertia * major), rho, g, area,
+                         length, beam, draft, buoyancy_height, com_height)
+  z = wp.vec3(0.0, 0.0, 1.0)
+  return wp.outer(z, z) * heave, wp.outer(minor, minor) * pitch + wp.outer(major, major) * roll
 
 
 @wp.func
@@ -794,6 +979,7 @@ def body_wrench_kernel(
   rho: float,
   gravity_in: wp.array(dtype=wp.vec3),
   implicit_drag: int,
+  radiation: int,
   timestep_in: wp.array(dtype=float),
   world_offset: wp.array(dtype=wp.vec2),
   ocean: OceanData,
@@ -882,9 +1068,26 @@ def body_wrench_kernel(
   rigid_mass = hbody_rigid_mass[hb]
   offset = wp.skew(ri * hbody_rigid_com[hb])
   inertia = ri * hbody_rigid_inertia[hb] * wp.transpose(ri) - rigid_mass * offset * offset + am_r
+  inertia_com = inertia - arm_x * am_t * arm_x
+  damp_t = slam_t
+  damp_r = slam_r
+  if radiation != 0:
+    # The waves a moving hull makes carry energy away: linear damping of heave, pitch and roll, on the
+    # velocity relative to the hull's water (the relative-motion hypothesis of strip theory, Gerritsma &
+    # Beukelman 1967), taken implicitly with the drag.
+    # Heave relative to the water's vertical velocity as the wet surface's normals weight it (for a hull
+    # spanning whole waves it cancels, as their heave force does).
+    waterline = plane[0] - com[2]  # heights relative to the waterplane above the COM
+    radiation_t, radiation_r = radiation_damping(wet, volume, buoyancy_centre[2] - waterline, -waterline,
+                                                 rigid_mass + am_t[2, 2], inertia_com, rho, g)
+    water_heave = water_vel[2]
+    if wet[6] < 0.0:
+      water_heave = total[HEAVE_WATER_FLUX] / wet[6]
+    w_vel -= wp.spatial_vector(radiation_t * wp.vec3(0.0, 0.0, v_com[2] - water_heave), radiation_r * ang)
+    damp_t += radiation_t
+    damp_r += radiation_r
   w_vel = implicit_drag_wrench(total, w_vel, wp.identity(3, dtype=float) * rigid_mass + am_t,
-                               -rigid_mass * offset - am_t * arm_x, inertia - arm_x * am_t * arm_x, dt, implicit_drag,
-                               slam_t, slam_r)
+                               -rigid_mass * offset - am_t * arm_x, inertia_com, dt, implicit_drag, damp_t, damp_r)
   centre = com + added_arm
   # The water's acceleration averaged over the volume V_η under its surface is the wave part of the pressure
   # force over ρ·V_η (linear theory: −∇p = ρ·g·ẑ + ρ·∂u/∂t, integrated over V_η by the divergence theorem),

@@ -11,6 +11,7 @@ on the model's device with all of them: the same kernels, so the two paths agree
 from __future__ import annotations
 
 import dataclasses
+import dis
 import sys
 import warnings
 
@@ -196,6 +197,7 @@ class Hydro:
     min_points_per_geom: points each geom gets at least, every step.
     added_mass: add the ellipsoid added mass (default True).
     implicit_drag: treat drag implicitly per body, stable at any time step (default True).
+    radiation_damping: damp heave, pitch and roll by the waves the hull radiates (default True).
     world_offsets: on the batched path, a seeded per-world offset into the sea (default True).
     overlap: "union" (default): volume shared by geoms of one body displaces once; "sum": each geom its own.
     pressure: "linear" (default): the wave's pressure decays with depth (Froude–Krylov); "hydrostatic": the
@@ -211,24 +213,27 @@ class Hydro:
   def __init__(self, model: mujoco.MjModel, ocean: Ocean | None = None, points: int | None = None,
                seed: int | None = None, *, density: float | None = None, drag=None, geoms=None, groups=None,
                points_per_area: float | None = None, min_points_per_geom: int | None = None,
-               added_mass: bool | None = None, implicit_drag: bool | None = None, world_offsets: bool | None = None,
+               added_mass: bool | None = None, implicit_drag: bool | None = None,
+               radiation_damping: bool | None = None, world_offsets: bool | None = None,
                overlap: str | None = None, pressure: str | None = None, allow_open: bool = False):
     if not isinstance(model, mujoco.MjModel):
       raise ValueError(f"Hydro needs a mujoco.MjModel, got {type(model).__name__}")
     cfg = mjcf.read_custom(model)
     args = {"points": points, "seed": seed, "density": density, "points_per_area": points_per_area,
             "min_points_per_geom": min_points_per_geom, "added_mass": added_mass, "implicit_drag": implicit_drag,
-            "world_offsets": world_offsets, "overlap": overlap, "pressure": pressure}
+            "radiation_damping": radiation_damping, "world_offsets": world_offsets, "overlap": overlap,
+            "pressure": pressure}
     opt = {}
     for key in ("points", "seed", "density", "points_per_area", "min_points_per_geom", "overlap", "pressure"):
       if args[key] is not None:
         opt[key] = args[key]
       elif key in cfg:
         opt[key] = cfg[key]
-    if added_mass is not None:
-      opt["added_mass"] = bool(added_mass)
-    elif "added_mass" in cfg:
-      opt["added_mass"] = bool(cfg["added_mass"])
+    for key in ("added_mass", "radiation_damping"):
+      if args[key] is not None:
+        opt[key] = bool(args[key])
+      elif key in cfg:
+        opt[key] = bool(cfg[key])
     for key in ("implicit_drag", "world_offsets"):
       if args[key] is not None:
         opt[key] = bool(args[key])
@@ -467,7 +472,7 @@ class Hydro:
       inputs=[tab.hbody_body, tab.hbody_volume, tab.hbody_added_trans, tab.hbody_added_rot, tab.hbody_added_centre,
               tab.hbody_added_spread, tab.body_rootid,
               tab.hbody_rigid_mass, tab.hbody_rigid_com, tab.hbody_rigid_inertia, tab.body_lastdof, tab.dof_parentid,
-              opt.density, gravity, int(opt.implicit_drag), timestep, world_offset, ocean,
+              opt.density, gravity, int(opt.implicit_drag), int(opt.radiation_damping), timestep, world_offset, ocean,
               ocean_time, xmat, xipos, ximat, subtree_com, cvel, qvel, cdof_dot, ws.plane, ws.wet, ws.point_sums,
               ws.water_vel],
       outputs=[ws.wrench, ws.submerged, ws.added_trans, ws.added_rot, ws.added_centre, ws.flags],
@@ -543,7 +548,7 @@ class Hydro:
     if nothing is attached, and detaches on exit only what it attached itself."""
     site, hook = self._attached_at
     self._attached_at = (None, None)
-    if site is not None and site == _caller_site():  # this with statement's own attach()
+    if site is not None and _with_follows_call(site, _caller_site()):  # this with statement's own attach()
       self._with_hooks.append(hook)
     elif self._cpu_hook is None and not self._warp_hooks:
       self.attach()
@@ -631,11 +636,25 @@ def _cone_terms(tris: np.ndarray) -> np.ndarray:
   return np.concatenate([n, v0[:, None]], axis=1)
 
 
-def _caller_site() -> tuple[int, int]:
-  """The frame and line that called the public method calling this: ``with hydro.attach():`` calls attach()
-  and __enter__ from one frame and line."""
+def _caller_site() -> tuple[int, object, int]:
+  """The frame, code and bytecode offset that called the public method calling this."""
   frame = sys._getframe(2)
-  return id(frame), frame.f_lineno
+  return id(frame), frame.f_code, frame.f_lasti
+
+
+_WITH_ENTRY_OPS = {"NOP", "EXTENDED_ARG", "CACHE", "BEFORE_WITH", "SETUP_WITH", "COPY", "SWAP", "LOAD_SPECIAL",
+                   "PUSH_NULL"}
+"""Opcodes a with statement runs between its expression's last call and __enter__ (CPython 3.10–3.14)."""
+
+
+def _with_follows_call(call_site, enter_site) -> bool:
+  """Whether __enter__ at ``enter_site`` is the with statement whose expression ended in the call at
+  ``call_site`` (``with hydro.attach(...):``, on one line or many): same frame, and nothing but the with
+  statement's own entry between the two offsets."""
+  if call_site[:2] != enter_site[:2] or not call_site[2] < enter_site[2]:
+    return False
+  between = (ins for ins in dis.get_instructions(call_site[1]) if call_site[2] < ins.offset < enter_site[2])
+  return all(ins.opname in _WITH_ENTRY_OPS for ins in between)
 
 
 def detach(model) -> Hydro | None:

@@ -34,6 +34,7 @@ NUMERIC_KEYS = {
   "density": (1, "water density, kg/m³"),
   "drag": (3, "drag a, drag b, lift c"),
   "added_mass": (1, "1 to add the ellipsoid added mass, 0 to leave it out"),
+  "radiation_damping": (1, "1 to damp heave, pitch and roll by the radiated waves, 0 to leave it out"),
   "seed": (1, "seed of the random surface points (int >= 0)"),
   "groups": (None, "geom groups that float"),
   "wind_speed": (1, "FFT ocean wind speed at 19.5 m, m/s"),
@@ -88,7 +89,7 @@ def read_custom(model: mujoco.MjModel) -> dict:
       if np.any(values != np.floor(values)):
         got = values[0] if len(values) == 1 else values.tolist()
         raise ValueError(f"custom field '{name}' must be an integer ({what}), got {got}")
-    if key == "added_mass" and values[0] not in (0.0, 1.0):
+    if key in ("added_mass", "radiation_damping") and values[0] not in (0.0, 1.0):
       raise ValueError(f"custom field '{name}' must be 0 or 1 ({what}), got {values[0]}")
     if key in INT_KEYS:
       out[key] = int(values[0])

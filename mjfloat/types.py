@@ -158,6 +158,8 @@ class HydroOption:
     added_mass: add the equivalent-ellipsoid added mass into the mass matrix.
     implicit_drag: pass drag and lift through one backward-Euler step of the body's drag damping, so
       that explicit steps stay stable (see ``forces``).
+    radiation_damping: damp heave, pitch and roll by the waves the hull radiates (Haskind relation at each
+      mode's natural frequency, ``forces.haskind_damping``).
     pressure: "linear": linear wave theory's pressure, whose wave part decays with depth like the water's
       velocity (Froude–Krylov); "hydrostatic": the seed paper's ρ·g·(η − z), the wave's full pressure at any
       depth (``ocean.water_and_head_at_clocked``).
@@ -177,6 +179,7 @@ class HydroOption:
   min_points_per_geom: int = 8
   added_mass: bool = True
   implicit_drag: bool = True
+  radiation_damping: bool = True
   pressure: str = "linear"
   world_offsets: bool = True
   seed: int = 0

@@ -230,7 +230,7 @@ def test_attaching_twice_to_one_model_raises(floating):
 
 def test_a_with_block_leaves_an_earlier_attachment_attached():
   """``with hydro:`` inside an attachment made earlier detaches nothing on exit; ``with hydro.attach():``
-  detaches its own attachment."""
+  detaches its own attachment, also written over several lines (the attachment leaked before)."""
   model = mjfloat.compile_model(box_xml(pos=(0, 0, 0.1)))
   data = mujoco.MjData(model)
   hydro = mjfloat.Hydro(model).attach()
@@ -245,6 +245,10 @@ def test_a_with_block_leaves_an_earlier_attachment_attached():
     mujoco.mj_forward(model, data)
   mujoco.mj_forward(model, data)
   assert data.qfrc_passive[2] == 0 and mujoco.get_mjcb_passive() is None
+  with mjfloat.Hydro(model, points=50,
+                     seed=1).attach():  # a with statement over several lines detaches its own attachment too
+    mujoco.mj_forward(model, data)
+  assert mujoco.get_mjcb_passive() is None
 
 
 def test_a_hydro_dropped_while_attached_can_be_detached_by_model():

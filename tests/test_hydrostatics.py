@@ -151,10 +151,13 @@ BARGE = dict(length=4.0, beam=2.0, height=1.0, density=500.0)
 
 
 def _barge(floating, timestep, heave=0.0, roll_deg=0.0):
+  """The barge of the restoring tests, undamped: no drag, and no radiation damping, which at ζ ≈ 0.4 in heave
+  would leave a single swing to time (``test_radiation`` checks the damped motion)."""
   L, B, H, rho_b = BARGE["length"], BARGE["beam"], BARGE["height"], BARGE["density"]
   draft = H * rho_b / RHO
   xml = box_xml((L / 2, B / 2, H / 2), rho_b, pos=(0, 0, H / 2 - draft + heave), timestep=timestep)
-  model, data, hydro = floating(xml, points=500, drag=(0.0, 0.0, 0.0), ocean=mjfloat.Ocean.calm())
+  model, data, hydro = floating(xml, points=500, drag=(0.0, 0.0, 0.0), ocean=mjfloat.Ocean.calm(),
+                                radiation_damping=False)
   if roll_deg:
     a = math.radians(roll_deg) / 2
     data.qpos[3:7] = [math.cos(a), math.sin(a), 0, 0]

@@ -216,6 +216,8 @@ CONFIG_CASES = [
   # Silently accepted today:
   Case("added_mass_not_boolean", "added_mass 0.5", "ValueError naming mjfloat/added_mass",
        '<numeric name="mjfloat/added_mass" data="0.5"/>'),
+  Case("radiation_damping_not_boolean", "radiation_damping 2", "ValueError naming mjfloat/radiation_damping",
+       '<numeric name="mjfloat/radiation_damping" data="2"/>'),
   Case("groups_fractional", "groups 0.5", "ValueError naming mjfloat/groups",
        '<numeric name="mjfloat/groups" data="0.5"/>'),
   Case("hs_and_wind_speed", "hs 2 and wind_speed 10", "ValueError: give either, as Ocean.fft does",
@@ -263,6 +265,7 @@ CONFIG_ERRORS = {
   "points_per_area_negative": r"points_per_area must be in \[0\.0, 1000000\.0\], got -1\.0",
   "overlap_unknown": r"custom field 'mjfloat/overlap' must be one of \('union', 'sum'\), got 'merge'",
   "added_mass_not_boolean": r"mjfloat/added_mass",
+  "radiation_damping_not_boolean": r"custom field 'mjfloat/radiation_damping' must be 0 or 1 .*got 2\.0",
   "groups_fractional": r"mjfloat/groups",
   "hs_and_wind_speed": r"'mjfloat/hs' and 'mjfloat/wind_speed' both set the sea state",
   "fft_field_on_calm_ocean": r"mjfloat/hs",

@@ -1,0 +1,181 @@
+"""Wave-radiation damping: the waterplane it is built on, the Haskind relation against the Froude–Krylov
+force of a box integrated over its surface, and free heave decay against the analytic damping of a cylinder."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+import warp as wp
+from scipy.special import j1
+
+import mjfloat
+from mjfloat import cpu, forces
+
+RHO = 1025.0
+G = 9.81
+
+WATERPLANE_RTOL = 1e-5
+"""Waterplane area and principal second moments of a box against L·B, B·L³/12 and L·B³/12 (float32 sums)."""
+HASKIND_BOX_RTOL = 1e-3
+"""The closed-form damping of a box against the Haskind integral of its Froude–Krylov force summed over a
+400² panel grid of each face and 720 wave directions, kL up to 30 (measured 1.5e-4)."""
+HEAVE_DAMPING_RTOL = 0.05
+"""Damping ratio of a free heave decay against the analytic one of the cylinder (measured 0.2%: the code
+takes the disk as the box of its second moments, and the entry term adds ζ ≈ 0.006)."""
+DAMPED_PERIOD_RTOL = 0.01
+"""Damped heave period against the undamped one over √(1 − ζ²) (measured 0.1%)."""
+RESONANT_HEAVE_FRACTION = 0.2
+"""Heave amplitude, over the wave amplitude, of a free barge in head waves as long as itself, where the wave's
+heave force on it vanishes: 0.56 without radiation damping (pitch–heave resonance), 0.08 with."""
+
+
+def _box_xml(length, beam, height, density, z, timestep=0.002, yaw_deg=0.0):
+  return f"""<mujoco><option timestep="{timestep}" density="0" viscosity="0"/><worldbody>
+  <body pos="0.3 -0.2 {z}" euler="0 0 {yaw_deg}"><freejoint/>
+  <geom type="box" size="{length / 2} {beam / 2} {height / 2}" density="{density}"/></body></worldbody></mujoco>"""
+
+
+def test_waterplane_of_a_yawed_box_is_its_exact_section():
+  """The waterline segments close the waterplane: its area, centroid (under the COM) and principal second
+  moments are the rectangle's, at any yaw."""
+  length, beam = 4.0, 2.0
+  model = mjfloat.compile_model(_box_xml(length, beam, 1.0, 500.0, 0.1, yaw_deg=30.0))
+  with mjfloat.Hydro(model, ocean=mjfloat.Ocean.calm()).attach():
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    wet = cpu.attached_hook(model).ws.wet.numpy()[0, 0]
+  lid = wet[forces.LID_BASE:forces.LID_BASE + 6].astype(np.float64)
+  area = lid[0]
+  centroid = lid[1:3] / area
+  second = np.array([[lid[3], lid[4]], [lid[4], lid[5]]]) - area * np.outer(centroid, centroid)
+  assert area == pytest.approx(length * beam, rel=WATERPLANE_RTOL)
+  np.testing.assert_allclose(centroid, 0.0, atol=WATERPLANE_RTOL * length)
+  np.testing.assert_allclose(np.linalg.eigvalsh(second), [length * beam**3 / 12, beam * length**3 / 12],
+                             rtol=WATERPLANE_RTOL)
+
+
+def _froude_krylov_haskind(length, beam, draft, com_height, k, mode, panels=400, directions=720):
+  """Haskind damping B = k²/(4πρgω)·∫|X(θ)|²dθ with X the Froude–Krylov force (heave) or moment about the COM
+  (pitch about y, roll about x) of a unit wave, ρ·g·e^(kz)·e^(ik·x), summed over midpoint panels of the box's
+  wet bottom and four sides (a face's sum over its grid factors into the phases along x and along y)."""
+  theta = np.linspace(0.0, 2 * np.pi, directions, endpoint=False)
+  mid = lambda n, lo, hi: lo + (np.arange(n) + 0.5) * (hi - lo) / n  # noqa: E731
+  xs, ys, zs = mid(panels, -length / 2, length / 2), mid(panels, -beam / 2, beam / 2), mid(panels, -draft, 0.0)
+  dx, dy, dz = length / panels, beam / panels, draft / panels
+  phase_x = lambda x: np.exp(1j * k * np.outer(np.cos(theta), np.atleast_1d(x)))  # noqa: E731
+  phase_y = lambda y: np.exp(1j * k * np.outer(np.sin(theta), np.atleast_1d(y)))  # noqa: E731
+
+  def weight(x, y, z, normal):
+    """e^(kz)·n_j on a face's grid (x, y, z broadcast), for the mode's generalized normal about the COM."""
+    n = np.asarray(normal)
+    rx, ry, rz = x, y, z - com_height
+    generalized = {"heave": n[2] + 0 * rx,
+                   "pitch": rz * n[0] - rx * n[2],   # (r × n)_y
+                   "roll": ry * n[2] - rz * n[1]}[mode]  # (r × n)_x
+    return np.broadcast_to(np.exp(k * z) * generalized, np.broadcast(x, y, z).shape)
+
+  bottom = weight(xs[:, None], ys[None, :], -draft, (0, 0, -1)) * dx * dy
+  force = np.einsum("dx,xy,dy->d", phase_x(xs), bottom, phase_y(ys), optimize=True)
+  for side in (1.0, -1.0):
+    wall_y = (weight(xs[:, None], side * beam / 2, zs[None, :], (0, side, 0)) * dx * dz).sum(axis=1)
+    force = force + (phase_x(xs) @ wall_y) * phase_y(side * beam / 2)[:, 0]
+    wall_x = (weight(side * length / 2, ys[:, None], zs[None, :], (side, 0, 0)) * dy * dz).sum(axis=1)
+    force = force + phase_x(side * length / 2)[:, 0] * (phase_y(ys) @ wall_x)
+  force = -RHO * G * force
+  omega = math.sqrt(G * k)
+  return k**2 / (4 * math.pi * RHO * G * omega) * (np.abs(force) ** 2).mean() * 2 * math.pi
+
+
+@wp.kernel
+def _haskind_kernel(mode: wp.array(dtype=int), stiffness: wp.array(dtype=float), inertia: wp.array(dtype=float),
+                    box: wp.array(dtype=wp.vec4), com_height: wp.array(dtype=float), out: wp.array(dtype=float)):
+  i = wp.tid()
+  b = box[i]  # length, beam, draft, area
+  out[i] = forces.haskind_damping(mode[i], stiffness[i], inertia[i], RHO, G, b[3], b[0], b[1], b[2], -0.5 * b[2],
+                                  com_height[i])
+
+
+@pytest.mark.parametrize("length, beam, height", [(4.0, 2.0, 1.0), (20.0, 6.0, 2.0)])
+def test_box_damping_is_the_haskind_integral_of_its_froude_krylov_force(length, beam, height):
+  """Heave, pitch and roll, from long to short waves (kL = 0.4 to 30), the COM above the waterline for one
+  box and below it for the other."""
+  draft = height * 500.0 / RHO
+  com_height = height / 2 - draft
+  cases = [(mode, k) for mode in range(3) for k in (0.1, 0.3, 0.8, 1.5) if k * length <= 30.0]
+  inertia = [1.0 / (G * k) for _, k in cases]  # ω² = C/I = g·k with C = 1
+  out = wp.zeros(len(cases), dtype=float, device="cpu")
+  wp.launch(_haskind_kernel, dim=len(cases), device="cpu",
+            inputs=[wp.array([m for m, _ in cases], dtype=int, device="cpu"),
+                    wp.array(np.ones(len(cases)), dtype=float, device="cpu"),
+                    wp.array(inertia, dtype=float, device="cpu"),
+                    wp.array([(length, beam, draft, length * beam)] * len(cases), dtype=wp.vec4, device="cpu"),
+                    wp.array([com_height] * len(cases), dtype=float, device="cpu")],
+            outputs=[out])
+  expected = [_froude_krylov_haskind(length, beam, draft, com_height, k, ("heave", "pitch", "roll")[m]) for m, k in cases]
+  np.testing.assert_allclose(out.numpy(), expected, rtol=HASKIND_BOX_RTOL)
+
+
+def _heave_decay(radiation_damping, radius=1.0, half_height=0.4, density=500.0, lift=0.02, seconds=6.0):
+  """Peaks of the heave of a free vertical cylinder released ``lift`` above its equilibrium in calm water,
+  without drag (m), and the time step."""
+  draft = 2 * half_height * density / RHO
+  xml = f"""<mujoco><option timestep="0.002" density="0" viscosity="0"/><worldbody>
+  <body pos="0 0 {half_height - draft + lift}"><freejoint/>
+  <geom type="cylinder" size="{radius} {half_height}" density="{density}"/></body></worldbody></mujoco>"""
+  model = mjfloat.compile_model(xml)
+  with mjfloat.Hydro(model, ocean=mjfloat.Ocean.calm(), points=500, seed=0, drag=(0, 0, 0),
+                     radiation_damping=radiation_damping).attach():
+    data = mujoco.MjData(model)
+    heave = np.empty(int(seconds / model.opt.timestep))
+    for i in range(len(heave)):
+      mujoco.mj_step(model, data)
+      heave[i] = data.qpos[2] - (half_height - draft)
+  peaks = [i for i in range(1, len(heave) - 1) if heave[i - 1] < heave[i] >= heave[i + 1] and heave[i] > 0]
+  return heave[peaks], np.diff(peaks) * model.opt.timestep, draft
+
+
+def test_free_heave_decay_of_a_cylinder_has_its_haskind_damping():
+  """A 2 m wide, 0.39 m draft cylinder, ka ≈ 1.1 at its natural frequency: the log decrement gives ζ, and
+  the analytic damping at the natural frequency ω_n is the Haskind relation with the cylinder's Froude–Krylov
+  heave force ρ·g·πa²·e^(−kd)·2J₁(ka)/(ka) (its sides take no vertical pressure): ζ = B·ω_n/(2·ρ·g·πa²)."""
+  radius = 1.0
+  peaks, periods, draft = _heave_decay(True, radius=radius)
+  decrement = math.log(peaks[0] / peaks[1])
+  zeta = decrement / math.sqrt(4 * math.pi**2 + decrement**2)
+  _, undamped_periods, _ = _heave_decay(False, radius=radius)
+  omega_n = 2 * math.pi / undamped_periods[0]
+  k = omega_n**2 / G
+  area = math.pi * radius**2
+  force = RHO * G * area * math.exp(-k * draft) * 2 * j1(k * radius) / (k * radius)
+  damping = k**2 / (4 * math.pi * RHO * G * omega_n) * 2 * math.pi * force**2
+  assert zeta == pytest.approx(damping * omega_n / (2 * RHO * G * area), rel=HEAVE_DAMPING_RTOL)
+  assert periods[0] == pytest.approx(undamped_periods[0] / math.sqrt(1 - zeta**2), rel=DAMPED_PERIOD_RTOL)
+
+
+def test_a_free_barge_in_waves_as_long_as_itself_barely_heaves():
+  """A 20 × 6 × 2 m barge (500 kg/m³) in 0.5 m head waves 20 m long: their heave force on it is zero
+  (``test_a_held_hull_spanning_whole_waves_feels_no_heave_force``), yet without radiation damping its pitch
+  drove heave at its natural period to 0.56 of the wave amplitude."""
+  amplitude, wavelength = 0.5, 20.0
+  height, density = 2.0, 500.0
+  model = mjfloat.compile_model(_box_xml(20.0, 6.0, height, density, height / 2 - height * density / RHO,
+                                         timestep=0.005))
+  ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(amplitude, wavelength, steepness=0.0)])
+  with mjfloat.Hydro(model, ocean=ocean, points=500, seed=0).attach():
+    data = mujoco.MjData(model)
+    heave = np.empty(int(60.0 / model.opt.timestep))
+    for i in range(len(heave)):
+      mujoco.mj_step(model, data)
+      heave[i] = data.qpos[2]
+  tail = heave[len(heave) // 3:]
+  assert 0.5 * (tail.max() - tail.min()) < RESONANT_HEAVE_FRACTION * amplitude
+
+
+def test_radiation_damping_switches_off_in_the_mjcf_and_from_python():
+  xml = _box_xml(4.0, 2.0, 1.0, 500.0, 0.1).replace(
+    "<worldbody>", '<custom><numeric name="mjfloat/radiation_damping" data="0"/></custom><worldbody>')
+  model = mjfloat.compile_model(xml)
+  assert not mjfloat.Hydro(model).option.radiation_damping
+  assert mjfloat.Hydro(model, radiation_damping=True).option.radiation_damping
+  assert mjfloat.Hydro(mjfloat.compile_model(_box_xml(4.0, 2.0, 1.0, 500.0, 0.1))).option.radiation_damping
