@@ -71,6 +71,16 @@ body enters the water its added mass grows; the momentum that mass takes, −ḟ
 water entry), is applied too, so a growing mass matrix never adds kinetic energy; ḟ is the rate at which the
 wet surface sweeps through the water. It is a damping, ḟ·M_a, and goes through the same backward-Euler step as
 the drag, so it can slow an entry but not reverse it.
+
+Wave-radiation damping: a hull that heaves, pitches or rolls makes waves, which carry its energy away. Each of
+those three modes is damped, on its velocity relative to the water (the relative-motion hypothesis of strip
+theory, Gerritsma & Beukelman 1967), by the Haskind relation at the mode's natural frequency (Newman 1977,
+*Marine Hydrodynamics*, §6.18: B = k/(8πρg·c_g)·∫|X(θ)|² dθ), X the Froude–Krylov exciting force of the
+equivalent wall-sided box of the current waterplane (``haskind_damping``). The waterplane is the plane's exact
+section of the hull, summed by Green's theorem over the waterline segments of the clipped triangles
+(``waterline_moments``). The damping goes through the backward-Euler step with the drag. It is that of the
+natural frequency at every frequency: a time-domain model would convolve the motion's history with a
+retardation function (Cummins 1962), which a stateless step cannot.
 """
 
 from __future__ import annotations

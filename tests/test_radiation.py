@@ -21,10 +21,10 @@ HASKIND_BOX_RTOL = 1e-3
 """The closed-form damping of a box against the Haskind integral of its Froude–Krylov force summed over a
 400² panel grid of each face and 720 wave directions, kL up to 30 (measured 1.5e-4)."""
 HEAVE_DAMPING_RTOL = 0.05
-"""Damping ratio of a free heave decay against the analytic one of the cylinder (measured 0.2%: the code
-takes the disk as the box of its second moments, and the entry term adds ζ ≈ 0.006)."""
+"""Damping ratio of a free heave decay against the analytic one of the cylinder (the code takes the disk as the
+box of its second moments, and the entry term adds ζ ≈ 0.006; measured −0.07%)."""
 DAMPED_PERIOD_RTOL = 0.01
-"""Damped heave period against the undamped one over √(1 − ζ²) (measured 0.1%)."""
+"""Damped heave period against the undamped one over √(1 − ζ²) (measured −0.08%)."""
 RESONANT_HEAVE_FRACTION = 0.2
 """Heave amplitude, over the wave amplitude, of a free barge in head waves as long as itself, where the wave's
 heave force on it vanishes: 0.56 without radiation damping (pitch–heave resonance), 0.08 with."""
