@@ -15,6 +15,7 @@ import warp as wp
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 import conftest  # noqa: E402
 import test_hydrostatics as hs  # noqa: E402
+import test_radiation as radiation  # noqa: E402
 
 import mjfloat  # noqa: E402
 from common import report  # noqa: E402
@@ -52,6 +53,13 @@ def main():
   report("roll_period", "error_pct", 100 * (periods[0.002][0] / periods[0.002][1] - 1), "%")
   vals = [p[0] for p in periods.values()]
   report("roll_period", "spread_over_dt_pct", 100 * (max(vals) / min(vals) - 1), "%")
+  zeta, expected, period, expected_period = radiation.heave_decay_against_haskind()
+  report("heave_decay", "zeta", zeta)
+  report("heave_decay", "zeta_error_pct", 100 * (zeta / expected - 1), "%")
+  report("heave_decay", "damped_period_error_pct", 100 * (period / expected_period - 1), "%")
+  for on in (True, False):
+    report("resonant_barge", f"heave_over_amplitude_radiation_{'on' if on else 'off'}",
+           radiation.resonant_barge_heave(on))
   ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(0.3, 50.0, steepness=0.0)])
   draft = hs._sphere_draft(0.25, 300.0)
   model, data, h = floating(conftest.box_xml((0.25,), 300.0, pos=(0, 0, 0.3 + 0.25 - draft), timestep=0.005,

@@ -794,10 +794,12 @@ def _bias_acceleration(world: int, last_dof: int, dof_parentid: wp.array(dtype=i
   return acc
 
 
-HASKIND_DIRECTIONS = 32
+HASKIND_MIN_DIRECTIONS = 8
+HASKIND_MAX_DIRECTIONS = 64
+HASKIND_DIRECTIONS_PER_KL = 0.7
 """Wave directions over a quarter turn in the Haskind integral (midpoint rule; the equivalent box is
-symmetric): the beam-sea lobe of a hull kL long is 4π/(kL) wide, so kL up to ~50 (a 100 m ship at 12 s and
-faster) keeps ≥ 5 directions on it."""
+symmetric, so the integrand is smooth and periodic and the rule converges fast): the beam-sea lobe of a hull
+kL long is 4π/(kL) wide, and 0.7·kL directions (8 to 64) keep ≥ 5 on it, up to kL ≈ 90."""
 
 
 @wp.func
@@ -805,14 +807,6 @@ def _sinc(s: float) -> float:
   if wp.abs(s) < 1e-4:
     return 1.0 - s * s / 6.0
   return wp.sin(s) / s
-
-
-@wp.func
-def _sinc_slope(s: float) -> float:
-  """d/ds (sin s / s)."""
-  if wp.abs(s) < 1e-2:
-    return -s / 3.0 + s * s * s / 30.0
-  return (wp.cos(s) - wp.sin(s) / s) / s
 
 
 @wp.func
@@ -856,11 +850,21 @@ def haskind_damping(mode: int, stiffness: float, inertia: float, rho: float, g: 
     z0 = (1.0 - decay) / k
     zz = (draft * decay - z0) / k
   side = zz * (2.0 * buoyancy_height / (-draft)) - com_height * z0
+  directions = wp.clamp(int(HASKIND_DIRECTIONS_PER_KL * k * length) + 1, HASKIND_MIN_DIRECTIONS,
+                        HASKIND_MAX_DIRECTIONS)
+  step = 0.5 * wp.pi / float(directions)
+  # cos θ and sin θ at the midpoints by rotation, one complex product per direction.
+  turn_cos = wp.cos(step)
+  turn_sin = wp.sin(step)
+  cos_t = wp.cos(0.5 * step)
+  sin_t = wp.sin(0.5 * step)
   total = float(0.0)
-  for j in range(HASKIND_DIRECTIONS):
-    theta = (float(j) + 0.5) * (0.5 * wp.pi / float(HASKIND_DIRECTIONS))
-    qx = k * wp.cos(theta)
-    qy = k * wp.sin(theta)
+  for j in range(directions):
+    qx = k * cos_t
+    qy = k * sin_t
+    next_cos = cos_t * turn_cos - sin_t * turn_sin
+    sin_t = sin_t * turn_cos + cos_t * turn_sin
+    cos_t = next_cos
     x = float(0.0)
     if mode == 0:
       x = decay * _sinc(0.5 * qx * length) * _sinc(0.5 * qy * beam)
@@ -871,10 +875,14 @@ def haskind_damping(mode: int, stiffness: float, inertia: float, rho: float, g: 
         q_lever = qx
         q_across = qy
       s = 0.5 * q_lever * lever
-      x = _sinc(0.5 * q_across * across) * (-0.5 * lever * decay * _sinc_slope(s) + 2.0 * side * wp.sin(s) / lever)
+      sin_s = wp.sin(s)
+      slope = -s / 3.0 + s * s * s / 30.0  # d/ds (sin s / s), by series where the closed form cancels
+      if wp.abs(s) >= 1e-2:
+        slope = (wp.cos(s) - sin_s / s) / s
+      x = _sinc(0.5 * q_across * across) * (-0.5 * lever * decay * slope + 2.0 * side * sin_s / lever)
     total += x * x
   # ∫₀^2π = 4·∫₀^(π/2) by the box's symmetry; |X|² = (ρ·g·A)²·x².
-  integral = 4.0 * total * (0.5 * wp.pi / float(HASKIND_DIRECTIONS)) * (rho * g * area) * (rho * g * area)
+  integral = 4.0 * total * step * (rho * g * area) * (rho * g * area)
   return k * k / (4.0 * wp.pi * rho * g * omega) * integral
 
 

@@ -135,11 +135,11 @@ def _heave_decay(radiation_damping, radius=1.0, half_height=0.4, density=500.0, 
   return heave[peaks], np.diff(peaks) * model.opt.timestep, draft
 
 
-def test_free_heave_decay_of_a_cylinder_has_its_haskind_damping():
-  """A 2 m wide, 0.39 m draft cylinder, ka ≈ 1.1 at its natural frequency: the log decrement gives ζ, and
-  the analytic damping at the natural frequency ω_n is the Haskind relation with the cylinder's Froude–Krylov
-  heave force ρ·g·πa²·e^(−kd)·2J₁(ka)/(ka) (its sides take no vertical pressure): ζ = B·ω_n/(2·ρ·g·πa²)."""
-  radius = 1.0
+def heave_decay_against_haskind(radius=1.0):
+  """(ζ from the log decrement, the analytic ζ, damped period s, undamped period over √(1 − ζ²) s) of the
+  cylinder's free heave decay. The analytic damping at the natural frequency ω_n (timed without radiation
+  damping) is the Haskind relation with the cylinder's Froude–Krylov heave force
+  ρ·g·πa²·e^(−kd)·2J₁(ka)/(ka) (its sides take no vertical pressure): ζ = B·ω_n/(2·ρ·g·πa²)."""
   peaks, periods, draft = _heave_decay(True, radius=radius)
   decrement = math.log(peaks[0] / peaks[1])
   zeta = decrement / math.sqrt(4 * math.pi**2 + decrement**2)
@@ -149,27 +149,38 @@ def test_free_heave_decay_of_a_cylinder_has_its_haskind_damping():
   area = math.pi * radius**2
   force = RHO * G * area * math.exp(-k * draft) * 2 * j1(k * radius) / (k * radius)
   damping = k**2 / (4 * math.pi * RHO * G * omega_n) * 2 * math.pi * force**2
-  assert zeta == pytest.approx(damping * omega_n / (2 * RHO * G * area), rel=HEAVE_DAMPING_RTOL)
-  assert periods[0] == pytest.approx(undamped_periods[0] / math.sqrt(1 - zeta**2), rel=DAMPED_PERIOD_RTOL)
+  return zeta, damping * omega_n / (2 * RHO * G * area), periods[0], undamped_periods[0] / math.sqrt(1 - zeta**2)
 
 
-def test_a_free_barge_in_waves_as_long_as_itself_barely_heaves():
-  """A 20 × 6 × 2 m barge (500 kg/m³) in 0.5 m head waves 20 m long: their heave force on it is zero
-  (``test_a_held_hull_spanning_whole_waves_feels_no_heave_force``), yet without radiation damping its pitch
-  drove heave at its natural period to 0.56 of the wave amplitude."""
+def test_free_heave_decay_of_a_cylinder_has_its_haskind_damping():
+  """A 2 m wide, 0.39 m draft cylinder, ka ≈ 1.1 at its natural frequency."""
+  zeta, expected, period, expected_period = heave_decay_against_haskind()
+  assert zeta == pytest.approx(expected, rel=HEAVE_DAMPING_RTOL)
+  assert period == pytest.approx(expected_period, rel=DAMPED_PERIOD_RTOL)
+
+
+def resonant_barge_heave(radiation_damping=True):
+  """Heave amplitude over the wave amplitude of a free 20 × 6 × 2 m barge (500 kg/m³) in 0.5 m head waves
+  20 m long, over the last 40 of 60 s."""
   amplitude, wavelength = 0.5, 20.0
   height, density = 2.0, 500.0
   model = mjfloat.compile_model(_box_xml(20.0, 6.0, height, density, height / 2 - height * density / RHO,
                                          timestep=0.005))
   ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(amplitude, wavelength, steepness=0.0)])
-  with mjfloat.Hydro(model, ocean=ocean, points=500, seed=0).attach():
+  with mjfloat.Hydro(model, ocean=ocean, points=500, seed=0, radiation_damping=radiation_damping).attach():
     data = mujoco.MjData(model)
     heave = np.empty(int(60.0 / model.opt.timestep))
     for i in range(len(heave)):
       mujoco.mj_step(model, data)
       heave[i] = data.qpos[2]
   tail = heave[len(heave) // 3:]
-  assert 0.5 * (tail.max() - tail.min()) < RESONANT_HEAVE_FRACTION * amplitude
+  return 0.5 * (tail.max() - tail.min()) / amplitude
+
+
+def test_a_free_barge_in_waves_as_long_as_itself_barely_heaves():
+  """The waves' heave force on the barge is zero (``test_a_held_hull_spanning_whole_waves_feels_no_heave_force``),
+  yet without radiation damping its pitch drove heave at its natural period."""
+  assert resonant_barge_heave() < RESONANT_HEAVE_FRACTION
 
 
 def test_radiation_damping_switches_off_in_the_mjcf_and_from_python():
