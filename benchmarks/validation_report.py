@@ -57,6 +57,9 @@ def main():
   report("heave_decay", "zeta", zeta)
   report("heave_decay", "zeta_error_pct", 100 * (zeta / expected - 1), "%")
   report("heave_decay", "damped_period_error_pct", 100 * (period / expected_period - 1), "%")
+  zeta, expected = radiation.roll_decay_against_haskind()
+  report("roll_decay", "zeta", zeta)
+  report("roll_decay", "zeta_error_pct", 100 * (zeta / expected - 1), "%")
   for on in (True, False):
     report("resonant_barge", f"heave_over_amplitude_radiation_{'on' if on else 'off'}",
            radiation.resonant_barge_heave(on))

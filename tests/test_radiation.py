@@ -1,5 +1,6 @@
 """Wave-radiation damping: the waterplane it is built on, the Haskind relation against the Froude–Krylov
-force of a box integrated over its surface, and free heave decay against the analytic damping of a cylinder."""
+force of a box integrated over its surface, and free heave and roll decays against the damping of a cylinder
+(analytic) and of a box (that integral)."""
 
 import math
 
@@ -23,6 +24,9 @@ HASKIND_BOX_RTOL = 1e-3
 HEAVE_DAMPING_RTOL = 0.05
 """Damping ratio of a free heave decay against the analytic one of the cylinder (the code takes the disk as the
 box of its second moments, and the entry term adds ζ ≈ 0.006; measured −0.07%)."""
+ROLL_DAMPING_RTOL = 0.05
+"""Damping ratio of a box barge's free roll decay against the Haskind integral of its Froude–Krylov moment
+(measured 0.2%)."""
 DAMPED_PERIOD_RTOL = 0.01
 """Damped heave period against the undamped one over √(1 − ζ²) (measured −0.08%)."""
 RESONANT_HEAVE_FRACTION = 0.2
@@ -157,6 +161,47 @@ def test_free_heave_decay_of_a_cylinder_has_its_haskind_damping():
   zeta, expected, period, expected_period = heave_decay_against_haskind()
   assert zeta == pytest.approx(expected, rel=HEAVE_DAMPING_RTOL)
   assert period == pytest.approx(expected_period, rel=DAMPED_PERIOD_RTOL)
+
+
+def _roll_decay(radiation_damping, length, beam, height, density, roll_deg=2.0, seconds=10.0):
+  """Peaks of the roll (rad) of a free box barge released at ``roll_deg`` in calm water, drag off, and the
+  periods between them (s)."""
+  draft = height * density / RHO
+  model = mjfloat.compile_model(_box_xml(length, beam, height, density, height / 2 - draft))
+  with mjfloat.Hydro(model, ocean=mjfloat.Ocean.calm(), points=500, seed=0, drag=(0, 0, 0),
+                     radiation_damping=radiation_damping).attach():
+    data = mujoco.MjData(model)
+    half = math.radians(roll_deg) / 2
+    data.qpos[3:7] = [math.cos(half), math.sin(half), 0, 0]
+    roll = np.empty(int(seconds / model.opt.timestep))
+    for i in range(len(roll)):
+      mujoco.mj_step(model, data)
+      roll[i] = math.atan2(data.xmat[1, 7], data.xmat[1, 8])
+  peaks = [i for i in range(1, len(roll) - 1) if roll[i - 1] < roll[i] >= roll[i + 1] and roll[i] > 0]
+  return roll[peaks], np.diff(peaks) * model.opt.timestep
+
+
+def roll_decay_against_haskind(length=4.0, beam=2.0, height=1.0, density=500.0):
+  """(ζ from the log decrement, ζ = B₄₄·ω_n/(2·C₄₄)) of a box barge's free roll decay, with B₄₄ the Haskind
+  integral of its Froude–Krylov roll moment summed over its faces (``_froude_krylov_haskind``) at the natural
+  frequency (timed without radiation damping) and C₄₄ = ρ·g·V·GM, GM = KB + BM − KG."""
+  peaks, _ = _roll_decay(True, length, beam, height, density)
+  decrement = math.log(peaks[0] / peaks[1])
+  zeta = decrement / math.sqrt(4 * math.pi**2 + decrement**2)
+  _, undamped_periods = _roll_decay(False, length, beam, height, density)
+  omega_n = 2 * math.pi / undamped_periods[0]
+  draft = height * density / RHO
+  restoring = RHO * G * length * beam * draft * (draft / 2 + beam**2 / (12 * draft) - height / 2)
+  damping = _froude_krylov_haskind(length, beam, draft, height / 2 - draft, omega_n**2 / G, "roll")
+  return zeta, damping * omega_n / (2 * restoring)
+
+
+def test_free_roll_decay_of_a_barge_has_its_haskind_damping():
+  """The 4 × 2 × 1 m barge of the restoring tests (kB ≈ 1.4 at its roll frequency): the damping of its roll is
+  the Haskind integral of the Froude–Krylov moment of the bottom and the sides together (the sides' moment
+  takes back most of the bottom's: B₄₄ is about 2.7 times lower than the bottom's alone)."""
+  zeta, expected = roll_decay_against_haskind()
+  assert zeta == pytest.approx(expected, rel=ROLL_DAMPING_RTOL)
 
 
 def resonant_barge_heave(radiation_damping=True):
