@@ -829,8 +829,8 @@ def haskind_damping(mode: int, stiffness: float, inertia: float, rho: float, g: 
               Z = ∫_−d^0 e^(kz)·(z·2z_B/(−d) − z_G) dz  (sides; pitch the same with x and y, L and B swapped).
 
   For a box this is its exact Froude–Krylov force; for any hull the low-frequency limits are the exact
-  ones (heave ρ·g·A, rotation i·q·C/(...) with C = ρ·g·(I + V·(z_B − z_G))), so that a small body's heave
-  damping is ρ·ω³·A²/(2g). ``mode`` 0: heave; 1: pitch (the rotation about the waterplane's minor axis, lever
+  ones, X → ρ·g·A in heave and X → i·q·C in a rotation (q the wavenumber along the lever, C = ρ·g·(I + V·(z_B −
+  z_G)) its hydrostatic stiffness), so that a small body's heave damping is ρ·ω³·A²/(2g). ``mode`` 0: heave; 1: pitch (the rotation about the waterplane's minor axis, lever
   along its length); 2: roll. Zero where C ≤ 0 (no waterplane, or unstable)."""
   if stiffness <= 0.0 or inertia <= 0.0 or area <= 0.0 or g <= 0.0:
     return 0.0
@@ -1091,10 +1091,9 @@ def body_wrench_kernel(
   damp_r = slam_r
   if radiation != 0:
     # The waves a moving hull makes carry energy away: linear damping of heave, pitch and roll, on the
-    # velocity relative to the hull's water (the relative-motion hypothesis of strip theory, Gerritsma &
-    # Beukelman 1967), taken implicitly with the drag.
-    # Heave relative to the water's vertical velocity as the wet surface's normals weight it (for a hull
-    # spanning whole waves it cancels, as their heave force does).
+    # velocity relative to the water (the relative-motion hypothesis of strip theory, Gerritsma & Beukelman
+    # 1967), taken implicitly with the drag; heave relative to the water's vertical velocity as the wet
+    # surface's normals weight it (for a hull spanning whole waves it cancels, as their heave force does).
     waterline = plane[0] - com[2]  # heights relative to the waterplane above the COM
     radiation_t, radiation_r = radiation_damping(wet, volume, buoyancy_centre[2] - waterline, -waterline,
                                                  rigid_mass + am_t[2, 2], inertia_com, rho, g)
