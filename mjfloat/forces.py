@@ -452,6 +452,23 @@ def pressure_acceleration(ocean: OceanData, p: wp.vec3, t: wp.float64, g: float)
   return -(gradient / (2.0 * FD_STEP) + wp.vec3(0.0, 0.0, 1.0)) * g
 
 
+PLANE_TURN_STEP = 0.01
+"""Half-step of the central difference in time that gives the water plane's turning rate, s: short against any
+wave period (an error of (ω·δ)²/6, 6e-4 at 1 s)."""
+
+
+@wp.func
+def _plane_slopes(ocean: OceanData, p: wp.vec3, r: float, t: wp.float64, linear_pressure: int) -> wp.vec2:
+  """∂/∂x, ∂/∂y of the water plane at p (``water_plane_kernel``), by central differences over r (m)."""
+  east = water_and_head_at(ocean, p + wp.vec3(r, 0.0, 0.0), t)
+  west = water_and_head_at(ocean, p - wp.vec3(r, 0.0, 0.0), t)
+  north = water_and_head_at(ocean, p + wp.vec3(0.0, r, 0.0), t)
+  south = water_and_head_at(ocean, p - wp.vec3(0.0, r, 0.0), t)
+  if linear_pressure != 0:  # the heads at one depth: their differences are the pressure surface's
+    return wp.vec2(east[4] - west[4], north[4] - south[4]) / (2.0 * r)
+  return wp.vec2(east[0] - west[0], north[0] - south[0]) / (2.0 * r)
+
+
 @wp.kernel
 def water_plane_kernel(
   # Model:
@@ -466,12 +483,15 @@ def water_plane_kernel(
   # Data out:
   plane_out: wp.array2d(dtype=wp.vec3),
   water_vel_out: wp.array2d(dtype=wp.vec3),
+  water_spin_out: wp.array2d(dtype=wp.vec3),
 ):
   """The plane fitted to the water's pressure at each body: (height at the COM, ∂/∂x, ∂/∂y by central
   differences over the body's horizontal reach), of the surface whose hydrostatic pressure at the COM's
   depth is the water's there, z_c + h(x, z_c) (``linear_pressure``; the water surface itself if the COM is
-  above it, and for the seed paper's hydrostatic pressure); and the water's velocity at the COM. A deep body's
-  plane is thus the mean level, tilted and raised by what its waves still press there."""
+  above it, and for the seed paper's hydrostatic pressure); the water's velocity at the COM; and the rate at
+  which that plane turns, rad/s, ω = (∂s_y/∂t, −∂s_x/∂t, 0) of its slopes s (by central differences over
+  ``PLANE_TURN_STEP``), so that a body riding the plane turns with the water. A deep body's plane is thus the
+  mean level, tilted and raised by what its waves still press there."""
   world, hb = wp.tid()
   com = xipos_in[world, hbody_body[hb]]
   off = world_offset[world % world_offset.shape[0]]
@@ -479,15 +499,17 @@ def water_plane_kernel(
   p = wp.vec3(com[0] + off[0], com[1] + off[1], com[2])
   r = hbody_reach[hb]
   centre = water_and_head_at(ocean, p, t)
-  east = water_and_head_at(ocean, p + wp.vec3(r, 0.0, 0.0), t)
-  west = water_and_head_at(ocean, p - wp.vec3(r, 0.0, 0.0), t)
-  north = water_and_head_at(ocean, p + wp.vec3(0.0, r, 0.0), t)
-  south = water_and_head_at(ocean, p - wp.vec3(0.0, r, 0.0), t)
-  if linear_pressure != 0:  # the heads at one depth: their differences are the pressure surface's
-    plane_out[world, hb] = wp.vec3(p[2] + centre[4], (east[4] - west[4]) / (2.0 * r), (north[4] - south[4]) / (2.0 * r))
-  else:
-    plane_out[world, hb] = wp.vec3(centre[0], (east[0] - west[0]) / (2.0 * r), (north[0] - south[0]) / (2.0 * r))
+  slopes = _plane_slopes(ocean, p, r, t, linear_pressure)
+  height = centre[0]
+  if linear_pressure != 0:
+    height = p[2] + centre[4]
+  plane_out[world, hb] = wp.vec3(height, slopes[0], slopes[1])
   water_vel_out[world, hb] = wp.vec3(centre[1], centre[2], centre[3])
+  half_step = float(PLANE_TURN_STEP)
+  later = _plane_slopes(ocean, p, r, t + wp.float64(half_step), linear_pressure)
+  earlier = _plane_slopes(ocean, p, r, t - wp.float64(half_step), linear_pressure)
+  rate = (later - earlier) / (2.0 * half_step)
+  water_spin_out[world, hb] = wp.vec3(rate[1], -rate[0], 0.0)
 
 
 @wp.func
@@ -1014,6 +1036,7 @@ def body_wrench_kernel(
   wet_in: wp.array2d(dtype=wet_sums_t),
   point_in: wp.array2d(dtype=acc_t),
   water_vel_in: wp.array2d(dtype=wp.vec3),
+  water_spin_in: wp.array2d(dtype=wp.vec3),
   # Data out:
   wrench_out: wp.array2d(dtype=wp.spatial_vector),
   submerged_out: wp.array2d(dtype=float),
@@ -1092,15 +1115,17 @@ def body_wrench_kernel(
   if radiation != 0:
     # The waves a moving hull makes carry energy away: linear damping of heave, pitch and roll, on the
     # velocity relative to the water (the relative-motion hypothesis of strip theory, Gerritsma & Beukelman
-    # 1967), taken implicitly with the drag; heave relative to the water's vertical velocity as the wet
-    # surface's normals weight it (for a hull spanning whole waves it cancels, as their heave force does).
+    # 1967), taken implicitly with the drag: heave relative to the water's vertical velocity as the wet
+    # surface's normals weight it (for a hull spanning whole waves it cancels, as their heave force does),
+    # pitch and roll relative to the turning of the water plane (a body riding the slope makes no waves).
     waterline = plane[0] - com[2]  # heights relative to the waterplane above the COM
     radiation_t, radiation_r = radiation_damping(wet, volume, buoyancy_centre[2] - waterline, -waterline,
                                                  rigid_mass + am_t[2, 2], inertia_com, rho, g)
     water_heave = water_vel[2]
     if wet[6] < 0.0:
       water_heave = total[HEAVE_WATER_FLUX] / wet[6]
-    w_vel -= wp.spatial_vector(radiation_t * wp.vec3(0.0, 0.0, v_com[2] - water_heave), radiation_r * ang)
+    w_vel -= wp.spatial_vector(radiation_t * wp.vec3(0.0, 0.0, v_com[2] - water_heave),
+                               radiation_r * (ang - water_spin_in[world, hb]))
     damp_t += radiation_t
     damp_r += radiation_r
   w_vel = implicit_drag_wrench(total, w_vel, wp.identity(3, dtype=float) * rigid_mass + am_t,

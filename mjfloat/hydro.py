@@ -99,6 +99,7 @@ class Workspace:
     wet: (nworld, nhbody) ``forces.wet_sums_t`` of the surface under that plane (m³, m⁴, m², m³).
     point_sums: (nworld, nhbody) ``forces.acc_t`` sums of the random points (N, N·m; damping kg/s, kg·m/s, kg·m²/s).
     water_vel: (nworld, nhbody) water velocity at each COM, m/s (the added mass's where no point is wet).
+    water_spin: (nworld, nhbody) rate at which that water plane turns, rad/s (its slopes' rates).
     wrench: (nworld, nbody) hydro (force N, torque N·m) at each COM, world frame; zero for other bodies.
     submerged: (nworld, nhbody) submerged volume fraction.
     added_trans, added_rot: (nworld, nhbody) world-frame added mass (kg) and inertia (kg·m²), scaled.
@@ -113,6 +114,7 @@ class Workspace:
     self.wet = z((nworld, nhbody), forces.wet_sums_t)
     self.point_sums = z((nworld, nhbody), forces.acc_t)
     self.water_vel = z((nworld, nhbody), wp.vec3)
+    self.water_spin = z((nworld, nhbody), wp.vec3)
     self.wrench = z((nworld, nbody), wp.spatial_vector)
     self.submerged = z((nworld, nhbody), float)
     self.added_trans = z((nworld, nhbody), wp.mat33)
@@ -451,7 +453,7 @@ class Hydro:
     wp.launch(forces.water_plane_kernel, dim=(nworld, self.nhbody),
               inputs=[tab.hbody_body, tab.hbody_reach, world_offset, ocean, int(opt.pressure == "linear"), ocean_time,
                       xipos],
-              outputs=[ws.plane, ws.water_vel], block_dim=world_block, device=device)
+              outputs=[ws.plane, ws.water_vel, ws.water_spin], block_dim=world_block, device=device)
     wp.launch_tiled(
       forces.submerged_volume_kernel, dim=(nworld, self.nhbody),
       inputs=[tab.hbody_body, tab.hbody_cluster, tab.cluster_span, tab.cluster_tri, tab.cluster_centre,
@@ -474,7 +476,7 @@ class Hydro:
               tab.hbody_rigid_mass, tab.hbody_rigid_com, tab.hbody_rigid_inertia, tab.body_lastdof, tab.dof_parentid,
               opt.density, gravity, int(opt.implicit_drag), int(opt.radiation_damping), timestep, world_offset, ocean,
               ocean_time, xmat, xipos, ximat, subtree_com, cvel, qvel, cdof_dot, ws.plane, ws.wet, ws.point_sums,
-              ws.water_vel],
+              ws.water_vel, ws.water_spin],
       outputs=[ws.wrench, ws.submerged, ws.added_trans, ws.added_rot, ws.added_centre, ws.flags],
       block_dim=world_block,
       device=device)

@@ -18,6 +18,9 @@ G = 9.81
 
 WATERPLANE_RTOL = 1e-5
 """Waterplane area and principal second moments of a box against L·B, B·L³/12 and L·B³/12 (float32 sums)."""
+WATER_SPIN_RTOL = 0.01
+"""The water plane's turning rate against the change of its slopes between two states (both central
+differences in time, 10 ms in the kernel, 2 ms here)."""
 HASKIND_BOX_RTOL = 1e-3
 """The closed-form damping of a box against the Haskind integral of its Froude–Krylov force summed over a
 400² panel grid of each face and 720 wave directions, kL up to 30 (measured 1.5e-4)."""
@@ -57,6 +60,35 @@ def test_waterplane_of_a_yawed_box_is_its_exact_section():
   np.testing.assert_allclose(centroid, 0.0, atol=WATERPLANE_RTOL * length)
   np.testing.assert_allclose(np.linalg.eigvalsh(second), [length * beam**3 / 12, beam * length**3 / 12],
                              rtol=WATERPLANE_RTOL)
+
+
+@pytest.mark.parametrize("depth", [0.0, 3.0])
+def test_the_water_plane_turns_as_fast_as_its_slopes_change(depth):
+  """The rate the rotational radiation damping takes as the water's (a body riding the plane makes no
+  waves): (∂s_y/∂t, −∂s_x/∂t) of the plane's slopes s, against their change between states a millisecond
+  apart, for a body at the surface (its COM in and out of the water) and one 3 m down, in an oblique 30 m
+  wave."""
+  amplitude, wavelength = 0.4, 30.0
+  model = mjfloat.compile_model(_box_xml(1.0, 0.6, 0.4, 500.0, -depth))
+  ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(amplitude, wavelength, direction=30.0, steepness=0.0)])
+  k = 2 * math.pi / wavelength
+  omega = math.sqrt(G * k)
+  scale = amplitude * omega * k  # the turning rate's amplitude at the surface, rad/s
+  step = 1e-3
+  with mjfloat.Hydro(model, ocean=ocean).attach():
+    data = mujoco.MjData(model)
+    ws = cpu.attached_hook(model).ws
+    for t in (0.3, 1.1, 2.0):
+      slopes = []
+      for time in (t - step, t + step):
+        data.time = time
+        mujoco.mj_forward(model, data)
+        slopes.append(ws.plane.numpy()[0, 0, 1:].astype(np.float64))
+      data.time = t
+      mujoco.mj_forward(model, data)
+      spin = ws.water_spin.numpy()[0, 0, :2]
+      rate = (slopes[1] - slopes[0]) / (2 * step)
+      np.testing.assert_allclose(spin, [rate[1], -rate[0]], rtol=WATER_SPIN_RTOL, atol=WATER_SPIN_RTOL * scale)
 
 
 def _froude_krylov_haskind(length, beam, draft, com_height, k, mode, panels=400, directions=720):
