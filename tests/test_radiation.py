@@ -34,7 +34,7 @@ DAMPED_PERIOD_RTOL = 0.01
 """Damped heave period against the undamped one over √(1 − ζ²) (measured −0.08%)."""
 RESONANT_HEAVE_FRACTION = 0.2
 """Heave amplitude, over the wave amplitude, of a free barge in head waves as long as itself, where the wave's
-heave force on it vanishes: 0.56 without radiation damping (pitch–heave resonance), 0.08 with."""
+heave force on it vanishes: 0.50 without radiation damping (pitch–heave resonance), 0.054 with."""
 
 
 def _box_xml(length, beam, height, density, z, timestep=0.002, yaw_deg=0.0):
