@@ -1,6 +1,7 @@
-"""Wave-radiation damping: the waterplane it is built on, the Haskind relation against the Froude–Krylov
-force of a box integrated over its surface, and free heave and roll decays against the damping of a cylinder
-(analytic) and of a box (that integral)."""
+"""Wave-radiation damping: the waterplane it is built on and the water plane's turning it is relative to, the
+Haskind relation against the Froude–Krylov force of a box integrated over its surface, free heave and roll
+decays against the damping of a cylinder (analytic) and of a box (that integral), and a barge in waves that
+would drive its resonance."""
 
 import math
 
