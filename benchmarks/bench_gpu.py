@@ -2,7 +2,7 @@
 refresh, all captured in CUDA graphs and timed in one run, and the batched rollout helper (``mjfloat.rollout``)
 on the same boat, recording its trajectories.
 
-  python benchmarks/bench_gpu.py [--quick] [--device cuda:0]
+  python benchmarks/bench_gpu.py [--quick] [--device cuda:0] [--nworld 8192 ...] [--points 1000 ...] [--no-rollout]
 """
 
 import argparse
@@ -96,17 +96,21 @@ def main():
   ap = argparse.ArgumentParser(description=__doc__)
   ap.add_argument("--quick", action="store_true")
   ap.add_argument("--device", default="cuda:0" if wp.get_cuda_device_count() else "cpu")
+  ap.add_argument("--nworld", type=int, nargs="+", help="world counts instead of the scene's (e.g. 8192)")
+  ap.add_argument("--points", type=int, nargs="+", help="points per body instead of the scene's (e.g. 1000)")
+  ap.add_argument("--no-rollout", action="store_true", help="skip the rollout helper's timing")
   args = ap.parse_args()
   wp.config.log_level = wp.LOG_WARNING  # no module-load chatter (wp.config.quiet is a no-op in Warp 1.19)
   device = wp.get_device(args.device)
   print(f"# GPU path benchmark on {device.name} ({device}); graphs of {GRAPH_STEPS} steps")
   refresh(device)
   for name, spec in GPU_SCENES.items():
-    sizes = (64,) if args.quick or not device.is_cuda else spec["nworld"]
+    sizes = args.nworld or ((64,) if args.quick or not device.is_cuda else spec["nworld"])
     for nworld in sizes:
-      for points in spec["points"][:1] if args.quick else spec["points"]:
+      for points in args.points or (spec["points"][:1] if args.quick else spec["points"]):
         bench(name, spec, nworld, points, device)
-    rollout_bench(name, spec, 64 if args.quick or not device.is_cuda else 8192, spec["points"][0], device)
+    if not args.no_rollout:
+      rollout_bench(name, spec, 64 if args.quick or not device.is_cuda else 8192, spec["points"][0], device)
 
 
 if __name__ == "__main__":
