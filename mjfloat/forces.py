@@ -897,11 +897,11 @@ def haskind_damping(mode: int, stiffness: float, inertia: float, rho: float, g: 
         q_lever = qx
         q_across = qy
       s = 0.5 * q_lever * lever
-      sin_s = wp.sin(s)
       slope = -s / 3.0 + s * s * s / 30.0  # d/ds (sin s / s), by series where the closed form cancels
       if wp.abs(s) >= 1e-2:
-        slope = (wp.cos(s) - sin_s / s) / s
-      x = _sinc(0.5 * q_across * across) * (-0.5 * lever * decay * slope + 2.0 * side * sin_s / lever)
+        slope = (wp.cos(s) - wp.sin(s) / s) / s
+      # 2·Z·sin(s)/lever written as Z·q·S(s): finite for a waterplane with no width (a thin plate).
+      x = _sinc(0.5 * q_across * across) * (-0.5 * lever * decay * slope + side * q_lever * _sinc(s))
     total += x * x
   # ∫₀^2π = 4·∫₀^(π/2) by the box's symmetry; |X|² = (ρ·g·A)²·x².
   integral = 4.0 * total * step * (rho * g * area) * (rho * g * area)

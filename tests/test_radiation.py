@@ -153,6 +153,19 @@ def test_box_damping_is_the_haskind_integral_of_its_froude_krylov_force(length, 
   np.testing.assert_allclose(out.numpy(), expected, rtol=HASKIND_BOX_RTOL)
 
 
+def test_a_waterplane_with_no_width_gets_finite_damping():
+  """A thin plate's waterplane has no second moment across it (beam 0 in float32): the roll and pitch terms
+  stay finite (a NaN there would zero the body's whole wrench)."""
+  out = wp.zeros(3, dtype=float, device="cpu")
+  wp.launch(_haskind_kernel, dim=3, device="cpu",
+            inputs=[wp.array([0, 1, 2], dtype=int, device="cpu"), wp.array([1e4, 1e4, 1e4], dtype=float, device="cpu"),
+                    wp.array([1e3, 1e3, 1e3], dtype=float, device="cpu"),
+                    wp.array([(2.0, 0.0, 0.5, 0.01)] * 3, dtype=wp.vec4, device="cpu"),
+                    wp.array([0.2] * 3, dtype=float, device="cpu")],
+            outputs=[out])
+  assert np.all(np.isfinite(out.numpy())) and np.all(out.numpy() >= 0.0)
+
+
 def _heave_decay(radiation_damping, radius=1.0, half_height=0.4, density=500.0, lift=0.02, seconds=6.0):
   """Peaks of the heave of a free vertical cylinder released ``lift`` above its equilibrium in calm water,
   without drag (m), and the time step."""
