@@ -78,7 +78,7 @@ theory, Gerritsma & Beukelman 1967), by the Haskind relation at the mode's natur
 *Marine Hydrodynamics*, §6.18: B = k/(8πρg·c_g)·∫|X(θ)|² dθ), X the Froude–Krylov exciting force of the
 equivalent wall-sided box of the current waterplane (``haskind_damping``). The waterplane is the plane's exact
 section of the hull, summed by Green's theorem over the waterline segments of the clipped triangles
-(``waterline_moments``). The damping goes through the backward-Euler step with the drag. It is that of the
+(``submerged_cone``, ``waterline_moments``). The damping goes through the backward-Euler step with the drag. It is that of the
 natural frequency at every frequency: a time-domain model would convolve the motion's history with a
 retardation function (Cummins 1962), which a stateless step cannot.
 """
@@ -253,57 +253,12 @@ def _edge_zero(pa: wp.vec3, pb: wp.vec3, ha: float, hb: float) -> wp.vec3:
 
 
 @wp.func
-def _odd_vertex_first(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, h0: float, h1: float, h2: float, odd_wet: bool):
-  """The triangle rotated (keeping its orientation) so that vertex a is the one on its own side of h = 0:
-  (a, b, c, h_a, h_b, h_c)."""
-  if (h1 > 0.0) == odd_wet and (h0 > 0.0) != odd_wet:
-    return p1, p2, p0, h1, h2, h0
-  if (h2 > 0.0) == odd_wet and (h0 > 0.0) != odd_wet:
-    return p2, p0, p1, h2, h0, h1
-  return p0, p1, p2, h0, h1, h2
-
-
-@wp.func
-def submerged_cone(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, h0: float, h1: float, h2: float) -> wet_t:
-  """``wet_t`` of the part of triangle p0p1p2 where the linear depth h is positive, with the cone from the
-  origin. With the origin on the water plane, the cones of a closed surface sum to the submerged volume and
-  its moment: the waterplane cap lies in a plane through the apex and adds nothing."""
-  n_wet = int(h0 > 0.0) + int(h1 > 0.0) + int(h2 > 0.0)
-  if n_wet == 0:
-    return wet_t()
-  if n_wet == 3:
-    return _cone_moments(p0, p1, p2)
-  odd_wet = n_wet == 1
-  a, b, c, ha, hb, hc = _odd_vertex_first(p0, p1, p2, h0, h1, h2, odd_wet)
-  qb = _edge_zero(a, b, ha, hb)
-  qc = _edge_zero(a, c, ha, hc)
-  if odd_wet:
-    return _cone_moments(a, qb, qc)
-  return _cone_moments(b, c, qc) + _cone_moments(b, qc, qb)
-
-
-@wp.func
-def waterline_moments(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, h0: float, h1: float, h2: float, ex: wp.vec3,
-                      ey: wp.vec3) -> lid_t:
-  """``lid_t`` of the waterline segment where the plane h = 0 crosses triangle p0p1p2 (zero if it does not).
-  Each segment is the edge of the waterplane that its triangle's wet part shares, taken in the waterplane's
-  own sense (counter-clockwise seen from above the water: the reverse of the wet part's boundary), so that
-  the segments of a closed outward surface close the waterplane and Green's theorem sums its moments
-  exactly: A = ½∮(u dv − v du), ∫u dA = ⅙∮…, ∫u² dA = ¹⁄₁₂∮… (the polygon-moment formulas, e.g. Steger 1996,
-  *On the calculation of arbitrary moments of polygons*). (u, v) = (ex·p, ey·p): world x and y of the points,
-  relative to the apex."""
-  n_wet = int(h0 > 0.0) + int(h1 > 0.0) + int(h2 > 0.0)
-  if n_wet == 0 or n_wet == 3:
-    return lid_t()
-  odd_wet = n_wet == 1
-  a, b, c, ha, hb, hc = _odd_vertex_first(p0, p1, p2, h0, h1, h2, odd_wet)
-  qb = _edge_zero(a, b, ha, hb)
-  qc = _edge_zero(a, c, ha, hc)
-  start = qb
-  end = qc
-  if odd_wet:  # the wet part a→qb→qc runs qb→qc along the waterline
-    start = qc
-    end = qb
+def waterline_moments(start: wp.vec3, end: wp.vec3, ex: wp.vec3, ey: wp.vec3) -> lid_t:
+  """``lid_t`` of a waterline segment start → end, taken in the waterplane's own sense (counter-clockwise seen
+  from above the water), so that the segments of a closed outward surface close the waterplane and Green's
+  theorem sums its moments exactly: A = ½∮(u dv − v du), ∫u dA = ⅙∮…, ∫u² dA = ¹⁄₁₂∮… (the polygon-moment
+  formulas, e.g. Steger 1996, *On the calculation of arbitrary moments of polygons*). (u, v) = (ex·p, ey·p):
+  world x and y of the points, relative to the apex."""
   u0 = wp.dot(ex, start)
   v0 = wp.dot(ey, start)
   u1 = wp.dot(ex, end)
@@ -313,6 +268,36 @@ def waterline_moments(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, h0: float, h1: floa
                cross * (u0 * u0 + u0 * u1 + u1 * u1) / 12.0,
                cross * (2.0 * u0 * v0 + u0 * v1 + u1 * v0 + 2.0 * u1 * v1) / 24.0,
                cross * (v0 * v0 + v0 * v1 + v1 * v1) / 12.0)
+
+
+@wp.func
+def submerged_cone(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, h0: float, h1: float, h2: float, ex: wp.vec3,
+                   ey: wp.vec3):
+  """``wet_t`` of the part of triangle p0p1p2 where the linear depth h is positive, with the cone from the
+  origin, and the ``lid_t`` (``waterline_moments``) of the waterline where h = 0 crosses it (zero if it does
+  not). With the origin on the water plane, the cones of a closed surface sum to the submerged volume and
+  its moment: the waterplane cap lies in a plane through the apex and adds nothing. The waterline segment is
+  the edge the wet part shares with the waterplane, run the other way round."""
+  n_wet = int(h0 > 0.0) + int(h1 > 0.0) + int(h2 > 0.0)
+  if n_wet == 0:
+    return wet_t(), lid_t()
+  if n_wet == 3:
+    return _cone_moments(p0, p1, p2), lid_t()
+  # Rotate (keeping orientation) so that vertex a is the odd one out.
+  a, b, c = p0, p1, p2
+  ha, hb, hc = h0, h1, h2
+  odd_wet = n_wet == 1
+  if (h1 > 0.0) == odd_wet and (h0 > 0.0) != odd_wet:
+    a, b, c = p1, p2, p0
+    ha, hb, hc = h1, h2, h0
+  elif (h2 > 0.0) == odd_wet and (h0 > 0.0) != odd_wet:
+    a, b, c = p2, p0, p1
+    ha, hb, hc = h2, h0, h1
+  qb = _edge_zero(a, b, ha, hb)
+  qc = _edge_zero(a, c, ha, hc)
+  if odd_wet:  # the wet part a→qb→qc runs qb→qc along the waterline
+    return _cone_moments(a, qb, qc), waterline_moments(qc, qb, ex, ey)
+  return _cone_moments(b, c, qc) + _cone_moments(b, qc, qb), waterline_moments(qb, qc, ex, ey)
 
 
 @wp.func
@@ -477,6 +462,7 @@ def water_plane_kernel(
   world_offset: wp.array(dtype=wp.vec2),
   ocean: OceanData,
   linear_pressure: int,
+  plane_turn: int,
   # Data in:
   ocean_time_in: wp.array(dtype=wp.float64),
   xipos_in: wp.array2d(dtype=wp.vec3),
@@ -490,8 +476,9 @@ def water_plane_kernel(
   depth is the water's there, z_c + h(x, z_c) (``linear_pressure``; the water surface itself if the COM is
   above it, and for the seed paper's hydrostatic pressure); the water's velocity at the COM; and the rate at
   which that plane turns, rad/s, ω = (∂s_y/∂t, −∂s_x/∂t, 0) of its slopes s (by central differences over
-  ``PLANE_TURN_STEP``), so that a body riding the plane turns with the water. A deep body's plane is thus the
-  mean level, tilted and raised by what its waves still press there."""
+  ``PLANE_TURN_STEP``; only if ``plane_turn``, as the radiation damping alone reads it), so that a body riding
+  the plane turns with the water. A deep body's plane is thus the mean level, tilted and raised by what its
+  waves still press there."""
   world, hb = wp.tid()
   com = xipos_in[world, hbody_body[hb]]
   off = world_offset[world % world_offset.shape[0]]
@@ -505,6 +492,8 @@ def water_plane_kernel(
     height = p[2] + centre[4]
   plane_out[world, hb] = wp.vec3(height, slopes[0], slopes[1])
   water_vel_out[world, hb] = wp.vec3(centre[1], centre[2], centre[3])
+  if plane_turn == 0:
+    return
   half_step = float(PLANE_TURN_STEP)
   later = _plane_slopes(ocean, p, r, t + wp.float64(half_step), linear_pressure)
   earlier = _plane_slopes(ocean, p, r, t - wp.float64(half_step), linear_pressure)
@@ -584,13 +573,10 @@ def _crossed_cluster(span: wp.vec2i, cluster_tri: wp.array(dtype=int), tri_vert:
       area = 0.5 * wp.dot(n_body, wp.cross(v[1] - v[0], v[2] - v[0])) * exposed
       out += _wet_sums(vol, (centre - apex_body) * (0.75 * vol), n_body * area, wp.cross(centre, n_body) * area)
     else:
-      a = v[0] - apex_body
-      b = v[1] - apex_body
-      c = v[2] - apex_body
-      part = submerged_cone(a, b, c, h0, h1, h2)
+      part, lid = submerged_cone(v[0] - apex_body, v[1] - apex_body, v[2] - apex_body, h0, h1, h2, ex, ey)
       out += _wet_sums(part[0], wp.vec3(part[1], part[2], part[3]), n_body * (part[4] * exposed),
                        wp.cross(wp.vec3(part[5], part[6], part[7]) + apex_body * part[4], n_body) * exposed)
-      out += _lid_sums(waterline_moments(a, b, c, h0, h1, h2, ex, ey) * exposed)
+      out += _lid_sums(lid * exposed)
   return out
 
 

@@ -99,7 +99,8 @@ class Workspace:
     wet: (nworld, nhbody) ``forces.wet_sums_t`` of the surface under that plane (m³, m⁴, m², m³).
     point_sums: (nworld, nhbody) ``forces.acc_t`` sums of the random points (N, N·m; damping kg/s, kg·m/s, kg·m²/s).
     water_vel: (nworld, nhbody) water velocity at each COM, m/s (the added mass's where no point is wet).
-    water_spin: (nworld, nhbody) rate at which that water plane turns, rad/s (its slopes' rates).
+    water_spin: (nworld, nhbody) rate at which that water plane turns, rad/s (its slopes' rates; left zero
+      without radiation damping, its only reader).
     wrench: (nworld, nbody) hydro (force N, torque N·m) at each COM, world frame; zero for other bodies.
     submerged: (nworld, nhbody) submerged volume fraction.
     added_trans, added_rot: (nworld, nhbody) world-frame added mass (kg) and inertia (kg·m²), scaled.
@@ -451,8 +452,8 @@ class Hydro:
     ocean = self.ocean.data(device)
     world_block = CUDA_WORLD_BLOCK_DIM if device.is_cuda else 256
     wp.launch(forces.water_plane_kernel, dim=(nworld, self.nhbody),
-              inputs=[tab.hbody_body, tab.hbody_reach, world_offset, ocean, int(opt.pressure == "linear"), ocean_time,
-                      xipos],
+              inputs=[tab.hbody_body, tab.hbody_reach, world_offset, ocean, int(opt.pressure == "linear"),
+                      int(opt.radiation_damping), ocean_time, xipos],
               outputs=[ws.plane, ws.water_vel, ws.water_spin], block_dim=world_block, device=device)
     wp.launch_tiled(
       forces.submerged_volume_kernel, dim=(nworld, self.nhbody),
