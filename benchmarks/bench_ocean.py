@@ -27,7 +27,7 @@ def _one_slot_refresh(n: int, device):
 
 
 def refresh_time(n: int, device) -> float:
-  """Seconds to recompute one FFT snapshot (spectrum, two tile-FFT passes, packing) on ``device``."""
+  """Seconds to recompute one FFT snapshot (spectrum, inverse FFT, packing) on ``device``."""
   ocean, st = _one_slot_refresh(n, device)
   run = lambda: ocean._launch_refresh(st)  # noqa: E731
   if device.is_cuda:
@@ -39,16 +39,14 @@ def refresh_time(n: int, device) -> float:
   return median_time(lambda: (run(), wp.synchronize_device(device)), repeats=5, inner=3)
 
 
-STAGES = ("spectrum", "ifft_rows_ky", "ifft_columns_kx", "pack")
-"""The recorded launches of one refresh, in order (``Ocean._launch_refresh``)."""
-
-
 def refresh_stage_times(n: int, device) -> dict:
-  """Seconds per stage of one snapshot's refresh on ``device`` (not graph-captured: CPU use)."""
+  """Seconds per stage of one snapshot's refresh on ``device`` (not graph-captured: CPU use), by the names of
+  the recorded launches of ``Ocean._launch_refresh``: the spectrum, the FFT's stages, the packing."""
   _, st = _one_slot_refresh(n, device)
-  assert len(st.commands) == len(STAGES)
+  names = ("spectrum", *(stage.replace(" ", "_") for stage in st.fft.stages), "pack")
+  assert len(st.commands) == len(names)
   return {name: median_time(lambda: (cmd.launch(), wp.synchronize_device(device)), repeats=5, inner=5)
-          for name, cmd in zip(STAGES, st.commands)}
+          for name, cmd in zip(names, st.commands)}
 
 
 def numpy_ifft2_time(n: int) -> float:

@@ -5,7 +5,7 @@ Pipeline of the FFT ocean (Tessendorf 2001, *Simulating Ocean Water*, §3–4):
      turned into a wavenumber variance density F(k) and integrated over each grid cell (``cell_variance``);
   2. h0: seeded Gaussian amplitudes with E|h0(k)|² = ½·F(k)·Δk² (``Ocean.fft``);
   3. per snapshot time t: h(k,t), the choppy displacement and their time derivatives (``_spectrum_kernel``),
-     then an inverse 2-D FFT on the Warp device with Warp's tile FFT (``_ifft_rows`` twice);
+     then an unnormalised inverse 2-D FFT on the Warp device (``fft.InverseFFT2``);
   4. queries: ``@wp.func`` functions (``water_at``) that the hydro kernels call directly, and thin array
      wrappers (``Ocean.height``, ``Ocean.velocity``) for Python.
 
@@ -15,7 +15,6 @@ time derivatives from the FFT, so every query is C¹ in position and C⁰ in vel
 
 from __future__ import annotations
 
-import functools
 import math
 import warnings
 from typing import Any, Sequence
@@ -23,6 +22,7 @@ from typing import Any, Sequence
 import numpy as np
 import warp as wp
 
+from mjfloat.fft import InverseFFT2
 from mjfloat.types import (HOST_KERNEL_LOCK, SPECTRA, FFTOption, GerstnerWave, OceanData, OceanKind, check_range, vec5,
                            vec6)
 
@@ -237,8 +237,10 @@ def _spectrum_kernel(
   ocean_dt: wp.float64,
   n: int,
   chunk: int,
+  row_of: wp.array(dtype=int),
   # Out:
-  spec_out: wp.array2d(dtype=wp.vec2),
+  spec_re_out: wp.array2d(dtype=float),
+  spec_im_out: wp.array2d(dtype=float),
 ):
   """h(k,t) = h0(k)·e^{−iωt} + h0*(−k)·e^{iωt} (Tessendorf 2001, eq. 26, waves travelling along +k),
   the choppy displacement D(k) = i·k̂·h (eq. 29) and their time derivatives, packed in pairs of real fields:
@@ -265,79 +267,47 @@ def _spectrum_kernel(
     b = _cmul(_conj(h0[mirror_x, mirror_y]), _conj(e))
     h = a + b
     hdot = _times_i(a - b) * (-w)
-    _pack_spectrum(spec_out, base, n, mx, my, h, hdot, khat[mx, my])
-    _pack_spectrum(spec_out, base, n, mirror_x, mirror_y, _conj(h), _conj(hdot), khat[mirror_x, mirror_y])
+    _pack_spectrum(spec_re_out, spec_im_out, base + row_of[mx], n, my, h, hdot, khat[mx, my])
+    _pack_spectrum(spec_re_out, spec_im_out, base + row_of[mirror_x], n, mirror_y, _conj(h), _conj(hdot),
+                   khat[mirror_x, mirror_y])
 
 
 @wp.func
-def _pack_spectrum(spec_out: wp.array2d(dtype=wp.vec2), base: int, n: int, mx: int, my: int, h: wp.vec2,
-                   hdot: wp.vec2, kh: wp.vec2):
-  spec_out[base + mx, my] = h + _times_i(hdot)
-  spec_out[base + n + mx, my] = _times_i(h) * kh[0] + _times_i(_times_i(h)) * kh[1]
-  spec_out[base + 2 * n + mx, my] = _times_i(hdot) * kh[0] + _times_i(_times_i(hdot)) * kh[1]
+def _pack_spectrum(spec_re_out: wp.array2d(dtype=float), spec_im_out: wp.array2d(dtype=float), row: int, n: int,
+                   my: int, h: wp.vec2, hdot: wp.vec2, kh: wp.vec2):
+  """The three packed fields of cell (row, my), in blocks N rows apart (``fft.InverseFFT2``'s input)."""
+  _put(spec_re_out, spec_im_out, row, my, h + _times_i(hdot))
+  _put(spec_re_out, spec_im_out, row + n, my, _times_i(h) * kh[0] + _times_i(_times_i(h)) * kh[1])
+  _put(spec_re_out, spec_im_out, row + 2 * n, my, _times_i(hdot) * kh[0] + _times_i(_times_i(hdot)) * kh[1])
 
 
-@functools.cache
-def _ifft_rows_kernel(n: int):
-  @wp.kernel(enable_backward=False, module="unique")
-  def ifft_rows(
-    src: wp.array3d(dtype=wp.vec2), dirty: wp.array(dtype=int), dst: wp.array3d(dtype=wp.vec2)
-  ):
-    """Inverse FFT of row ``row % N`` of N×N block ``row // N``. Warp's tile FFT is unnormalised (no 1/N),
-    which is what a Fourier series needs: the amplitudes h(k) are the series coefficients, so no 1/N² is
-    applied. ``src`` may be a transposed (strided) view: the tile load then gathers a column."""
-    row, _ = wp.tid()
-    block = row // n
-    if dirty[block // 3] == 0:
-      return
-    tile = wp.tile_load(src[block], shape=(1, n), offset=(row % n, 0))
-    wp.tile_ifft(tile)
-    wp.tile_store(dst[block], tile, offset=(row % n, 0))
-
-  return ifft_rows
+@wp.func
+def _put(re_out: wp.array2d(dtype=float), im_out: wp.array2d(dtype=float), row: int, column: int, z: wp.vec2):
+  re_out[row, column] = z[0]
+  im_out[row, column] = z[1]
 
 
 @wp.kernel
 def _pack_kernel(
-  fields: wp.array2d(dtype=wp.vec2), dirty: wp.array(dtype=int), target: wp.array(dtype=int), n: int, chunk: int,
-  grid_out: wp.array3d(dtype=vec6)
+  field_re: wp.array2d(dtype=float), field_im: wp.array2d(dtype=float), dirty: wp.array(dtype=int),
+  target: wp.array(dtype=int), n: int, chunk: int, grid_out: wp.array3d(dtype=vec6)
 ):
-  """grid[target[s], iy, ix] = (η, Dx, Dy, ∂η/∂t, ∂Dx/∂t, ∂Dy/∂t) of work block s; the two passes left
-  each field as [iy, ix]."""
+  """grid[target[s], iy, ix] = (η, Dx, Dy, ∂η/∂t, ∂Dx/∂t, ∂Dy/∂t) of work block s, from the three packed
+  fields that the inverse FFT left as [iy, ix]."""
   s, iy, c = wp.tid()
   if dirty[s] == 0:
     return
   base = s * 3 * n
   slot = target[s]
   for ix in range(c * chunk, (c + 1) * chunk):
-    c1 = fields[base + iy, ix]
-    c2 = fields[base + n + iy, ix]
-    c3 = fields[base + 2 * n + iy, ix]
-    grid_out[slot, iy, ix] = vec6(c1[0], c2[0], c2[1], c1[1], c3[0], c3[1])
+    r = base + iy
+    grid_out[slot, iy, ix] = vec6(field_re[r, ix], field_re[r + n, ix], field_im[r + n, ix], field_im[r, ix],
+                                  field_re[r + 2 * n, ix], field_im[r + 2 * n, ix])
 
 
 def _chunk(device, n: int) -> int:
   """Cells per thread of the elementwise FFT kernels: a whole row on the CPU, one on CUDA."""
   return n if not device.is_cuda else 1
-
-
-def ifft2(spec: wp.array, scratch: wp.array, dirty: wp.array, n: int, record_cmd: bool = False):
-  """Unnormalised inverse 2-D FFT of each N×N block of ``spec`` (shape (B·N, N), rows k_x, columns k_y),
-  in place: afterwards ``spec`` holds rows y, columns x. ``scratch`` (same shape) is overwritten. Blocks of
-  snapshot b//3 where ``dirty`` is 0 are skipped. The row pass over k_y, then the row pass over k_x, which
-  reads the first pass's result through a transposed view (a strided tile load), so no transpose pass
-  runs: 0.6 ms less of a 256² refresh on one CPU core. With ``record_cmd``, returns the launches."""
-  dev = spec.device
-  blocks = spec.shape[0] // n
-  rows = _ifft_rows_kernel(n)
-  block_dim = max(32, n // 2) if dev.is_cuda else 1
-  spec3, scratch3 = spec.reshape((blocks, n, n)), scratch.reshape((blocks, n, n))
-  return [
-    wp.launch_tiled(rows, dim=[blocks * n, 1], inputs=[spec3, dirty, scratch3], block_dim=block_dim, device=dev,
-                    record_cmd=record_cmd),
-    wp.launch_tiled(rows, dim=[blocks * n, 1], inputs=[scratch3.transpose((0, 2, 1)), dirty, spec3],
-                    block_dim=block_dim, device=dev, record_cmd=record_cmd),
-  ]
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -770,8 +740,7 @@ class _FFTDeviceState:
     self.h0 = wp.array(h0, dtype=wp.vec2, device=device)
     self.omega = wp.array(omega, dtype=float, device=device)
     self.khat = wp.array(khat, dtype=wp.vec2, device=device)
-    self.spec = wp.zeros((6 * n, n), dtype=wp.vec2, device=device)
-    self.scratch = wp.zeros((6 * n, n), dtype=wp.vec2, device=device)
+    self.fft = InverseFFT2(6, n, device)  # two snapshots of three packed fields
     self.grid = wp.empty((slots, n, n), dtype=vec6, device=device)
     self.grid[:2].zero_()
     self.now = wp.zeros((n, n), dtype=vec6, device=device)
@@ -1065,13 +1034,16 @@ class Ocean:
     if st.commands is None:
       n = self.option.resolution
       dev = st.device
+      fft = st.fft
       st.commands = [
         wp.launch(_spectrum_kernel, dim=(2, n // 2 + 1, n // _chunk(dev, n)),
-                  inputs=[st.h0, st.omega, st.khat, st.work_index, st.dirty, self.option.ocean_dt, n, _chunk(dev, n)],
-                  outputs=[st.spec], device=dev, record_cmd=True),
-        *ifft2(st.spec, st.scratch, st.dirty, n, record_cmd=True),
+                  inputs=[st.h0, st.omega, st.khat, st.work_index, st.dirty, self.option.ocean_dt, n, _chunk(dev, n),
+                          fft.in_row],
+                  outputs=[fft.in_re, fft.in_im], device=dev, record_cmd=True),
+        *fft.launches(st.dirty, group=3, record_cmd=True),
         wp.launch(_pack_kernel, dim=(2, n, n // _chunk(dev, n)),
-                  inputs=[st.spec, st.dirty, st.target, n, _chunk(dev, n), st.grid], device=dev, record_cmd=True),
+                  inputs=[fft.out_re, fft.out_im, st.dirty, st.target, n, _chunk(dev, n), st.grid], device=dev,
+                  record_cmd=True),
       ]
     for cmd in st.commands:
       cmd.launch()

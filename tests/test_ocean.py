@@ -7,10 +7,11 @@ import pytest
 import warp as wp
 
 import mjfloat
+from mjfloat import fft as fft_mod
 from mjfloat import ocean as ocean_mod
 
 FFT_PARITY_RTOL = 1e-5
-"""Tile FFT against numpy's FFT on random complex float32 data, relative max error."""
+"""The inverse 2-D FFT against numpy's on random complex float32 data, relative max error."""
 HS_RTOL = 0.05
 """Significant wave height 4·std(η) against the Pierson–Moskowitz Hs = 0.209·U²/g."""
 TP_RTOL = 0.10
@@ -31,19 +32,29 @@ def _grid_points(size, n):
   return np.stack([xx.ravel(), yy.ravel()], axis=1)
 
 
-def test_tile_fft_matches_numpy():
-  n = 128
-  rng = np.random.default_rng(1)
-  data = (rng.standard_normal((2 * n, n)) + 1j * rng.standard_normal((2 * n, n))).astype(np.complex64)
-  spec = wp.array(np.stack([data.real, data.imag], -1), dtype=wp.vec2)
-  ocean_mod.ifft2(spec, wp.zeros_like(spec), wp.ones(1, dtype=int), n)
-  got = spec.numpy()
-  got = got[..., 0] + 1j * got[..., 1]
+@pytest.mark.parametrize("n", [64, 128, 256])
+def test_inverse_fft_matches_numpy(n):
+  """Odd and even powers of two (a lone radix-2 stage or none); blocks not flagged dirty are left alone."""
+  blocks = 4
+  rng = np.random.default_rng(n)
+  data = (rng.standard_normal((blocks, n, n)) + 1j * rng.standard_normal((blocks, n, n))).astype(np.complex64)
+  fft = fft_mod.InverseFFT2(blocks, n, "cpu")
+  rows = np.concatenate([b * n + fft.in_row.numpy() for b in range(blocks)])  # row of each (b, k_x)
+  spec_re, spec_im = np.zeros((blocks * n, n), np.float32), np.zeros((blocks * n, n), np.float32)
+  spec_re[rows], spec_im[rows] = data.real.reshape(-1, n), data.imag.reshape(-1, n)
+  fft.in_re.assign(spec_re)
+  fft.in_im.assign(spec_im)
+  fft.launches(wp.array([1, 0], dtype=int), group=2)
+  got = (fft.out_re.numpy() + 1j * fft.out_im.numpy()).reshape(blocks, n, n)
   for b in range(2):
-    block = data[b * n:(b + 1) * n].astype(np.complex128)
-    ref = np.fft.ifft2(block) * n * n  # unnormalised; rows of ref are x, our output rows are y
-    err = np.abs(got[b * n:(b + 1) * n] - ref.T).max() / np.abs(ref).max()
-    assert err < FFT_PARITY_RTOL
+    ref = np.fft.ifft2(data[b].astype(np.complex128)) * n * n  # unnormalised; rows of ref are x, ours are y
+    assert np.abs(got[b] - ref.T).max() / np.abs(ref).max() < FFT_PARITY_RTOL
+  assert not got[2:].any()  # skipped: their output buffers were never written
+
+
+def test_inverse_fft_rejects_a_size_that_is_not_a_power_of_two():
+  with pytest.raises(ValueError, match="FFT size must be a power of two ≥ 8, got 96"):
+    fft_mod.InverseFFT2(1, 96, "cpu")
 
 
 @pytest.mark.parametrize("wind_speed,size", [(8.0, 256.0), (12.0, 512.0)])

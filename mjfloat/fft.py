@@ -1,0 +1,254 @@
+"""Unnormalised inverse 2-D FFTs of the FFT ocean's spectra, on a Warp device.
+
+``InverseFFT2`` transforms B complex N×N blocks as ``numpy.fft.ifft2(x) · N²`` does (a Fourier series: the
+amplitudes are the series coefficients), and leaves each result transposed: block rows k_x, columns k_y in,
+rows y, columns x out. Two implementations, chosen by device, compute the same transform:
+
+- **CUDA:** Warp's tile FFT (cuFFTDx), one row per block, two row passes; the second reads the first's output
+  through a transposed view, so no transpose pass runs.
+- **CPU:** Warp's CPU tile FFT is a scalar radix-2 loop whose twiddles come from a running product, a chain
+  of dependent multiplies; a 256² refresh spent 5.4 ms in it. Here each block is an array of 8-wide float
+  vectors along the rows, so that every butterfly between two rows acts on eight columns at once (vectorised
+  by the compiler, AVX2 on x86). A column pass is an iterative radix-4 decimation-in-time FFT (two radix-2
+  stages fused; Cooley & Tukey 1965; e.g. Van Loan 1992, *Computational Frameworks for the FFT*, §1.4)
+  over rows taken in bit-reversed order, with twiddles read from a float64-accurate table. A transpose
+  between the two column passes puts the rows back into bit-reversed order for the second.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+import warp as wp
+
+LANES = wp.constant(8)
+"""Columns per vector of the CPU layout: one AVX2 register of float32."""
+
+lane_vector = wp.types.vector(length=LANES, dtype=wp.float32)
+
+# LLVM's default inlining and SLP depth: Warp's defaults (higher inlining, SLP depth 4) left the fused radix-4
+# butterfly scalar (1.65 ms per pass over three 256² blocks on one core, against 0.21 ms).
+wp.set_module_options({"enable_backward": False, "max_unroll": LANES, "cpu_compiler_flags": "-march=native"})
+
+
+# ----------------------------------------------------------------------------------------------------------
+# CUDA: Warp's tile FFT
+# ----------------------------------------------------------------------------------------------------------
+
+
+@functools.cache
+def _tile_ifft_rows_kernel(n: int):
+  @wp.kernel(enable_backward=False, module="unique")
+  def tile_ifft_rows(
+    src: wp.array3d(dtype=wp.vec2), dirty: wp.array(dtype=int), group: int, dst: wp.array3d(dtype=wp.vec2)
+  ):
+    """Inverse FFT of row ``row % N`` of N×N block ``row // N``, skipped where ``dirty[block // group]`` is
+    0. Warp's tile FFT is unnormalised. ``src`` may be a transposed (strided) view: the tile load then
+    gathers a column."""
+    row, _ = wp.tid()
+    block = row // n
+    if dirty[block // group] == 0:
+      return
+    tile = wp.tile_load(src[block], shape=(1, n), offset=(row % n, 0))
+    wp.tile_ifft(tile)
+    wp.tile_store(dst[block], tile, offset=(row % n, 0))
+
+  return tile_ifft_rows
+
+
+# ----------------------------------------------------------------------------------------------------------
+# CPU: column passes over 8-wide vectors
+# ----------------------------------------------------------------------------------------------------------
+
+
+@wp.func
+def _twiddle(re: lane_vector, im: lane_vector, wr: float, wi: float):
+  """(re + i·im)·(wr + i·wi), lane by lane."""
+  return re * wr - im * wi, im * wr + re * wi
+
+
+@wp.kernel
+def _column_ifft_kernel(
+  re: wp.array3d(dtype=lane_vector), im: wp.array3d(dtype=lane_vector), twiddle_re: wp.array(dtype=float),
+  twiddle_im: wp.array(dtype=float), dirty: wp.array(dtype=int), group: int, n: int, log_n: int,
+):
+  """In place: the inverse FFT along the rows of block ``b`` (N rows of N/8 vectors), every column at once.
+  The rows must hold their inputs in bit-reversed order; the outputs come in natural order. ``twiddle`` is
+  e^{+2πij/N} for j < N/2."""
+  b = wp.tid()
+  if dirty[b // group] == 0:
+    return
+  width = re.shape[2]
+  h = int(1)
+  if log_n % 2 == 1:  # an odd number of radix-2 stages: the first on its own (its twiddle is 1)
+    for k in range(0, n, 2):
+      for c in range(width):
+        ar = re[b, k, c]
+        ai = im[b, k, c]
+        br = re[b, k + 1, c]
+        bi = im[b, k + 1, c]
+        re[b, k, c] = ar + br
+        im[b, k, c] = ai + bi
+        re[b, k + 1, c] = ar - br
+        im[b, k + 1, c] = ai - bi
+    h = 2
+  while h < n:
+    # Stages of span h and 2h fused. Rows r0 + {0, h, 2h, 3h}: the first stage pairs (0, h) and (2h, 3h)
+    # with twiddle e^{iπj/h}, the second (0, 2h) with e^{iπj/2h} and (h, 3h) with i·e^{iπj/2h}.
+    stride_1 = n // (2 * h)
+    stride_2 = n // (4 * h)
+    for k in range(0, n, 4 * h):
+      for j in range(h):
+        w1r = twiddle_re[j * stride_1]
+        w1i = twiddle_im[j * stride_1]
+        w2r = twiddle_re[j * stride_2]
+        w2i = twiddle_im[j * stride_2]
+        r0 = k + j
+        r1 = r0 + h
+        r2 = r1 + h
+        r3 = r2 + h
+        for c in range(width):
+          t1r, t1i = _twiddle(re[b, r1, c], im[b, r1, c], w1r, w1i)
+          t3r, t3i = _twiddle(re[b, r3, c], im[b, r3, c], w1r, w1i)
+          x0r = re[b, r0, c]
+          x0i = im[b, r0, c]
+          x2r = re[b, r2, c]
+          x2i = im[b, r2, c]
+          u2r, u2i = _twiddle(x2r + t3r, x2i + t3i, w2r, w2i)
+          u3r, u3i = _twiddle(x2r - t3r, x2i - t3i, w2r, w2i)
+          y0r = x0r + t1r
+          y0i = x0i + t1i
+          y1r = x0r - t1r
+          y1i = x0i - t1i
+          re[b, r0, c] = y0r + u2r
+          im[b, r0, c] = y0i + u2i
+          re[b, r2, c] = y0r - u2r
+          im[b, r2, c] = y0i - u2i
+          re[b, r1, c] = y1r - u3i  # i·u3 = −u3i + i·u3r
+          im[b, r1, c] = y1i + u3r
+          re[b, r3, c] = y1r + u3i
+          im[b, r3, c] = y1i - u3r
+    h = h * 4
+
+
+@wp.func
+def _gather_rows(src: wp.array3d(dtype=float), b: int, r0: int, c: int) -> lane_vector:
+  return lane_vector(src[b, r0, c], src[b, r0 + 1, c], src[b, r0 + 2, c], src[b, r0 + 3, c], src[b, r0 + 4, c],
+                     src[b, r0 + 5, c], src[b, r0 + 6, c], src[b, r0 + 7, c])
+
+
+@wp.kernel
+def _transpose_kernel(
+  src_re: wp.array3d(dtype=float), src_im: wp.array3d(dtype=float), bit_reverse: wp.array(dtype=int),
+  dirty: wp.array(dtype=int), group: int,
+  dst_re: wp.array3d(dtype=lane_vector), dst_im: wp.array3d(dtype=lane_vector),
+):
+  """dst[b, bit_reverse[c], r] = src[b, r, c] for the 8 rows r of ``row_block``: each vector gathers one
+  column of them. (Swapping 8×8 tiles of vectors compiled to scalar moves all the same, one load and one
+  store per float: 1.5× slower.)"""
+  b, row_block = wp.tid()
+  if dirty[b // group] == 0:
+    return
+  r0 = row_block * LANES
+  for c in range(src_re.shape[2]):
+    row = bit_reverse[c]
+    dst_re[b, row, row_block] = _gather_rows(src_re, b, r0, c)
+    dst_im[b, row, row_block] = _gather_rows(src_im, b, r0, c)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# The transform
+# ----------------------------------------------------------------------------------------------------------
+
+
+def _float_view(owner: wp.array, offset_bytes: int, rows: int, columns: int, row_bytes: int, column_bytes: int):
+  """A float32 (rows, columns) view into ``owner``'s memory (which the view keeps alive)."""
+  view = wp.array(ptr=owner.ptr + offset_bytes, dtype=wp.float32, shape=(rows, columns),
+                  strides=(row_bytes, column_bytes), device=owner.device)
+  view._owner = owner  # noqa: SLF001 -- a view made from a pointer does not hold its memory
+  return view
+
+
+def bit_reversal(n: int) -> np.ndarray:
+  """The bit-reversal permutation of 0…N−1 (N a power of two), int32."""
+  bits = int(math.log2(n))
+  index = np.arange(n)
+  out = np.zeros(n, dtype=np.int64)
+  for bit in range(bits):
+    out |= ((index >> bit) & 1) << (bits - 1 - bit)
+  return out.astype(np.int32)
+
+
+class InverseFFT2:
+  """Unnormalised inverse 2-D FFTs of ``blocks`` complex N×N blocks on ``device``, transposed on output.
+
+  Write the spectra into ``in_re``/``in_im``, run ``launches``, and read the fields from ``out_re``/``out_im``.
+
+  Attributes:
+    n: N, a power of two ≥ 8.
+    in_re, in_im: float32 (blocks·N, N) arrays taking the real and imaginary parts of the spectra: the cell
+      (k_x, k_y) of block b at row ``b·N + in_row[k_x]``, column k_y (wavenumber indices 0…N−1).
+    in_row: int32 (N,): where the row of each k_x goes (the bit reversal on the CPU, the identity on CUDA).
+    out_re, out_im: float32 (blocks·N, N) arrays of the result: sample (x, y) of block b at row b·N + y,
+      column x.
+    stages: names of the launches, in order.
+  """
+
+  def __init__(self, blocks: int, n: int, device):
+    device = wp.get_device(device)
+    if n < LANES or n & (n - 1):
+      raise ValueError(f"the FFT size must be a power of two ≥ {LANES}, got {n}")
+    self.n, self.blocks, self.device = n, blocks, device
+    if device.is_cuda:
+      self._spec = wp.zeros((blocks, n, n), dtype=wp.vec2, device=device)
+      self._scratch = wp.zeros((blocks, n, n), dtype=wp.vec2, device=device)
+      row, cell = 8 * n, 8  # a complex (re, im) float32 pair per cell
+      self.in_re = _float_view(self._spec, 0, blocks * n, n, row, cell)
+      self.in_im = _float_view(self._spec, 4, blocks * n, n, row, cell)
+      self.out_re, self.out_im = self.in_re, self.in_im
+      self.in_row = wp.array(np.arange(n, dtype=np.int32), device=device)
+      self.stages = ("rows over k_y", "rows over k_x (transposed view)")
+    else:
+      shape = (blocks, n, n // LANES)
+      self._re, self._im = wp.zeros(shape, dtype=lane_vector, device=device), wp.zeros(shape, dtype=lane_vector, device=device)
+      self._re_t, self._im_t = wp.zeros_like(self._re), wp.zeros_like(self._im)
+      flat = lambda a: wp.array(ptr=a.ptr, dtype=wp.float32, shape=(blocks, n, n), device=device)  # noqa: E731
+      self._re_flat, self._im_flat = flat(self._re), flat(self._im)  # owned by _re, _im
+      row = 4 * n
+      self.in_re = _float_view(self._re, 0, blocks * n, n, row, 4)
+      self.in_im = _float_view(self._im, 0, blocks * n, n, row, 4)
+      self.out_re = _float_view(self._re_t, 0, blocks * n, n, row, 4)
+      self.out_im = _float_view(self._im_t, 0, blocks * n, n, row, 4)
+      self.in_row = wp.array(bit_reversal(n), device=device)
+      angle = 2.0 * np.pi * np.arange(n // 2) / n  # float64, then rounded once
+      self._twiddle_re = wp.array(np.cos(angle).astype(np.float32), device=device)
+      self._twiddle_im = wp.array(np.sin(angle).astype(np.float32), device=device)
+      self.stages = ("columns over k_x", "transpose", "columns over k_y")
+
+  def launches(self, dirty: wp.array, group: int = 1, record_cmd: bool = False) -> list:
+    """Runs the transform (or, with ``record_cmd``, returns its recorded launches) of the blocks b with
+    ``dirty[b // group]`` non-zero; the others are left as they are."""
+    n, dev = self.n, self.device
+    if dev.is_cuda:
+      rows = _tile_ifft_rows_kernel(n)
+      block_dim = max(32, n // 2)
+      return [
+        wp.launch_tiled(rows, dim=[self.blocks * n, 1], inputs=[self._spec, dirty, group, self._scratch],
+                        block_dim=block_dim, device=dev, record_cmd=record_cmd),
+        wp.launch_tiled(rows, dim=[self.blocks * n, 1],
+                        inputs=[self._scratch.transpose((0, 2, 1)), dirty, group, self._spec],
+                        block_dim=block_dim, device=dev, record_cmd=record_cmd),
+      ]
+    log_n = int(math.log2(n))
+    twiddles = [self._twiddle_re, self._twiddle_im]
+    return [
+      wp.launch(_column_ifft_kernel, dim=self.blocks, inputs=[self._re, self._im, *twiddles, dirty, group, n, log_n],
+                device=dev, record_cmd=record_cmd),
+      wp.launch(_transpose_kernel, dim=(self.blocks, n // LANES),
+                inputs=[self._re_flat, self._im_flat, self.in_row, dirty, group, self._re_t, self._im_t],
+                device=dev, record_cmd=record_cmd),
+      wp.launch(_column_ifft_kernel, dim=self.blocks, inputs=[self._re_t, self._im_t, *twiddles, dirty, group, n, log_n],
+                device=dev, record_cmd=record_cmd),
+    ]
