@@ -256,6 +256,7 @@ def _spectrum_kernel(
   base = s * 3 * n
   half = n / 2
   mirror_x = (n - mx) % n
+  row, mirror_row = base + row_of[mx], base + row_of[mirror_x]  # loaded once: the stores might alias them
   for my in range(c * chunk, (c + 1) * chunk):
     if (mx == 0 or mx == half) and my > half:
       continue
@@ -267,9 +268,8 @@ def _spectrum_kernel(
     b = _cmul(_conj(h0[mirror_x, mirror_y]), _conj(e))
     h = a + b
     hdot = _times_i(a - b) * (-w)
-    _pack_spectrum(spec_re_out, spec_im_out, base + row_of[mx], n, my, h, hdot, khat[mx, my])
-    _pack_spectrum(spec_re_out, spec_im_out, base + row_of[mirror_x], n, mirror_y, _conj(h), _conj(hdot),
-                   khat[mirror_x, mirror_y])
+    _pack_spectrum(spec_re_out, spec_im_out, row, n, my, h, hdot, khat[mx, my])
+    _pack_spectrum(spec_re_out, spec_im_out, mirror_row, n, mirror_y, _conj(h), _conj(hdot), khat[mirror_x, mirror_y])
 
 
 @wp.func
