@@ -185,23 +185,26 @@ class InverseFFT2:
   """Unnormalised inverse 2-D FFTs of ``blocks`` complex N×N blocks on ``device``, transposed on output.
 
   Write the spectra into ``in_re``/``in_im``, run ``launches``, and read the fields from ``out_re``/``out_im``.
+  ``tile_fft`` picks Warp's tile FFT (the default on CUDA) or the vector passes (the default on the CPU).
 
   Attributes:
     n: N, a power of two ≥ 8.
     in_re, in_im: float32 (blocks·N, N) arrays taking the real and imaginary parts of the spectra: the cell
       (k_x, k_y) of block b at row ``b·N + in_row[k_x]``, column k_y (wavenumber indices 0…N−1).
-    in_row: int32 (N,): where the row of each k_x goes (the bit reversal on the CPU, the identity on CUDA).
+    in_row: int32 (N,): where the row of each k_x goes (the bit reversal for the vector passes, the identity
+      for the tile FFT).
     out_re, out_im: float32 (blocks·N, N) arrays of the result: sample (x, y) of block b at row b·N + y,
       column x.
     stages: names of the launches, in order.
   """
 
-  def __init__(self, blocks: int, n: int, device):
+  def __init__(self, blocks: int, n: int, device, tile_fft: bool | None = None):
     device = wp.get_device(device)
     if n < LANES or n & (n - 1):
       raise ValueError(f"the FFT size must be a power of two ≥ {LANES}, got {n}")
     self.n, self.blocks, self.device = n, blocks, device
-    if device.is_cuda:
+    self.tile_fft = device.is_cuda if tile_fft is None else tile_fft
+    if self.tile_fft:
       self._spec = wp.zeros((blocks, n, n), dtype=wp.vec2, device=device)
       self._scratch = wp.zeros((blocks, n, n), dtype=wp.vec2, device=device)
       row, cell = 8 * n, 8  # a complex (re, im) float32 pair per cell
@@ -231,9 +234,9 @@ class InverseFFT2:
     """Runs the transform (or, with ``record_cmd``, returns its recorded launches) of the blocks b with
     ``dirty[b // group]`` non-zero; the others are left as they are."""
     n, dev = self.n, self.device
-    if dev.is_cuda:
+    if self.tile_fft:
       rows = _tile_ifft_rows_kernel(n)
-      block_dim = max(32, n // 2)
+      block_dim = max(32, n // 2) if dev.is_cuda else 1
       return [
         wp.launch_tiled(rows, dim=[self.blocks * n, 1], inputs=[self._spec, dirty, group, self._scratch],
                         block_dim=block_dim, device=dev, record_cmd=record_cmd),

@@ -1,5 +1,6 @@
 """The ocean against its spectrum, linear wave theory and brute force; bad input; determinism."""
 
+import functools
 import math
 
 import numpy as np
@@ -32,24 +33,41 @@ def _grid_points(size, n):
   return np.stack([xx.ravel(), yy.ravel()], axis=1)
 
 
+@pytest.mark.parametrize("tile_fft", [False, True], ids=["vector_passes", "tile_fft"])
 @pytest.mark.parametrize("n", [64, 128, 256])
-def test_inverse_fft_matches_numpy(n):
-  """Odd and even powers of two (a lone radix-2 stage or none); blocks not flagged dirty are left alone."""
+def test_inverse_fft_matches_numpy(n, tile_fft):
+  """Both implementations (the tile FFT is CUDA's, run here on the CPU device); odd and even powers of two
+  (a lone radix-2 stage or none); blocks not flagged dirty are left alone."""
   blocks = 4
   rng = np.random.default_rng(n)
   data = (rng.standard_normal((blocks, n, n)) + 1j * rng.standard_normal((blocks, n, n))).astype(np.complex64)
-  fft = fft_mod.InverseFFT2(blocks, n, "cpu")
+  fft = fft_mod.InverseFFT2(blocks, n, "cpu", tile_fft=tile_fft)
   rows = np.concatenate([b * n + fft.in_row.numpy() for b in range(blocks)])  # row of each (b, k_x)
   spec_re, spec_im = np.zeros((blocks * n, n), np.float32), np.zeros((blocks * n, n), np.float32)
   spec_re[rows], spec_im[rows] = data.real.reshape(-1, n), data.imag.reshape(-1, n)
   fft.in_re.assign(spec_re)
   fft.in_im.assign(spec_im)
+  before = (fft.out_re.numpy() + 1j * fft.out_im.numpy()).reshape(blocks, n, n)
   fft.launches(wp.array([1, 0], dtype=int), group=2)
   got = (fft.out_re.numpy() + 1j * fft.out_im.numpy()).reshape(blocks, n, n)
   for b in range(2):
     ref = np.fft.ifft2(data[b].astype(np.complex128)) * n * n  # unnormalised; rows of ref are x, ours are y
     assert np.abs(got[b] - ref.T).max() / np.abs(ref).max() < FFT_PARITY_RTOL
-  assert not got[2:].any()  # skipped: their output buffers were never written
+  np.testing.assert_array_equal(got[2:], before[2:])  # skipped
+
+
+def test_ocean_on_the_tile_fft_matches_the_vector_passes(monkeypatch):
+  """The spectrum and pack kernels through CUDA's layout (strided float views of complex cells, rows in
+  natural order), run here on the CPU device: the same water as the CPU's own layout."""
+  xyz = np.concatenate([np.random.default_rng(3).uniform(0, 128, (500, 2)), np.zeros((500, 1))], axis=1)
+  kw = dict(wind_speed=9.0, resolution=64, size=128.0, seed=4)
+  vector = mjfloat.Ocean.fft(**kw).query(xyz, 12.34)
+  monkeypatch.setattr(ocean_mod, "InverseFFT2", functools.partial(fft_mod.InverseFFT2, tile_fft=True))
+  ocean = mjfloat.Ocean.fft(**kw)
+  tile = ocean.query(xyz, 12.34)
+  assert ocean._state("cpu").fft.tile_fft
+  scale = np.abs(vector).max(axis=0)
+  assert np.abs(tile - vector).max(axis=0) / scale == pytest.approx(0.0, abs=FFT_PARITY_RTOL)
 
 
 def test_inverse_fft_rejects_a_size_that_is_not_a_power_of_two():
