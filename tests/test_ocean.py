@@ -33,22 +33,25 @@ def _grid_points(size, n):
   return np.stack([xx.ravel(), yy.ravel()], axis=1)
 
 
-@pytest.mark.parametrize("tile_fft", [False, True], ids=["vector_passes", "tile_fft"])
+@pytest.mark.parametrize("device,tile_fft", [
+  ("cpu", False), ("cpu", True),
+  pytest.param("cuda:0", True, marks=pytest.mark.skipif(not wp.get_cuda_device_count(), reason="needs a CUDA device")),
+], ids=["cpu-vector_passes", "cpu-tile_fft", "cuda-tile_fft"])
 @pytest.mark.parametrize("n", [64, 128, 256])
-def test_inverse_fft_matches_numpy(n, tile_fft):
-  """Both implementations (the tile FFT is CUDA's, run here on the CPU device); odd and even powers of two
+def test_inverse_fft_matches_numpy(n, device, tile_fft):
+  """Both implementations (the tile FFT is CUDA's, run on the CPU device too); odd and even powers of two
   (a lone radix-2 stage or none); blocks not flagged dirty are left alone."""
   blocks = 4
   rng = np.random.default_rng(n)
   data = (rng.standard_normal((blocks, n, n)) + 1j * rng.standard_normal((blocks, n, n))).astype(np.complex64)
-  fft = fft_mod.InverseFFT2(blocks, n, "cpu", tile_fft=tile_fft)
+  fft = fft_mod.InverseFFT2(blocks, n, device, tile_fft=tile_fft)
   rows = np.concatenate([b * n + fft.in_row.numpy() for b in range(blocks)])  # row of each (b, k_x)
   spec_re, spec_im = np.zeros((blocks * n, n), np.float32), np.zeros((blocks * n, n), np.float32)
   spec_re[rows], spec_im[rows] = data.real.reshape(-1, n), data.imag.reshape(-1, n)
-  fft.in_re.assign(spec_re)
-  fft.in_im.assign(spec_im)
+  wp.copy(fft.in_re, wp.array(spec_re, device=device))  # a device-side copy: the views may be strided
+  wp.copy(fft.in_im, wp.array(spec_im, device=device))
   before = (fft.out_re.numpy() + 1j * fft.out_im.numpy()).reshape(blocks, n, n)
-  fft.launches(wp.array([1, 0], dtype=int), group=2)
+  fft.launches(wp.array([1, 0], dtype=int, device=device), group=2)
   got = (fft.out_re.numpy() + 1j * fft.out_im.numpy()).reshape(blocks, n, n)
   for b in range(2):
     ref = np.fft.ifft2(data[b].astype(np.complex128)) * n * n  # unnormalised; rows of ref are x, ours are y
