@@ -2,7 +2,7 @@
 
 ``InverseFFT2`` transforms B complex N×N blocks as ``numpy.fft.ifft2(x) · N²`` does (a Fourier series: the
 amplitudes are the series coefficients), and leaves each result transposed: block rows k_x, columns k_y in,
-rows y, columns x out. Two implementations, chosen by device, compute the same transform:
+rows y, columns x out. Two implementations compute the same transform, each the default on one device:
 
 - **CUDA:** Warp's tile FFT (cuFFTDx), one row per block, two row passes; the second reads the first's output
   through a transposed view, so no transpose pass runs.
@@ -163,10 +163,10 @@ def _transpose_kernel(
 # ----------------------------------------------------------------------------------------------------------
 
 
-def _float_view(owner: wp.array, offset_bytes: int, rows: int, columns: int, row_bytes: int, column_bytes: int):
-  """A float32 (rows, columns) view into ``owner``'s memory (which the view keeps alive)."""
-  view = wp.array(ptr=owner.ptr + offset_bytes, dtype=wp.float32, shape=(rows, columns),
-                  strides=(row_bytes, column_bytes), device=owner.device)
+def _float_view(owner: wp.array, offset_bytes: int, shape: tuple, strides_bytes: tuple):
+  """A float32 view of ``shape`` into ``owner``'s memory (which the view keeps alive)."""
+  view = wp.array(ptr=owner.ptr + offset_bytes, dtype=wp.float32, shape=shape, strides=strides_bytes,
+                  device=owner.device)
   view._owner = owner  # noqa: SLF001 -- a view made from a pointer does not hold its memory
   return view
 
@@ -207,9 +207,9 @@ class InverseFFT2:
     if self.tile_fft:
       self._spec = wp.zeros((blocks, n, n), dtype=wp.vec2, device=device)
       self._scratch = wp.zeros((blocks, n, n), dtype=wp.vec2, device=device)
-      row, cell = 8 * n, 8  # a complex (re, im) float32 pair per cell
-      self.in_re = _float_view(self._spec, 0, blocks * n, n, row, cell)
-      self.in_im = _float_view(self._spec, 4, blocks * n, n, row, cell)
+      rows, strides = (blocks * n, n), (8 * n, 8)  # a complex (re, im) float32 pair per cell
+      self.in_re = _float_view(self._spec, 0, rows, strides)
+      self.in_im = _float_view(self._spec, 4, rows, strides)
       self.out_re, self.out_im = self.in_re, self.in_im
       self.in_row = wp.array(np.arange(n, dtype=np.int32), device=device)
       self.stages = ("rows over k_y", "rows over k_x (transposed view)")
@@ -217,13 +217,11 @@ class InverseFFT2:
       shape = (blocks, n, n // LANES)
       self._re, self._im = wp.zeros(shape, dtype=lane_vector, device=device), wp.zeros(shape, dtype=lane_vector, device=device)
       self._re_t, self._im_t = wp.zeros_like(self._re), wp.zeros_like(self._im)
-      flat = lambda a: wp.array(ptr=a.ptr, dtype=wp.float32, shape=(blocks, n, n), device=device)  # noqa: E731
-      self._re_flat, self._im_flat = flat(self._re), flat(self._im)  # owned by _re, _im
-      row = 4 * n
-      self.in_re = _float_view(self._re, 0, blocks * n, n, row, 4)
-      self.in_im = _float_view(self._im, 0, blocks * n, n, row, 4)
-      self.out_re = _float_view(self._re_t, 0, blocks * n, n, row, 4)
-      self.out_im = _float_view(self._im_t, 0, blocks * n, n, row, 4)
+      self._re_cells = _float_view(self._re, 0, (blocks, n, n), (4 * n * n, 4 * n, 4))  # what the transpose reads
+      self._im_cells = _float_view(self._im, 0, (blocks, n, n), (4 * n * n, 4 * n, 4))
+      rows, strides = (blocks * n, n), (4 * n, 4)
+      self.in_re, self.in_im = _float_view(self._re, 0, rows, strides), _float_view(self._im, 0, rows, strides)
+      self.out_re, self.out_im = _float_view(self._re_t, 0, rows, strides), _float_view(self._im_t, 0, rows, strides)
       self.in_row = wp.array(bit_reversal(n), device=device)
       angle = 2.0 * np.pi * np.arange(n // 2) / n  # float64, then rounded once
       self._twiddle_re = wp.array(np.cos(angle).astype(np.float32), device=device)
@@ -250,7 +248,7 @@ class InverseFFT2:
       wp.launch(_column_ifft_kernel, dim=self.blocks, inputs=[self._re, self._im, *twiddles, dirty, group, n, log_n],
                 device=dev, record_cmd=record_cmd),
       wp.launch(_transpose_kernel, dim=(self.blocks, n // LANES),
-                inputs=[self._re_flat, self._im_flat, self.in_row, dirty, group, self._re_t, self._im_t],
+                inputs=[self._re_cells, self._im_cells, self.in_row, dirty, group, self._re_t, self._im_t],
                 device=dev, record_cmd=record_cmd),
       wp.launch(_column_ifft_kernel, dim=self.blocks, inputs=[self._re_t, self._im_t, *twiddles, dirty, group, n, log_n],
                 device=dev, record_cmd=record_cmd),
