@@ -40,6 +40,15 @@ WORLD_OFFSET_RANGE_GERSTNER = 1000.0
 """Per-world offsets of a Gerstner sea are drawn in [0, this) m on each axis."""
 
 
+def launch_block_dims(device) -> tuple[int, int, int]:
+  """Block sizes of the per-(world, body) kernels, the triangle kernel and the random-point kernel on
+  ``device``. On the CPU device one lane does a whole body (a block of one thread); the tests also run the
+  CUDA sizes there, on Warp's cooperative CPU fibers, to check the lane-parallel code without a GPU."""
+  if device.is_cuda:
+    return CUDA_WORLD_BLOCK_DIM, CUDA_SURFACE_BLOCK_DIM, CUDA_POINT_BLOCK_DIM
+  return 256, 1, 1
+
+
 @dataclasses.dataclass
 class BodyInfo:
   """One floating body, as built.
@@ -450,7 +459,7 @@ class Hydro:
     opt = self.option
     nworld = xipos.shape[0]
     ocean = self.ocean.data(device)
-    world_block = CUDA_WORLD_BLOCK_DIM if device.is_cuda else 256
+    world_block, surface_block, point_block = launch_block_dims(device)
     wp.launch(forces.water_plane_kernel, dim=(nworld, self.nhbody),
               inputs=[tab.hbody_body, tab.hbody_reach, world_offset, ocean, int(opt.pressure == "linear"),
                       int(opt.radiation_damping), ocean_time, xipos],
@@ -461,7 +470,7 @@ class Hydro:
               tab.cluster_half, tab.cluster_cone, tab.cluster_cone_moment, tab.cluster_cone_cross,
               tab.cluster_wet_n, tab.cluster_wet_rn, tab.tri_vert, tab.tri_normal, tab.tri_cone, tab.tri_exposed,
               tab.hbody_cell, tab.cell, tab.cell_height, xmat, xipos, ws.plane],
-      outputs=[ws.wet], block_dim=CUDA_SURFACE_BLOCK_DIM if device.is_cuda else 1, device=device)
+      outputs=[ws.wet], block_dim=surface_block, device=device)
     wp.launch_tiled(
       forces.point_forces_kernel, dim=(nworld, self.nhbody),
       inputs=[tab.hbody_body, tab.hbody_slot, tab.body_rootid, tab.tri_vert, tab.tri_normal, tab.tri_cdf,
@@ -469,7 +478,7 @@ class Hydro:
               opt.density, gravity, opt.drag_a, opt.drag_b, opt.lift_c, int(opt.pressure == "linear"), opt.seed,
               world_base, timestep,
               ocean_time, xmat, xipos, subtree_com, cvel, ws.plane, ws.water_vel],
-      outputs=[ws.point_sums], block_dim=CUDA_POINT_BLOCK_DIM if device.is_cuda else 1, device=device)
+      outputs=[ws.point_sums], block_dim=point_block, device=device)
     wp.launch(
       forces.body_wrench_kernel, dim=(nworld, self.nhbody),
       inputs=[tab.hbody_body, tab.hbody_volume, tab.hbody_added_trans, tab.hbody_added_rot, tab.hbody_added_centre,

@@ -1,6 +1,7 @@
 """The batched mujoco-warp path: CPU–GPU parity on Warp's CPU device (and on CUDA where there is one),
 per-world isolation, resets, determinism, graph replay and the rollout helper."""
 
+import contextlib
 from pathlib import Path
 
 import mujoco
@@ -12,6 +13,7 @@ from conftest import box_xml
 
 import mjfloat
 from mjfloat import forces
+from mjfloat import hydro as hydro_mod
 
 PARITY_RTOL = 1e-4
 """Batched wrench and passive generalized force against the CPU path's, relative to the largest component:
@@ -51,11 +53,11 @@ def _cpu_wrench(model, data, ocean, world):
     return hydro.wrench(data), data.qfrc_passive.copy(), data.M.copy()
 
 
-def _parity(device, model=None, ocean=None):
+def _parity(device, model=None, ocean=None, batched_context=contextlib.nullcontext):
   model = model if model is not None else mjfloat.compile_model(TWO_BODIES)
   ocean = ocean if ocean is not None else _ocean()
   data = _moving_state(model, ocean)
-  with wp.ScopedDevice(device):
+  with wp.ScopedDevice(device), batched_context():
     m = mjw.put_model(model)
     d = mjw.put_data(model, data, nworld=NWORLD)
     hydro = mjfloat.Hydro(model, ocean=ocean, points=200).attach(m)
@@ -103,6 +105,28 @@ def test_batched_wrench_matches_cpu_path_on_the_default_scene():
   _parity("cpu", model, mjfloat.Ocean.fft(hs=2.0, resolution=64, size=128.0, seed=3))
 
 
+@contextlib.contextmanager
+def _cuda_blocks_on_cpu_fibers():
+  """The CUDA block sizes on the CPU device: Warp runs a block's lanes as cooperative fibers there."""
+  saved_dims, saved_flag = hydro_mod.launch_block_dims, wp.config.enable_cpu_blocks
+  hydro_mod.launch_block_dims = lambda device: (hydro_mod.CUDA_WORLD_BLOCK_DIM, hydro_mod.CUDA_SURFACE_BLOCK_DIM,
+                                                hydro_mod.CUDA_POINT_BLOCK_DIM)
+  wp.config.enable_cpu_blocks = True
+  try:
+    yield
+  finally:
+    hydro_mod.launch_block_dims, wp.config.enable_cpu_blocks = saved_dims, saved_flag
+
+
+def test_cuda_block_layout_matches_the_cpu_path_on_cpu_fibers():
+  """The lane-parallel code that only CUDA runs by default (32 lanes per body: points and triangles shared
+  out over lanes, tile sums, the block's shared stack of clusters the water plane crosses), run on Warp's
+  CPU fibers on the demo's scene (a mesh hull of 2086 triangles), against the CPU path's one lane per body."""
+  model = mjfloat.compile_model(Path(__file__).resolve().parent.parent / "models" / "scene.xml")
+  _parity("cpu", model, mjfloat.Ocean.fft(hs=2.0, resolution=64, size=128.0, seed=3),
+          batched_context=_cuda_blocks_on_cpu_fibers)
+
+
 def _batched(device, nworld=NWORLD, seed=0, poison=None, steps=20):
   model = mujoco.MjModel.from_xml_string(TWO_BODIES)
   with wp.ScopedDevice(device):
@@ -118,9 +142,13 @@ def _batched(device, nworld=NWORLD, seed=0, poison=None, steps=20):
     return hydro, d, d.qpos.numpy()
 
 
-def test_a_nan_world_gets_zero_force_and_a_flag_and_leaves_the_others_alone():
-  _, _, clean = _batched("cpu")
-  hydro, d, poisoned = _batched("cpu", poison=2)
+@pytest.mark.parametrize("blocks", [contextlib.nullcontext, _cuda_blocks_on_cpu_fibers],
+                         ids=["cpu_blocks", "cuda_blocks_on_cpu_fibers"])
+def test_a_nan_world_gets_zero_force_and_a_flag_and_leaves_the_others_alone(blocks):
+  """Also with CUDA's blocks, whose lanes must all leave a NaN body's block together."""
+  with blocks():
+    _, _, clean = _batched("cpu")
+    hydro, d, poisoned = _batched("cpu", poison=2)
   flags = hydro.flags(d)
   assert flags[2] & forces.FLAG_NAN_STATE and np.all(flags[[0, 1, 3]] == 0)
   assert np.all(hydro.wrench(d)[2] == 0.0)
