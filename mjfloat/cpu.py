@@ -33,6 +33,7 @@ from mjfloat.types import HOST_KERNEL_LOCK
 
 
 _PASSIVE = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
+_GRAVITY_OFF = int(mujoco.mjtDisableBit.mjDSBL_GRAVITY)
 
 # mjData fields the hooks read (name: (width per row, rows by model size)).
 _FIELDS = {
@@ -91,6 +92,11 @@ class _Layout:
             raise RuntimeError(f"mjfloat could not locate mjData.time in mujoco {mujoco.__version__}")
           offsets["time"] = time_at
           self.offsets = offsets
+          pointers = [offsets[n] for n in _FIELDS]
+          # The span of mjData's pointer table that holds the fields' pointers: read as one string, it is an
+          # MjData's identity (11 ctypes reads took 3.6 µs a call, more than this whole read).
+          self.pointer_span = (min(pointers), max(pointers) + 8 - min(pointers))
+          self.pointer_index = [(o - min(pointers)) // 8 for o in pointers]
           return
       offset += 512
     raise RuntimeError(f"mjfloat could not locate the mjData arrays in mujoco {mujoco.__version__}")
@@ -128,6 +134,7 @@ class CpuHook:
       _layout = _Layout()
     self.hydro = hydro
     self.model = hydro.model
+    self.opt = hydro.model.opt  # a view of the model's options, read every call
     self.address = hydro.model._address
     self.lib = _libmujoco()
     m = self.model
@@ -220,21 +227,23 @@ class CpuHook:
   # -- evaluation ------------------------------------------------------------------------------------------
 
   def _key(self, d_ptr: int) -> tuple:
-    """Identity of a live mjData: its address and its array pointers. A new MjData that reuses both the
-    address and the buffer of a freed one is indistinguishable here: until its first evaluation,
+    """Identity of a live mjData: its address and the bytes of its array pointers. A new MjData that reuses
+    both the address and the buffer of a freed one is indistinguishable here: until its first evaluation,
     ``wrench`` returns its predecessor's last result."""
-    offs = _layout.offsets
-    return d_ptr, tuple(ctypes.c_void_p.from_address(d_ptr + offs[name]).value for name in _FIELDS)
+    start, length = _layout.pointer_span
+    return d_ptr, ctypes.string_at(d_ptr + start, length)
 
   def _views(self, key: tuple) -> dict:
-    ptrs = key[1]
     views = self.views.get(key)
     if views is None:
+      table = np.frombuffer(key[1], np.uint64)
+      ptrs = [int(table[i]) for i in _layout.pointer_index]
       views = {}
       for (name, (width, rows)), ptr in zip(_FIELDS.items(), ptrs):
         n = self.sizes[rows] * width
         buf = (ctypes.c_double * max(n, 1)).from_address(ptr) if ptr else (ctypes.c_double * 1)()
         views[name] = np.frombuffer(buf, np.float64, count=n).reshape(-1, width) if n else np.zeros((0, width))
+      views["qfrc_passive"], views["M"] = views["qfrc_passive"][:, 0], views["M"][:, 0]  # 1-D: added into
       self.views[key] = views
       while len(self.views) > _VIEW_CACHE:
         self.views.popitem(last=False)
@@ -259,9 +268,9 @@ class CpuHook:
         np.copyto(arr, views[name])
     a = self.np
     a["time64"][0] = t
-    opt = self.model.opt  # the user may change these after attach()
+    opt = self.opt  # the user may change these after attach()
     a["timestep"][0] = opt.timestep
-    a["gravity"][0] = 0.0 if opt.disableflags & mujoco.mjtDisableBit.mjDSBL_GRAVITY else opt.gravity
+    a["gravity"][0] = 0.0 if opt.disableflags & _GRAVITY_OFF else opt.gravity
     hydro = self.hydro
     if any(v.tobytes() != b for v, b in zip(self.model_views, self.model_bytes)):  # domain randomization
       hydro.rebuild()
@@ -281,9 +290,9 @@ class CpuHook:
         warnings.warn(f"mjfloat: non-finite state or force at t={t} (flags {flags}); hydro adds no force for the "
                       "affected bodies this step", RuntimeWarning)
     if self.model.nv:
-      views["qfrc_passive"][:, 0] += a["qfrc"]
+      views["qfrc_passive"] += a["qfrc"]
       if hydro.option.added_mass:
-        views["M"][:, 0] += a["added_m"]
+        views["M"] += a["added_m"]
         self.lib.mj_factorM(m_ptr, d_ptr)
         if mujoco.mj_isDual(self.model):  # PGS and noslip use efc_AR = J·M⁻¹·Jᵀ, computed before this stage
           self.lib.mj_projectConstraint(m_ptr, d_ptr)
