@@ -94,12 +94,30 @@ class _Layout:
           self.offsets = offsets
           pointers = [offsets[n] for n in _FIELDS]
           # The span of mjData's pointer table that holds the fields' pointers: read as one string, it is an
-          # MjData's identity (11 ctypes reads took 3.6 µs a call, more than this whole read).
+          # MjData's identity (11 ctypes reads took 3.6 µs a call, more than this whole read). It must hold
+          # no pointer into the arena, which moves with the number of contacts and constraints.
           self.pointer_span = (min(pointers), max(pointers) + 8 - min(pointers))
           self.pointer_index = [(o - min(pointers)) // 8 for o in pointers]
+          self._check_span_is_fixed()
           return
       offset += 512
     raise RuntimeError(f"mjfloat could not locate the mjData arrays in mujoco {mujoco.__version__}")
+
+
+  def _check_span_is_fixed(self):
+    model = mujoco.MjModel.from_xml_string(
+      "<mujoco><worldbody><geom type='plane' size='5 5 .1'/><body pos='0 0 .05'><freejoint/>"
+      "<geom type='box' size='.1 .1 .1'/></body></worldbody></mujoco>")
+    data = mujoco.MjData(model)
+    start, length = self.pointer_span
+    spans = []
+    for height in (0.05, 1.0):  # resting on the plane (4 contacts), then in the air (none)
+      data.qpos[2] = height
+      mujoco.mj_forward(model, data)
+      spans.append(ctypes.string_at(data._address + start, length))
+    if spans[0] != spans[1]:
+      raise RuntimeError(f"mjfloat: in mujoco {mujoco.__version__} the mjData pointers it reads move with the "
+                         "contacts; this version of mjfloat does not support it")
 
 
 _layout: _Layout | None = None

@@ -131,6 +131,20 @@ def test_every_data_of_a_large_vectorised_environment_keeps_its_wrench(floating)
   assert np.all(np.diff(heave) > 0)  # deeper, more buoyancy
 
 
+def test_an_mjdata_keeps_its_identity_while_its_contacts_come_and_go(floating):
+  """A box dropped into water too shallow for its draft, its contacts with the seabed made once it lands:
+  the hook knows it as one MjData throughout (one set of views, a wrench every step)."""
+  model, data, hydro = floating(box_xml(pos=(0.0, 0.0, 0.3), extra="<geom type='plane' size='5 5 .1' pos='0 0 -.15'/>"),
+                                points=50)
+  contacts = set()
+  for _ in range(300):
+    mujoco.mj_step(model, data)
+    contacts.add(data.ncon > 0)
+    assert np.isfinite(hydro.wrench(data)).all()
+  hook = mjfloat.cpu.attached_hook(model)
+  assert contacts == {True, False} and len(hook.views) == 1
+
+
 def test_python_threads_stepping_in_parallel_match_serial(floating):
   model, _, _ = floating(box_xml(pos=(0, 0, 0.3)), points=200)
   serial = mujoco.MjData(model)
