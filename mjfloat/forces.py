@@ -90,7 +90,7 @@ import math
 import numpy as np
 import warp as wp
 
-from mjfloat.ocean import query_clock, water_acceleration_at, water_and_head_at, water_and_head_at_clocked
+from mjfloat.ocean import query_clock, water_acceleration_at, water_and_head_at, water_and_head_from
 from mjfloat.sampling import step_key, stream_seed, surface_point
 from mjfloat.types import OceanData
 
@@ -740,13 +740,14 @@ def point_forces_kernel(
     slot_range = hbody_slot[hb]
     stream = stream_seed(seed, world + world_base, step_key(t_ocean, dt))
     blended, slots, value, rate = query_clock(ocean, t_ocean)  # one clock for all points of the world
+    label_offset = wp.vec2(0.0)  # a lane's points come in strata of one triangle: each search starts from the last
     for slot in range(slot_range[0] + lane, slot_range[1], lanes):
       tri, r_body, area = surface_point(tri_vert, tri_cdf, slot_stratum, slot_tris, stratum_share, stream, slot)
       r = rot * r_body
       n = rot * tri_normal[tri]
       p = com + r
-      water = water_and_head_at_clocked(ocean, wp.vec3(p[0] + off[0], p[1] + off[1], p[2]), t_ocean, blended,
-                                        slots, value, rate)
+      water, label_offset = water_and_head_from(ocean, wp.vec3(p[0] + off[0], p[1] + off[1], p[2]), t_ocean,
+                                                blended, slots, value, rate, label_offset)
       depth = water[0] - p[2]
       head = depth
       if linear_pressure != 0:

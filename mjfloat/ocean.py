@@ -44,7 +44,9 @@ the label stays in one cell; from the query point, the first step lands within �
 three suffice."""
 
 NEWTON_EXIT_STEP = 1e-2
-"""m: a second or later Newton step this short that stays in its cell ends the search. Within a cell the
+"""m: a Newton step this short that stays in its cell ends the search. From the query point the first step is
+about the displacement (m), so this ends it after two or more; from the label offset of a query nearby (a
+body's random points), often after one. Within a cell the
 bilinear field is smooth and Newton converges quadratically: the step left out is about κ·δ² for a step δ,
 with κ ~ λ·|∂²D|/|I + λ∇D| of the cell (Newton's error bound, e.g. Kelley 1995, *Iterative Methods for
 Linear and Nonlinear Equations*, thm 5.1.2). Over 2e5 near-surface queries on seas of Hs 1
@@ -52,7 +54,8 @@ to 8.5 m, against the search that always takes ``NEWTON_ITERS``, heights moved b
 velocities by 3e-5 m/s, as with a 1 mm threshold: the float32 resolution of a position 100 m from the
 origin. At wind 10 m/s, 73% of searches stop after two steps (34% at 1 mm). Near-surface queries on the CPU
 ran 1.05–1.19× faster than with three steps always (1.00–1.14× at 1 mm), and the fleet's point kernel 6%
-faster than at 1 mm (alternating runs)."""
+faster than at 1 mm (alternating runs). Starting each of a body's points from the last one's label made an FFT
+point on the CPU 11–19% cheaper (three alternating runs)."""
 
 LABEL_POLISH_ITERS = 2
 """Newton iterations of a height search that starts from the pre-blended label grid (device-driven path).
@@ -418,10 +421,12 @@ def _newton_step(ocean: OceanData, xy: wp.vec2, x0: wp.vec2, d00: wp.vec2, d10: 
 
 
 @wp.func
-def _choppy_label(ocean: OceanData, blended: bool, slots: wp.vec2i, value: wp.vec4, xy: wp.vec2) -> wp.vec2:
+def _choppy_label(ocean: OceanData, blended: bool, slots: wp.vec2i, value: wp.vec4, xy: wp.vec2,
+                  start: wp.vec2) -> wp.vec2:
   """The surface label x0 whose displaced position x0 + λ·D(x0) is xy, by Newton's method on the bilinear
-  displacement, from x0 = xy: at most ``NEWTON_ITERS`` steps, fewer once one is short (``NEWTON_EXIT_STEP``)."""
-  x0 = xy
+  displacement, from x0 = xy + start (``start`` = 0, or the label offset of a nearby query): at most
+  ``NEWTON_ITERS`` steps, fewer once one is short (``NEWTON_EXIT_STEP``)."""
+  x0 = xy + start
   i0, j0, i1, j1, fu, fv = _cell(ocean, x0)
   for it in range(NEWTON_ITERS):
     x1 = _newton_step(ocean, xy, x0, _corner_displacement(ocean, blended, slots, value, j0, i0),
@@ -431,7 +436,7 @@ def _choppy_label(ocean: OceanData, blended: bool, slots: wp.vec2i, value: wp.ve
     step = x1 - x0
     x0 = x1
     k0, l0, k1, l1, fu, fv = _cell(ocean, x0)
-    if it > 0 and k0 == i0 and l0 == j0 and wp.dot(step, step) < NEWTON_EXIT_STEP * NEWTON_EXIT_STEP:
+    if k0 == i0 and l0 == j0 and wp.dot(step, step) < NEWTON_EXIT_STEP * NEWTON_EXIT_STEP:
       break
     i0 = k0
     j0 = l0
@@ -583,6 +588,14 @@ def water_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, 
 @wp.func
 def water_and_head_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, slots: wp.vec2i,
                               value: wp.vec4, rate: wp.vec4) -> vec5:
+  """``water_and_head_from`` with its height search from the query point itself."""
+  water, _ = water_and_head_from(ocean, p, t, blended, slots, value, rate, wp.vec2(0.0))
+  return water
+
+
+@wp.func
+def water_and_head_from(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, slots: wp.vec2i,
+                        value: wp.vec4, rate: wp.vec4, start: wp.vec2):
   """``water_at_clocked``'s (η, u) and the pressure head h (m) at p, p = ρ·g·h where h > 0: linear wave
   theory's pressure, hydrostatic under the mean level plus the wave's part decayed with depth (Froude–Krylov;
   e.g. Dean & Dalrymple 1991, *Water Wave Mechanics*, §4.4), with Wheeler (1970) stretching, so that h = 0 at
@@ -591,14 +604,18 @@ def water_and_head_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blend
       h = (η − level)·e^{k·(z − η)} + (level − z)   (per component for Gerstner waves),
 
   where the paper's hydrostatic p = ρ·g·(η − z) keeps the wave's full pressure at any depth (a body 60 m
-  under a 50 m wave swayed as much as one at 20 m)."""
+  under a 50 m wave swayed as much as one at 20 m).
+
+  Also returns the label offset found by the FFT ocean's height search (the surface label minus (p.x, p.y),
+  m): a query next to this one, started from ``start`` = that offset, begins next to its root and can stop
+  after its first step. Elsewhere ``start`` is returned as it came."""
   nan = wp.nan
   if not (wp.isfinite(p[0]) and wp.isfinite(p[1]) and wp.isfinite(p[2]) and wp.isfinite(t)):
-    return vec5(nan, nan, nan, nan, nan)
+    return vec5(nan, nan, nan, nan, nan), start
   xy = wp.vec2(p[0], p[1])
   below_level = ocean.level - p[2]
   if ocean.kind == 0:
-    return vec5(ocean.level, 0.0, 0.0, 0.0, below_level)
+    return vec5(ocean.level, 0.0, 0.0, 0.0, below_level), start
   if ocean.kind == 1:
     x0 = _gerstner_label(ocean, xy, t)
     eta = ocean.level
@@ -616,19 +633,21 @@ def water_and_head_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blend
       amp = w[0] * w[2] * velocity_profile(w[1], p[2], eta, ocean.level)
       u += wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta)) * amp
       head += w[0] * wp.cos(theta) * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
-    return vec5(eta, u[0], u[1], u[2], head)
+    return vec5(eta, u[0], u[1], u[2], head), start
   s = vec6()
+  offset = start
   if ocean.choppiness > 0.0 and blended == 2:
     s = _blended_choppy_sample(ocean, xy)
   else:
     x0 = xy
     if ocean.choppiness > 0.0:
-      x0 = _choppy_label(ocean, blended != 0, slots, value, xy)
+      x0 = _choppy_label(ocean, blended != 0, slots, value, xy, start)
+      offset = x0 - xy
     s = _fft_sample(ocean, blended != 0, slots, value, rate, x0)
   eta = ocean.level + s[0]
   f = velocity_profile(ocean.decay, p[2], eta, ocean.level)
   head = s[0] * wp.exp(ocean.decay * wp.min(p[2] - eta, 0.0)) + below_level  # Wheeler-stretched, zero at η
-  return vec5(eta, s[4] * f, s[5] * f, s[3] * f, head)
+  return vec5(eta, s[4] * f, s[5] * f, s[3] * f, head), offset
 
 
 @wp.func
@@ -673,7 +692,7 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
   slots, value, rate, accel = _time_weights(ocean, t)
   x0 = xy
   if ocean.choppiness > 0.0:
-    x0 = _choppy_label(ocean, False, slots, value, xy)
+    x0 = _choppy_label(ocean, False, slots, value, xy, wp.vec2(0.0))
   second = _fft_sample(ocean, False, slots, accel, accel, x0)  # rows 0–2: the Hermite second derivatives
   first = _fft_sample(ocean, False, slots, value, rate, x0)
   eta = ocean.level + first[0]
@@ -709,7 +728,7 @@ def _label_kernel(ocean: OceanData, clock: wp.array(dtype=wp.float64), chunk: in
   metres_per_cell = 1.0 / ocean.cells_per_metre
   for i in range(c * chunk, (c + 1) * chunk):
     node = wp.vec2(float(i) * metres_per_cell, float(j) * metres_per_cell)
-    now_label_out[j, i] = _choppy_label(ocean, True, wp.vec2i(0, 1), wp.vec4(0.0), node) - node
+    now_label_out[j, i] = _choppy_label(ocean, True, wp.vec2i(0, 1), wp.vec4(0.0), node, wp.vec2(0.0)) - node
   if j == 0 and c == 0:
     now_label_time_out[0] = clock[0]
 

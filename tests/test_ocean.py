@@ -10,6 +10,7 @@ import warp as wp
 import mjfloat
 from mjfloat import fft as fft_mod
 from mjfloat import ocean as ocean_mod
+from mjfloat.types import OceanData, vec5
 
 FFT_PARITY_RTOL = 1e-5
 """The inverse 2-D FFT against numpy's on random complex float32 data, relative max error."""
@@ -246,6 +247,40 @@ def test_newton_early_exit_changes_the_water_by_float_noise(hs, monkeypatch):
     ocean_mod._query_kernel.module.mark_modified()
   assert not np.array_equal(early, full)  # the exit was taken, and changed something
   np.testing.assert_allclose(early, full, atol=EARLY_EXIT_ATOL)
+
+
+WARM_START_ATOL = 5e-5
+"""Heights (m) and velocities (m/s) of height searches started from the previous query's label offset, as a
+body's random points are, against searches from the query point (seen: 7e-6 m and 2.4e-5 m/s at Hs 8.5 m,
+over 20 000 queries)."""
+
+
+@wp.kernel
+def _walk_kernel(ocean: OceanData, points: wp.array(dtype=wp.vec3), t: wp.float64, warm_out: wp.array(dtype=vec5),
+                 cold_out: wp.array(dtype=vec5)):
+  blended, slots, value, rate = ocean_mod.query_clock(ocean, t)
+  offset = wp.vec2(0.0)
+  for i in range(points.shape[0]):
+    water, offset = ocean_mod.water_and_head_from(ocean, points[i], t, blended, slots, value, rate, offset)
+    warm_out[i] = water
+    cold_out[i] = ocean_mod.water_and_head_at_clocked(ocean, points[i], t, blended, slots, value, rate)
+
+
+@pytest.mark.parametrize("hs", [2.5, 8.5])
+def test_a_search_started_from_the_last_label_gives_the_same_water(hs):
+  """Queries along a walk of 5 cm steps with a jump of metres every 50 (a lane moving on to another
+  triangle), each searching from the label offset of the one before."""
+  ocean = mjfloat.Ocean.fft(hs=hs, resolution=128, size=256.0, seed=1)
+  rng = np.random.default_rng(0)
+  steps = rng.normal(0.0, 0.05, (4000, 2))
+  steps[::50] = rng.uniform(-5.0, 5.0, (80, 2))
+  xy = 30.0 + np.cumsum(steps, axis=0)
+  t = 12.345
+  z = ocean.height(xy, t) + rng.uniform(-1.0, 0.2, len(xy))
+  warm, cold = wp.zeros(len(xy), dtype=vec5), wp.zeros(len(xy), dtype=vec5)
+  wp.launch(_walk_kernel, dim=1, inputs=[ocean.data("cpu"), wp.array(np.c_[xy, z], dtype=wp.vec3), t, warm, cold])
+  assert not np.array_equal(warm.numpy(), cold.numpy())  # the searches did differ
+  np.testing.assert_allclose(warm.numpy(), cold.numpy(), atol=WARM_START_ATOL)
 
 
 @pytest.mark.parametrize("t", [6.02, 6.05, 6.099])
