@@ -96,13 +96,13 @@ class _Layout:
           # The span of mjData's pointer table that holds the fields' pointers: read as one string, it is an
           # MjData's identity (11 ctypes reads took 3.6 µs a call, more than this whole read). It must hold
           # no pointer into the arena, which moves with the number of contacts and constraints.
-          self.pointer_span = (min(pointers), max(pointers) + 8 - min(pointers))
-          self.pointer_index = [(o - min(pointers)) // 8 for o in pointers]
+          first_pointer = min(pointers)
+          self.pointer_span = (first_pointer, max(pointers) + 8 - first_pointer)
+          self.pointer_index = [(o - first_pointer) // 8 for o in pointers]
           self._check_span_is_fixed()
           return
       offset += 512
     raise RuntimeError(f"mjfloat could not locate the mjData arrays in mujoco {mujoco.__version__}")
-
 
   def _check_span_is_fixed(self):
     model = mujoco.MjModel.from_xml_string(

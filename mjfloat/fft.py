@@ -215,7 +215,8 @@ class InverseFFT2:
       self.stages = ("rows over k_y", "rows over k_x (transposed view)")
     else:
       shape = (blocks, n, n // LANES)
-      self._re, self._im = wp.zeros(shape, dtype=lane_vector, device=device), wp.zeros(shape, dtype=lane_vector, device=device)
+      self._re = wp.zeros(shape, dtype=lane_vector, device=device)
+      self._im = wp.zeros(shape, dtype=lane_vector, device=device)
       self._re_t, self._im_t = wp.zeros_like(self._re), wp.zeros_like(self._im)
       self._re_cells = _float_view(self._re, 0, (blocks, n, n), (4 * n * n, 4 * n, 4))  # what the transpose reads
       self._im_cells = _float_view(self._im, 0, (blocks, n, n), (4 * n * n, 4 * n, 4))
@@ -245,11 +246,11 @@ class InverseFFT2:
     log_n = int(math.log2(n))
     twiddles = [self._twiddle_re, self._twiddle_im]
     return [
-      wp.launch(_column_ifft_kernel, dim=self.blocks, inputs=[self._re, self._im, *twiddles, dirty, group, n, log_n],
-                device=dev, record_cmd=record_cmd),
+      wp.launch(_column_ifft_kernel, dim=self.blocks,
+                inputs=[self._re, self._im, *twiddles, dirty, group, n, log_n], device=dev, record_cmd=record_cmd),
       wp.launch(_transpose_kernel, dim=(self.blocks, n // LANES),
                 inputs=[self._re_cells, self._im_cells, self.in_row, dirty, group, self._re_t, self._im_t],
                 device=dev, record_cmd=record_cmd),
-      wp.launch(_column_ifft_kernel, dim=self.blocks, inputs=[self._re_t, self._im_t, *twiddles, dirty, group, n, log_n],
-                device=dev, record_cmd=record_cmd),
+      wp.launch(_column_ifft_kernel, dim=self.blocks,
+                inputs=[self._re_t, self._im_t, *twiddles, dirty, group, n, log_n], device=dev, record_cmd=record_cmd),
     ]

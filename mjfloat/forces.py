@@ -78,8 +78,8 @@ theory, Gerritsma & Beukelman 1967), by the Haskind relation at the mode's natur
 *Marine Hydrodynamics*, §6.18: B = k/(8πρg·c_g)·∫|X(θ)|² dθ), X the Froude–Krylov exciting force of the
 equivalent wall-sided box of the current waterplane (``haskind_damping``). The waterplane is the plane's exact
 section of the hull, summed by Green's theorem over the waterline segments of the clipped triangles
-(``submerged_cone``, ``waterline_moments``). The damping goes through the backward-Euler step with the drag. It is that of the
-natural frequency at every frequency: a time-domain model would convolve the motion's history with a
+(``submerged_cone``, ``waterline_moments``). The damping goes through the backward-Euler step with the drag.
+It is that of the natural frequency at every frequency: a time-domain model would convolve the motion's history with a
 retardation function (Cummins 1962), which a stateless step cannot.
 """
 
@@ -839,8 +839,8 @@ def haskind_damping(mode: int, stiffness: float, inertia: float, rho: float, g: 
 
   For a box this is its exact Froude–Krylov force; for any hull the low-frequency limits are the exact
   ones, X → ρ·g·A in heave and X → i·q·C in a rotation (q the wavenumber along the lever, C = ρ·g·(I + V·(z_B −
-  z_G)) its hydrostatic stiffness), so that a small body's heave damping is ρ·ω³·A²/(2g). ``mode`` 0: heave; 1: pitch (the rotation about the waterplane's minor axis, lever
-  along its length); 2: roll. Zero where C ≤ 0 (no waterplane, or unstable)."""
+  z_G)) its hydrostatic stiffness), so that a small body's heave damping is ρ·ω³·A²/(2g). ``mode`` 0: heave;
+  1: pitch (the rotation about the waterplane's minor axis, lever along its length); 2: roll. Zero where C ≤ 0 (no waterplane, or unstable)."""
   if stiffness <= 0.0 or inertia <= 0.0 or area <= 0.0 or g <= 0.0:
     return 0.0
   omega = wp.sqrt(stiffness / inertia)

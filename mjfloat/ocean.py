@@ -428,7 +428,7 @@ def _choppy_label(ocean: OceanData, blended: bool, slots: wp.vec2i, value: wp.ve
   ``NEWTON_ITERS`` steps, fewer once one is short (``NEWTON_EXIT_STEP``)."""
   x0 = xy + start
   i0, j0, i1, j1, fu, fv = _cell(ocean, x0)
-  for it in range(NEWTON_ITERS):
+  for _ in range(NEWTON_ITERS):
     x1 = _newton_step(ocean, xy, x0, _corner_displacement(ocean, blended, slots, value, j0, i0),
                       _corner_displacement(ocean, blended, slots, value, j0, i1),
                       _corner_displacement(ocean, blended, slots, value, j1, i0),
