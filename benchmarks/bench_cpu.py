@@ -12,7 +12,7 @@ import warp as wp
 
 import mjfloat
 from mjfloat import ocean as ocean_mod
-from common import boxes_xml, load, make_ocean, report
+from common import boxes_xml, load, make_ocean, numpy_ifft2_time, report
 from scenes import CPU_SCENES
 
 
@@ -108,6 +108,7 @@ def main():
   args = ap.parse_args()
   wp.config.log_level = wp.LOG_WARNING  # no module-load chatter (wp.config.quiet is a no-op in Warp 1.19)
   print("# CPU path benchmark (Warp CPU device, one core)")
+  report("machine", "numpy_ifft2_3x256_reference_ms", 1e3 * numpy_ifft2_time(256), "ms")
   spec = CPU_SCENES["boxes"]
   for kind in ("calm", "fft"):
     ocean_spec = spec["ocean"] if kind == "fft" else {"kind": "calm"}

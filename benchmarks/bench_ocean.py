@@ -13,7 +13,7 @@ import warp as wp
 
 import mjfloat
 from mjfloat import ocean as ocean_mod
-from common import median_time, report
+from common import median_time, numpy_ifft2_time, report
 from scenes import OCEAN_SIZES, QUERY_POINTS
 
 
@@ -47,13 +47,6 @@ def refresh_stage_times(n: int, device) -> dict:
   assert len(st.commands) == len(names)
   return {name: median_time(lambda: (cmd.launch(), wp.synchronize_device(device)), repeats=5, inner=5)
           for name, cmd in zip(names, st.commands)}
-
-
-def numpy_ifft2_time(n: int) -> float:
-  """Seconds for numpy's inverse 2-D FFT of three complex64 N×N fields, the transforms of one refresh."""
-  rng = np.random.default_rng(0)
-  fields = (rng.standard_normal((3, n, n)) + 1j * rng.standard_normal((3, n, n))).astype(np.complex64)
-  return median_time(lambda: np.fft.ifft2(fields), repeats=5, inner=3)
 
 
 QUERY_TIME = 3.05

@@ -40,5 +40,13 @@ def median_time(fn, repeats: int = 7, inner: int = 1) -> float:
   return float(np.median(times))
 
 
+def numpy_ifft2_time(n: int = 256) -> float:
+  """Seconds for numpy's inverse 2-D FFT of three complex64 N×N fields, the transforms of one refresh: a
+  yardstick of the machine's speed on the day, printed with the CPU figures (this VM's varies up to 2×)."""
+  rng = np.random.default_rng(0)
+  fields = (rng.standard_normal((3, n, n)) + 1j * rng.standard_normal((3, n, n))).astype(np.complex64)
+  return median_time(lambda: np.fft.ifft2(fields), repeats=5, inner=3)
+
+
 def report(name: str, metric: str, value: float, unit: str = ""):
   print(f"{name}.{metric} {value:.6g}{(' ' + unit) if unit else ''}", flush=True)

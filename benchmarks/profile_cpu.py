@@ -16,7 +16,7 @@ import mujoco
 import warp as wp
 
 import mjfloat
-from common import load, make_ocean, report
+from common import load, make_ocean, numpy_ifft2_time, report
 from scenes import CPU_SCENES
 
 WARMUP_STEPS = 50
@@ -83,6 +83,7 @@ def main():
                                world_base=hook.world, device=hook.device, **hook.stage)
     print(f"# CPU hook by kernel: {args.scene}, {len(hydro.bodies)} bodies, {sum(b.points for b in hydro.bodies)} points, "
           f"{sum(b.triangles for b in hydro.bodies)} triangles, {args.steps} replays each, one core")
+    report("machine", "numpy_ifft2_3x256_reference_ms", 1e3 * numpy_ifft2_time(256), "ms")
     total = 0.0
     for key in kernel_keys(launch):
       with only_kernel(key), wp.ScopedCapture(device=hook.device) as capture:
