@@ -38,6 +38,11 @@ wp.set_module_options({"enable_backward": False, "max_unroll": LANES, "cpu_compi
 # ----------------------------------------------------------------------------------------------------------
 
 
+def tile_fft_block_dim(n: int) -> int:
+  """CUDA threads per row of Warp's tile FFT of N points: N/2 butterflies, at least a warp."""
+  return max(32, n // 2)
+
+
 @functools.cache
 def _tile_ifft_rows_kernel(n: int):
   @wp.kernel(enable_backward=False, module="unique")
@@ -235,7 +240,7 @@ class InverseFFT2:
     n, dev = self.n, self.device
     if self.tile_fft:
       rows = _tile_ifft_rows_kernel(n)
-      block_dim = max(32, n // 2) if dev.is_cuda else 1
+      block_dim = tile_fft_block_dim(n) if dev.is_cuda else 1
       return [
         wp.launch_tiled(rows, dim=[self.blocks * n, 1], inputs=[self._spec, dirty, group, self._scratch],
                         block_dim=block_dim, device=dev, record_cmd=record_cmd),
