@@ -27,6 +27,9 @@ CLUSTER_SIZES = (1, 4, 8, 16, 32)
 REGISTER_CAPS = (None, 160, 144, 128, 112, 96)
 """Register limits tried on the point kernel (None: uncapped)."""
 
+TRIANGLE_REGISTER_CAPS = (None, 128, 96)
+"""Register limits tried on the triangle kernel (149 registers uncapped at sm_90, ``cuda_build_sm90.txt``)."""
+
 SWEEPS = ("blocks", "clusters", "caps")
 
 
@@ -120,25 +123,28 @@ def sweep(args, which, mjm, mjd, spec, device):
     report(f"stage_fft_n{args.nworld}_p1_cluster{size}", "ms", stage("fft", 1), "ms")
   surface.CLUSTER_TRIANGLES = cluster_size
 
-  # Register caps on the point kernel: fewer registers, more resident blocks, some spilling.
-  kernel = forces.point_forces_kernel
-  default_cap = kernel.options.get("cuda_max_registers")
+  # Register caps on the point kernel (at the full budget) and on the triangle kernel (at one point per body,
+  # where it dominates): fewer registers, more resident blocks, some spilling.
+  caps = ((forces.point_forces_kernel, REGISTER_CAPS, args.points, point_block),
+          (forces.submerged_volume_kernel, TRIANGLE_REGISTER_CAPS, 1, surface_block))
+  for kernel, kernel_caps, points, block in caps if "caps" in which else ():
+    default_cap = kernel.options.get("cuda_max_registers")
+    for cap in kernel_caps:
+      set_register_cap(kernel, cap)
+      ms = stage("fft", points)
+      label = f"maxreg{cap}" if cap else "uncapped"
+      report(f"stage_fft_n{args.nworld}_p{points}_{kernel.key}_{label}", "ms", ms, "ms")
+      print(f"{kernel.key}_{label}.props {props_text(kernel, device, block)}")
+    set_register_cap(kernel, default_cap)
 
-  def set_cap(cap):  # Warp takes no None here: uncapped means no option
-    if cap is None:
-      kernel.options.pop("cuda_max_registers", None)
-    else:
-      kernel.options["cuda_max_registers"] = cap
-    kernel.module.mark_modified()
 
-  for cap in REGISTER_CAPS if "caps" in which else ():
-    set_cap(cap)
-    ms = stage("fft", args.points)
-    label = f"maxreg{cap}" if cap else "uncapped"
-    report(f"stage_fft_n{args.nworld}_p{args.points}_{label}", "ms", ms, "ms")
-    print(f"point_forces_{label}.props {props_text(kernel, device, point_block)}")
-  if "caps" in which:
-    set_cap(default_cap)
+def set_register_cap(kernel, cap):
+  """Caps the CUDA registers of ``kernel`` (None: uncapped; Warp takes no None as the option's value)."""
+  if cap is None:
+    kernel.options.pop("cuda_max_registers", None)
+  else:
+    kernel.options["cuda_max_registers"] = cap
+  kernel.module.mark_modified()
 
 
 def props_text(kernel, device, block) -> str:
