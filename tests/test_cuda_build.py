@@ -70,7 +70,7 @@ def _kernel_resources(cubin: Path) -> dict[str, dict[str, int]]:
 
 def _build(module, block_dim: int | None) -> dict[str, dict[str, int]]:
   """Compiles ``module`` for ``CUDA_ARCH`` (into Warp's kernel cache, so a second run is quick) and returns
-  its kernels' resources. The module's options are restored, so the CPU kernels of other tests keep their
+  its kernels' resources by kernel key. The module's options are restored, so the CPU kernels of other tests keep their
   build."""
   mod = module if isinstance(module, wp.Module) else wp.get_module(module.__name__)
   saved = dict(mod.options)
@@ -80,11 +80,23 @@ def _build(module, block_dim: int | None) -> dict[str, dict[str, int]]:
     (cubin,) = wp.compile_aot_module(mod, arch=CUDA_ARCH, use_ptx=False)
   finally:
     wp.set_module_options(saved, module=mod)
-  return _kernel_resources(Path(cubin))
+  return _forward_kernels(_kernel_resources(Path(cubin)))
+
+
+_FORWARD_SUFFIX = "_cuda_kernel_forward"
+"""What Warp appends, after the kernel's key and a hash, to the symbol of a kernel's forward pass."""
+
+
+def _forward_kernels(resources: dict[str, dict[str, int]]) -> dict[str, dict[str, int]]:
+  """The forward kernels of a cubin's resources, keyed by their Warp kernel key."""
+  return {symbol[:-len(_FORWARD_SUFFIX)].rsplit("_", 1)[0]: r for symbol, r in resources.items()
+          if symbol.endswith(_FORWARD_SUFFIX)}
 
 
 def _module_kernels(module) -> set[str]:
-  return {name for name, value in vars(module).items() if isinstance(value, wp.Kernel)}
+  """Keys of the kernels that ``module`` defines (not ones it imports)."""
+  return {value.key for value in vars(module).values()
+          if isinstance(value, wp.Kernel) and value.module.name == module.__name__}
 
 
 def test_the_per_body_kernels_launch_with_one_block_size():
@@ -96,19 +108,19 @@ def test_the_per_body_kernels_launch_with_one_block_size():
 @pytest.mark.parametrize("name", sorted(MODULES))
 def test_every_kernel_of_the_module_compiles_for_cuda(name):
   module, block_dim = MODULES[name]
-  resources = _build(module, block_dim)
-  built = {symbol.split("_cuda_kernel_forward")[0] for symbol in resources if "_cuda_kernel_forward" in symbol}
-  missing = [k for k in _module_kernels(module) if not any(b.startswith(k + "_") for b in built)]
+  built = _build(module, block_dim)
+  missing = sorted(_module_kernels(module) - set(built))
   assert not missing, f"kernels of mjfloat.{name} missing from its sm_{CUDA_ARCH} cubin: {missing}"
   if name == "forces":
-    point = next(v for k, v in resources.items() if k.startswith("point_forces_kernel_") and "forward" in k)
+    point = built[forces.point_forces_kernel.key]
     assert point["registers"] <= forces.POINT_KERNEL_MAX_REGISTERS, point
 
 
 @pytest.mark.parametrize("n", TILE_FFT_SIZES)
 def test_the_tile_fft_compiles_for_cuda(n):
-  resources = _build(fft._tile_ifft_rows_kernel(n).module, fft.tile_fft_block_dim(n))
-  assert any("tile_ifft_rows" in symbol and "forward" in symbol for symbol in resources), sorted(resources)
+  kernel = fft._tile_ifft_rows_kernel(n)
+  built = _build(kernel.module, fft.tile_fft_block_dim(n))
+  assert kernel.key in built, sorted(built)
 
 
 if __name__ == "__main__":  # the table: python tests/test_cuda_build.py
@@ -117,8 +129,6 @@ if __name__ == "__main__":  # the table: python tests/test_cuda_build.py
   builds.update({f"tile FFT {n}": _build(fft._tile_ifft_rows_kernel(n).module, fft.tile_fft_block_dim(n))
                  for n in TILE_FFT_SIZES})
   print(f"# sm_{CUDA_ARCH} build by NVRTC (no GPU): registers and stack frame (bytes) per kernel")
-  for build, resources in builds.items():
-    for symbol, r in sorted(resources.items()):
-      if "_cuda_kernel_forward" in symbol:
-        kernel = symbol.split("_cuda_kernel_forward")[0].rsplit("_", 1)[0]
-        print(f"{build:16s} {kernel:40s} {r.get('registers', 0):4d} registers {r.get('frame_bytes', 0):5d} B frame")
+  for build, kernels in builds.items():
+    for kernel, r in sorted(kernels.items()):
+      print(f"{build:16s} {kernel:40s} {r.get('registers', 0):4d} registers {r.get('frame_bytes', 0):5d} B frame")
