@@ -9,7 +9,6 @@ FFT refresh is timed apart, per snapshot and per step at the ocean's rate.
 
 import argparse
 import contextlib
-import functools
 import time
 
 import mujoco
@@ -24,24 +23,25 @@ WARMUP_STEPS = 50
 
 
 @contextlib.contextmanager
-def only_kernel(key: str):
-  """Within the block, ``wp.launch`` and ``wp.launch_tiled`` launch the kernel named ``key`` and skip the rest."""
+def launches_through(wrap):
+  """Within the block, ``wp.launch`` and ``wp.launch_tiled`` are ``wrap(original)``."""
   originals = wp.launch, wp.launch_tiled
-
-  def keep(launch):
-    return lambda kernel, *args, **kwargs: launch(kernel, *args, **kwargs) if kernel.key == key else None
-
-  wp.launch, wp.launch_tiled = keep(originals[0]), keep(originals[1])
+  wp.launch, wp.launch_tiled = wrap(originals[0]), wrap(originals[1])
   try:
     yield
   finally:
     wp.launch, wp.launch_tiled = originals
 
 
+def only_kernel(key: str):
+  """Within the block, only the kernel named ``key`` is launched."""
+  return launches_through(lambda launch: lambda kernel, *args, **kwargs: (
+    launch(kernel, *args, **kwargs) if kernel.key == key else None))
+
+
 def kernel_keys(launch) -> list[str]:
   """The kernels one hydro evaluation launches, in order."""
   keys = []
-  originals = wp.launch, wp.launch_tiled
 
   def spy(launcher):
     def run(kernel, *args, **kwargs):
@@ -49,11 +49,8 @@ def kernel_keys(launch) -> list[str]:
       return launcher(kernel, *args, **kwargs)
     return run
 
-  wp.launch, wp.launch_tiled = spy(originals[0]), spy(originals[1])
-  try:
+  with launches_through(spy):
     launch()
-  finally:
-    wp.launch, wp.launch_tiled = originals
   return keys
 
 
@@ -78,9 +75,7 @@ def main():
     for _ in range(WARMUP_STEPS):
       mujoco.mj_step(model, data)
     hook = hydro._cpu_hook
-    launch = functools.partial(hydro.launch, hook.ws, ocean_time=hook.time64, timestep=hook.timestep,
-                               gravity=hook.gravity, qfrc=hook.qfrc, world_offset=hook.offset,
-                               world_base=hook.world, device=hook.device, **hook.stage)
+    launch = hook.launcher()
     print(f"# CPU hook by kernel: {args.scene}, {len(hydro.bodies)} bodies, {sum(b.points for b in hydro.bodies)} points, "
           f"{sum(b.triangles for b in hydro.bodies)} triangles, {args.steps} replays each, one core")
     report("machine", "numpy_ifft2_3x256_reference_ms", 1e3 * numpy_ifft2_time(256), "ms")

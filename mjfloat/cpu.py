@@ -195,6 +195,13 @@ class CpuHook:
     self.model_views = [getattr(self.model, f) for f in MODEL_FIELDS]
     self.model_bytes = [self.hydro.built_from[f].tobytes() for f in MODEL_FIELDS]
 
+  def launcher(self):
+    """One evaluation's kernel launches on the staging arrays, as a call with no arguments (what ``_record``
+    captures; ``benchmarks/profile_cpu.py`` captures it kernel by kernel)."""
+    return functools.partial(self.hydro.launch, self.ws, ocean_time=self.time64, timestep=self.timestep,
+                             gravity=self.gravity, qfrc=self.qfrc, world_offset=self.offset, world_base=self.world,
+                             device=self.device, **self.stage)
+
   def _record(self):
     """Captures the kernel launches on the staging arrays into a CPU graph, replayed every call, for the
     ocean and tables in use; ``hydro.ocean`` may be replaced between steps, and the model's geometry and
@@ -202,10 +209,7 @@ class CpuHook:
     native call (3 µs here for the five kernels), where launching them from Python packs every argument of
     each one anew (30 µs, more than the kernels of a 500-point body)."""
     self.ocean = self.hydro.ocean
-    launch = functools.partial(self.hydro.launch, self.ws, ocean_time=self.time64, timestep=self.timestep,
-                               gravity=self.gravity,
-                               qfrc=self.qfrc, world_offset=self.offset, world_base=self.world,
-                               device=self.device, **self.stage)
+    launch = self.launcher()
     # Run once first: on the CPU device a capture records launches and copies without running them, so
     # whatever is built on first use (tables, ocean state) must not be built inside it. Each call starts
     # from zeroed qfrc and flags, so this run leaves nothing behind.
