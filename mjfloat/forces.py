@@ -92,7 +92,7 @@ import warp as wp
 
 from mjfloat.ocean import query_clock, water_acceleration_at, water_and_head_at, water_and_head_from
 from mjfloat.sampling import step_key, stream_seed, surface_point
-from mjfloat.types import OceanData
+from mjfloat.types import OceanData, finite3
 
 wp.set_module_options({"enable_backward": False, "max_unroll": 64})  # unrolled 6×6 loops stay in registers
 
@@ -407,11 +407,6 @@ def implicit_drag_wrench(total: acc_t, w: wp.spatial_vector, mass: wp.mat33, cou
   return wp.spatial_vector(mass * top + coupling * bottom, wp.transpose(coupling) * top + inertia * bottom)
 
 
-@wp.func
-def _finite3(v: wp.vec3) -> bool:
-  return wp.isfinite(v[0]) and wp.isfinite(v[1]) and wp.isfinite(v[2])
-
-
 # ----------------------------------------------------------------------------------------------------------
 # Device: kernels
 # ----------------------------------------------------------------------------------------------------------
@@ -503,9 +498,9 @@ def water_plane_kernel(
 
 @wp.func
 def _body_state_ok(rot: wp.mat33, com: wp.vec3, plane: wp.vec3) -> bool:
-  ok = _finite3(com) and wp.isfinite(plane[0]) and wp.isfinite(plane[1]) and wp.isfinite(plane[2])
+  ok = finite3(com) and finite3(plane)
   for i in range(3):
-    ok = ok and _finite3(rot[i])
+    ok = ok and finite3(rot[i])
   return ok
 
 
@@ -524,7 +519,7 @@ def _body_state(world: int, hb: int, hbody_body: wp.array(dtype=int), body_rooti
   lin = wp.spatial_bottom(vel)
   root_com = subtree_com_in[world, body_rootid[body]]
   plane = plane_in[world, hb]
-  ok = _body_state_ok(rot, com, plane) and _finite3(ang) and _finite3(lin) and _finite3(root_com)
+  ok = _body_state_ok(rot, com, plane) and finite3(ang) and finite3(lin) and finite3(root_com)
   return body, rot, com, ang, lin, root_com, plane, ok
 
 
@@ -1146,7 +1141,7 @@ def body_wrench_kernel(
   force = plane_force + added_force + wp.vec3(total[0], total[1], total[2]) + wp.spatial_top(w_vel)
   torque = (wp.cross(buoyancy_centre, plane_force) + wp.cross(added_arm, added_force) - carried_torque
             + wp.vec3(total[3], total[4], total[5]) + wp.spatial_bottom(w_vel))
-  if not (_finite3(force) and _finite3(torque)):
+  if not (finite3(force) and finite3(torque)):
     force = wp.vec3(0.0)
     torque = wp.vec3(0.0)
     wp.atomic_or(flag_out, world, FLAG_NAN_FORCE)

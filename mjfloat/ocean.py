@@ -23,8 +23,8 @@ import numpy as np
 import warp as wp
 
 from mjfloat.fft import InverseFFT2
-from mjfloat.types import (HOST_KERNEL_LOCK, SPECTRA, FFTOption, GerstnerWave, OceanData, OceanKind, check_range, vec5,
-                           vec6)
+from mjfloat.types import (HOST_KERNEL_LOCK, SPECTRA, FFTOption, GerstnerWave, OceanData, OceanKind, check_range,
+                           finite3, finite_time, vec5, vec6)
 
 GRAVITY = 9.81
 """Gravity used by the dispersion relation, m/s²."""
@@ -212,7 +212,7 @@ def _plan_kernel(
   s = wp.tid()
   t = clock[0]
   jf = wp.floor(t / ocean_dt)
-  if not wp.isfinite(t) or wp.abs(jf) > wp.float64(MAX_SNAPSHOT):  # out of range: keep the last snapshots
+  if not finite_time(t) or wp.abs(jf) > wp.float64(MAX_SNAPSHOT):  # out of range: keep the last snapshots
     dirty_out[s] = 0
     return
   j = wp.int64(jf)
@@ -526,7 +526,7 @@ def query_clock(ocean: OceanData, t: wp.float64):
   nothing, 1: the blended fields, 2: also the label grid), the slots of the two snapshots, and the Hermite
   weights of value and rate. A kernel whose points share one instant computes it once and calls
   ``water_at_clocked`` per point (FFT ocean; unused otherwise)."""
-  if ocean.kind != 2 or not wp.isfinite(t):
+  if ocean.kind != 2 or not finite_time(t):
     return int(0), wp.vec2i(0, 1), wp.vec4(0.0), wp.vec4(0.0)
   slots, value, rate, accel = _time_weights(ocean, t)
   blended = int(0)
@@ -610,7 +610,7 @@ def water_and_head_from(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: in
   m): a query next to this one, started from ``start`` = that offset, begins next to its root and can stop
   after its first step. Elsewhere ``start`` is returned as it came."""
   nan = wp.nan
-  if not (wp.isfinite(p[0]) and wp.isfinite(p[1]) and wp.isfinite(p[2]) and wp.isfinite(t)):
+  if not (finite3(p) and finite_time(t)):
     return vec5(nan, nan, nan, nan, nan), start
   xy = wp.vec2(p[0], p[1])
   below_level = ocean.level - p[2]
@@ -666,7 +666,7 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
   moves, and the two differ by 16–19% rms at choppiness 1 (none at 0). Between FFT snapshots it is linear in
   time; at a snapshot it may jump by O((ω·ocean_dt)²) of itself, as the interpolant is C¹. A point query
   (``Ocean.acceleration``): the hydro kernels take the hull's average from the pressure force instead."""
-  if ocean.kind == 0 or not (wp.isfinite(p[0]) and wp.isfinite(p[1]) and wp.isfinite(p[2]) and wp.isfinite(t)):
+  if ocean.kind == 0 or not (finite3(p) and finite_time(t)):
     return wp.vec3(0.0)
   xy = wp.vec2(p[0], p[1])
   if ocean.kind == 1:

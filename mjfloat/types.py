@@ -19,6 +19,31 @@ vec5 = wp.types.vector(length=5, dtype=float)
 vec6 = wp.types.vector(length=6, dtype=float)
 """(η, Dx, Dy, ∂η/∂t, ∂Dx/∂t, ∂Dy/∂t) of one FFT grid cell: metres and metres per second."""
 
+FLOAT32_MAX = wp.constant(wp.float32(np.finfo(np.float32).max))
+FLOAT64_MAX = wp.constant(wp.float64(np.finfo(np.float64).max))
+
+
+@wp.func
+def finite(x: wp.float32) -> bool:
+  """Whether x is neither NaN nor ±inf: |x| ≤ the largest float, false for NaN by IEEE 754 comparison.
+  ``wp.isfinite`` on Warp's CPU device is a call into Warp's runtime library (``_wp_isfinite`` in
+  ``crt.h``): the call, and the spill of every live float register around it, cost a point kernel ~15 ns a
+  point for four checks. This one compiles to a compare."""
+  return wp.abs(x) <= FLOAT32_MAX
+
+
+@wp.func
+def finite_time(t: wp.float64) -> bool:
+  """``finite`` for a float64 time."""
+  return wp.abs(t) <= FLOAT64_MAX
+
+
+@wp.func
+def finite3(v: wp.vec3) -> bool:
+  """``finite`` for each component of v."""
+  return finite(v[0]) and finite(v[1]) and finite(v[2])
+
+
 HOST_KERNEL_LOCK = threading.RLock()
 """Held by every host-driven run of mjfloat's kernels (the CPU hook, ocean refreshes, Python queries), so
 that threads take turns. Warp 1.19 gives CPU tile kernels their "shared" memory from one static buffer

@@ -22,6 +22,8 @@ import weakref
 import numpy as np
 import warp as wp
 
+from mjfloat.types import finite
+
 wp.set_module_options({"enable_backward": False})
 
 
@@ -35,7 +37,7 @@ def _clock_advance_kernel(
 ):
   world = wp.tid()
   t = time_in[world]
-  if not wp.isfinite(t):
+  if not finite(t):
     return
   if started[0] == 0:
     wp.atomic_max(first_out, 0, t)
