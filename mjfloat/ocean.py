@@ -57,6 +57,10 @@ ran 1.05–1.19× faster than with three steps always (1.00–1.14× at 1 mm), a
 faster than at 1 mm (alternating runs). Starting each of a body's points from the last one's label made an FFT
 point on the CPU 11–19% cheaper (three alternating runs)."""
 
+CELL_INDEX_LIMIT = wp.constant(float(2**30))
+"""Largest |position| in grid cells that a query resolves (2^30: 1e9 m at 1 m cells); beyond it the cell
+saturates, and float32 positions there are 128 cells apart anyway."""
+
 LABEL_POLISH_ITERS = 2
 """Newton iterations of a height search that starts from the pre-blended label grid (device-driven path).
 The interpolated label is within a few cm of the root, in the root's cell almost always, so these steps
@@ -339,19 +343,19 @@ def _time_weights(ocean: OceanData, t: wp.float64):
 
 @wp.func
 def _cell(ocean: OceanData, xy: wp.vec2):
-  """Periodic bilinear cell of label xy: corner indices and fractions (in cells). N is a power of two, so
-  1/N is exact and the wrap is a mask: the same result as dividing and taking the remainder, without two
-  divisions and two remainders per lookup."""
-  n = ocean.resolution
-  nf = float(n)
-  inv_n = 1.0 / nf
-  u = xy[0] * ocean.cells_per_metre
-  v = xy[1] * ocean.cells_per_metre
-  u = u - nf * wp.floor(u * inv_n)
-  v = v - nf * wp.floor(v * inv_n)
-  i0 = wp.min(int(wp.floor(u)), n - 1)
-  j0 = wp.min(int(wp.floor(v)), n - 1)
-  return i0, j0, (i0 + 1) & (n - 1), (j0 + 1) & (n - 1), u - float(i0), v - float(j0)
+  """Periodic bilinear cell of label xy: corner indices and fractions (in cells). N is a power of two, so the
+  wrap of the cell index is a mask of its two's complement, negative indices included: one floor per axis,
+  and no division or remainder. The fraction u − ⌊u⌋ is exact in float32, as is the float wrap it replaces
+  (u − N·⌊u/N⌋), so both give the same fraction; this one spent 14% of the CPU point kernel on the FFT sea
+  (line profile, ``benchmarks/profile_cpu.py --lines``) against less than half of that now."""
+  mask = ocean.resolution - 1
+  u = wp.clamp(xy[0] * ocean.cells_per_metre, -CELL_INDEX_LIMIT, CELL_INDEX_LIMIT)  # the int conversion stays defined
+  v = wp.clamp(xy[1] * ocean.cells_per_metre, -CELL_INDEX_LIMIT, CELL_INDEX_LIMIT)
+  cu = wp.floor(u)
+  cv = wp.floor(v)
+  i0 = int(cu) & mask
+  j0 = int(cv) & mask
+  return i0, j0, (i0 + 1) & mask, (j0 + 1) & mask, u - cu, v - cv
 
 
 @wp.func
