@@ -134,6 +134,23 @@ class Workspace:
     self.flags = z(nworld, int)
 
 
+class UnusableGeomsError(ValueError):
+  """Floating geoms without a usable closed surface: ``count`` of them, each named in the message."""
+
+  def __init__(self, message: str, count: int):
+    super().__init__(message)
+    self.count = count
+
+
+GAS_DENSITY_LIMIT = 10.0
+"""MuJoCo fluid density above which it is taken as a liquid (water counted twice), kg/m³; air is 1.2."""
+
+GAS_VISCOSITY_LIMIT = 1e-4
+"""MuJoCo fluid viscosity above which it is taken as a liquid, Pa·s; air is 1.8e-5, water 1.0e-3."""
+
+MAX_LISTED_ERRORS = 12
+"""Unusable geoms listed by name in one load error; the rest are counted."""
+
 UNCOUPLED_WARNING = "mjfloat: the added mass cannot be coupled across the dofs of"
 
 
@@ -214,7 +231,9 @@ class Hydro:
     overlap: "union" (default): volume shared by geoms of one body displaces once; "sum": each geom its own.
     pressure: "linear" (default): the wave's pressure decays with depth (Froude–Krylov); "hydrostatic": the
       seed paper's ρ·g·(η − z) at any depth.
-    allow_open: accept open meshes (their buoyancy is then wrong).
+    allow_open: accept open or non-manifold meshes instead of raising: such a geom's pressure integral,
+      buoyancy and water-plane terms are approximate (a hole lets no water in, it leaves area out), and it
+      counts in full, outside the union of its body's closed geoms, which keep their checks.
 
   Attributes:
     bodies: a ``BodyInfo`` per floating body.
@@ -260,11 +279,15 @@ class Hydro:
     self.ocean = ocean if ocean is not None else mjcf.ocean_from_config(cfg)
     if not isinstance(self.ocean, Ocean):
       raise ValueError(f"ocean must be a mjfloat.Ocean, got {type(self.ocean).__name__}")
-    if model.opt.density > 0 or model.opt.viscosity > 0:
-      warnings.warn(
-        f"the model has MuJoCo's fluid model on (opt.density={model.opt.density}, "
-        f"opt.viscosity={model.opt.viscosity}): its forces add to mjfloat's and count the water twice; "
-        "set <option density=\"0\" viscosity=\"0\"/>", stacklevel=2)
+    fluid = f"MuJoCo's fluid model is on (opt.density={model.opt.density}, opt.viscosity={model.opt.viscosity})"
+    if model.opt.density > GAS_DENSITY_LIMIT or model.opt.viscosity > GAS_VISCOSITY_LIMIT:
+      warnings.warn(f"{fluid}: its forces add to mjfloat's and count the water twice; set "
+                    "<option density=\"0\" viscosity=\"0\"/>", stacklevel=2)
+    elif model.opt.density > 0 or model.opt.viscosity > 0:
+      warnings.warn(f"{fluid}, a gas like air: it keeps acting under water too, beside mjfloat's water forces, "
+                    f"at about {model.opt.density / self.option.density:.1e} of their drag; keep it for a body "
+                    "that also moves through air (a drone, a seaplane), or set <option density=\"0\" "
+                    "viscosity=\"0\"/>", stacklevel=2)
     g = np.array(model.opt.gravity, float)
     g_norm = np.linalg.norm(g)
     if g_norm > 0 and abs(g[2] + g_norm) > 1e-6 * g_norm:
@@ -277,7 +300,9 @@ class Hydro:
       self._build()
     except ValueError as exc:
       if names is None and groups is None:
-        raise ValueError(f"{exc}; {mjcf.default_selection_hint(model)}") from None
+        failed = getattr(exc, "count", 1)
+        separator = "; " if failed == 1 else "\n"  # after a list of geoms, on a line of its own
+        raise ValueError(f"{exc}{separator}{mjcf.default_selection_hint(model, failed)}") from None
       raise
     if self.uncoupled_bodies:
       names = [model.body(b).name or f"body {b}" for b in self.uncoupled_bodies]
@@ -297,7 +322,23 @@ class Hydro:
 
   def _build(self):
     """Surfaces and tables from the model's current geometry and inertia (``MODEL_FIELDS``)."""
-    self.surfaces = [surface.geom_surface(self.model, gid, self.allow_open) for gid in self.geom_ids]
+    self.surfaces, errors = [], []
+    for gid in self.geom_ids:  # every unusable geom in one message: robot models often have many
+      try:
+        self.surfaces.append(surface.geom_surface(self.model, gid, self.allow_open))
+      except ValueError as exc:
+        errors.append(str(exc))
+    if len(errors) == 1:
+      raise UnusableGeomsError(errors[0], 1)
+    if errors:
+      listed = "\n  ".join(errors[:MAX_LISTED_ERRORS])
+      more = f"\n  ... and {len(errors) - MAX_LISTED_ERRORS} more" if len(errors) > MAX_LISTED_ERRORS else ""
+      raise UnusableGeomsError(f"{len(errors)} of {len(self.geom_ids)} floating geoms have no usable closed "
+                               f"surface:\n  {listed}{more}", len(errors))
+    dropped = [f"geom {surface.geom_label(self.model, s.geom_id)}: dropped {s.dropped} degenerate (zero-area) "
+               "triangles" for s in self.surfaces if s.dropped]
+    if dropped:
+      warnings.warn("; ".join(dropped), stacklevel=3)  # at the caller of Hydro() or rebuild()
     self._host = self._build_tables()
     self._devices: dict[str, _DeviceTables] = {}
     self.built_from = {f: getattr(self.model, f).copy() for f in MODEL_FIELDS}
@@ -325,11 +366,14 @@ class Hydro:
     rng = np.random.default_rng(0)  # load-time geometry only: the same tables whatever the hydro seed
     for body_id in sorted(by_body):
       geoms = by_body[body_id]
-      union = len(geoms) > 1 and opt.overlap == "union" and not self.allow_open  # open: no inside
+      # The union of the body's closed geoms; an open one (allow_open) has no inside and counts in full.
+      closed = [k for k, s in enumerate(geoms) if s.closed]
+      union = len(closed) > 1 and opt.overlap == "union"
+      body_cells, exposed = np.zeros((0, 4)), [np.ones(len(s.triangles)) for s in geoms]
       if union:
-        body_cells, exposed = surface.union_tables(geoms, rng)
-      else:
-        body_cells, exposed = np.zeros((0, 4)), [np.ones(len(s.triangles)) for s in geoms]
+        body_cells, closed_exposed = surface.union_tables([geoms[k] for k in closed], rng)
+        for k, fraction in zip(closed, closed_exposed):
+          exposed[k] = fraction
       areas = np.array([s.area for s in geoms])
       budget = opt.points if opt.points_per_area <= 0 else max(1, round(opt.points_per_area * areas.sum()))
       counts = sampling.stratum_budgets(areas, budget, opt.min_points_per_geom)
@@ -363,7 +407,8 @@ class Hydro:
       hbody["cell"].append((ncell, ncell + len(body_cells)))
       ncell += len(body_cells)
       shared = body_cells if union and len(body_cells) else None  # counted twice by the geoms' triangles
-      pieces = [(all_tris, shared)] if self.allow_open else surface.ellipsoid_pieces(all_tris, shared)
+      whole = not all(s.closed for s in geoms)  # pieces are cut from closed surfaces only
+      pieces = [(all_tris, shared)] if whole else surface.ellipsoid_pieces(all_tris, shared)
       centre, added_t, added_r = forces.pieces_added_mass([surface.equivalent_ellipsoid(*p) for p in pieces],
                                                           opt.density)
       if not opt.added_mass:

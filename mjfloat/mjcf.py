@@ -206,15 +206,32 @@ def floating_geoms(model: mujoco.MjModel, names=None, groups=None) -> list[int]:
   return ids
 
 
-def default_selection_hint(model: mujoco.MjModel) -> str:
-  """What to do when a geom that floats only by default (no mjfloat/geoms or groups) has no usable surface:
-  models often pair colliding geoms with visual-only meshes (contype = conaffinity = 0) that are not closed."""
-  colliding = sorted({int(model.geom_group[g]) for g in range(model.ngeom)
-                      if model.geom_bodyid[g] != 0 and (model.geom_contype[g] or model.geom_conaffinity[g])})
-  hint = ("this geom floats because the model names no floating geoms; choose them with "
-          "<text name=\"mjfloat/geoms\" data=\"...\"/> or <numeric name=\"mjfloat/groups\" data=\"...\"/>")
-  if colliding:
-    listed = " ".join(str(g) for g in colliding)
-    hint += (f", e.g. the groups of the model's colliding geoms: <numeric name=\"mjfloat/groups\" data=\"{listed}\"/> "
-             f"(in Python, groups=[{', '.join(str(g) for g in colliding)}])")
-  return hint
+def default_selection_hint(model: mujoco.MjModel, failed: int = 1) -> str:
+  """What to do when ``failed`` geoms that float only by default (no mjfloat/geoms or groups) have no usable
+  surface: models often pair colliding geoms with visual-only meshes (contype = conaffinity = 0) that are
+  not closed. The colliding groups are suggested only if their own geoms are closed; else the message says
+  which of them are not, and what is left to do."""
+  from mjfloat import surface  # noqa: PLC0415  (surface needs only MuJoCo; mjcf is imported before it)
+
+  floating = [g for g in range(model.ngeom) if model.geom_bodyid[g] != 0]
+  colliding = sorted({int(model.geom_group[g]) for g in floating if model.geom_contype[g] or model.geom_conaffinity[g]})
+  hint = (f"{'this geom floats' if failed == 1 else 'these geoms float'} because the model names no floating "
+          "geoms; choose them with <text name=\"mjfloat/geoms\" data=\"...\"/> or <numeric name=\"mjfloat/groups\" "
+          "data=\"...\"/>")
+  if not colliding:
+    return hint
+  listed, in_python = " ".join(map(str, colliding)), ", ".join(map(str, colliding))
+  unusable = []
+  for g in floating:
+    if int(model.geom_group[g]) in colliding:
+      try:
+        surface.geom_surface(model, g)
+      except ValueError:
+        unusable.append(g)
+  if not unusable:
+    return (f"{hint}, e.g. the groups of the model's colliding geoms: <numeric name=\"mjfloat/groups\" "
+            f"data=\"{listed}\"/> (in Python, groups=[{in_python}])")
+  total = sum(int(model.geom_group[g]) in colliding for g in floating)
+  return (f"{hint}. The model's colliding geoms (groups {listed}) are not all closed either: {len(unusable)} of "
+          f"{total}, e.g. geom {surface.geom_label(model, unusable[0])}; fix those meshes, or float them with "
+          f"approximate buoyancy where they are not closed: groups=[{in_python}], allow_open=True")

@@ -18,7 +18,6 @@ import collections
 import dataclasses
 import hashlib
 import math
-import warnings
 
 import mujoco
 import numpy as np
@@ -69,6 +68,7 @@ class GeomSurface:
     area: total area, m².
     volume: enclosed volume, m³.
     dropped: degenerate triangles removed.
+    closed: whether the surface passed ``check_closed`` (False only for a geom accepted by ``allow_open``).
   """
 
   geom_id: int
@@ -78,11 +78,21 @@ class GeomSurface:
   area: float
   volume: float
   dropped: int
+  closed: bool = True
 
 
 def geom_label(model: mujoco.MjModel, geom_id: int) -> str:
+  """How messages name a geom: its name, or for an unnamed one (as in most robot models) its id with its
+  mesh and body, which name what to fix."""
   name = model.geom(geom_id).name
-  return f"'{name}'" if name else f"#{geom_id}"
+  if name:
+    return f"'{name}'"
+  parts = []
+  if model.geom_type[geom_id] == mujoco.mjtGeom.mjGEOM_MESH:
+    parts.append(f"mesh '{model.mesh(int(model.geom_dataid[geom_id])).name}'")
+  body = int(model.geom_bodyid[geom_id])
+  parts.append(f"body '{model.body(body).name or body}'")
+  return f"#{geom_id} ({', '.join(parts)})"
 
 
 def _quat_to_mat(q: np.ndarray) -> np.ndarray:
@@ -208,6 +218,10 @@ def weld_vertices(verts: np.ndarray, faces: np.ndarray, tol: float) -> tuple[np.
   return verts[first], inverse.reshape(-1)[faces]
 
 
+ALLOW_OPEN_HINT = "pass allow_open=True to accept it with approximate buoyancy"
+"""The way out that every closure error names."""
+
+
 def check_closed(verts: np.ndarray, faces: np.ndarray, label: str) -> None:
   """Raises ValueError naming ``label`` unless every edge is shared by exactly two triangles in opposite
   directions and the signed volume is positive."""
@@ -217,7 +231,7 @@ def check_closed(verts: np.ndarray, faces: np.ndarray, label: str) -> None:
     raise ValueError(
       f"geom {label}: {int(np.sum(counts > 1))} edges are used twice in the same direction, so the mesh is "
       "non-manifold or its faces are inconsistently wound; fix the winding (all faces counter-clockwise seen "
-      "from outside)"
+      f"from outside), or {ALLOW_OPEN_HINT}"
     )
   undirected = np.sort(edges, axis=1)
   _, ucounts = np.unique(undirected, axis=0, return_counts=True)
@@ -225,11 +239,11 @@ def check_closed(verts: np.ndarray, faces: np.ndarray, label: str) -> None:
   if open_edges:
     raise ValueError(
       f"geom {label}: the mesh is open ({open_edges} boundary edges); hydrostatic pressure needs a closed "
-      "surface: close the mesh (e.g. add a deck or caps), or pass allow_open=True to accept wrong buoyancy"
+      f"surface: close the mesh (e.g. add a deck or caps), or {ALLOW_OPEN_HINT}"
     )
   if np.any(ucounts > 2):
     raise ValueError(f"geom {label}: {int(np.sum(ucounts > 2))} edges are shared by more than two triangles "
-                     "(non-manifold mesh); split it into closed parts")
+                     f"(non-manifold mesh); split it into closed parts, or {ALLOW_OPEN_HINT}")
   volume = _mesh_volume(verts, faces)
   if volume <= 0.0:
     raise ValueError(
@@ -266,20 +280,23 @@ def geom_surface(model: mujoco.MjModel, geom_id: int, allow_open: bool = False) 
   dropped = int(np.sum(~keep))
   if dropped and dropped == len(faces):
     raise ValueError(f"geom {label}: every triangle has zero area")
-  if not allow_open:
-    # Zero-area slivers still carry edges of the closed surface: check closure on all faces first.
-    nondegen = faces[np.array([len(set(f)) == 3 for f in faces])]
+  # Zero-area slivers still carry edges of the closed surface: check closure on all faces first.
+  nondegen = faces[np.array([len(set(f)) == 3 for f in faces])]
+  closed = True
+  try:
     check_closed(verts, nondegen, label)
+  except ValueError:
+    if not allow_open:
+      raise
+    closed = False
   faces = faces[keep]
-  if dropped:
-    warnings.warn(f"geom {label}: dropped {dropped} degenerate (zero-area) triangles", stacklevel=3)
   rot = _quat_to_mat(model.geom_quat[geom_id])
   body_verts = verts @ rot.T + model.geom_pos[geom_id]
   tris = body_verts[faces]
   area = float(0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1).sum())
   volume = float(np.einsum("ij,ij->i", tris[:, 0], np.cross(tris[:, 1], tris[:, 2])).sum() / 6.0)
   name = model.geom(geom_id).name or f"geom {geom_id}"
-  return GeomSurface(geom_id, name, int(model.geom_bodyid[geom_id]), tris, area, volume, dropped)
+  return GeomSurface(geom_id, name, int(model.geom_bodyid[geom_id]), tris, area, volume, dropped, closed)
 
 
 def solid_moments(tris: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:

@@ -437,6 +437,90 @@ def test_open_visual_mesh_floated_by_default_points_to_the_colliding_groups(tmp_
   check_floats_at_archimedes(model, data, hydro)
 
 
+
+def _robot_xml(tmp_path, collision_mesh: str) -> str:
+  """A two-body robot as menagerie writes them: unnamed geoms, an open visual mesh per body (group 1) over a
+  colliding geom (group 3) that is a box, or the same open mesh."""
+  write_mesh(tmp_path / "open.obj", *MESHES["open"])
+  collision = (f'<geom type="box" size="{BOX_HALF[0]} {BOX_HALF[1]} {BOX_HALF[2]}" group="3" density="{BOX_DENSITY}"/>'
+               if collision_mesh == "box" else f'<geom type="mesh" mesh="skin" group="3" density="{BOX_DENSITY}"/>')
+  visual = '<geom type="mesh" mesh="skin" group="1" contype="0" conaffinity="0" density="0"/>'
+  return f"""<mujoco><compiler meshdir="{tmp_path}"/><option density="0" viscosity="0"/>
+  <asset><mesh name="skin" file="open.obj"/></asset>
+  <worldbody><body name="torso"><freejoint/>{collision}{visual}
+  <body name="arm" pos="2 0 0"><joint type="hinge"/>{collision}{visual}</body></body></worldbody></mujoco>"""
+
+
+def test_every_unusable_geom_is_listed_in_one_error_by_mesh_and_body(tmp_path):
+  """Unnamed geoms (most robot models) are named by their mesh and body, all of them in one error, so that a
+  model with many bad meshes needs one attempt, not one per mesh."""
+  model = mujoco.MjModel.from_xml_string(_robot_xml(tmp_path, "box"))
+  with pytest.raises(ValueError, match=r"(?s)^2 of 4 floating geoms have no usable closed surface:\n"
+                                       r"  geom #1 \(mesh 'skin', body 'torso'\): the mesh is open .*allow_open=True.*\n"
+                                       r"  geom #3 \(mesh 'skin', body 'arm'\): the mesh is open .*\n"
+                                       r"these geoms float because the model names no floating geoms.*groups=\[3\]"):
+    mjfloat.Hydro(model, points=200)
+
+
+def test_suggested_colliding_groups_are_checked_and_allow_open_then_floats_them(tmp_path, floating):
+  """Where the colliding geoms are open too, the error does not send the user to them as if they worked: it
+  says they are not closed either and that allow_open=True floats them; doing so floats the robot."""
+  model = mujoco.MjModel.from_xml_string(_robot_xml(tmp_path, "open"))
+  with pytest.raises(ValueError, match=r"colliding geoms \(groups 3\) are not all closed either: 2 of 2, e.g. "
+                                       r"geom #0 \(mesh 'skin', body 'torso'\); .*groups=\[3\], allow_open=True"):
+    mjfloat.Hydro(model, points=200)
+  _, data, hydro = floating(_robot_xml(tmp_path, "open"), points=200, groups=[3], allow_open=True)
+  assert len(hydro.bodies) == 2
+
+
+def test_allow_open_keeps_the_union_of_a_bodys_closed_geoms(tmp_path):
+  """allow_open=True accepts the open geom, counted in full, and still takes the union of the closed ones: two
+  coincident boxes count once (they counted twice before, and a dense robot floated)."""
+  write_mesh(tmp_path / "open.obj", *MESHES["open"])
+  box = f'<geom type="box" size="{BOX_HALF[0]} {BOX_HALF[1]} {BOX_HALF[2]}" density="{BOX_DENSITY}"/>'
+  xml = f"""<mujoco><compiler meshdir="{tmp_path}"/><option density="0" viscosity="0"/>
+  <asset><mesh name="skin" file="open.obj"/></asset>
+  <worldbody><body name="float"><freejoint/>{box}{box}
+  <geom type="mesh" mesh="skin" pos="3 0 0" density="0"/></body></worldbody></mujoco>"""
+  hydro = mjfloat.Hydro(mujoco.MjModel.from_xml_string(xml), points=200, allow_open=True)
+  box_volume = 8 * BOX_HALF[0] * BOX_HALF[1] * BOX_HALF[2]
+  open_surface = [s for s in hydro.surfaces if not s.closed]
+  assert len(open_surface) == 1
+  body = hydro.bodies[0]
+  assert body.overlap == pytest.approx(box_volume, rel=UNION_VOLUME_RTOL)
+  assert body.volume - open_surface[0].volume == pytest.approx(box_volume, rel=UNION_VOLUME_RTOL)
+
+
+UNION_VOLUME_RTOL = 1e-6
+"""Two coincident boxes: their union's volume against one box's, relative (the union is exact for them up
+to the general-position nudge, ~1e-6 of the size)."""
+
+
+def test_degenerate_triangles_warning_points_at_the_users_call(tmp_path):
+  """The warning of dropped zero-area triangles names the caller's line, not mjfloat's."""
+  write_mesh(tmp_path / "sliver.obj", *MESHES["sliver"])
+  model = mujoco.MjModel.from_xml_string(mesh_xml("sliver.obj", tmp_path))
+  with pytest.warns(UserWarning, match=r"geom 'hull': dropped 1 degenerate \(zero-area\) triangles") as record:
+    mjfloat.Hydro(model, points=200)
+  assert [w.filename for w in record if "degenerate" in str(w.message)] == [__file__]
+
+
+@pytest.mark.parametrize("density, viscosity, message", [
+  (1000.0, 0.0, r"MuJoCo's fluid model is on \(opt.density=1000.0, opt.viscosity=0.0\): its forces add to "
+                r"mjfloat's and count the water twice"),
+  (0.0, 0.0009, r"opt.viscosity=0.0009\): its forces add to mjfloat's and count the water twice"),
+  (1.225, 1.8e-05, r"opt.viscosity=1.8e-05\), a gas like air: it keeps acting under water too, .* at about "
+                   r"1.2e-03 of their drag; keep it for a body that also moves through air"),
+])
+def test_mujoco_fluid_model_warns_as_water_counted_twice_or_as_air(density, viscosity, message):
+  """MuJoCo's fluid model on: a liquid's counts the water twice; a gas's (a drone's air) only adds its own
+  small drag under water, said so, with the choice left to the user."""
+  model = mjfloat.compile_model(box_xml())
+  model.opt.density, model.opt.viscosity = density, viscosity
+  with pytest.warns(UserWarning, match=message):
+    mjfloat.Hydro(model, points=200)
+
+
 SCENERY_HFIELD = '<asset><hfield name="terrain" nrow="8" ncol="8" size="20 20 1 0.5"/></asset>'
 
 
