@@ -1,25 +1,48 @@
 """Where the CPU hook's time goes: each hydro kernel's time per step on one scene, one core, in one run.
 
   python benchmarks/profile_cpu.py [--scene fleet|boxes|envs] [--steps 200]
+  python benchmarks/profile_cpu.py --lines point_forces_kernel [--seconds 8]
 
 Each kernel is captured alone into a Warp CPU graph, as the hook captures all five, and replayed; the
 kernels it skips read the workspace that a full evaluation left, so each one sees a real step's inputs. The
 FFT refresh is timed apart, per snapshot and per step at the ocean's rate.
+
+``--lines KERNEL`` profiles one kernel by source line instead: the forces module is built with a line table
+(clang's ``-debug-info-kind=line-tables-only``, same optimisation), its graph replayed under ``perf record -e
+cpu-clock``, each sample's address mapped by ``addr2line -i`` to the generated C++ and from there, through the
+``<L n>`` comment that Warp writes above each statement, to the Python line. A sample in an inlined Warp
+builtin counts for the statement that calls it. Needs ``perf`` (linux-perf) and ``addr2line`` (binutils).
 """
 
 import argparse
+import collections
 import contextlib
+import ctypes
+import os
+import re
+import shutil
+import subprocess
 import time
 
 import mujoco
 import warp as wp
 
 import mjfloat
+from mjfloat import forces
 from common import load, make_ocean, numpy_ifft2_time, report
 from scenes import CPU_SCENES
 
 WARMUP_STEPS = 50
 """Steps before timing: the hook records its graph, and the bodies settle into the sea."""
+
+LINE_TABLE_FLAG = "-debug-info-kind=line-tables-only"
+"""Clang frontend flag that adds a line table to Warp's CPU build without changing its code."""
+
+PERF_HZ = 4000
+"""perf's sampling rate, samples per second."""
+
+TOP_LINES = 40
+"""Source lines listed by ``--lines``."""
 
 
 @contextlib.contextmanager
@@ -61,12 +84,75 @@ def replay_time(graph, steps: int) -> float:
   return (time.perf_counter() - t0) / steps
 
 
+def _python_line(cpp_lines: list[str], line: int) -> tuple[str, int, str]:
+  """The Python function, line number and text of the statement that generated C++ line ``line`` (1-based):
+  the nearest ``// … <L n>`` comment above it, and the nearest ``// def name(`` above that."""
+  for k in range(line - 1, max(line - 400, 0), -1):
+    m = re.search(r"//\s*(.*?)\s*<L (\d+)>", cpp_lines[k])
+    if m:
+      function = next((d.group(1) for j in range(k, -1, -1)
+                       for d in [re.search(r"//\s*def (\w+)\(", cpp_lines[j])] if d), "?")
+      return function, int(m.group(2)), m.group(1)
+  return "?", 0, "?"
+
+
+def line_profile(hook, launch, key: str, seconds: float):
+  """Prints the share of ``key``'s CPU time per Python source line (see the module docstring)."""
+  missing = [tool for tool in ("perf", "addr2line", "nm") if shutil.which(tool) is None]
+  if missing:
+    raise SystemExit(f"--lines needs {', '.join(missing)}: apt-get install linux-perf binutils")
+  with only_kernel(key), wp.ScopedCapture(device=hook.device) as capture:
+    launch()
+  kernel = getattr(forces, key)
+  module_exec = next(e for (context, _), e in kernel.module.execs.items() if context is None)  # the CPU build
+  symbol = module_exec.get_kernel_mangled_name(kernel) + "_cpu_forward"
+  address = ctypes.cast(module_exec.get_kernel_hooks(kernel).forward, ctypes.c_void_p).value
+  record = subprocess.Popen(["perf", "record", "-e", "cpu-clock", "-F", str(PERF_HZ), "-o", "perf.lines.data",
+                             "-p", str(os.getpid())], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+  time.sleep(1.0)  # perf attaches
+  t0, replays = time.perf_counter(), 0
+  while time.perf_counter() - t0 < seconds:
+    wp.capture_launch(capture.graph)
+    replays += 1
+  record.send_signal(subprocess.signal.SIGINT)
+  record.wait()
+  print(f"# {key}: {replays} replays, {1e6 * (time.perf_counter() - t0) / replays:.1f} us each (with perf)")
+  obj = module_exec.binary_path  # the object file, beside its generated .cpp
+  cpp_lines = open(obj.split(".cpu")[0] + ".cpp").read().splitlines()
+  offset = int(next(line.split()[0] for line in subprocess.run(["nm", obj], capture_output=True, text=True)
+                    .stdout.splitlines() if line.endswith(" " + symbol)), 16)
+  ips = subprocess.run(["perf", "script", "-i", "perf.lines.data", "-F", "ip"], capture_output=True, text=True).stdout
+  os.remove("perf.lines.data")
+  base = address - offset  # the module's code section as loaded
+  inside = [hex(int(ip, 16) - base) for ip in ips.split() if 0 <= int(ip, 16) - base < (1 << 24)]
+  frames = subprocess.run(["addr2line", "-a", "-i", "-e", obj] + inside, capture_output=True, text=True).stdout
+  cpp = os.path.basename(obj.split(".cpu")[0] + ".cpp")
+  counts = collections.Counter()
+  for sample in frames.split("0x")[1:]:
+    lines = [int(m.group(1)) for m in re.finditer(re.escape(cpp) + r":(\d+)", sample)]
+    counts[_python_line(cpp_lines, lines[0]) if lines else ("?", 0, "?")] += 1
+  functions = collections.Counter()
+  for (function, _, _), n in counts.items():
+    functions[function] += n
+  print(f"# {len(inside)} samples in the kernel's module; share by the innermost Python function")
+  for function, n in functions.most_common(TOP_LINES // 2):
+    print(f"{100 * n / len(inside):5.1f}%  {function}")
+  print("# share by the innermost Python statement")
+  for (function, line, text), n in counts.most_common(TOP_LINES):
+    print(f"{100 * n / len(inside):5.1f}%  {function}:{line:<5d} {text[:90]}")
+
+
 def main():
   ap = argparse.ArgumentParser(description=__doc__)
   ap.add_argument("--scene", default="fleet", choices=sorted(CPU_SCENES))
   ap.add_argument("--steps", type=int, default=200)
+  ap.add_argument("--lines", metavar="KERNEL", help="profile this forces kernel by source line instead")
+  ap.add_argument("--seconds", type=float, default=8.0, help="replay time of --lines, s")
   args = ap.parse_args()
   wp.config.log_level = wp.LOG_WARNING
+  if args.lines:
+    module = wp.get_module(forces.__name__)
+    module.options["cpu_compiler_flags"] = f"{wp.config.cpu_compiler_flags or ''} {LINE_TABLE_FLAG}"
   spec = CPU_SCENES[args.scene]
   model = load(spec["mjcf"])
   model.opt.timestep = spec.get("timestep", model.opt.timestep)
@@ -76,6 +162,9 @@ def main():
       mujoco.mj_step(model, data)
     hook = hydro._cpu_hook
     launch = hook.launcher()
+    if args.lines:
+      line_profile(hook, launch, args.lines, args.seconds)
+      return
     print(f"# CPU hook by kernel: {args.scene}, {len(hydro.bodies)} bodies, {sum(b.points for b in hydro.bodies)} points, "
           f"{sum(b.triangles for b in hydro.bodies)} triangles, {args.steps} replays each, one core")
     report("machine", "numpy_ifft2_3x256_reference_ms", 1e3 * numpy_ifft2_time(256), "ms")

@@ -228,7 +228,9 @@ class Hydro:
     implicit_drag: treat drag implicitly per body, stable at any time step (default True).
     radiation_damping: damp heave, pitch and roll by the waves the hull radiates (default True).
     world_offsets: on the batched path, a seeded per-world offset into the sea (default True).
-    overlap: "union" (default): volume shared by geoms of one body displaces once; "sum": each geom its own.
+    overlap: "union" (default): volume shared by geoms of one body displaces once, and a geom whose surface
+      repeats another's of the same body (a visual mesh over its collision copy) is left out; "sum": each geom
+      its own.
     pressure: "linear" (default): the wave's pressure decays with depth (Froude–Krylov); "hydrostatic": the
       seed paper's ρ·g·(η − z) at any depth.
     allow_open: accept open or non-manifold meshes instead of raising: such a geom's pressure integral,
@@ -237,6 +239,8 @@ class Hydro:
 
   Attributes:
     bodies: a ``BodyInfo`` per floating body.
+    surfaces: the ``surface.GeomSurface`` of each geom that floats.
+    duplicate_geoms: {geom id: id of the geom of the same body whose surface it repeats}, left out (union).
     uncoupled_bodies: ids of floating bodies that MuJoCo stores as 'simple' (a diagonal mass matrix), which
       drop the couplings of their added mass (a warning names them; ``mjfloat.compile_model`` avoids them).
   """
@@ -335,6 +339,11 @@ class Hydro:
       more = f"\n  ... and {len(errors) - MAX_LISTED_ERRORS} more" if len(errors) > MAX_LISTED_ERRORS else ""
       raise UnusableGeomsError(f"{len(errors)} of {len(self.geom_ids)} floating geoms have no usable closed "
                                f"surface:\n  {listed}{more}", len(errors))
+    if self.option.overlap == "union":
+      self.surfaces, duplicates = surface.without_duplicates(self.surfaces)
+      self.duplicate_geoms = {d.geom_id: kept.geom_id for d, kept in duplicates}
+    else:
+      self.duplicate_geoms = {}
     dropped = [f"geom {surface.geom_label(self.model, s.geom_id)}: dropped {s.dropped} degenerate (zero-area) "
                "triangles" for s in self.surfaces if s.dropped]
     if dropped:

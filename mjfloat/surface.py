@@ -299,6 +299,41 @@ def geom_surface(model: mujoco.MjModel, geom_id: int, allow_open: bool = False) 
   return GeomSurface(geom_id, name, int(model.geom_bodyid[geom_id]), tris, area, volume, dropped, closed)
 
 
+
+def _triangle_set_key(tris: np.ndarray) -> bytes:
+  """The triangle set of a surface, independent of triangle order and of where each triangle's vertex list
+  starts (orientation kept), rounded to 1e-9 of its size: equal for two geoms with the same surface."""
+  scale = float(np.ptp(tris.reshape(-1, 3), axis=0).max()) or 1.0
+  q = np.round(tris / (1e-9 * scale)).astype(np.int64)
+
+  def before(a, b):  # lexicographic a < b, per triangle
+    return (a[:, 0] < b[:, 0]) | ((a[:, 0] == b[:, 0]) & ((a[:, 1] < b[:, 1]) | ((a[:, 1] == b[:, 1]) & (a[:, 2] < b[:, 2]))))
+
+  v0, v1, v2 = q[:, 0], q[:, 1], q[:, 2]
+  start = np.where(before(v0, v1) & before(v0, v2), 0, np.where(before(v1, v2) & before(v1, v0), 1, 2))
+  # rotate each triangle's vertices so that the least comes first (a rotation keeps the winding)
+  q = np.stack([q[np.arange(len(q)), (start + k) % 3] for k in range(3)], axis=1).reshape(len(q), 9)
+  q = q[np.lexsort(q.T[::-1])]
+  return q.tobytes()
+
+
+def without_duplicates(surfaces: list[GeomSurface]) -> tuple[list[GeomSurface], list[tuple[GeomSurface, GeomSurface]]]:
+  """``surfaces`` without the geoms whose triangles repeat those of an earlier geom of the same body (a
+  visual mesh over its collision copy, common in robot models), and the (duplicate, kept) pairs. A union
+  keeps one of two identical solids; this keeps it exactly, also for open surfaces, which a union cannot
+  take."""
+  seen: dict[tuple[int, bytes], GeomSurface] = {}
+  kept, duplicates = [], []
+  for s in surfaces:
+    key = (s.body_id, _triangle_set_key(s.triangles))
+    if key in seen:
+      duplicates.append((s, seen[key]))
+    else:
+      seen[key] = s
+      kept.append(s)
+  return kept, duplicates
+
+
 def solid_moments(tris: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
   """Volume (m³), centroid (m) and covariance (m²) of the solid bounded by closed triangles, by signed
   tetrahedra from the origin (e.g. Eberly, *Polyhedral Mass Properties*, 2002)."""

@@ -474,26 +474,44 @@ def test_suggested_colliding_groups_are_checked_and_allow_open_then_floats_them(
 
 
 def test_allow_open_keeps_the_union_of_a_bodys_closed_geoms(tmp_path):
-  """allow_open=True accepts the open geom, counted in full, and still takes the union of the closed ones: two
-  coincident boxes count once (they counted twice before, and a dense robot floated)."""
+  """allow_open=True accepts the open geom, counted in full, and still takes the union of the closed ones: of
+  two boxes that overlap by half, the shared half counts once (twice before, and a dense robot floated)."""
   write_mesh(tmp_path / "open.obj", *MESHES["open"])
   box = f'<geom type="box" size="{BOX_HALF[0]} {BOX_HALF[1]} {BOX_HALF[2]}" density="{BOX_DENSITY}"/>'
   xml = f"""<mujoco><compiler meshdir="{tmp_path}"/><option density="0" viscosity="0"/>
   <asset><mesh name="skin" file="open.obj"/></asset>
-  <worldbody><body name="float"><freejoint/>{box}{box}
+  <worldbody><body name="float"><freejoint/>{box}{box.replace("<geom", f'<geom pos="{BOX_HALF[0]} 0 0"')}
   <geom type="mesh" mesh="skin" pos="3 0 0" density="0"/></body></worldbody></mujoco>"""
   hydro = mjfloat.Hydro(mujoco.MjModel.from_xml_string(xml), points=200, allow_open=True)
   box_volume = 8 * BOX_HALF[0] * BOX_HALF[1] * BOX_HALF[2]
   open_surface = [s for s in hydro.surfaces if not s.closed]
   assert len(open_surface) == 1
   body = hydro.bodies[0]
-  assert body.overlap == pytest.approx(box_volume, rel=UNION_VOLUME_RTOL)
-  assert body.volume - open_surface[0].volume == pytest.approx(box_volume, rel=UNION_VOLUME_RTOL)
+  assert body.overlap == pytest.approx(box_volume / 2, rel=UNION_VOLUME_RTOL)
+  assert body.volume - open_surface[0].volume == pytest.approx(1.5 * box_volume, rel=UNION_VOLUME_RTOL)
 
 
-UNION_VOLUME_RTOL = 1e-6
-"""Two coincident boxes: their union's volume against one box's, relative (the union is exact for them up
-to the general-position nudge, ~1e-6 of the size)."""
+
+def test_a_geom_repeating_another_of_its_body_counts_once_even_when_open(tmp_path):
+  """A visual mesh over its identical collision copy (robot models) counts once under the union, also when
+  both are open (allow_open), which no union can take: the copy, written with its triangles in another
+  order and each starting at another vertex, is recognised and left out. Under overlap="sum" both count."""
+  verts, faces = MESHES["open"]
+  write_mesh(tmp_path / "open.obj", verts, faces)
+  write_mesh(tmp_path / "copy.obj", verts, [f[1:] + f[:1] for f in faces[::-1]])
+  xml = f"""<mujoco><compiler meshdir="{tmp_path}"/><option density="0" viscosity="0"/>
+  <asset><mesh name="skin" file="open.obj"/><mesh name="copy" file="copy.obj"/></asset>
+  <worldbody><body name="float"><freejoint/><geom type="mesh" mesh="skin" density="{BOX_DENSITY}"/>
+  <geom type="mesh" mesh="copy" density="0"/></body></worldbody></mujoco>"""
+  model = mujoco.MjModel.from_xml_string(xml)
+  union = mjfloat.Hydro(model, points=200, allow_open=True)
+  assert union.duplicate_geoms == {1: 0} and [s.geom_id for s in union.surfaces] == [0]
+  summed = mjfloat.Hydro(model, points=200, allow_open=True, overlap="sum")
+  assert summed.duplicate_geoms == {} and summed.bodies[0].volume == pytest.approx(2 * union.bodies[0].volume)
+
+UNION_VOLUME_RTOL = 1e-5
+"""Two boxes overlapping by half: their union's volume against the analytic one, relative (the union's
+shared volume of aligned boxes is exact up to the general-position nudge, ~1e-6 of the size)."""
 
 
 def test_degenerate_triangles_warning_points_at_the_users_call(tmp_path):
