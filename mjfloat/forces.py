@@ -108,6 +108,8 @@ and the vertical water velocity over the wet exposed surface weighted by its nor
 the water's heave as the hull's bottom feels it)."""
 
 DAMPING_BASE = 12
+damping_t = wp.types.vector(length=10, dtype=float)
+"""One point's damping moments, the ``acc_t`` entries DAMPING_BASE to DAMPING_BASE + 10 (``damping_moments``)."""
 WATER_FLUX_BASE = 22
 WET_AREA = 25
 VOLUME_CORRECTION = 26
@@ -322,25 +324,18 @@ def drag_lift(n: wp.vec3, w: wp.vec3, area: float, rho: float, drag_a: float, dr
 
 
 @wp.func
-def accumulate_damping(acc: acc_t, r: wp.vec3, s: float) -> acc_t:
-  """Adds the damping rate s = k·|w| (kg/s) of a point at lever r (m) to the moments Σs, Σs·r, Σs·r·rᵀ."""
-  out = acc
+def damping_moments(r: wp.vec3, s: float) -> damping_t:
+  """A point's share of the damping moments Σs, Σs·r, Σs·r·rᵀ (upper triangle), for its damping rate
+  s = k·|w| (kg/s) at lever r (m). Returned apart, and added into the running sums by the caller: a function
+  taking and returning the whole ``acc_t`` copied its 29 sums twice a point on the CPU (6% of the kernel)."""
   sr = r * s
-  out[DAMPING_BASE] += s
-  for k in range(3):
-    out[DAMPING_BASE + 1 + k] += sr[k]
-  out[DAMPING_BASE + 4] += sr[0] * r[0]
-  out[DAMPING_BASE + 5] += sr[0] * r[1]
-  out[DAMPING_BASE + 6] += sr[0] * r[2]
-  out[DAMPING_BASE + 7] += sr[1] * r[1]
-  out[DAMPING_BASE + 8] += sr[1] * r[2]
-  out[DAMPING_BASE + 9] += sr[2] * r[2]
-  return out
+  return damping_t(s, sr[0], sr[1], sr[2], sr[0] * r[0], sr[0] * r[1], sr[0] * r[2], sr[1] * r[1], sr[1] * r[2],
+                   sr[2] * r[2])
 
 
 @wp.func
 def damping_matrix(total: acc_t) -> wp.spatial_matrix:
-  """D = 2·Σ s·JᵀJ (kg/s, kg·m/s, kg·m²/s) from the moments of ``accumulate_damping``. J maps the twist
+  """D = 2·Σ s·JᵀJ (kg/s, kg·m/s, kg·m²/s) from the moments of ``damping_moments``. J maps the twist
   (v, ω) to the point velocity v + ω × r, so JᵀJ = [[I, −[r]×], [[r]×, |r|²I − r·rᵀ]]."""
   b = DAMPING_BASE
   s = total[b]
@@ -777,7 +772,9 @@ def point_forces_kernel(
         acc[WET_AREA] += exposed_area
         acc[HEAVE_WATER_FLUX] += u_water[2] * n[2] * exposed_area
         acc[SWEPT_RATE] += wp.dot(w, n) * exposed_area
-        acc = accumulate_damping(acc, r, k_drag * speed)
+        damping = damping_moments(r, k_drag * speed)
+        for k in range(10):
+          acc[DAMPING_BASE + k] += damping[k]
 
   total = wp.tile_sum(wp.tile(acc, preserve_type=True))[0]
   if lane == 0:
