@@ -21,6 +21,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from mjfloat import surface
 from mjfloat.ocean import Ocean
 from mjfloat.types import OVERLAP_RULES, PRESSURE_MODELS, GerstnerWave
 
@@ -211,8 +212,6 @@ def default_selection_hint(model: mujoco.MjModel, failed: int = 1) -> str:
   surface: models often pair colliding geoms with visual-only meshes (contype = conaffinity = 0) that are
   not closed. The colliding groups are suggested only if their own geoms are closed; else the message says
   which of them are not, and what is left to do."""
-  from mjfloat import surface  # noqa: PLC0415  (surface needs only MuJoCo; mjcf is imported before it)
-
   floating = [g for g in range(model.ngeom) if model.geom_bodyid[g] != 0]
   colliding = sorted({int(model.geom_group[g]) for g in floating if model.geom_contype[g] or model.geom_conaffinity[g]})
   hint = (f"{'this geom floats' if failed == 1 else 'these geoms float'} because the model names no floating "
@@ -234,4 +233,4 @@ def default_selection_hint(model: mujoco.MjModel, failed: int = 1) -> str:
   total = sum(int(model.geom_group[g]) in colliding for g in floating)
   return (f"{hint}. The model's colliding geoms (groups {listed}) are not all closed either: {len(unusable)} of "
           f"{total}, e.g. geom {surface.geom_label(model, unusable[0])}; fix those meshes, or float them with "
-          f"approximate buoyancy where they are not closed: groups=[{in_python}], allow_open=True")
+          f"approximate buoyancy where they are not closed (in Python, groups=[{in_python}], allow_open=True)")

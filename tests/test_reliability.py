@@ -467,7 +467,7 @@ def test_suggested_colliding_groups_are_checked_and_allow_open_then_floats_them(
   says they are not closed either and that allow_open=True floats them; doing so floats the robot."""
   model = mujoco.MjModel.from_xml_string(_robot_xml(tmp_path, "open"))
   with pytest.raises(ValueError, match=r"colliding geoms \(groups 3\) are not all closed either: 2 of 2, e.g. "
-                                       r"geom #0 \(mesh 'skin', body 'torso'\); .*groups=\[3\], allow_open=True"):
+                                       r"geom #0 \(mesh 'skin', body 'torso'\); .*\(in Python, groups=\[3\], allow_open=True\)"):
     mjfloat.Hydro(model, points=200)
   _, data, hydro = floating(_robot_xml(tmp_path, "open"), points=200, groups=[3], allow_open=True)
   assert len(hydro.bodies) == 2
