@@ -346,8 +346,8 @@ def _cell(ocean: OceanData, xy: wp.vec2):
   """Periodic bilinear cell of label xy: corner indices and fractions (in cells). N is a power of two, so the
   wrap of the cell index is a mask of its two's complement, negative indices included: one floor per axis,
   and no division or remainder. The fraction u − ⌊u⌋ is exact in float32, as is the float wrap it replaces
-  (u − N·⌊u/N⌋), so both give the same fraction; this one spent 14% of the CPU point kernel on the FFT sea
-  (line profile, ``benchmarks/profile_cpu.py --lines``) against less than half of that now."""
+  (u − N·⌊u/N⌋), so both give the same fraction. In the CPU point kernel on the FFT sea the cell took 14%
+  before, 10% now (line profile, ``benchmarks/profile_cpu.py --lines``)."""
   mask = ocean.resolution - 1
   u = wp.clamp(xy[0] * ocean.cells_per_metre, -CELL_INDEX_LIMIT, CELL_INDEX_LIMIT)  # the int conversion stays defined
   v = wp.clamp(xy[1] * ocean.cells_per_metre, -CELL_INDEX_LIMIT, CELL_INDEX_LIMIT)
