@@ -36,6 +36,11 @@ UNION_RESOLUTION = 1e-3
 """A triangle that another geom's surface crosses is split in four until its edges are shorter than this
 fraction of the body's size, for the covered area and the shared volume (see ``covered_surface``)."""
 
+SEPARATION_MARGIN = 1e-9
+"""Distance, as a fraction of the body's size, beyond which an edge with both ends on one side of a
+triangle's plane is taken not to cross it without the crossing test: far above that test's round-off, so
+skipping it changes no answer (see ``_triangles_meet``)."""
+
 SHARED_VOLUME_FLOOR = 1e-5
 """Shared volume below this fraction of the geoms' volume is taken as none: geoms that only touch, moved
 into general position (GENERIC_NUDGE), overlap by a sliver of that order."""
@@ -47,8 +52,19 @@ GENERIC_DIRECTION = np.array([0.7548776662466927, 0.5698402909980532, 0.31830988
 """A direction with irrational components, along which grid-aligned points and geoms are moved off the
 planes, edges and vertices of axis-aligned or symmetric meshes."""
 
-TILE_POINTS = 256
-"""Query points per horizontal tile in ``Solid.inside`` (each tile tests only the triangles over it)."""
+INSIDE_GRID_FINENESS = 8.0
+"""Cells of the horizontal grid of ``Solid.inside`` per typical triangle's projected size, along each axis: a
+query then tests little more than the triangles right over it."""
+
+INSIDE_GRID_MAX = 256
+"""At most this many cells per axis of that grid."""
+
+INSIDE_DENSE_PAIRS = 1 << 14
+"""``Solid.inside`` tests every triangle for each point, without building its grid, while the pairs are at
+most this many."""
+
+INSIDE_CHUNK_PAIRS = 65536
+"""(Point, triangle) pairs evaluated at once by ``Solid.inside``: arrays that stay in the CPU's cache."""
 
 DEGENERATE_AREA = 1e-12
 """A triangle whose area is below this fraction of its geom's squared size is dropped as degenerate."""
@@ -475,46 +491,116 @@ class Solid:
     self.a, self.b, self.c, self.area2 = a[keep], b[keep], c[keep], area2[keep]
     self.tmin = np.minimum(np.minimum(self.a, self.b), self.c)[:, :2]
     self.tmax = np.maximum(np.maximum(self.a, self.b), self.c)[:, :2]
+    self._grid = None
 
-  def inside(self, points: np.ndarray, chunk_elems: int = 2_000_000) -> np.ndarray:
+  def _bins(self):
+    """The horizontal grid over the solid's box, built at the first query: (origin m, cell size m, cells per
+    axis, CSR start of each cell's triangles, their indices, ``_terms``). A triangle is listed in the cells
+    of each grid column that its part within the column's strip spans (a long sliver across the grid lists
+    few cells of its box), with a margin far above round-off, so a query tests a superset of the triangles
+    over it."""
+    if self._grid is None:
+      n = len(self.a)
+      lo, extent = self.lo[:2], np.maximum(self.hi[:2] - self.lo[:2], 1e-30)
+      typical = float(np.median(np.max(self.tmax - self.tmin, axis=1))) if n else 1.0
+      count = np.ceil(INSIDE_GRID_FINENESS * np.max(extent) / max(typical, 1e-30))
+      count = int(np.clip(count, 1, INSIDE_GRID_MAX))
+      pad = 1e-9 * self.scale
+      size = extent / count
+      # (triangle, column) entries, and the span in y of the triangle's edges within the column's strip
+      first = np.clip(np.floor((self.tmin[:, 0] - pad - lo[0]) / size[0]).astype(int), 0, count - 1)
+      last = np.clip(np.floor((self.tmax[:, 0] + pad - lo[0]) / size[0]).astype(int), 0, count - 1)
+      span = last - first + 1
+      tri = np.repeat(np.arange(n), span)
+      column = first[tri] + np.arange(len(tri)) - np.repeat(np.cumsum(span) - span, span)
+      x0, x1 = lo[0] + column * size[0] - pad, lo[0] + (column + 1) * size[0] + pad
+      ylo, yhi = np.full(len(tri), np.inf), np.full(len(tri), -np.inf)
+      corners = (self.a[tri, :2], self.b[tri, :2], self.c[tri, :2])
+      for e in range(3):
+        p, q = corners[e], corners[(e + 1) % 3]
+        dx = q[:, 0] - p[:, 0]
+        flat = np.abs(dx) <= 1e-12 * self.scale  # a vertical edge: all of it or none in the strip
+        inv = 1.0 / np.where(flat, 1.0, dx)
+        t0, t1 = (x0 - p[:, 0]) * inv, (x1 - p[:, 0]) * inv
+        in_strip = (p[:, 0] >= x0) & (p[:, 0] <= x1)
+        tlo = np.where(flat, np.where(in_strip, 0.0, 2.0), np.maximum(np.minimum(t0, t1), 0.0))
+        thi = np.where(flat, 1.0, np.minimum(np.maximum(t0, t1), 1.0))
+        meets = tlo <= thi
+        for t in (tlo, thi):
+          y = p[:, 1] + np.clip(t, 0.0, 1.0) * (q[:, 1] - p[:, 1])
+          ylo = np.where(meets, np.minimum(ylo, y), ylo)
+          yhi = np.where(meets, np.maximum(yhi, y), yhi)
+      keep = ylo <= yhi
+      tri, column, ylo, yhi = tri[keep], column[keep], ylo[keep], yhi[keep]
+      row0 = np.clip(np.floor((ylo - pad - lo[1]) / size[1]).astype(int), 0, count - 1)
+      row1 = np.clip(np.floor((yhi + pad - lo[1]) / size[1]).astype(int), 0, count - 1)
+      rows = row1 - row0 + 1
+      cell = (np.repeat(column * count + row0, rows) + np.arange(rows.sum())
+              - np.repeat(np.cumsum(rows) - rows, rows))
+      tri = np.repeat(tri, rows)
+      order = np.argsort(cell, kind="stable")
+      start = np.searchsorted(cell[order], np.arange(count * count + 1))
+      self._grid = (lo, size, count, start, tri[order], self._terms())
+    return self._grid
+
+  def _terms(self) -> list[np.ndarray]:
+    """Per triangle the terms of the crossing test of ``inside``, each contiguous: a gather of each is
+    several times faster than of the rows of one (n, 10) array."""
+    a, b, c = self.a, self.b, self.c
+    return [np.ascontiguousarray(x) for x in (a[:, 0], a[:, 1], a[:, 2], b[:, 2], c[:, 2], c[:, 1] - a[:, 1],
+                                              c[:, 0] - a[:, 0], b[:, 0] - a[:, 0], b[:, 1] - a[:, 1], self.area2)]
+
+  def inside(self, points: np.ndarray, chunk_pairs: int = INSIDE_CHUNK_PAIRS) -> np.ndarray:
     """Whether each of ``points`` (m, 3) lies inside: the parity of the crossings of the vertical ray up
-    from the point (Jordan curve theorem). A point off the bounding box crosses nothing; the others are
-    taken in horizontal tiles, and each tile tests only the triangles over it."""
-    points = np.asarray(points, float)
-    inside = np.zeros(len(points), bool)
-    in_box = np.flatnonzero(np.all((points >= self.lo) & (points <= self.hi), axis=1))
-    if not len(in_box):
+    from the point (Jordan curve theorem). A point off the bounding box crosses nothing; the others test
+    only the triangles listed in their cell of a horizontal grid (``_bins``), or all when they are few."""
+    columns = np.ascontiguousarray(np.asarray(points, float).T)
+    inside = np.zeros(columns.shape[1], bool)
+    x, y, z = columns
+    in_box = np.flatnonzero((x >= self.lo[0]) & (x <= self.hi[0]) & (y >= self.lo[1]) & (y <= self.hi[1])
+                            & (z >= self.lo[2]) & (z <= self.hi[2]))
+    if not len(in_box) or not len(self.a):
       return inside
     # Points on a grid (cell centres, split triangles) can put the ray exactly through edges of
     # axis-aligned or symmetric meshes, where the crossing would count twice: move them off by a tiny
     # irrational step, horizontal, as only the ray matters.
-    points = points[in_box] + GENERIC_DIRECTION * np.array([1.0, 1.0, 0.0]) * (1e-7 * self.scale)
-    lo, hi = points[:, :2].min(0), points[:, :2].max(0)
-    tiles = int(np.clip(np.sqrt(len(points) / TILE_POINTS), 1, 64))
-    cell = np.clip(((points[:, :2] - lo) / np.maximum(hi - lo, 1e-30) * tiles).astype(int), 0, tiles - 1)
-    tile_of = cell[:, 0] * tiles + cell[:, 1]
-    order = np.argsort(tile_of, kind="stable")
-    bounds = np.searchsorted(tile_of[order], np.arange(tiles * tiles + 1))
-    for t in range(tiles * tiles):
-      idx = order[bounds[t]:bounds[t + 1]]
-      if not len(idx):
-        continue
-      pts = points[idx]
-      plo, phi = pts[:, :2].min(0), pts[:, :2].max(0)
-      near = np.flatnonzero(np.all((self.tmax >= plo) & (self.tmin <= phi), axis=1))
-      if not len(near):
-        continue
-      ta, tb, tc, ar = self.a[near], self.b[near], self.c[near], self.area2[near]
-      step = max(1, chunk_elems // len(near))
-      for s0 in range(0, len(idx), step):
-        q = pts[s0:s0 + step, None, :]
-        # barycentric coordinates of the point's projection in each projected triangle
-        wb = ((q[..., 0] - ta[:, 0]) * (tc[:, 1] - ta[:, 1]) - (q[..., 1] - ta[:, 1]) * (tc[:, 0] - ta[:, 0])) / ar
-        wc = ((tb[:, 0] - ta[:, 0]) * (q[..., 1] - ta[:, 1]) - (tb[:, 1] - ta[:, 1]) * (q[..., 0] - ta[:, 0])) / ar
-        wa = 1.0 - wb - wc
-        over = (wa >= 0) & (wb >= 0) & (wc >= 0)
-        z = wa * ta[:, 2] + wb * tb[:, 2] + wc * tc[:, 2]
-        inside[in_box[idx[s0:s0 + step]]] = (np.sum(over & (z > q[..., 2]), axis=1) % 2) == 1
+    nudge = GENERIC_DIRECTION * np.array([1.0, 1.0, 0.0]) * (1e-7 * self.scale)
+    qx, qy, qz = x.take(in_box) + nudge[0], y.take(in_box) + nudge[1], z.take(in_box)
+    n = len(in_box)
+    if n * len(self.a) <= INSIDE_DENSE_PAIRS and self._grid is None:
+      # few points: every triangle for each, as a grid would cost more to build than it saves
+      terms, start, listed = self._terms(), np.zeros(1, int), np.arange(len(self.a))
+      cell = np.zeros(n, int)
+      per_point = np.full(n, len(self.a))
+    else:
+      origin, size, count, start, listed, terms = self._bins()
+      cell = (np.clip(np.floor((qx - origin[0]) / size[0]).astype(int), 0, count - 1) * count
+              + np.clip(np.floor((qy - origin[1]) / size[1]).astype(int), 0, count - 1))
+      per_point = start.take(cell + 1) - start.take(cell)
+    ends = np.cumsum(per_point)
+    crossings = np.zeros(n, np.int64)
+    ax, ay, az, bz, cz, cay, cax, bax, bay, area2 = terms
+    s0 = 0
+    while s0 < n:
+      # the next points whose (point, triangle) pairs stay within chunk_pairs
+      base = ends[s0 - 1] if s0 else 0
+      s1 = max(s0 + 1, int(np.searchsorted(ends, base + chunk_pairs, side="right")))
+      num = per_point[s0:s1]
+      pt = np.repeat(np.arange(s0, s1), num)
+      tri = listed.take(np.repeat(start.take(cell[s0:s1]) - (np.cumsum(num) - num), num) + np.arange(len(pt)))
+      dx, dy = qx.take(pt) - ax.take(tri), qy.take(pt) - ay.take(tri)
+      # barycentric coordinates of the point's projection in each projected triangle
+      den = area2.take(tri)
+      wb = (dx * cay.take(tri) - dy * cax.take(tri)) / den
+      wc = (bax.take(tri) * dy - bay.take(tri) * dx) / den
+      wa = 1.0 - wb - wc
+      over = np.flatnonzero((wa >= 0) & (wb >= 0) & (wc >= 0))
+      # the height of the triangle over the point, only where the point's projection is in it
+      pt, tri = pt.take(over), tri.take(over)
+      up = wa.take(over) * az.take(tri) + wb.take(over) * bz.take(tri) + wc.take(over) * cz.take(tri) > qz.take(pt)
+      crossings += np.bincount(pt[up], minlength=n)
+      s0 = s1
+    inside[in_box] = crossings % 2 == 1
     return inside
 
 
@@ -535,16 +621,17 @@ def _grid_counts(extent: np.ndarray, cells: int) -> np.ndarray:
   return counts
 
 
-def overlap_cells(geoms: list[GeomSurface], rng: np.random.Generator, cells: int = OVERLAP_CELLS) -> np.ndarray:
+def overlap_cells(geoms: list[GeomSurface], rng: np.random.Generator, cells: int = OVERLAP_CELLS,
+                  solids: list[Solid] | None = None) -> np.ndarray:
   """Volume cells of the solid shared by geoms of one body: (k, 4) rows of a point (body frame, m) and the
   volume it stands for (m³). For every pair whose boxes meet, a grid of about ``cells`` cells is laid
   over the shared box with one jittered point per cell (stratified sampling); a point inside both geoms
   is kept. A point inside k geoms is counted k times by the closed surfaces and is drawn by all k(k−1)/2
   pairs, so it carries 2/k of its cell: the cells sum to the excess volume Σ V_geom − V_union in
-  expectation."""
+  expectation. ``solids``: the geoms' ``Solid``, if the caller has them."""
   out = []
   boxes = [_bounds(g.triangles) for g in geoms]
-  solids = [Solid(g.triangles) for g in geoms]
+  solids = solids or [Solid(g.triangles) for g in geoms]
   for i in range(len(geoms)):
     for j in range(i + 1, len(geoms)):
       lo, hi = np.maximum(boxes[i][0], boxes[j][0]), np.minimum(boxes[i][1], boxes[j][1])
@@ -568,17 +655,23 @@ def overlap_cells(geoms: list[GeomSurface], rng: np.random.Generator, cells: int
   return np.concatenate(out) if out else np.zeros((0, 4))
 
 
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+  """Row-wise cross products of (n, 3) arrays: ``np.cross``'s values, without its axis handling."""
+  return np.stack([u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1], u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2],
+                   u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]], axis=1)
+
+
 def _segments_cross(a: np.ndarray, b: np.ndarray, tri: np.ndarray) -> np.ndarray:
   """Whether segment a[k]–b[k] crosses triangle tri[k] (Möller & Trumbore 1997, ray–triangle, clipped to
   the segment); segments parallel to the plane count as not crossing."""
   e1, e2, d = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0], b - a
-  p = np.cross(d, e2)
+  p = _cross(d, e2)
   det = np.einsum("ij,ij->i", e1, p)
   ok = np.abs(det) > 1e-30
   inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
   s = a - tri[:, 0]
   u = np.einsum("ij,ij->i", s, p) * inv
-  q = np.cross(s, e1)
+  q = _cross(s, e1)
   v = np.einsum("ij,ij->i", d, q) * inv
   w = np.einsum("ij,ij->i", e2, q) * inv
   return ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (w >= 0) & (w <= 1)
@@ -608,13 +701,42 @@ def _meeting_pairs(a: np.ndarray, b: np.ndarray, chunk_pairs: int = 4_000_000) -
   return np.concatenate(out_i), np.concatenate(out_j)
 
 
-def _triangles_meet(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-  """Whether triangles a[k] and b[k] intersect: iff an edge of one crosses the other."""
+def _triangles_meet(a: np.ndarray, b: np.ndarray, na: np.ndarray, oa: np.ndarray, nb: np.ndarray, ob: np.ndarray,
+                    margin: float) -> np.ndarray:
+  """Whether triangles a[k] and b[k] intersect: iff an edge of one crosses the other. ``na``, ``nb``: unit
+  normals, ``oa``, ``ob``: plane offsets (m), x·n = o on the plane. An edge whose ends both lie farther than
+  ``margin`` (m) on one side of the other's plane cannot cross it, whatever the round-off of
+  ``_segments_cross``, so only the edges that straddle the plane are tested, and only on pairs not yet found
+  to meet: the same answer as testing all six edges."""
   hit = np.zeros(len(a), bool)
-  for e in range(3):
-    hit |= _segments_cross(a[:, e], a[:, (e + 1) % 3], b)
-    hit |= _segments_cross(b[:, e], b[:, (e + 1) % 3], a)
+  for tri, other, n, o in ((a, b, nb, ob), (b, a, na, oa)):
+    dist = np.einsum("ikj,ij->ik", tri, n) - o[:, None]
+    above, below = dist > margin, dist < -margin
+    for e in range(3):
+      f = (e + 1) % 3
+      sel = np.flatnonzero(~hit & ~(above[:, e] & above[:, f]) & ~(below[:, e] & below[:, f]))
+      if len(sel):
+        hit[sel] = _segments_cross(tri[sel, e], tri[sel, f], other.take(sel, axis=0))
   return hit
+
+
+def _corner_min(tris: np.ndarray) -> np.ndarray:
+  """Each triangle's lower box corner (n, 3): ``tris.min(axis=1)``, the same values several times faster."""
+  return np.minimum(np.minimum(tris[:, 0], tris[:, 1]), tris[:, 2])
+
+
+def _corner_max(tris: np.ndarray) -> np.ndarray:
+  """Each triangle's upper box corner (n, 3)."""
+  return np.maximum(np.maximum(tris[:, 0], tris[:, 1]), tris[:, 2])
+
+
+def _longest_edge(tris: np.ndarray) -> np.ndarray:
+  """Each triangle's longest edge (n,), m."""
+  sides = np.empty_like(tris)
+  np.subtract(tris[:, 1:], tris[:, :2], out=sides[:, :2])
+  np.subtract(tris[:, 0], tris[:, 2], out=sides[:, 2])
+  square = np.einsum("ikj,ikj->ik", sides, sides)
+  return np.sqrt(np.maximum(np.maximum(square[:, 0], square[:, 1]), square[:, 2]))
 
 
 def _covered(points: np.ndarray, others: list[Solid]) -> np.ndarray:
@@ -650,26 +772,36 @@ def covered_surface(tris: np.ndarray, others: list[Solid], origin: np.ndarray, f
   # Candidate pairs (piece, other triangle) with meeting boxes; a piece's children can only meet the
   # triangles their parent met, so the pairs are inherited level by level and the search stays local.
   pair_piece, pair_other = _meeting_pairs(piece, all_others)
+  other_normal = _cross(all_others[:, 1] - all_others[:, 0], all_others[:, 2] - all_others[:, 0])
+  other_normal /= np.maximum(np.linalg.norm(other_normal, axis=1, keepdims=True), 1e-300)
+  other_offset = np.einsum("ij,ij->i", all_others[:, 0], other_normal)
+  offset = np.einsum("ij,ij->i", tris[:, 0], normal)  # the plane of every piece of a triangle
+  other_lo, other_hi = _corner_min(all_others), _corner_max(all_others)
+  margin = SEPARATION_MARGIN * finest / UNION_RESOLUTION  # of the body's size, as ``finest``
+  coarse = np.flatnonzero(_longest_edge(piece).take(pair_piece) > finest)
+  pair_piece, pair_other = pair_piece.take(coarse), pair_other.take(coarse)
   while len(piece):
-    edge = np.linalg.norm(piece - np.roll(piece, 1, axis=1), axis=2).max(axis=1)
-    coarse = edge[pair_piece] > finest
-    pair_piece, pair_other = pair_piece[coarse], pair_other[coarse]
-    hit = _triangles_meet(piece[pair_piece], all_others[pair_other])
-    pair_piece, pair_other = pair_piece[hit], pair_other[hit]
+    pair_owner = owner.take(pair_piece)
+    hit = np.flatnonzero(_triangles_meet(piece.take(pair_piece, axis=0), all_others.take(pair_other, axis=0),
+                                         normal.take(pair_owner, axis=0), offset.take(pair_owner),
+                                         other_normal.take(pair_other, axis=0), other_offset.take(pair_other),
+                                         margin))
+    pair_piece, pair_other = pair_piece.take(hit), pair_other.take(hit)
     split = np.zeros(len(piece), bool)
     split[pair_piece] = True
-    whole = ~split
-    if whole.any():
-      p, o = piece[whole], owner[whole]
-      inside = _covered(p.mean(axis=1), others)
-      p, o = p[inside], o[inside]
-      area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
-      np.add.at(covered_area, o, area)
+    whole = np.flatnonzero(~split)
+    if len(whole):
+      p, o = piece.take(whole, axis=0), owner.take(whole)
+      inside = np.flatnonzero(_covered((p[:, 0] + p[:, 1] + p[:, 2]) / 3, others))
+      p, o = p.take(inside, axis=0), o.take(inside)
+      cross = _cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+      area = 0.5 * np.sqrt(cross[:, 0] ** 2 + cross[:, 1] ** 2 + cross[:, 2] ** 2)
+      covered_area += np.bincount(o, area, minlength=n_tri)
       v = p - origin
-      nrm = normal[o]
-      volume += float(np.sum(area * np.einsum("ij,ij->i", v.mean(axis=1), nrm)) / 3.0)
+      nrm = normal.take(o, axis=0)
+      total = v[:, 0] + v[:, 1] + v[:, 2]
+      volume += float(np.sum(area * np.einsum("ij,ij->i", total / 3, nrm)) / 3.0)
       # ∫ x xᵀ dA over a triangle = area/12 · (Σ v vᵀ + (Σ v)(Σ v)ᵀ), then times n
-      total = v.sum(axis=1)
       second_n = (np.einsum("ikj,ik->ij", v, np.einsum("ikj,ij->ik", v, nrm))
                   + total * np.einsum("ij,ij->i", total, nrm)[:, None])
       moment += (area[:, None] * second_n).sum(axis=0) / 12.0 / 4.0
@@ -677,17 +809,25 @@ def covered_surface(tris: np.ndarray, others: list[Solid], origin: np.ndarray, f
     parents = np.flatnonzero(split)
     new_index = np.full(len(piece), -1)
     new_index[parents] = np.arange(len(parents))
-    p = piece[parents]
+    p = piece.take(parents, axis=0)
     m01, m12, m20 = (p[:, 0] + p[:, 1]) / 2, (p[:, 1] + p[:, 2]) / 2, (p[:, 2] + p[:, 0]) / 2
-    piece = np.concatenate([np.stack(t, axis=1) for t in ((p[:, 0], m01, m20), (m01, p[:, 1], m12),
-                                                          (m20, m12, p[:, 2]), (m01, m12, m20))])
-    owner = np.tile(owner[parents], 4)
-    k = new_index[pair_piece]
+    piece = np.empty((4, len(parents), 3, 3))  # child c of every parent, then child c + 1
+    for c, corners in enumerate(((p[:, 0], m01, m20), (m01, p[:, 1], m12), (m20, m12, p[:, 2]), (m01, m12, m20))):
+      for k, corner in enumerate(corners):
+        piece[c, :, k] = corner
+    piece = piece.reshape(-1, 3, 3)
+    owner = np.tile(owner.take(parents), 4)
+    k = new_index.take(pair_piece)
     pair_piece = np.concatenate([k + c * len(parents) for c in range(4)])
     pair_other = np.tile(pair_other, 4)
-    keep = np.all((piece[pair_piece].max(1) >= all_others[pair_other].min(1))
-                  & (piece[pair_piece].min(1) <= all_others[pair_other].max(1)), axis=1)
-    pair_piece, pair_other = pair_piece[keep], pair_other[keep]
+    # pieces no longer than the resolution are not split again: their pairs go before the box test
+    coarse = np.flatnonzero(_longest_edge(piece).take(pair_piece) > finest)
+    pair_piece, pair_other = pair_piece.take(coarse), pair_other.take(coarse)
+    lo, hi = _corner_min(piece), _corner_max(piece)
+    meets = ((hi.take(pair_piece, axis=0) >= other_lo.take(pair_other, axis=0))
+             & (lo.take(pair_piece, axis=0) <= other_hi.take(pair_other, axis=0)))
+    keep = np.flatnonzero(meets[:, 0] & meets[:, 1] & meets[:, 2])
+    pair_piece, pair_other = pair_piece.take(keep), pair_other.take(keep)
   return covered_area, volume, moment
 
 
@@ -736,11 +876,11 @@ def _union_tables(geoms: list[GeomSurface], rng: np.random.Generator):
   nudge = GENERIC_NUDGE * float(np.max(hi - lo)) * GENERIC_DIRECTION
   sets = [g.triangles + (k + 1) * nudge for k, g in enumerate(geoms)]
   geoms = [dataclasses.replace(g, triangles=t) for g, t in zip(geoms, sets)]
-  cells = overlap_cells(geoms, rng)
+  solids = [Solid(t) for t in sets]
+  cells = overlap_cells(geoms, rng, solids=solids)
   origin = cells[:, :3].mean(axis=0) if len(cells) else np.mean([t.mean(axis=(0, 1)) for t in sets], axis=0)
   finest = UNION_RESOLUTION * float(np.max(hi - lo))
   exposed, excess, moment = [], 0.0, np.zeros(3)
-  solids = [Solid(t) for t in sets]
   for i, tris in enumerate(sets):
     covered_area, vol, mom = covered_surface(tris, [sd for j, sd in enumerate(solids) if j != i], origin, finest)
     area = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
