@@ -679,18 +679,24 @@ def _add_clusters(out: dict, tris: np.ndarray, normals: np.ndarray, exposed: np.
   centre = tris.mean(axis=1)
   area = 0.5 * np.einsum("ij,ij->i", normals, np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])) * exposed
   scale = float(np.ptp(tris.reshape(-1, 3), axis=0).max())
-  for idx in surface.triangle_clusters(tris, surface.CLUSTER_TRIANGLES):
-    lo, hi = surface._bounds(tris[idx])
-    start = out["cluster_span"][-1][1] if out["cluster_span"] else 0
-    out["cluster_tri"].append(first + idx)
-    out["cluster_span"].append((start, start + len(idx)))
-    out["cluster_centre"].append(0.5 * (lo + hi))
-    out["cluster_half"].append(0.5 * (hi - lo) + CLUSTER_BOX_MARGIN * scale)
-    out["cluster_cone"].append(cone[idx].sum(axis=0))
-    out["cluster_cone_moment"].append((centre[idx] * cone[idx, 3:4]).sum(axis=0))
-    out["cluster_cone_cross"].append(np.einsum("ij,ik->jk", centre[idx], cone[idx, :3]))
-    out["cluster_wet_n"].append((normals[idx] * area[idx, None]).sum(axis=0))
-    out["cluster_wet_rn"].append((np.cross(centre[idx], normals[idx]) * area[idx, None]).sum(axis=0))
+  groups = surface.triangle_clusters(tris, surface.CLUSTER_TRIANGLES)
+  order = np.concatenate(groups)
+  sizes = np.array([len(g) for g in groups])
+  heads = np.cumsum(sizes) - sizes  # each cluster's first entry in ``order``: sums per cluster by reduceat
+  per_cluster = lambda x: np.add.reduceat(x[order], heads, axis=0)  # noqa: E731
+  corners = tris[order].reshape(len(order), 9)
+  lo = np.minimum.reduceat(np.minimum.reduce([corners[:, 0:3], corners[:, 3:6], corners[:, 6:9]]), heads, axis=0)
+  hi = np.maximum.reduceat(np.maximum.reduce([corners[:, 0:3], corners[:, 3:6], corners[:, 6:9]]), heads, axis=0)
+  start = out["cluster_span"][-1][1] if out["cluster_span"] else 0
+  out["cluster_tri"] += [first + g for g in groups]
+  out["cluster_span"] += list(zip(start + heads, start + heads + sizes))
+  out["cluster_centre"].extend(0.5 * (lo + hi))
+  out["cluster_half"].extend(0.5 * (hi - lo) + CLUSTER_BOX_MARGIN * scale)
+  out["cluster_cone"].extend(per_cluster(cone))
+  out["cluster_cone_moment"].extend(per_cluster(centre * cone[:, 3:4]))
+  out["cluster_cone_cross"].extend(per_cluster(centre[:, :, None] * cone[:, None, :3]))
+  out["cluster_wet_n"].extend(per_cluster(normals * area[:, None]))
+  out["cluster_wet_rn"].extend(per_cluster(np.cross(centre, normals) * area[:, None]))
 
 
 def _cone_terms(tris: np.ndarray) -> np.ndarray:
