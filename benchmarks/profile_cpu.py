@@ -21,6 +21,7 @@ import ctypes
 import os
 import re
 import shutil
+import signal
 import subprocess
 import time
 
@@ -114,7 +115,7 @@ def line_profile(hook, launch, key: str, seconds: float):
   while time.perf_counter() - t0 < seconds:
     wp.capture_launch(capture.graph)
     replays += 1
-  record.send_signal(subprocess.signal.SIGINT)
+  record.send_signal(signal.SIGINT)
   record.wait()
   print(f"# {key}: {replays} replays, {1e6 * (time.perf_counter() - t0) / replays:.1f} us each (with perf)")
   obj = module_exec.binary_path  # the object file, beside its generated .cpp
