@@ -327,7 +327,8 @@ def drag_lift(n: wp.vec3, w: wp.vec3, area: float, rho: float, drag_a: float, dr
 def damping_moments(r: wp.vec3, s: float) -> damping_t:
   """A point's share of the damping moments Σs, Σs·r, Σs·r·rᵀ (upper triangle), for its damping rate
   s = k·|w| (kg/s) at lever r (m). Returned apart, and added into the running sums by the caller: a function
-  taking and returning the whole ``acc_t`` copied its 29 sums twice a point on the CPU (6% of the kernel)."""
+  taking and returning the whole ``acc_t`` copied its 29 sums twice a point on the CPU (that statement held 6%
+  of the point kernel's samples by ``profile_cpu.py --lines``; returned apart, the kernel ran 1–5% faster)."""
   sr = r * s
   return damping_t(s, sr[0], sr[1], sr[2], sr[0] * r[0], sr[0] * r[1], sr[0] * r[2], sr[1] * r[1], sr[1] * r[2],
                    sr[2] * r[2])

@@ -135,11 +135,11 @@ class Workspace:
 
 
 class UnusableGeomsError(ValueError):
-  """Floating geoms without a usable closed surface: ``count`` of them, each named in the message."""
+  """Floating geoms without a usable closed surface: ``geom_ids``, each named in the message."""
 
-  def __init__(self, message: str, count: int):
+  def __init__(self, message: str, geom_ids: list[int]):
     super().__init__(message)
-    self.count = count
+    self.geom_ids = geom_ids
 
 
 GAS_DENSITY_LIMIT = 10.0
@@ -304,9 +304,9 @@ class Hydro:
       self._build()
     except ValueError as exc:
       if names is None and groups is None:
-        failed = getattr(exc, "count", 1)
-        separator = "; " if failed == 1 else "\n"  # after a list of geoms, on a line of its own
-        raise ValueError(f"{exc}{separator}{mjcf.default_selection_hint(model, failed)}") from None
+        unusable = getattr(exc, "geom_ids", [])  # none for another error: every surface was then built
+        separator = "\n" if len(unusable) > 1 else "; "  # after a list of geoms, on a line of its own
+        raise ValueError(f"{exc}{separator}{mjcf.default_selection_hint(model, unusable)}") from None
       raise
     if self.uncoupled_bodies:
       names = [model.body(b).name or f"body {b}" for b in self.uncoupled_bodies]
@@ -326,19 +326,20 @@ class Hydro:
 
   def _build(self):
     """Surfaces and tables from the model's current geometry and inertia (``MODEL_FIELDS``)."""
-    self.surfaces, errors = [], []
+    self.surfaces, errors = [], {}
     for gid in self.geom_ids:  # every unusable geom in one message: robot models often have many
       try:
         self.surfaces.append(surface.geom_surface(self.model, gid, self.allow_open))
       except ValueError as exc:
-        errors.append(str(exc))
+        errors[gid] = str(exc)
+    messages = list(errors.values())
     if len(errors) == 1:
-      raise UnusableGeomsError(errors[0], 1)
+      raise UnusableGeomsError(messages[0], list(errors))
     if errors:
-      listed = "\n  ".join(errors[:MAX_LISTED_ERRORS])
+      listed = "\n  ".join(messages[:MAX_LISTED_ERRORS])
       more = f"\n  ... and {len(errors) - MAX_LISTED_ERRORS} more" if len(errors) > MAX_LISTED_ERRORS else ""
       raise UnusableGeomsError(f"{len(errors)} of {len(self.geom_ids)} floating geoms have no usable closed "
-                               f"surface:\n  {listed}{more}", len(errors))
+                               f"surface:\n  {listed}{more}", list(errors))
     if self.option.overlap == "union":
       self.surfaces, duplicates = surface.without_duplicates(self.surfaces)
       self.duplicate_geoms = {d.geom_id: kept.geom_id for d, kept in duplicates}
@@ -684,9 +685,8 @@ def _add_clusters(out: dict, tris: np.ndarray, normals: np.ndarray, exposed: np.
   sizes = np.array([len(g) for g in groups])
   heads = np.cumsum(sizes) - sizes  # each cluster's first entry in ``order``: sums per cluster by reduceat
   per_cluster = lambda x: np.add.reduceat(x[order], heads, axis=0)  # noqa: E731
-  corners = tris[order].reshape(len(order), 9)
-  lo = np.minimum.reduceat(np.minimum.reduce([corners[:, 0:3], corners[:, 3:6], corners[:, 6:9]]), heads, axis=0)
-  hi = np.maximum.reduceat(np.maximum.reduce([corners[:, 0:3], corners[:, 3:6], corners[:, 6:9]]), heads, axis=0)
+  lo = np.minimum.reduceat(surface._corner_min(tris[order]), heads, axis=0)
+  hi = np.maximum.reduceat(surface._corner_max(tris[order]), heads, axis=0)
   start = out["cluster_span"][-1][1] if out["cluster_span"] else 0
   out["cluster_tri"] += [first + g for g in groups]
   out["cluster_span"] += list(zip(start + heads, start + heads + sizes))

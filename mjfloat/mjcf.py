@@ -207,30 +207,27 @@ def floating_geoms(model: mujoco.MjModel, names=None, groups=None) -> list[int]:
   return ids
 
 
-def default_selection_hint(model: mujoco.MjModel, failed: int = 1) -> str:
-  """What to do when ``failed`` geoms that float only by default (no mjfloat/geoms or groups) have no usable
-  surface: models often pair colliding geoms with visual-only meshes (contype = conaffinity = 0) that are
-  not closed. The colliding groups are suggested only if their own geoms are closed; else the message says
-  which of them are not, and what is left to do."""
-  floating = [g for g in range(model.ngeom) if model.geom_bodyid[g] != 0]
-  colliding = sorted({int(model.geom_group[g]) for g in floating if model.geom_contype[g] or model.geom_conaffinity[g]})
-  hint = (f"{'this geom floats' if failed == 1 else 'these geoms float'} because the model names no floating "
-          "geoms; choose them with <text name=\"mjfloat/geoms\" data=\"...\"/> or <numeric name=\"mjfloat/groups\" "
-          "data=\"...\"/>")
+def default_selection_hint(model: mujoco.MjModel, unusable: list[int]) -> str:
+  """What to do when the geoms ``unusable``, which float only by default (no mjfloat/geoms or groups), have no
+  usable surface: models often pair colliding geoms with visual-only meshes (contype = conaffinity = 0) that
+  are not closed. The colliding groups are suggested only if their own geoms are closed (none of them is in
+  ``unusable``, the result of trying every default floating geom); else the message says how many are not,
+  and what is left to do."""
+  solid = floating_geoms(model)
+  colliding = sorted({int(model.geom_group[g]) for g in solid if model.geom_contype[g] or model.geom_conaffinity[g]})
+  hint = (f"{'these geoms float' if len(unusable) > 1 else 'this geom floats'} because the model names no "
+          "floating geoms; choose them with <text name=\"mjfloat/geoms\" data=\"...\"/> or <numeric "
+          "name=\"mjfloat/groups\" data=\"...\"/>")
   if not colliding:
     return hint
   listed, in_python = " ".join(map(str, colliding)), ", ".join(map(str, colliding))
-  unusable = []
-  for g in floating:
-    if int(model.geom_group[g]) in colliding:
-      try:
-        surface.geom_surface(model, g)
-      except ValueError:
-        unusable.append(g)
-  if not unusable:
+  in_colliding = [g for g in solid if int(model.geom_group[g]) in colliding]
+  failed = set(unusable)
+  closed_not = [g for g in in_colliding if g in failed]
+  if not closed_not:
     return (f"{hint}, e.g. the groups of the model's colliding geoms: <numeric name=\"mjfloat/groups\" "
             f"data=\"{listed}\"/> (in Python, groups=[{in_python}])")
-  total = sum(int(model.geom_group[g]) in colliding for g in floating)
-  return (f"{hint}. The model's colliding geoms (groups {listed}) are not all closed either: {len(unusable)} of "
-          f"{total}, e.g. geom {surface.geom_label(model, unusable[0])}; fix those meshes, or float them with "
-          f"approximate buoyancy where they are not closed (in Python, groups=[{in_python}], allow_open=True)")
+  return (f"{hint}. The model's colliding geoms (groups {listed}) are not all closed either: {len(closed_not)} of "
+          f"{len(in_colliding)}, e.g. geom {surface.geom_label(model, closed_not[0])}; fix those meshes, or float "
+          f"them with approximate buoyancy where they are not closed (in Python, groups=[{in_python}], "
+          "allow_open=True)")
