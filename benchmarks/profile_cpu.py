@@ -119,7 +119,8 @@ def line_profile(hook, launch, key: str, seconds: float):
   record.wait()
   print(f"# {key}: {replays} replays, {1e6 * (time.perf_counter() - t0) / replays:.1f} us each (with perf)")
   obj = module_exec.binary_path  # the object file, beside its generated .cpp
-  cpp_lines = open(obj.split(".cpu")[0] + ".cpp").read().splitlines()
+  cpp_path = obj.split(".cpu")[0] + ".cpp"
+  cpp_lines = open(cpp_path).read().splitlines()
   offset = int(next(line.split()[0] for line in subprocess.run(["nm", obj], capture_output=True, text=True)
                     .stdout.splitlines() if line.endswith(" " + symbol)), 16)
   ips = subprocess.run(["perf", "script", "-i", "perf.lines.data", "-F", "ip"], capture_output=True, text=True).stdout
@@ -127,7 +128,7 @@ def line_profile(hook, launch, key: str, seconds: float):
   base = address - offset  # the module's code section as loaded
   inside = [hex(int(ip, 16) - base) for ip in ips.split() if 0 <= int(ip, 16) - base < (1 << 24)]
   frames = subprocess.run(["addr2line", "-a", "-i", "-e", obj] + inside, capture_output=True, text=True).stdout
-  cpp = os.path.basename(obj.split(".cpu")[0] + ".cpp")
+  cpp = os.path.basename(cpp_path)
   counts = collections.Counter()
   for sample in frames.split("0x")[1:]:
     lines = [int(m.group(1)) for m in re.finditer(re.escape(cpp) + r":(\d+)", sample)]
