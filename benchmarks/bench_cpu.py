@@ -109,13 +109,12 @@ def main():
   wp.config.log_level = wp.LOG_WARNING  # no module-load chatter (wp.config.quiet is a no-op in Warp 1.19)
   print("# CPU path benchmark (Warp CPU device, one core)")
   report("machine", "numpy_ifft2_3x256_reference_ms", 1e3 * numpy_ifft2_time(256), "ms")
-  spec = CPU_SCENES["boxes"]
-  for kind in ("calm", "fft"):
-    ocean_spec = spec["ocean"] if kind == "fft" else {"kind": "calm"}
+  for name, label in (("boxes_calm", "boxes_calm"), ("boxes", "boxes_fft")):
+    spec = CPU_SCENES[name]
     for points in spec["points"]:
-      body_us, fixed_us = per_body(points, ocean_spec, 50 if args.quick else 400)
-      report(f"boxes_{kind}", f"hydro_us_per_body_{points}pts", body_us, "us")
-      report(f"boxes_{kind}", f"hydro_fixed_us_per_call_{points}pts", fixed_us, "us")
+      body_us, fixed_us = per_body(points, spec["ocean"], 50 if args.quick else 400)
+      report(label, f"hydro_us_per_body_{points}pts", body_us, "us")
+      report(label, f"hydro_fixed_us_per_call_{points}pts", fixed_us, "us")
   rtf, nbody = fleet_rtf(CPU_SCENES["fleet"], 1.0 if args.quick else 5.0)
   report("fleet", f"realtime_factor_{nbody}_bodies_dt5ms", rtf)
   spec = CPU_SCENES["envs"]

@@ -78,11 +78,18 @@ def kernel_keys(launch) -> list[str]:
   return keys
 
 
+REPLAY_BLOCK = 20
+"""Replays timed together; a kernel's time is its fastest block's mean (on this noisy VM, noise only adds)."""
+
+
 def replay_time(graph, steps: int) -> float:
-  t0 = time.perf_counter()
-  for _ in range(steps):
-    wp.capture_launch(graph)
-  return (time.perf_counter() - t0) / steps
+  best = float("inf")
+  for _ in range(max(steps // REPLAY_BLOCK, 1)):
+    t0 = time.perf_counter()
+    for _ in range(REPLAY_BLOCK):
+      wp.capture_launch(graph)
+    best = min(best, (time.perf_counter() - t0) / REPLAY_BLOCK)
+  return best
 
 
 def _python_line(cpp_lines: list[str], line: int) -> tuple[str, int, str]:

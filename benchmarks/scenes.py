@@ -13,6 +13,7 @@ QUERY_POINTS = {"cpu": 200_000, "cuda": 16_000_000}
 CPU_SCENES = {
   # per-body cost: N identical boxes, so the per-call overhead is amortised and reported separately
   "boxes": {"mjcf": "boxes", "nbody": 10, "points": (500, 1000), "ocean": {"kind": "fft", "wind_speed": 10.0, "resolution": 256}},
+  "boxes_calm": {"mjcf": "boxes", "nbody": 10, "points": (500, 1000), "ocean": {"kind": "calm"}},
   "fleet": {"mjcf": MODELS / "fleet.xml", "timestep": 0.005, "ocean": {"kind": "fft", "wind_speed": 10.0, "resolution": 256}},
   # environments of one model reset at different moments, stepped in turn (a vectorised RL environment)
   "envs": {"mjcf": MODELS / "boat.xml", "envs": 8, "stagger": 0.37, "ocean": {"kind": "fft", "wind_speed": 10.0, "resolution": 256}},

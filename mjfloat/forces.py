@@ -90,9 +90,9 @@ import math
 import numpy as np
 import warp as wp
 
-from mjfloat.ocean import query_clock, water_acceleration_at, water_and_head_at, water_and_head_from
-from mjfloat.sampling import step_key, stream_seed, surface_point
-from mjfloat.types import OceanData, finite3
+from mjfloat.ocean import query_clock, water_acceleration_at, water_and_head_at, water_and_head_finite
+from mjfloat.sampling import step_key, stratum_uniforms, stream_seed, surface_point
+from mjfloat.types import OceanData, finite3, finite_time
 
 wp.set_module_options({"enable_backward": False, "max_unroll": 64})  # unrolled 6×6 loops stay in registers
 
@@ -726,19 +726,27 @@ def point_forces_kernel(
   com_under_plane = plane[0] > com[2]
   acc = acc_t()  # stays zero for a world whose state is not finite: body_wrench_kernel flags it
 
-  if ok:
+  if ok and not finite_time(t_ocean):
+    acc[0] = wp.nan  # checked here for all points (``water_and_head_finite``): body_wrench_kernel flags the force
+  elif ok:
     # Random points: the wave-minus-plane pressure, drag and lift.
     slot_range = hbody_slot[hb]
     stream = stream_seed(seed, world + world_base, step_key(t_ocean, dt))
     blended, slots, value, rate = query_clock(ocean, t_ocean)  # one clock for all points of the world
     label_offset = wp.vec2(0.0)  # a lane's points come in strata of one triangle: each search starts from the last
+    stratum = int(-1)  # and stratum by stratum: each stratum's uniforms are drawn once
+    uniforms = wp.vec2(0.0)
     for slot in range(slot_range[0] + lane, slot_range[1], lanes):
-      tri, r_body, area = surface_point(tri_vert, tri_cdf, slot_stratum, slot_tris, stratum_share, stream, slot)
+      stratum_rank = slot_stratum[slot]
+      if stratum_rank[0] != stratum:
+        stratum = stratum_rank[0]
+        uniforms = stratum_uniforms(stream, stratum)
+      tri, r_body, area = surface_point(tri_vert, tri_cdf, slot_tris, stratum_share, slot, stratum_rank, uniforms)
       r = rot * r_body
       n = rot * tri_normal[tri]
       p = com + r
-      water, label_offset = water_and_head_from(ocean, wp.vec3(p[0] + off[0], p[1] + off[1], p[2]), t_ocean,
-                                                blended, slots, value, rate, label_offset)
+      water, label_offset = water_and_head_finite(ocean, wp.vec3(p[0] + off[0], p[1] + off[1], p[2]), t_ocean,
+                                                  blended, slots, value, rate, label_offset)
       depth = water[0] - p[2]
       head = depth
       if linear_pressure != 0:

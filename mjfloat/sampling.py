@@ -54,30 +54,37 @@ def point_in_triangle(a: wp.vec3, b: wp.vec3, c: wp.vec3, r1: float, r2: float) 
 
 
 @wp.func
+def stratum_uniforms(stream: int, stratum: int) -> wp.vec2:
+  """The stratum's two uniforms of this step in stream ``stream``, (U, V): the same for all of its points, so
+  a caller that takes a stratum's points in turn draws them once (two hashes a point were 17% of a calm-water
+  point on the CPU)."""
+  rng = wp.rand_init(stream, -1 - stratum)
+  u = wp.randf(rng)
+  return wp.vec2(u, wp.randf(rng))
+
+
+@wp.func
 def surface_point(
   tri_vert: wp.array(dtype=wp.mat33),
   tri_cdf: wp.array(dtype=wp.vec3),
-  slot_stratum: wp.array(dtype=wp.vec2i),
   slot_tris: wp.array(dtype=wp.vec2i),
   stratum_share: wp.array(dtype=wp.vec2),
-  stream: int,
   slot: int,
+  stratum_rank: wp.vec2i,
+  uniforms: wp.vec2,
 ):
-  """The random surface point of ``slot`` in stream ``stream``: (triangle index, point in the body frame m,
-  area it stands for m²). ``tri_cdf[i]`` = the area-CDF interval of triangle i in its stratum (start, end,
-  1/width: ``cdf_intervals``);
-  ``slot_stratum[slot]`` = (stratum, rank j); ``slot_tris[slot]`` = the triangles whose CDF interval meets
+  """The random surface point of ``slot``: (triangle index, point in the body frame m, area it stands for m²).
+  ``stratum_rank`` = ``slot_stratum[slot]`` = (stratum, rank j); ``uniforms`` = that stratum's
+  ``stratum_uniforms`` of this step. ``tri_cdf[i]`` = the area-CDF interval of triangle i in its stratum (start,
+  end, 1/width: ``cdf_intervals``); ``slot_tris[slot]`` = the triangles whose CDF interval meets
   [j/P, (j+1)/P), so the search is short; ``stratum_share`` = (1/P, A/P)."""
-  sr = slot_stratum[slot]
-  share = stratum_share[sr[0]]
-  rng = wp.rand_init(stream, -1 - sr[0])  # the stratum's two uniforms of this step, U and V
-  u = (float(sr[1]) + wp.randf(rng)) * share[0]
-  shift = wp.randf(rng)
+  share = stratum_share[stratum_rank[0]]
+  u = (float(stratum_rank[1]) + uniforms[0]) * share[0]
   span = slot_tris[slot]
   tri = lower_bound(tri_cdf, span[0], span[1], u)
   interval = tri_cdf[tri]
   r1 = wp.clamp((u - interval[0]) * interval[2], 0.0, 1.0)
-  r2 = shift + float(wp.uint32(sr[1]) * WEYL_STEP) * 2.3283064365386963e-10  # V + j/φ, mod 1 below
+  r2 = uniforms[1] + float(wp.uint32(stratum_rank[1]) * WEYL_STEP) * 2.3283064365386963e-10  # V + j/φ, mod 1 below
   r2 = r2 - wp.floor(r2)
   v = tri_vert[tri]
   return tri, point_in_triangle(v[0], v[1], v[2], r1, r2), share[1]

@@ -32,7 +32,9 @@ def _sample_kernel(
   tri_out: wp.array(dtype=int), point_out: wp.array(dtype=wp.vec3),
 ):
   slot = wp.tid()
-  tri, p, _ = sampling.surface_point(tri_vert, tri_cdf, slot_stratum, slot_tris, stratum_share, stream, slot)
+  stratum_rank = slot_stratum[slot]
+  uniforms = sampling.stratum_uniforms(stream, stratum_rank[0])
+  tri, p, _ = sampling.surface_point(tri_vert, tri_cdf, slot_tris, stratum_share, slot, stratum_rank, uniforms)
   tri_out[slot] = tri
   point_out[slot] = p
 
