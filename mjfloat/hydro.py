@@ -220,7 +220,7 @@ class Hydro:
     seed: seed of the random points.
     density: water density, kg/m³ (default 1025).
     drag: (a, b, c) of C_drag = a·cos α + b and C_lift = c·sin 2α (default (1, 0.1, 1)).
-    geoms: floating geom names (default: every geom of every body but the world).
+    geoms: floating geoms, by name or id (default: every geom of every body but the world).
     groups: floating geom groups, instead of names.
     points_per_area: points per m² of surface instead of ``points``.
     min_points_per_geom: points each geom gets at least, every step.

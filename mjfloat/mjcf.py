@@ -176,14 +176,21 @@ _UNBOUNDED = (int(mujoco.mjtGeom.mjGEOM_PLANE), int(mujoco.mjtGeom.mjGEOM_HFIELD
 
 
 def floating_geoms(model: mujoco.MjModel, names=None, groups=None) -> list[int]:
-  """Geom ids that float: by name, by group, or every geom of every body but the world (by group or by
-  default, planes and height fields are left out)."""
+  """Geom ids that float: by name or id (``names``), by group, or every geom of every body but the world (by
+  group or by default, planes and height fields are left out)."""
   if names is not None:
     if isinstance(names, str):
       names = names.split()
     ids = []
     for n in names:
-      gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n)
+      if isinstance(n, (int, np.integer)) and not isinstance(n, bool):
+        if not 0 <= n < model.ngeom:
+          raise ValueError(f"geoms names geom id {n}, outside the model's ids 0 to {model.ngeom - 1}")
+        gid = int(n)
+      elif isinstance(n, str):
+        gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n)
+      else:
+        raise ValueError(f"geoms takes geom names or ids, got {n!r} ({type(n).__name__})")
       if gid < 0:
         known = [nm for _, nm in _names(model, mujoco.mjtObj.mjOBJ_GEOM, model.ngeom) if nm]
         raise ValueError(f"mjfloat/geoms names geom '{n}', which the model does not have; geoms: {known}")

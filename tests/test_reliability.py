@@ -281,6 +281,27 @@ def test_configuration(case):
     mjfloat.Hydro(mujoco.MjModel.from_xml_string(custom_xml(case.data)))
 
 
+TWO_HULLS = """<mujoco><worldbody><body><freejoint/><geom name="hull" type="box" size=".5 .3 .2"/>
+  <geom name="mast" type="cylinder" size=".02 .5" pos="0 0 .7"/></body></worldbody></mujoco>"""
+
+
+def test_geoms_by_id_float_the_same_geoms_as_by_name():
+  model = mujoco.MjModel.from_xml_string(TWO_HULLS)
+  mast = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "mast")
+  assert mjfloat.Hydro(model, geoms=[np.int64(mast)]).geom_ids == mjfloat.Hydro(model, geoms=["mast"]).geom_ids
+
+
+@pytest.mark.parametrize("geoms, message", [
+  ([7], r"geoms names geom id 7, outside the model's ids 0 to 1"),
+  ([-1], r"geoms names geom id -1, outside the model's ids 0 to 1"),
+  ([1.5], r"geoms takes geom names or ids, got 1\.5 \(float\)"),
+  ([True], r"geoms takes geom names or ids, got True \(bool\)"),
+])
+def test_bad_geom_entries_are_named(geoms, message):
+  with pytest.raises(ValueError, match=message):
+    mjfloat.Hydro(mujoco.MjModel.from_xml_string(TWO_HULLS), geoms=geoms)
+
+
 # ------------------------------------------------------------------------------------------------------------
 # Meshes: small OBJ/STL files written into tmp_path
 # ------------------------------------------------------------------------------------------------------------
