@@ -151,6 +151,9 @@ GAS_VISCOSITY_LIMIT = 1e-4
 MAX_LISTED_ERRORS = 12
 """Unusable geoms listed by name in one load error; the rest are counted."""
 
+DRAG_PARAMETER_KEYS = {"drag_a": "drag", "drag_b": "drag", "lift_c": "drag"}
+"""The mjfloat/ key that sets each HydroOption whose name differs from it, for errors that name the field."""
+
 UNCOUPLED_WARNING = "mjfloat: the added mass cannot be coupled across the dofs of"
 
 
@@ -258,12 +261,12 @@ class Hydro:
             "min_points_per_geom": min_points_per_geom, "added_mass": added_mass, "implicit_drag": implicit_drag,
             "radiation_damping": radiation_damping, "world_offsets": world_offsets, "overlap": overlap,
             "pressure": pressure}
-    opt = {}
+    opt, from_file = {}, {}  # from_file: the custom fields that set options, for the error of a bad value
     for key in ("points", "seed", "density", "points_per_area", "min_points_per_geom", "overlap", "pressure"):
       if args[key] is not None:
         opt[key] = args[key]
       elif key in cfg:
-        opt[key] = cfg[key]
+        opt[key] = from_file[key] = cfg[key]
     for key in ("added_mass", "radiation_damping"):
       if args[key] is not None:
         opt[key] = bool(args[key])
@@ -272,13 +275,17 @@ class Hydro:
     for key in ("implicit_drag", "world_offsets"):
       if args[key] is not None:
         opt[key] = bool(args[key])
-    drag = drag if drag is not None else cfg.get("drag")
+    if drag is None and "drag" in cfg:
+      drag = from_file["drag"] = cfg["drag"]
     if drag is not None:
       drag = np.asarray(drag, float).ravel()
       if drag.shape != (3,):
         raise ValueError(f"drag must be 3 numbers (a, b, c), got {drag.tolist()}")
       opt.update(drag_a=float(drag[0]), drag_b=float(drag[1]), lift_c=float(drag[2]))
-    self.option = HydroOption(**opt)
+    try:
+      self.option = HydroOption(**opt)
+    except ValueError as exc:
+      raise ValueError(mjcf.field_error(str(exc), from_file, DRAG_PARAMETER_KEYS)) from None
     self.model = model
     self.ocean = ocean if ocean is not None else mjcf.ocean_from_config(cfg)
     if not isinstance(self.ocean, Ocean):

@@ -147,8 +147,36 @@ def compile_model(source) -> mujoco.MjModel:
   return spec.compile()
 
 
+# The Ocean parameters whose mjfloat/ key differs from their name (Ocean.fft's seed is the ocean's own).
+OCEAN_PARAMETER_KEYS = {"seed": "ocean_seed"}
+
+
+def field_error(message: str, cfg: dict, keys: dict | None = None) -> str:
+  """``message`` of a range check on a parameter (it starts with the parameter's name), prefixed with the
+  custom field that set it where that field is in ``cfg``: 'seed must be …' from mjfloat/ocean_seed would
+  otherwise read as the hydro's mjfloat/seed. ``keys`` maps parameter names to their keys where they differ."""
+  if message.startswith("custom field") or PREFIX in message:
+    return message
+  word = message.split(" ", 1)[0]
+  if word.startswith("Gerstner"):
+    key = "waves"
+  else:
+    key = (keys or {}).get(word, word)
+  if key not in cfg:
+    return message
+  return f"custom field '{PREFIX}{key}': {message}"
+
+
 def ocean_from_config(cfg: dict) -> Ocean:
-  """The ocean a model's custom fields describe (calm water when they name none)."""
+  """The ocean a model's custom fields describe (calm water when they name none); a value out of range gives
+  a ValueError that names its field."""
+  try:
+    return _ocean_from_config(cfg)
+  except ValueError as exc:
+    raise ValueError(field_error(str(exc), cfg, OCEAN_PARAMETER_KEYS)) from None
+
+
+def _ocean_from_config(cfg: dict) -> Ocean:
   kind = cfg.get("ocean", "fft" if ("wind_speed" in cfg or "hs" in cfg) else "calm")
   level = cfg.get("level", 0.0)
   if "waves" in cfg and kind != "gerstner":

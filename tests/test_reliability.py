@@ -241,8 +241,8 @@ CONFIG_ERRORS = {
   "text_given_as_numeric": r"custom field 'mjfloat/ocean' must be a <text> element",
   "drag_two_numbers": r"custom field 'mjfloat/drag' needs 3 number\(s\).*got 2",
   "drag_four_numbers": r"custom field 'mjfloat/drag' needs 3 number\(s\).*got 4",
-  "drag_negative": r"drag_b must be in \[0\.0, 100\.0\], got -0\.1",
-  "density_zero": r"density must be in \[1\.0, 20000\.0\], got 0\.0",
+  "drag_negative": r"custom field 'mjfloat/drag': drag_b must be in \[0\.0, 100\.0\], got -0\.1",
+  "density_zero": r"custom field 'mjfloat/density': density must be in \[1\.0, 20000\.0\], got 0\.0",
   "density_negative": r"density must be in \[1\.0, 20000\.0\], got -1025\.0",
   "geoms_missing": r"mjfloat/geoms names geom 'keel', which the model does not have; geoms: \['hull'\]",
   "geoms_empty": r"XML Error: text field cannot be empty",
@@ -251,16 +251,16 @@ CONFIG_ERRORS = {
   "fft_resolution_100": r"resolution must be a power of two in \[64, 1024\], got 100",
   "hs_50": r"hs must be in \[0\.01, 30\.0\], got 50\.0",
   "wind_zero": r"wind_speed must be > 0",
-  "seed_negative": r"seed must be a non-negative int, got -1",
-  "ocean_seed_negative": r"seed must be a non-negative int, got -1",
+  "seed_negative": r"custom field 'mjfloat/seed': seed must be a non-negative int, got -1",
+  "ocean_seed_negative": r"custom field 'mjfloat/ocean_seed': seed must be a non-negative int, got -1",
   "fft_size_zero": r"size must be > 0, got 0\.0",
   "ocean_dt_zero": r"ocean_dt must be in \[0\.0001, 10\.0\], got 0\.0",
-  "choppiness_5": r"choppiness must be in \[0\.0, 2\.0\], got 5\.0",
+  "choppiness_5": r"custom field 'mjfloat/choppiness': choppiness must be in \[0\.0, 2\.0\], got 5\.0",
   "spectrum_unknown": r"spectrum must be one of .*got 'bretschneider'",
   "gerstner_without_waves": r"custom field 'mjfloat/waves' needs 5 numbers per wave",
   "gerstner_four_numbers": r"custom field 'mjfloat/waves' needs 5 numbers per wave",
-  "gerstner_breaking": r"GerstnerWave amplitude 5\.0 m is too steep for wavelength 10\.0 m",
-  "level_1e5": r"level must be in \[-10000\.0, 10000\.0\], got 100000\.0",
+  "gerstner_breaking": r"custom field 'mjfloat/waves': GerstnerWave amplitude 5\.0 m is too steep for wavelength 10\.0 m",
+  "level_1e5": r"custom field 'mjfloat/level': level must be in \[-10000\.0, 10000\.0\], got 100000\.0",
   "min_points_zero": r"min_points_per_geom must be an int in \[1, 10000\], got 0",
   "points_per_area_negative": r"points_per_area must be in \[0\.0, 1000000\.0\], got -1\.0",
   "overlap_unknown": r"custom field 'mjfloat/overlap' must be one of \('union', 'sum'\), got 'merge'",
@@ -300,6 +300,19 @@ def test_geoms_by_id_float_the_same_geoms_as_by_name():
 def test_bad_geom_entries_are_named(geoms, message):
   with pytest.raises(ValueError, match=message):
     mjfloat.Hydro(mujoco.MjModel.from_xml_string(TWO_HULLS), geoms=geoms)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+  ({"seed": -1}, r"^seed must be a non-negative int, got -1"),
+  ({"density": 0.0}, r"^density must be in \[1\.0, 20000\.0\], got 0\.0"),
+  ({"drag": (1.0, -0.1, 1.0)}, r"^drag_b must be in \[0\.0, 100\.0\], got -0\.1"),
+])
+def test_a_bad_python_argument_is_named_as_the_argument_not_as_a_custom_field(kwargs, message):
+  """The MJCF sets the same option validly; the Python argument that overrides it is the one at fault."""
+  fields = '<numeric name="mjfloat/seed" data="1"/><numeric name="mjfloat/density" data="1025"/>' \
+           '<numeric name="mjfloat/drag" data="1 0.1 1"/>'
+  with pytest.raises(ValueError, match=message):
+    mjfloat.Hydro(mujoco.MjModel.from_xml_string(custom_xml(fields)), **kwargs)
 
 
 # ------------------------------------------------------------------------------------------------------------
