@@ -23,8 +23,8 @@ import numpy as np
 import warp as wp
 
 from mjfloat.fft import InverseFFT2
-from mjfloat.types import (HOST_KERNEL_LOCK, SPECTRA, FFTOption, GerstnerWave, OceanData, OceanKind, check_range,
-                           finite3, finite_time, vec5, vec6)
+from mjfloat.types import (FLOAT32_MAX, HOST_KERNEL_LOCK, SPECTRA, FFTOption, GerstnerWave, OceanData, OceanKind,
+                           check_range, finite3, finite_time, vec5, vec6)
 
 GRAVITY = 9.81
 """Gravity used by the dispersion relation, m/s²."""
@@ -35,13 +35,17 @@ PM_ALPHA = 8.1e-3
 PM_BETA = 0.74
 """Shape constant β of the Pierson–Moskowitz spectrum, for wind measured at 19.5 m."""
 
-SEARCH_ITERS = 8
-"""Most Newton iterations of the Gerstner height search (stopped once a step is under 0.1 mm)."""
+SEARCH_ITERS = 16
+"""Most evaluations of the Gerstner height search (stopped once a step is under 0.1 mm): Newton from the
+query point converges in 3–5 where the wave set is far from folding; near the fold bound (Σ Q·A·k → 1) some
+queries need halved steps (``_gerstner_label``), and 8 plain Newton steps left heights 9 m off there."""
 
-NEWTON_ITERS = 3
-"""Most Newton iterations of the FFT height search. Newton on the bilinear field converges quadratically once
-the label stays in one cell; from the query point, the first step lands within λ·|∇D|·|D| of it (cm), so
-three suffice."""
+NEWTON_ITERS = 12
+"""Most evaluations of the FFT height search. Newton on the bilinear field converges quadratically once the
+label stays in one cell, and from the query point the first step lands within λ·|∇D|·|D| of it (cm): most
+searches stop after one or two (``NEWTON_EXIT_STEP``). Where the displacement spans many cells of a steep
+field (choppiness 2 on a 1024² grid: 15 cells), Newton steps overshoot across cells and are halved
+(``_choppy_label``); three plain steps left 0.1% of the heights there 1% of Hs or more off, 0.6 Hs at worst."""
 
 NEWTON_EXIT_STEP = 1e-2
 """m: a Newton step this short that stays in its cell ends the search. From the query point the first step is
@@ -406,12 +410,12 @@ def _bilinear(c00: Any, c10: Any, c01: Any, c11: Any, fu: float, fv: float):
 
 
 @wp.func
-def _newton_step(ocean: OceanData, xy: wp.vec2, x0: wp.vec2, d00: wp.vec2, d10: wp.vec2, d01: wp.vec2,
-                 d11: wp.vec2, fu: float, fv: float) -> wp.vec2:
-  """One Newton step towards the label whose displaced position x0 + λ·D(x0) is xy, on the bilinear
-  displacement of x0's cell (nodes d00…d11 at fractions fu, fv); its Jacobian I + λ·∇D comes from the same
-  four nodes. Where the surface folds or nearly does, the fixed-point step instead."""
-  lam = ocean.choppiness
+def _newton_terms(ocean: OceanData, xy: wp.vec2, x0: wp.vec2, d00: wp.vec2, d10: wp.vec2, d01: wp.vec2,
+                  d11: wp.vec2, fu: float, fv: float, lam: float):
+  """(residual R = x0 + λ·D(x0) − xy, Newton step −(I + λ·∇D)⁻¹·R), m, towards the label whose displaced
+  position is xy at choppiness λ = ``lam``, on the bilinear displacement of x0's cell (nodes d00…d11 at
+  fractions fu, fv); the Jacobian comes from the same four nodes. Where it is nearly singular (the surface
+  folds there), the fixed-point step −R."""
   scale = ocean.cells_per_metre
   d = _bilinear(d00, d10, d01, d11, fu, fv)
   ddu = ((d10 - d00) * (1.0 - fv) + (d11 - d01) * fv) * (scale * lam)  # ∂(λD)/∂x
@@ -419,33 +423,75 @@ def _newton_step(ocean: OceanData, xy: wp.vec2, x0: wp.vec2, d00: wp.vec2, d10: 
   residual = x0 + d * lam - xy
   jac = wp.mat22(1.0 + ddu[0], ddv[0], ddu[1], 1.0 + ddv[1])
   step = -residual
-  if wp.determinant(jac) > 1e-3:
+  if wp.abs(wp.determinant(jac)) > 1e-3:
     step = -(wp.inverse(jac) * residual)
+  return residual, step
+
+
+@wp.func
+def _newton_step(ocean: OceanData, xy: wp.vec2, x0: wp.vec2, d00: wp.vec2, d10: wp.vec2, d01: wp.vec2,
+                 d11: wp.vec2, fu: float, fv: float) -> wp.vec2:
+  """x0 plus its Newton step at the ocean's choppiness (``_newton_terms``)."""
+  residual, step = _newton_terms(ocean, xy, x0, d00, d10, d01, d11, fu, fv, ocean.choppiness)
   return x0 + step
+
+
+@wp.func
+def _label_search(ocean: OceanData, blended: bool, slots: wp.vec2i, value: wp.vec4, xy: wp.vec2, start: wp.vec2,
+                  lam: float):
+  """(label x0, whether the search converged) of ``_choppy_label`` at choppiness ``lam``, from xy + start: at
+  most ``NEWTON_ITERS`` evaluations, fewer once a step is short (``NEWTON_EXIT_STEP``). A step after which the
+  residual |R| has not fallen is halved and tried again (backtracking: for an invertible Jacobian, Newton's
+  direction lowers |R|² over a short enough step; e.g. Dennis & Schnabel 1996, *Numerical Methods for
+  Unconstrained Optimization and Nonlinear Equations*, §6.3), so that steps across cells of a steep field do
+  not run away; a short step that stays in its cell is taken unchecked, as within one cell the field is
+  smooth."""
+  base = xy + start  # the point of least residual so far, and the step tried from it
+  base_r2 = float(FLOAT32_MAX)
+  trial = wp.vec2(0.0)
+  x0 = base
+  converged = bool(False)
+  i0, j0, i1, j1, fu, fv = _cell(ocean, x0)
+  for _ in range(NEWTON_ITERS):
+    residual, step = _newton_terms(ocean, xy, x0, _corner_displacement(ocean, blended, slots, value, j0, i0),
+                                   _corner_displacement(ocean, blended, slots, value, j0, i1),
+                                   _corner_displacement(ocean, blended, slots, value, j1, i0),
+                                   _corner_displacement(ocean, blended, slots, value, j1, i1), fu, fv, lam)
+    r2 = wp.dot(residual, residual)
+    accepted = r2 < base_r2
+    if accepted:
+      base = x0
+      base_r2 = r2
+      trial = step
+    else:
+      trial = trial * 0.5
+    x0 = base + trial
+    k0, l0, k1, l1, fu, fv = _cell(ocean, x0)
+    if accepted and k0 == i0 and l0 == j0 and wp.dot(trial, trial) < NEWTON_EXIT_STEP * NEWTON_EXIT_STEP:
+      converged = True
+      break
+    i0 = k0
+    j0 = l0
+    i1 = k1
+    j1 = l1
+  return x0, converged
 
 
 @wp.func
 def _choppy_label(ocean: OceanData, blended: bool, slots: wp.vec2i, value: wp.vec4, xy: wp.vec2,
                   start: wp.vec2) -> wp.vec2:
   """The surface label x0 whose displaced position x0 + λ·D(x0) is xy, by Newton's method on the bilinear
-  displacement, from x0 = xy + start (``start`` = 0, or the label offset of a nearby query): at most
-  ``NEWTON_ITERS`` steps, fewer once one is short (``NEWTON_EXIT_STEP``)."""
-  x0 = xy + start
-  i0, j0, i1, j1, fu, fv = _cell(ocean, x0)
-  for _ in range(NEWTON_ITERS):
-    x1 = _newton_step(ocean, xy, x0, _corner_displacement(ocean, blended, slots, value, j0, i0),
-                      _corner_displacement(ocean, blended, slots, value, j0, i1),
-                      _corner_displacement(ocean, blended, slots, value, j1, i0),
-                      _corner_displacement(ocean, blended, slots, value, j1, i1), fu, fv)
-    step = x1 - x0
-    x0 = x1
-    k0, l0, k1, l1, fu, fv = _cell(ocean, x0)
-    if k0 == i0 and l0 == j0 and wp.dot(step, step) < NEWTON_EXIT_STEP * NEWTON_EXIT_STEP:
-      break
-    i0 = k0
-    j0 = l0
-    i1 = k1
-    j1 = l1
+  displacement from x0 = xy + start (``start`` = 0, or the label offset of a nearby query; ``_label_search``).
+  Where that search stalls (its start lies in a cell where a steep sea folds, and |R| has a false minimum
+  between it and the root), it is continued from the root at half the choppiness, which a field that
+  steep still leaves single-valued (a homotopy in λ, e.g. Allgower & Georg 1990, *Numerical Continuation
+  Methods*, ch. 1): on a 1024² grid at choppiness 2, 1e-4 of the queries, 0.17 Hs off before."""
+  x0, converged = _label_search(ocean, blended, slots, value, xy, start, ocean.choppiness)
+  if not converged:
+    half, half_converged = _label_search(ocean, blended, slots, value, xy, wp.vec2(0.0), 0.5 * ocean.choppiness)
+    x1, full_converged = _label_search(ocean, blended, slots, value, xy, half - xy, ocean.choppiness)
+    if full_converged:
+      x0 = x1
   return x0
 
 
@@ -497,29 +543,50 @@ def _gerstner_theta(wave: wp.vec4, wave_dir: wp.vec3, omega: wp.float64, x0: wp.
 
 
 @wp.func
+def _gerstner_terms(ocean: OceanData, xy: wp.vec2, x0: wp.vec2, t: wp.float64):
+  """(residual R = x0 + D(x0) − xy, Newton step −J⁻¹·R), m, of the Gerstner height search at label x0."""
+  d = wp.vec2(0.0)
+  jac = wp.identity(2, dtype=float)
+  for i in range(ocean.nwave):
+    w = ocean.wave[i]
+    dq = ocean.wave_dir[i]
+    theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
+    direction = wp.vec2(dq[0], dq[1])
+    qa = dq[2] * w[0]
+    d -= direction * (qa * wp.sin(theta))
+    jac -= wp.outer(direction, direction) * (qa * w[1] * wp.cos(theta))
+  residual = x0 + d - xy
+  step = -residual
+  if wp.determinant(jac) > 1e-3:
+    step = -(wp.inverse(jac) * residual)
+  return residual, step
+
+
+@wp.func
 def _gerstner_label(ocean: OceanData, xy: wp.vec2, t: wp.float64) -> wp.vec2:
   """The surface label x0 whose displaced position x0 + D(x0) is xy, by Newton's method on the analytic
   displacement D = −Σ d·Q·A·sin θ, whose Jacobian I − Σ d·dᵀ·Q·A·k·cos θ stays positive definite as
-  Σ Q·A·k < 1 (checked at construction); at most ``search_iters`` steps, stopping once one is under 0.1 mm.
-  The fixed-point iteration x0 ← xy − D(x0) of the paper converges only linearly, at rate up to Σ Q·A·k."""
-  x0 = xy
+  Σ Q·A·k < 1 (checked at construction); at most ``search_iters`` evaluations, stopping once a step is under
+  0.1 mm. R = x0 + D − xy is then the gradient of a strongly convex function, and Newton's method with a
+  step halved whenever |R| does not fall converges from any start (Dennis & Schnabel 1996, §6.3); plain
+  Newton from the query point can overshoot near the fold bound. The fixed-point iteration x0 ← xy − D(x0)
+  of the paper converges only linearly, at rate up to Σ Q·A·k."""
+  base = xy
+  base_r2 = float(FLOAT32_MAX)
+  trial = wp.vec2(0.0)
+  x0 = base
   for _ in range(ocean.search_iters):
-    d = wp.vec2(0.0)
-    jac = wp.identity(2, dtype=float)
-    for i in range(ocean.nwave):
-      w = ocean.wave[i]
-      dq = ocean.wave_dir[i]
-      theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
-      direction = wp.vec2(dq[0], dq[1])
-      qa = dq[2] * w[0]
-      d -= direction * (qa * wp.sin(theta))
-      jac -= wp.outer(direction, direction) * (qa * w[1] * wp.cos(theta))
-    residual = x0 + d - xy
-    step = -residual
-    if wp.determinant(jac) > 1e-3:
-      step = -(wp.inverse(jac) * residual)
-    x0 = x0 + step
-    if wp.dot(step, step) < 1e-8:
+    residual, step = _gerstner_terms(ocean, xy, x0, t)
+    r2 = wp.dot(residual, residual)
+    accepted = r2 < base_r2
+    if accepted:
+      base = x0
+      base_r2 = r2
+      trial = step
+    else:
+      trial = trial * 0.5
+    x0 = base + trial
+    if accepted and wp.dot(trial, trial) < 1e-8:
       break
   return x0
 

@@ -227,6 +227,59 @@ def test_choppy_height_matches_brute_force_search():
   assert np.abs(got - brute).max() < CHOPPY_SEARCH_TOL_HS * ocean.hs
 
 
+STEEP_SEA_WORST_HS = 0.05
+"""Worst height error on a steep FFT sea (a 1024² grid at choppiness 2: displacements of 15 cells, where the
+field nearly folds), as a fraction of Hs, at labels mapped forward to the query points (seen: 0.013; before the
+step halving and the continuation in λ, 0.6)."""
+STEEP_SEA_OFF_FRACTION = 5e-4
+"""Share of those queries off by more than 1% of Hs (seen: 1e-4; before, 1.1e-3)."""
+
+
+def test_steep_choppy_sea_heights_match_the_labels_they_come_from():
+  ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=1024, size=256.0, choppiness=2.0, seed=0, ocean_dt=0.1)
+  t = 0.5  # a snapshot time: the interpolant is the grid itself
+  grid = _grid_field(ocean, t)
+  n, cell = 1024, 256.0 / 1024
+  labels = np.random.default_rng(1).uniform(0.0, 256.0, (20000, 2))
+  u = labels / cell
+  i0 = np.floor(u).astype(int)
+  f = u - i0
+  i0, j0, i1, j1 = i0[:, 0] % n, i0[:, 1] % n, (i0[:, 0] + 1) % n, (i0[:, 1] + 1) % n
+  fu, fv = f[:, :1], f[:, 1:]
+  g = (grid[j0, i0] * (1 - fu) + grid[j0, i1] * fu) * (1 - fv) + (grid[j1, i0] * (1 - fu) + grid[j1, i1] * fu) * fv
+  # Where the surface is steep, a nearby overturned patch may also lie over the point: keep labels whose
+  # cell does not fold, as a query over a fold has several right answers.
+  d = grid[..., 1:3] * 2.0 / cell
+  jac = ((1 + np.roll(d[..., 0], -1, 1) - d[..., 0]) * (1 + np.roll(d[..., 1], -1, 0) - d[..., 1])
+         - (np.roll(d[..., 0], -1, 0) - d[..., 0]) * (np.roll(d[..., 1], -1, 1) - d[..., 1]))
+  unfolded = jac[j0, i0] > 0.2
+  error = np.abs(ocean.height(labels + 2.0 * g[:, 1:3], t) - g[:, 0])[unfolded] / ocean.hs
+  assert error.max() < STEEP_SEA_WORST_HS
+  assert np.mean(error > 0.01) < STEEP_SEA_OFF_FRACTION
+
+
+GERSTNER_NEAR_FOLD_ATOL_HS = 1e-4
+"""Heights of two choppy Gerstner waves of Σ Q·A·k = 0.99 (the bound is 1) against the analytic trochoid at
+forward-mapped labels, as a fraction of Hs (seen: 9e-6; plain Newton from the query point, before: 0.67)."""
+
+
+def test_gerstner_heights_near_the_fold_bound_match_the_trochoid():
+  k = 2 * np.pi / 50.0
+  waves = [mjfloat.GerstnerWave(0.99 * 0.6 / k, 50.0, 0.0, 0.0, 1.0),
+           mjfloat.GerstnerWave(0.99 * 0.4 / (5 * k), 10.0, 10.0, 0.0, 1.0)]
+  ocean = mjfloat.Ocean.gerstner(waves)
+  labels = np.random.default_rng(0).uniform(-200.0, 200.0, (20000, 2))
+  t = 3.7
+  xy, eta = labels.copy(), np.zeros(len(labels))
+  for w in waves:
+    kw, direction = 2 * np.pi / w.wavelength, np.radians(w.direction)
+    d = np.array([np.cos(direction), np.sin(direction)])
+    theta = kw * labels @ d - math.sqrt(9.81 * kw) * t + w.phase
+    xy -= np.outer(np.sin(theta), d) * (w.steepness * w.amplitude)
+    eta += w.amplitude * np.cos(theta)
+  assert np.abs(ocean.height(xy, t) - eta).max() < GERSTNER_NEAR_FOLD_ATOL_HS * ocean.hs
+
+
 EARLY_EXIT_ATOL = 2e-5
 """Heights (m) and velocities (m/s) of the search that may stop after two Newton steps, against the search
 that always takes ``NEWTON_ITERS``: the step left out is quadratically small (seen: 6e-6 m, 3e-5 m/s over
