@@ -90,7 +90,8 @@ import math
 import numpy as np
 import warp as wp
 
-from mjfloat.ocean import query_clock, water_acceleration_at, water_and_head_at, water_and_head_finite
+from mjfloat.ocean import (label_drift, query_clock, water_acceleration_at, water_and_head_at,
+                           water_and_head_finite)
 from mjfloat.sampling import step_key, stratum_uniforms, stream_seed, surface_point
 from mjfloat.types import OceanData, finite3, finite_time
 
@@ -1128,14 +1129,35 @@ def body_wrench_kernel(
   volume_under_surface = volume + total[VOLUME_CORRECTION]
   wave_force = pressure_force - wp.vec3(0.0, 0.0, rho_g * volume_under_surface)
   morison = deep_t * wave_force * (1.0 / (rho * hbody_volume[hb]))
-  if frac > 0.0 and hbody_added_spread[hb][1] > 0.0:  # seven ocean queries, for a body with added mass only
-    # Plus, at the centre of buoyancy, the part of the water's acceleration that its pressure field misses (on
-    # the FFT sea the pressure decays with one wavenumber, so its short waves push less than they move the
-    # water; for Gerstner waves it is second order).
+  if frac > 0.0 and hbody_added_spread[hb][1] > 0.0:  # twelve ocean queries, for a body with added mass only
     off = world_offset[world % world_offset.shape[0]]
-    at = com + buoyancy_centre + wp.vec3(off[0], off[1], 0.0)
     t_ocean = ocean_time_in[world % ocean_time_in.shape[0]]
+    cb = com + buoyancy_centre
+    # Evaluated at the centre of buoyancy, or 2·FD_STEP under the surface where it is higher: the differences
+    # below then stay in the water, not across the surface, where the fields' slopes change.
+    at = cb + wp.vec3(off[0], off[1], 0.0)
+    at_eta = water_and_head_at(ocean, at, t_ocean)[0]
+    at = wp.vec3(at[0], at[1], wp.min(at[2], at_eta - 2.0 * FD_STEP))
+    # Plus the part of the water's acceleration that its pressure field misses (on the FFT sea the pressure
+    # decays with one wavenumber, so its short waves push less than they move the water; for Gerstner waves
+    # it is second order).
     unpushed = water_acceleration_at(ocean, at, t_ocean) - pressure_acceleration(ocean, at, t_ocean, g)
+    # The added mass answers the water's acceleration as the body meets it, d/dt u(x_b(t), t) = ∂u/∂t +
+    # (v·∇)u with v the body's velocity at its centre of buoyancy (the relative-motion form of Morison's
+    # equation, e.g. Journée & Massie 2001, §12.3): the force of a total time derivative of the bounded water
+    # velocity averages to zero along any path. ∂u/∂t alone does not (a body riding a 50 m Airy wave 1 m
+    # high met a mean of −g·k²·A²/2 = −0.08 m/s²), which a thin plate's added mass, 10³ times its
+    # displacement, made ten times its buoyancy: it sank metres. Under choppy waves ``water_acceleration_at``
+    # is the surface particle's, ∂u/∂t + (w·∇)u with w the label drift, so the difference is along v − w.
+    v_cb = lin + wp.cross(ang, cb - root_com)
+    drift = label_drift(ocean, at, t_ocean)
+    relative = v_cb - wp.vec3(drift[0], drift[1], 0.0)
+    speed = wp.length(relative)
+    if speed > 0.0:
+      reach = relative * (FD_STEP / speed)
+      ahead = water_and_head_at(ocean, at + reach, t_ocean)
+      behind = water_and_head_at(ocean, at - reach, t_ocean)
+      unpushed += wp.vec3(ahead[1] - behind[1], ahead[2] - behind[2], ahead[3] - behind[3]) * (speed / (2.0 * FD_STEP))
     morison += am_t * unpushed
   carried_force, carried_torque = added_mass_bias(am_t, am_r, hbody_added_spread[hb] * frac, rigid_mass,
                                                   inertia, dt, ang,

@@ -782,6 +782,31 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
           + surface_vel * (velocity_profile_slope(ocean.decay, p[2], eta, ocean.level) * first[3]))
 
 
+@wp.func
+def label_drift(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec2:
+  """Horizontal velocity (m/s) of the choppy displacement at the surface label above p, λ·∂D/∂t (Gerstner
+  waves: Σ d·Q·A·ω·cos θ): the surface point above a fixed p changes label as that displacement carries
+  labels past it, so that the water's rate there is ``water_acceleration_at`` less (w·∇)u with w this drift.
+  Zero without choppiness."""
+  if ocean.kind == 0 or not (finite3(p) and finite_time(t)):
+    return wp.vec2(0.0)
+  xy = wp.vec2(p[0], p[1])
+  if ocean.kind == 1:
+    x0 = _gerstner_label(ocean, xy, t)
+    drift = wp.vec2(0.0)
+    for i in range(ocean.nwave):
+      w = ocean.wave[i]
+      dq = ocean.wave_dir[i]
+      theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
+      drift += wp.vec2(dq[0], dq[1]) * (dq[2] * w[0] * w[2] * wp.cos(theta))
+    return drift
+  if ocean.choppiness == 0.0:
+    return wp.vec2(0.0)
+  slots, value, rate, accel = _time_weights(ocean, t)
+  s = _fft_sample(ocean, False, slots, value, rate, _choppy_label(ocean, False, slots, value, xy, wp.vec2(0.0)))
+  return wp.vec2(s[4], s[5]) * ocean.choppiness
+
+
 @wp.kernel
 def _blend_kernel(ocean: OceanData, clock: wp.array(dtype=wp.float64), chunk: int,
                   now_out: wp.array2d(dtype=vec6), now_d_out: wp.array2d(dtype=wp.vec2),

@@ -222,6 +222,25 @@ def test_small_buoy_follows_a_long_wave(floating):
   assert heave == pytest.approx(amplitude, rel=WAVE_FOLLOW_RTOL)
 
 
+THIN_PLATE_MEAN_DEPTH = 0.02
+"""m: the mean height of a thin floating plate's centre over the surface under it, riding a 50 m Airy wave,
+from 10 s to 30 s, either way (seen: +5.5 mm and −0.1 mm; before the added mass took the water's acceleration
+as the plate meets it, −0.83 m and −0.19 m: the plate sank under its added mass, 100 to 1000 times its own)."""
+
+
+@pytest.mark.parametrize("thickness, amplitude", [(0.001, 0.3), (0.01, 1.0)])
+def test_a_thin_plate_rides_a_wave_without_sinking(floating, thickness, amplitude):
+  ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(amplitude, 50.0, steepness=0.0)])
+  xml = box_xml((0.5, 0.5, thickness / 2), 500.0, timestep=0.005)
+  model, data, _ = floating(xml, points=500, ocean=ocean)
+  above = []
+  for i in range(int(30.0 / model.opt.timestep)):
+    mujoco.mj_step(model, data)
+    if data.time > 10.0 and i % 10 == 0:
+      above.append(data.qpos[2] - ocean.height(data.qpos[None, :2], data.time)[0])
+  assert abs(np.mean(above)) < THIN_PLATE_MEAN_DEPTH
+
+
 def _mechanical_energy(model, data):
   """Kinetic energy with the mass matrix the hook built (rigid plus added mass). The body is fully
   submerged and neutrally buoyant, so gravity's and buoyancy's potentials cancel at every height."""
@@ -412,7 +431,8 @@ def test_wave_force_on_a_deep_sphere_decays_as_linear_theory(floating, depth):
 
 STOKES_DRIFT_RTOL = 0.05
 """Mean drift of a small neutrally buoyant sphere under a regular wave against the Stokes drift at its mean
-depth; measured +2.7% (added mass off) and −4.1% (on). Wheeler-stretched water velocity gave 3% of it."""
+depth; measured +2.7% (added mass off) and +2.5% (on; −4.1% before the added mass took the water's
+acceleration as the body meets it). Wheeler-stretched water velocity gave 3% of it."""
 
 
 @pytest.mark.parametrize("added_mass", [True, False])
