@@ -46,6 +46,8 @@ NUMERIC_KEYS = {
   "choppiness": (1, "FFT horizontal displacement scale"),
   "ocean_seed": (1, "FFT ocean seed (int >= 0)"),
   "ocean_dt": (1, "FFT refresh interval, s"),
+  "spreading": (1, "FFT directional spreading exponent s of cos^2s((θ − θ_w)/2), in [0, 100]"),
+  "gamma": (1, "JONSWAP peak enhancement factor, in [1, 10]"),
   "level": (1, "mean water level, m"),
   "waves": (None, "Gerstner waves, 5 numbers each: amplitude wavelength direction phase steepness"),
 }
@@ -58,7 +60,7 @@ TEXT_KEYS = {
 }
 OCEAN_KINDS = ("calm", "fft", "gerstner")
 FFT_KEYS = ("wind_speed", "hs", "wind_direction", "resolution", "size", "choppiness", "ocean_seed", "ocean_dt",
-            "spectrum")
+            "spectrum", "spreading", "gamma")
 INT_KEYS = ("points", "min_points_per_geom", "seed", "resolution", "ocean_seed")
 
 
@@ -190,7 +192,8 @@ def _ocean_from_config(cfg: dict) -> Ocean:
       raise ValueError("custom field 'mjfloat/waves' needs 5 numbers per wave "
                        "(amplitude wavelength direction phase steepness) for mjfloat/ocean 'gerstner'")
     return Ocean.gerstner([GerstnerWave(*map(float, w)) for w in np.reshape(waves, (-1, 5))], level=level)
-  kwargs = {k: cfg[k] for k in ("wind_direction", "resolution", "size", "choppiness", "spectrum", "ocean_dt") if k in cfg}
+  kwargs = {k: cfg[k] for k in ("wind_direction", "resolution", "size", "choppiness", "spectrum", "ocean_dt",
+                                "spreading", "gamma") if k in cfg}
   if "ocean_seed" in cfg:
     kwargs["seed"] = cfg["ocean_seed"]
   if "hs" in cfg:

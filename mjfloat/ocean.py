@@ -1053,7 +1053,7 @@ class Ocean:
     elif wind_speed is None:
       wind_speed = 10.0
     if wind_speed is not None and (not math.isfinite(wind_speed) or wind_speed <= 0):
-      raise ValueError(f"wind_speed must be > 0 m/s, in (0, 60], got {wind_speed}")
+      raise ValueError(f"wind_speed must be in [0.1, 60.0] m/s, got {wind_speed}")
     opt = FFTOption(
       wind_speed=wind_speed, wind_direction=wind_direction, resolution=resolution, size=size,
       choppiness=choppiness, seed=seed, spectrum=spectrum, spreading=spreading, gamma=gamma, ocean_dt=ocean_dt,

@@ -191,6 +191,10 @@ CONFIG_CASES = [
   Case("fft_size_zero", "size 0", "ValueError naming size", FFT + '<numeric name="mjfloat/size" data="0"/>'),
   Case("ocean_dt_zero", "ocean_dt 0", "ValueError naming ocean_dt",
        FFT + '<numeric name="mjfloat/ocean_dt" data="0"/>'),
+  Case("gamma_20", "JONSWAP gamma 20", "ValueError naming mjfloat/gamma",
+       FFT + '<text name="mjfloat/spectrum" data="jonswap"/><numeric name="mjfloat/gamma" data="20"/>'),
+  Case("spreading_negative", "spreading -1", "ValueError naming mjfloat/spreading",
+       FFT + '<numeric name="mjfloat/spreading" data="-1"/>'),
   Case("choppiness_5", "choppiness 5", "ValueError naming choppiness",
        FFT + '<numeric name="mjfloat/choppiness" data="5"/>'),
   Case("spectrum_unknown", "spectrum 'bretschneider'", "ValueError naming spectrum",
@@ -250,11 +254,13 @@ CONFIG_ERRORS = {
                           r"plane or height field\); the model's other geoms are in groups \[0\]",
   "fft_resolution_100": r"resolution must be a power of two in \[64, 1024\], got 100",
   "hs_50": r"hs must be in \[0\.01, 30\.0\], got 50\.0",
-  "wind_zero": r"wind_speed must be > 0",
+  "wind_zero": r"wind_speed must be in \[0\.1, 60\.0\] m/s, got 0\.0",
   "seed_negative": r"custom field 'mjfloat/seed': seed must be a non-negative int, got -1",
   "ocean_seed_negative": r"custom field 'mjfloat/ocean_seed': seed must be a non-negative int, got -1",
   "fft_size_zero": r"size must be > 0, got 0\.0",
   "ocean_dt_zero": r"ocean_dt must be in \[0\.0001, 10\.0\], got 0\.0",
+  "gamma_20": r"custom field 'mjfloat/gamma': gamma must be in \[1\.0, 10\.0\], got 20\.0",
+  "spreading_negative": r"custom field 'mjfloat/spreading': spreading must be in \[0\.0, 100\.0\], got -1\.0",
   "choppiness_5": r"custom field 'mjfloat/choppiness': choppiness must be in \[0\.0, 2\.0\], got 5\.0",
   "spectrum_unknown": r"spectrum must be one of .*got 'bretschneider'",
   "gerstner_without_waves": r"custom field 'mjfloat/waves' needs 5 numbers per wave",
@@ -279,6 +285,13 @@ CONFIG_ERRORS = {
 def test_configuration(case):
   with pytest.raises(ValueError, match=CONFIG_ERRORS[case.id]):
     mjfloat.Hydro(mujoco.MjModel.from_xml_string(custom_xml(case.data)))
+
+
+def test_spreading_and_gamma_come_from_the_mjcf():
+  ocean = mjfloat.Hydro(mujoco.MjModel.from_xml_string(custom_xml(
+    FFT + '<text name="mjfloat/spectrum" data="jonswap"/><numeric name="mjfloat/gamma" data="1.5"/>'
+    '<numeric name="mjfloat/spreading" data="4"/>'))).ocean
+  assert (ocean.option.spectrum, ocean.option.gamma, ocean.option.spreading) == ("jonswap", 1.5, 4.0)
 
 
 TWO_HULLS = """<mujoco><worldbody><body><freejoint/><geom name="hull" type="box" size=".5 .3 .2"/>
