@@ -936,6 +936,35 @@ class _FFTDeviceState:
     return max(free, key=self.host_used.__getitem__)
 
 
+FOLD_SCAN_STEPS = 40
+"""Choppiness values scanned by ``fold_extent`` for the largest that leaves the surface single-valued."""
+
+
+def fold_extent(h0: np.ndarray, khat: np.ndarray, choppiness: float, cell: float) -> tuple[float, float]:
+  """(share of grid cells where x + λ·D folds, the largest λ ≤ ``choppiness`` at which none does, to
+  λ/``FOLD_SCAN_STEPS``) at t = 0, from the initial spectrum ``h0`` (N, N, 2) and unit wave vectors ``khat``,
+  by numpy's FFT at construction: the displacement D(k) = i·k̂·h(k) with h(k) = h0(k) + h0*(−k) (Tessendorf 2001,
+  eqs. 26 and 29), and per cell the Jacobian of its four nodes' bilinear map at the first node,
+  (1 + λ·∂xDx)(1 + λ·∂yDy) − λ²·∂yDx·∂xDy, as the height search takes it."""
+  n = h0.shape[0]
+  spectrum = h0[..., 0] + 1j * h0[..., 1]
+  height = spectrum + np.conj(np.roll(np.flip(spectrum, (0, 1)), 1, (0, 1)))
+  packed = (np.fft.ifft2(1j * (khat[..., 0] + 1j * khat[..., 1]) * height) * (n * n)).T  # Dx + i·Dy, [y, x]
+  dx, dy = packed.real, packed.imag
+  a, b = (np.roll(dx, -1, 1) - dx) / cell, (np.roll(dx, -1, 0) - dx) / cell
+  c, d = (np.roll(dy, -1, 0) - dy) / cell, (np.roll(dy, -1, 1) - dy) / cell
+  jacobian = lambda lam: (1 + lam * a) * (1 + lam * c) - lam * lam * b * d  # noqa: E731
+  folded = float(np.mean(jacobian(choppiness) <= 0.0))
+  single_valued = 0.0
+  if folded == 0.0:
+    return 0.0, choppiness
+  for lam in np.linspace(0.0, choppiness, FOLD_SCAN_STEPS + 1)[1:]:
+    if jacobian(lam).min() <= 0.0:
+      break
+    single_valued = float(lam)
+  return folded, single_valued
+
+
 class Ocean:
   """A water surface: calm, a sum of Gerstner waves, or a Tessendorf FFT ocean.
 
@@ -1100,6 +1129,14 @@ class Ocean:
     with np.errstate(divide="ignore", invalid="ignore"):
       khat = np.nan_to_num(np.stack([kx / k, ky / k], axis=-1))
     ocean._h0 = (h0.astype(np.float32), np.sqrt(GRAVITY * k).astype(np.float32), khat.astype(np.float32))
+    if opt.choppiness > 0.0:
+      folded, single_valued = fold_extent(h0, khat, opt.choppiness, opt.size / n)
+      if folded > 0.0:
+        warnings.warn(
+          f"Ocean.fft: at choppiness {opt.choppiness} the displacement folds the surface over {100 * folded:.2g}% "
+          f"of the patch at t = 0 (the Jacobian of x + λ·D is not positive there): the surface overhangs, so a "
+          f"point under a fold has several heights and a query returns one of them, which may jump as the fold "
+          f"moves; choppiness <= {single_valued:.2g} keeps this sea single-valued at t = 0", stacklevel=2)
     return ocean
 
   # -- device data -----------------------------------------------------------------------------------------

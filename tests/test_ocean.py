@@ -2,6 +2,7 @@
 
 import functools
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -236,7 +237,9 @@ STEEP_SEA_OFF_FRACTION = 5e-4
 
 
 def test_steep_choppy_sea_heights_match_the_labels_they_come_from():
-  ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=1024, size=256.0, choppiness=2.0, seed=0, ocean_dt=0.1)
+  with pytest.warns(UserWarning, match=r"at choppiness 2\.0 the displacement folds the surface over .*% of the "
+                    r"patch at t = 0 .* choppiness <= 1\.6 keeps this sea single-valued"):
+    ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=1024, size=256.0, choppiness=2.0, seed=0, ocean_dt=0.1)
   t = 0.5  # a snapshot time: the interpolant is the grid itself
   grid = _grid_field(ocean, t)
   n, cell = 1024, 256.0 / 1024
@@ -256,6 +259,13 @@ def test_steep_choppy_sea_heights_match_the_labels_they_come_from():
   error = np.abs(ocean.height(labels + 2.0 * g[:, 1:3], t) - g[:, 0])[unfolded] / ocean.hs
   assert error.max() < STEEP_SEA_WORST_HS
   assert np.mean(error > 0.01) < STEEP_SEA_OFF_FRACTION
+
+
+@pytest.mark.parametrize("wind_speed", [10.0, 25.0])
+def test_the_default_choppiness_does_not_fold_the_sea(wind_speed):
+  with warnings.catch_warnings():
+    warnings.simplefilter("error")
+    mjfloat.Ocean.fft(wind_speed=wind_speed, resolution=256, size=256.0 if wind_speed < 20 else 1024.0)
 
 
 GERSTNER_NEAR_FOLD_ATOL_HS = 1e-4
