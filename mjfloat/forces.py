@@ -1153,12 +1153,13 @@ def body_wrench_kernel(
     drift = label_drift(ocean, at, t_ocean)
     relative = v_cb - wp.vec3(drift[0], drift[1], 0.0)
     speed = wp.length(relative)
+    convective = wp.vec3(0.0)
     if speed > 0.0:
       reach = relative * (FD_STEP / speed)
       ahead = water_and_head_at(ocean, at + reach, t_ocean)
       behind = water_and_head_at(ocean, at - reach, t_ocean)
-      unpushed += wp.vec3(ahead[1] - behind[1], ahead[2] - behind[2], ahead[3] - behind[3]) * (speed / (2.0 * FD_STEP))
-    morison += am_t * unpushed
+      convective = wp.vec3(ahead[1] - behind[1], ahead[2] - behind[2], ahead[3] - behind[3]) * (speed / (2.0 * FD_STEP))
+    morison += am_t * (unpushed + convective)
   carried_force, carried_torque = added_mass_bias(am_t, am_r, hbody_added_spread[hb] * frac, rigid_mass,
                                                   inertia, dt, ang,
                                                   lin + wp.cross(ang, centre - root_com),
