@@ -36,16 +36,16 @@ PM_BETA = 0.74
 """Shape constant β of the Pierson–Moskowitz spectrum, for wind measured at 19.5 m."""
 
 SEARCH_ITERS = 16
-"""Most evaluations of the Gerstner height search (stopped once a step is under 0.1 mm): Newton from the
-query point converges in 3–5 where the wave set is far from folding; near the fold bound (Σ Q·A·k → 1) some
-queries need halved steps (``_gerstner_label``), and 8 plain Newton steps left heights 9 m off there."""
+"""Most evaluations of the Gerstner height search (stopped once a step is under 0.1 mm): near the fold bound
+(Σ Q·A·k → 1) some queries need halved steps (``_gerstner_label``), where 8 plain Newton steps left heights
+9 m off."""
 
 NEWTON_ITERS = 12
 """Most evaluations of the FFT height search. Newton on the bilinear field converges quadratically once the
 label stays in one cell, and from the query point the first step lands within λ·|∇D|·|D| of it (cm): most
 searches stop after one or two (``NEWTON_EXIT_STEP``). Where the displacement spans many cells of a steep
 field (choppiness 2 on a 1024² grid: 15 cells), Newton steps overshoot across cells and are halved
-(``_choppy_label``); three plain steps left 0.1% of the heights there 1% of Hs or more off, 0.6 Hs at worst."""
+(``_label_search``); three plain steps left 0.1% of the heights there 1% of Hs or more off, 0.6 Hs at worst."""
 
 NEWTON_EXIT_STEP = 1e-2
 """m: a Newton step this short that stays in its cell ends the search. From the query point the first step is
