@@ -374,6 +374,45 @@ def test_water_acceleration_is_the_time_derivative_of_velocity(kind):
   assert np.linalg.norm(acc - fd) / np.linalg.norm(fd) < RATE_RTOL
 
 
+LABEL_DRIFT_RTOL = 0.005
+"""Relative rms error of ∂u/∂t at fixed points against the particle acceleration less (w·∇)u, w the label
+drift (seen: 7e-4 on the FFT sea at choppiness 1, 9e-4 for choppy Gerstner waves; without the drift term,
+0.10 and 0.05)."""
+
+
+@wp.kernel
+def _drift_kernel(ocean: OceanData, points: wp.array(dtype=wp.vec3), t: wp.float64, out: wp.array(dtype=wp.vec2)):
+  i = wp.tid()
+  out[i] = ocean_mod.label_drift(ocean, points[i], t)
+
+
+@pytest.mark.parametrize("kind", ["fft", "gerstner"])
+def test_the_water_rate_at_a_point_is_the_particle_acceleration_less_the_label_drift(kind):
+  """Under choppy waves the water at a fixed point changes as labels stream past it: ∂u/∂t = Du/Dt − (w·∇)u,
+  with Du/Dt the surface particle's acceleration (``acceleration``) and w the label drift (``label_drift``),
+  which the added mass's body-following rate relies on. Checked 0.5–3 m down, against central differences
+  in time and along w."""
+  if kind == "fft":
+    ocean = mjfloat.Ocean.fft(wind_speed=9.0, resolution=64, size=256.0, choppiness=1.0, seed=5)
+  else:
+    ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(0.5, 40.0, 20.0, 0.3, 0.8),
+                                    mjfloat.GerstnerWave(0.2, 13.0, 110.0, 1.0, 0.6)])
+  rng = np.random.default_rng(6)
+  xyz = np.concatenate([rng.uniform(0, 256, (300, 2)), rng.uniform(-3.0, -0.5, (300, 1))], 1)
+  t, h, dx = 4.33, 1e-3, 1e-2
+  ocean.refresh(t)  # the snapshots around t, which the Python queries take themselves
+  drift = wp.zeros(len(xyz), dtype=wp.vec2)
+  wp.launch(_drift_kernel, dim=len(xyz), inputs=[ocean.data("cpu"), wp.array(xyz, dtype=wp.vec3), t], outputs=[drift])
+  w = np.c_[drift.numpy(), np.zeros(len(xyz))]
+  speed = np.linalg.norm(w, axis=1, keepdims=True)
+  step = w / np.maximum(speed, 1e-12) * dx
+  convective = (ocean.velocity(xyz + step, t) - ocean.velocity(xyz - step, t)) / (2 * dx) * speed
+  rate = (ocean.velocity(xyz, t + h) - ocean.velocity(xyz, t - h)) / (2 * h)
+  particle = ocean.acceleration(xyz, t)
+  assert np.linalg.norm(particle - convective - rate) / np.linalg.norm(rate) < LABEL_DRIFT_RTOL
+  assert np.linalg.norm(particle - rate) / np.linalg.norm(rate) > 5 * LABEL_DRIFT_RTOL  # the drift matters here
+
+
 def test_heights_are_continuous_across_refreshes():
   ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
   xy = np.random.default_rng(2).uniform(0, 256, (500, 2))
