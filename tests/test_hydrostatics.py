@@ -223,14 +223,17 @@ def test_small_buoy_follows_a_long_wave(floating):
 
 
 THIN_PLATE_MEAN_DEPTH = 0.02
-"""m: the mean height of a thin floating plate's centre over the surface under it, riding a 50 m Airy wave,
-from 10 s to 30 s, either way (seen: +5.5 mm and −0.1 mm; before the added mass took the water's acceleration
-as the plate meets it, −0.83 m and −0.19 m: the plate sank under its added mass, 100 to 1000 times its own)."""
+"""m: the mean height of a thin floating plate's centre over the surface under it, from 10 s to 30 s, either
+way: riding a 50 m Airy wave (seen: +5.5 mm and −5.0 mm) and the choppy 10 m/s FFT sea (−11 mm). Before the
+added mass took the water's acceleration as the plate meets it: −0.83 m, −0.16 m and −29 mm; the plate sank
+under its added mass, 100 to 1000 times its own."""
 
 
-@pytest.mark.parametrize("thickness, amplitude", [(0.001, 0.3), (0.01, 1.0)])
+@pytest.mark.parametrize("thickness, amplitude", [(0.001, 0.3), (0.01, 1.0), (0.01, None)])
 def test_a_thin_plate_rides_a_wave_without_sinking(floating, thickness, amplitude):
-  ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(amplitude, 50.0, steepness=0.0)])
+  """A 1 m² plate of 500 kg/m³; ``amplitude`` None: the 10 m/s FFT sea at choppiness 1."""
+  ocean = (mjfloat.Ocean.fft(wind_speed=10.0) if amplitude is None
+           else mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(amplitude, 50.0, steepness=0.0)]))
   xml = box_xml((0.5, 0.5, thickness / 2), 500.0, timestep=0.005)
   model, data, _ = floating(xml, points=500, ocean=ocean)
   above = []
