@@ -486,13 +486,23 @@ def _choppy_label(ocean: OceanData, blended: bool, slots: wp.vec2i, value: wp.ve
   between it and the root), it is continued from the root at half the choppiness, which a field that
   steep still leaves single-valued (a homotopy in λ, e.g. Allgower & Georg 1990, *Numerical Continuation
   Methods*, ch. 1): on a 1024² grid at choppiness 2, 1e-4 of the queries, 0.17 Hs off before."""
-  x0, converged = _label_search(ocean, blended, slots, value, xy, start, ocean.choppiness)
-  if not converged:
-    half, half_converged = _label_search(ocean, blended, slots, value, xy, wp.vec2(0.0), 0.5 * ocean.choppiness)
-    x1, full_converged = _label_search(ocean, blended, slots, value, xy, half - xy, ocean.choppiness)
-    if full_converged:
-      x0 = x1
-  return x0
+  label = xy + start
+  lam = ocean.choppiness
+  result = label
+  for attempt in range(3):  # one search in a loop, not three inlined: the GPU kernels' registers
+    if attempt == 1:  # it stalled: from the query point at half the choppiness, then (2) on from that root
+      label = xy
+      lam = 0.5 * ocean.choppiness
+    if attempt == 2:
+      lam = ocean.choppiness
+    found, converged = _label_search(ocean, blended, slots, value, xy, label - xy, lam)
+    label = found
+    if attempt == 0:
+      result = found
+    if converged and attempt != 1:
+      result = found
+      break
+  return result
 
 
 @wp.func
