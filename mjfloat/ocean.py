@@ -437,14 +437,28 @@ def _newton_step(ocean: OceanData, xy: wp.vec2, x0: wp.vec2, d00: wp.vec2, d10: 
 
 
 @wp.func
+def _backtrack(x0: wp.vec2, residual: wp.vec2, step: wp.vec2, base: wp.vec2, base_r2: float, trial: wp.vec2):
+  """One step of a Newton search with backtracking (Dennis & Schnabel 1996, *Numerical Methods for
+  Unconstrained Optimization and Nonlinear Equations*, §6.3), m: x0 was tried from ``base``, the point of
+  least |R|² so far (``base_r2``), by ``trial``, and there has ``residual`` and Newton ``step``. If |R| fell,
+  x0 becomes the base and its full step the trial; else the trial is halved. Returns (next point, base,
+  base_r2, trial, whether x0 was accepted)."""
+  r2 = wp.dot(residual, residual)
+  accepted = r2 < base_r2
+  if accepted:
+    return x0 + step, x0, r2, step, accepted
+  half = trial * 0.5
+  return base + half, base, base_r2, half, accepted
+
+
+@wp.func
 def _label_search(ocean: OceanData, blended: bool, slots: wp.vec2i, value: wp.vec4, xy: wp.vec2, start: wp.vec2,
                   lam: float):
   """(label x0, whether the search converged) of ``_choppy_label`` at choppiness ``lam``, from xy + start: at
   most ``NEWTON_ITERS`` evaluations, fewer once a step is short (``NEWTON_EXIT_STEP``). A step after which the
-  residual |R| has not fallen is halved and tried again (backtracking: for an invertible Jacobian, Newton's
-  direction lowers |R|² over a short enough step; e.g. Dennis & Schnabel 1996, *Numerical Methods for
-  Unconstrained Optimization and Nonlinear Equations*, §6.3), so that steps across cells of a steep field do
-  not run away; a short step that stays in its cell is taken unchecked, as within one cell the field is
+  residual |R| has not fallen is halved and tried again (``_backtrack``: for an invertible Jacobian, Newton's
+  direction lowers |R|² over a short enough step), so that steps across cells of a steep field do not run
+  away; a short step that stays in its cell is taken unchecked, as within one cell the field is
   smooth."""
   base = xy + start  # the point of least residual so far, and the step tried from it
   base_r2 = float(FLOAT32_MAX)
@@ -457,15 +471,7 @@ def _label_search(ocean: OceanData, blended: bool, slots: wp.vec2i, value: wp.ve
                                    _corner_displacement(ocean, blended, slots, value, j0, i1),
                                    _corner_displacement(ocean, blended, slots, value, j1, i0),
                                    _corner_displacement(ocean, blended, slots, value, j1, i1), fu, fv, lam)
-    r2 = wp.dot(residual, residual)
-    accepted = r2 < base_r2
-    if accepted:
-      base = x0
-      base_r2 = r2
-      trial = step
-    else:
-      trial = trial * 0.5
-    x0 = base + trial
+    x0, base, base_r2, trial, accepted = _backtrack(x0, residual, step, base, base_r2, trial)
     k0, l0, k1, l1, fu, fv = _cell(ocean, x0)
     if accepted and k0 == i0 and l0 == j0 and wp.dot(trial, trial) < NEWTON_EXIT_STEP * NEWTON_EXIT_STEP:
       converged = True
@@ -587,15 +593,7 @@ def _gerstner_label(ocean: OceanData, xy: wp.vec2, t: wp.float64) -> wp.vec2:
   x0 = base
   for _ in range(ocean.search_iters):
     residual, step = _gerstner_terms(ocean, xy, x0, t)
-    r2 = wp.dot(residual, residual)
-    accepted = r2 < base_r2
-    if accepted:
-      base = x0
-      base_r2 = r2
-      trial = step
-    else:
-      trial = trial * 0.5
-    x0 = base + trial
+    x0, base, base_r2, trial, accepted = _backtrack(x0, residual, step, base, base_r2, trial)
     if accepted and wp.dot(trial, trial) < 1e-8:
       break
   return x0
