@@ -192,8 +192,8 @@ def _ocean_from_config(cfg: dict) -> Ocean:
       raise ValueError("custom field 'mjfloat/waves' needs 5 numbers per wave "
                        "(amplitude wavelength direction phase steepness) for mjfloat/ocean 'gerstner'")
     return Ocean.gerstner([GerstnerWave(*map(float, w)) for w in np.reshape(waves, (-1, 5))], level=level)
-  kwargs = {k: cfg[k] for k in ("wind_direction", "resolution", "size", "choppiness", "spectrum", "ocean_dt",
-                                "spreading", "gamma") if k in cfg}
+  # Ocean.fft's keyword arguments by their own names; the sea state and the seed are taken apart below.
+  kwargs = {k: cfg[k] for k in FFT_KEYS if k in cfg and k not in ("wind_speed", "hs", "ocean_seed")}
   if "ocean_seed" in cfg:
     kwargs["seed"] = cfg["ocean_seed"]
   if "hs" in cfg:
