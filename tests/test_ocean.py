@@ -359,15 +359,21 @@ def test_vertical_velocity_is_the_time_derivative_of_height(t):
   assert np.linalg.norm(w_level - fd) / np.linalg.norm(fd) < RATE_RTOL
 
 
+def _moving_water(kind: str, choppy: bool):
+  """A 9 m/s FFT sea or two Gerstner waves, at choppiness 1 and steepness 0.8 and 0.6 if ``choppy`` (else
+  none), and 300 points 0.5–3 m down: the sea and points of the rate tests below."""
+  if kind == "fft":
+    ocean = mjfloat.Ocean.fft(wind_speed=9.0, resolution=64, size=256.0, choppiness=float(choppy), seed=5)
+  else:
+    ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(0.5, 40.0, 20.0, 0.3, 0.8 if choppy else 0.0),
+                                    mjfloat.GerstnerWave(0.2, 13.0, 110.0, 1.0, 0.6 if choppy else 0.0)])
+  rng = np.random.default_rng(6)
+  return ocean, np.concatenate([rng.uniform(0, 256, (300, 2)), rng.uniform(-3.0, -0.5, (300, 1))], 1)
+
+
 @pytest.mark.parametrize("kind", ["fft", "gerstner"])
 def test_water_acceleration_is_the_time_derivative_of_velocity(kind):
-  if kind == "fft":
-    ocean = mjfloat.Ocean.fft(wind_speed=9.0, resolution=64, size=256.0, choppiness=0.0, seed=5)
-  else:
-    ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(0.5, 40.0, 20.0, 0.3, 0.0),
-                                    mjfloat.GerstnerWave(0.2, 13.0, 110.0, 1.0, 0.0)])
-  rng = np.random.default_rng(6)
-  xyz = np.concatenate([rng.uniform(0, 256, (300, 2)), rng.uniform(-3.0, -0.5, (300, 1))], 1)
+  ocean, xyz = _moving_water(kind, choppy=False)
   t, h = 4.33, 1e-3
   fd = (ocean.velocity(xyz, t + h) - ocean.velocity(xyz, t - h)) / (2 * h)
   acc = ocean.acceleration(xyz, t)
@@ -392,13 +398,7 @@ def test_the_water_rate_at_a_point_is_the_particle_acceleration_less_the_label_d
   with Du/Dt the surface particle's acceleration (``acceleration``) and w the label drift (``label_drift``),
   which the added mass's body-following rate relies on. Checked 0.5–3 m down, against central differences
   in time and along w."""
-  if kind == "fft":
-    ocean = mjfloat.Ocean.fft(wind_speed=9.0, resolution=64, size=256.0, choppiness=1.0, seed=5)
-  else:
-    ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(0.5, 40.0, 20.0, 0.3, 0.8),
-                                    mjfloat.GerstnerWave(0.2, 13.0, 110.0, 1.0, 0.6)])
-  rng = np.random.default_rng(6)
-  xyz = np.concatenate([rng.uniform(0, 256, (300, 2)), rng.uniform(-3.0, -0.5, (300, 1))], 1)
+  ocean, xyz = _moving_water(kind, choppy=True)
   t, h, dx = 4.33, 1e-3, 1e-2
   ocean.refresh(t)  # the snapshots around t, which the Python queries take themselves
   drift = wp.zeros(len(xyz), dtype=wp.vec2)
