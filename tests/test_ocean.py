@@ -25,6 +25,8 @@ CHOPPY_SEARCH_TOL_HS = 0.005
 """Choppy height query against a brute-force dense search, as a fraction of Hs."""
 RATE_RTOL = 0.02
 """∂η/∂t from the velocity field against a central difference in time."""
+VARIANCE_FORM_RTOL = 1e-12
+"""Each cell's variance from the closed wavenumber form against S(ω)·D(θ)·(dω/dk)/k, relative to the largest."""
 CONTINUITY_GAIN = 20.0
 """|Δη| across a snapshot refresh over ε must stay below this times Hs/Tp·ε: no pops."""
 
@@ -90,6 +92,26 @@ def test_significant_wave_height_matches_pierson_moskowitz(wind_speed, size):
   hs_pm = 0.2092 * wind_speed**2 / 9.81  # 2·√(α/β)·U²/g, Pierson & Moskowitz (1964)
   assert ocean.hs_spectrum == pytest.approx(hs_pm, rel=1e-3)
   assert 4.0 * math.sqrt(np.mean(variances)) == pytest.approx(hs_pm, rel=HS_RTOL)
+
+
+@pytest.mark.parametrize("spectrum,wind_direction,spreading", [("pierson_moskowitz", 0.0, 10.0),
+                                                               ("jonswap", 37.0, 2.5)])
+def test_cell_variance_is_the_frequency_spectrum_spread_over_the_k_plane(spectrum, wind_direction, spreading):
+  opt = mjfloat.types.FFTOption(resolution=64, size=200.0, spectrum=spectrum, wind_direction=wind_direction,
+                                spreading=spreading)
+  variance = ocean_mod.cell_variance(opt, opt.wind_speed, subsamples=1)
+  dk = 2 * np.pi / opt.size
+  kx, ky = np.meshgrid(np.fft.fftfreq(64, 1 / 64) * dk, np.fft.fftfreq(64, 1 / 64) * dk, indexing="ij")
+  k = np.hypot(kx, ky)
+  k[0, 0] = 1.0  # the mean's cell, which carries none
+  omega = np.sqrt(9.81 * k)
+  theta = np.arctan2(ky, kx) - math.radians(wind_direction)
+  s = spreading  # Longuet-Higgins et al. (1963): D = N_s·|cos(θ/2)|^{2s}, normalised over [−π, π]
+  spread = math.gamma(s + 1) / (2 * math.sqrt(math.pi) * math.gamma(s + 0.5)) * np.abs(np.cos(theta / 2)) ** (2 * s)
+  expected = ocean_mod.frequency_spectrum(omega, opt.wind_speed, spectrum, opt.gamma) * 9.81 / (2 * omega) / k
+  expected = expected * spread * dk * dk
+  expected[0, 0] = expected[32, :] = expected[:, 32] = 0.0
+  assert np.max(np.abs(variance - expected)) <= VARIANCE_FORM_RTOL * expected.max()
 
 
 def test_peak_period_matches_spectrum():
