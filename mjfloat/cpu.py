@@ -9,7 +9,8 @@ known ``MjData``. Every MjData of an attached model gets hydro, including ones m
 the viewer's, dm_control's and ``mujoco.rollout``'s.
 
 The callback keeps no state that changes the physics: its random points are a function of the simulation
-time, and the added mass goes into the current mass matrix, refactored here with ``mj_factorM``.
+time, and the added mass goes into the current mass matrix, refactored here with ``mj_factorM`` (once: a
+matrix that the position stage did not rebuild since gets it in place of the last, ``mass_added``).
 Threads: evaluations of every hook take turns under ``types.HOST_KERNEL_LOCK``, so ``mujoco.rollout`` with
 several threads is correct but runs the hydro part one data at a time. Staging and workspace could be had
 per thread, but Warp 1.19's CPU tile kernels share one static buffer per module for their "shared" memory,
@@ -177,6 +178,11 @@ class CpuHook:
     self.qfrc = wp.zeros((1, max(m.nv, 1)), dtype=float, device=self.device)
     self.views: collections.OrderedDict = collections.OrderedDict()
     self.results: collections.OrderedDict = collections.OrderedDict()
+    # Per MjData, the mass matrix before and after this hook last added the added mass: a call that finds M
+    # as it left it (MuJoCo ran the velocity stage again without the position stage, which rebuilds M:
+    # mj_forwardSkip, mj_stepSkip and mj_inverseSkip from mjSTAGE_POS, as mjd_transitionFD does) takes it
+    # back out first, instead of adding it again on every call.
+    self.mass_added: collections.OrderedDict = collections.OrderedDict()
     self.errors = 0
     self.nan_steps = 0
     self.last_error: BaseException | None = None
@@ -314,7 +320,16 @@ class CpuHook:
     if self.model.nv:
       views["qfrc_passive"] += a["qfrc"]
       if hydro.option.added_mass:
-        views["M"] += a["added_m"]
+        mass = views["M"]
+        last = self.mass_added.get(key)
+        if last is not None and np.array_equal(mass, last[1]):
+          mass[:] = last[0]
+        before = mass.copy()
+        mass += a["added_m"]
+        self.mass_added[key] = (before, mass.copy())
+        self.mass_added.move_to_end(key)
+        while len(self.mass_added) > _RESULT_CACHE:
+          self.mass_added.popitem(last=False)
         self.lib.mj_factorM(m_ptr, d_ptr)
         if mujoco.mj_isDual(self.model):  # PGS and noslip use efc_AR = J·M⁻¹·Jᵀ, computed before this stage
           self.lib.mj_projectConstraint(m_ptr, d_ptr)

@@ -190,6 +190,40 @@ def test_callback_keeps_no_state_between_calls(floating):
   np.testing.assert_array_equal(data.qacc, first)
 
 
+TRANSITION_FD_ATOL = 1e-3
+"""mjd_transitionFD's ∂qvel'/∂qvel against central differences of whole mj_step calls (each rebuilds M)."""
+
+
+def test_rerunning_the_velocity_stage_adds_the_added_mass_once(floating):
+  """mj_forwardSkip and mj_inverseSkip from mjSTAGE_POS run the passive stage again on a mass matrix that the
+  position stage did not rebuild; mjd_transitionFD perturbs velocities so. The added mass went in again on
+  every such call (M[0] 76 -> 89 -> 102), and the derivatives came out at -20 to 47 for ~1."""
+  model, data, _ = floating(box_xml(pos=(0, 0, -0.05), timestep=0.005), ocean=mjfloat.Ocean.calm())
+  data.qvel[:] = [0.3, 0.1, -0.2, 0.5, 0.2, 0.1]
+  mujoco.mj_forward(model, data)
+  mass, qacc = data.M.copy(), data.qacc.copy()
+  for _ in range(3):
+    mujoco.mj_forwardSkip(model, data, mujoco.mjtStage.mjSTAGE_POS, 0)
+    np.testing.assert_array_equal(data.M, mass)
+    np.testing.assert_array_equal(data.qacc, qacc)
+  mujoco.mj_inverse(model, data)
+  inverse = data.qfrc_inverse.copy()
+  mujoco.mj_inverseSkip(model, data, mujoco.mjtStage.mjSTAGE_POS, 0)
+  np.testing.assert_allclose(data.qfrc_inverse, inverse, atol=1e-9)
+  a = np.zeros((2 * model.nv, 2 * model.nv))
+  mujoco.mjd_transitionFD(model, data, 1e-6, 1, a, None, None, None)
+  by_step = np.zeros((model.nv, model.nv))
+  for i in range(model.nv):
+    ends = []
+    for sign in (1.0, -1.0):
+      probe = copy.copy(data)
+      probe.qvel[i] += sign * 1e-6
+      mujoco.mj_step(model, probe)
+      ends.append(probe.qvel.copy())
+    by_step[:, i] = (ends[0] - ends[1]) / 2e-6
+  np.testing.assert_allclose(a[model.nv:, model.nv:], by_step, atol=TRANSITION_FD_ATOL)
+
+
 def test_two_models_with_hydro_in_one_process(floating):
   ma, da, _ = floating(box_xml((0.5, 0.5, 0.2), 300.0, pos=(0, 0, 0.2)))
   mb, db, _ = floating(box_xml((0.3,), 700.0, pos=(0, 0, 0.3), shape="sphere"))
