@@ -510,14 +510,15 @@ class Hydro:
   # -- evaluation ------------------------------------------------------------------------------------------
 
   def launch(self, ws: Workspace, *, ocean_time, timestep, gravity, xmat, xipos, ximat, subtree_com, cvel,
-             cdof, cdof_dot, qvel, qfrc, world_offset, world_base: int = 0, device=None):
+             cdof, cdof_dot, qvel, qfrc, world_offset, world_base: int = 0, device=None, tables=None):
     """Launches the hydro kernels for every world of the state arrays, adding Jᵀ·wrench into ``qfrc``
     and writing the workspace (``ws.flags`` must be zero on entry). No host synchronisation: capturable in
     a graph (a CUDA graph, or on the CPU device the graph that the CPU hook replays every step).
     ``timestep`` (s) and ``gravity`` (m/s², vec3) are device arrays read per world, index modulo their length,
-    like mujoco_warp's ``opt`` fields."""
+    like mujoco_warp's ``opt`` fields. ``tables``: the device tables to use (default: the current ones; a batched
+    Model keeps those of the geometry it was attached with, which a later rebuild leaves unchanged)."""
     device = wp.get_device(device)
-    tab = self.tables(device)
+    tab = tables if tables is not None else self.tables(device)
     opt = self.option
     nworld = xipos.shape[0]
     ocean = self.ocean.data(device)

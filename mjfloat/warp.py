@@ -22,7 +22,7 @@ import weakref
 import numpy as np
 import warp as wp
 
-from mjfloat.types import finite
+from mjfloat.types import HOST_KERNEL_LOCK, finite
 
 wp.set_module_options({"enable_backward": False})
 
@@ -132,7 +132,7 @@ class WarpHook:
       raise ValueError("this mujoco_warp Model already has a Hydro attached; detach it first: "
                        "hydro.detach_model(m), or mjfloat.detach(m) where that Hydro is out of reach")
     _check_model_fields(hydro, m)
-    self.tables = hydro.tables(self.device)
+    self.tables = hydro.tables(self.device)  # the geometry m holds: a later rebuild of the Hydro leaves it
     self.states: dict[int, tuple] = {}  # id(Data) -> (weakref to it, _WorldState): own clock and outputs
     self._no_gravity = wp.zeros(1, dtype=wp.vec3, device=self.device)
     self.previous = m.callback.passive
@@ -169,6 +169,13 @@ class WarpHook:
   def _passive(self, m, d):
     if self.previous is not None:
       self.previous(m, d)
+    if self.device.is_cuda:
+      self._evaluate(m, d)
+      return
+    with HOST_KERNEL_LOCK:  # Warp's CPU tile kernels share one buffer per module (``types.HOST_KERNEL_LOCK``)
+      self._evaluate(m, d)
+
+  def _evaluate(self, m, d):
     st = self.prepare(d)
     nworld = d.time.shape[0]
     dev = self.device
@@ -182,7 +189,7 @@ class WarpHook:
                  xipos=d.xipos,
                  ximat=d.ximat, subtree_com=d.subtree_com, cvel=d.cvel, cdof=d.cdof, cdof_dot=d.cdof_dot,
                  qvel=d.qvel, qfrc=d.qfrc_passive,
-                 world_offset=st.offsets, world_base=self.world_base, device=dev)
+                 world_offset=st.offsets, world_base=self.world_base, device=dev, tables=self.tables)
     if hydro.option.added_mass and m.nv:
       import mujoco_warp
 

@@ -217,6 +217,54 @@ def test_a_mujoco_warp_model_whose_geometry_differs_from_the_hydros_is_refused()
       hydro.attach(m)
 
 
+def test_a_rebuild_on_the_cpu_path_leaves_an_attached_batched_model_its_geometry():
+  """One Hydro on both paths: the CPU hook rebuilds when the MjModel's geometry changes, while the batched
+  Model keeps the geometry it was put with (its buoyancy fell from 1448 to 121 N)."""
+  model = mjfloat.compile_model(TWO_BODIES)
+  with wp.ScopedDevice("cpu"):
+    hydro = mjfloat.Hydro(model, ocean=mjfloat.Ocean.calm(), points=100)
+    m = mjw.put_model(model)
+    d = mjw.put_data(model, mujoco.MjData(model), nworld=1)
+    hydro.attach(m)
+    with hydro.attach():
+      mjw.forward(m, d)
+      before = hydro.wrench(d).copy()
+      model.geom_size[0] = [0.3, 0.2, 0.1]
+      data = mujoco.MjData(model)
+      mujoco.mj_step(model, data)  # the CPU hook sees the change and rebuilds
+      assert hydro.bodies[0].volume == pytest.approx(0.048, rel=1e-3)
+      mjw.forward(m, d)
+      np.testing.assert_array_equal(hydro.wrench(d), before)
+
+
+def test_two_threads_stepping_batched_models_on_the_cpu_device_match_serial(models_dir):
+  """Warp's CPU tile kernels share one buffer per module: the batched hook on the CPU device takes the lock
+  the CPU path takes (without it, two threads aborted the process in 2 of 5 runs on this scene)."""
+  import threading
+
+  model = mjfloat.compile_model(models_dir / "scene.xml")
+
+  def run(seed, out):
+    with wp.ScopedDevice("cpu"):
+      m = mjw.put_model(model)
+      d = mjw.put_data(model, mujoco.MjData(model), nworld=2)
+      mjfloat.Hydro(model, ocean=_ocean(), points=100, seed=seed).attach(m)
+      for _ in range(6):
+        mjw.step(m, d)
+      out[seed] = d.qpos.numpy().copy()
+
+  serial, threaded = {}, {}
+  for seed in (0, 1):
+    run(seed, serial)
+  threads = [threading.Thread(target=run, args=(seed, threaded)) for seed in (0, 1)]
+  for thread in threads:
+    thread.start()
+  for thread in threads:
+    thread.join()
+  for seed in (0, 1):
+    np.testing.assert_array_equal(threaded[seed], serial[seed])
+
+
 def _determinism(device):
   _, _, a = _batched(device, seed=3)
   _, _, b = _batched(device, seed=3)
