@@ -185,6 +185,7 @@ class CpuHook:
     self.mass_added: collections.OrderedDict = collections.OrderedDict()
     self.errors = 0
     self.nan_steps = 0
+    self.warned_gravity = False
     self.last_error: BaseException | None = None
     self._watch_model()
     self._record()
@@ -299,6 +300,11 @@ class CpuHook:
     opt = self.opt  # the user may change these after attach()
     a["timestep"][0] = opt.timestep
     a["gravity"][0] = 0.0 if opt.disableflags & _GRAVITY_OFF else opt.gravity
+    if not self.warned_gravity and not opt.disableflags & _GRAVITY_OFF and (
+        abs(opt.gravity[0]) + abs(opt.gravity[1]) > 1e-6 * np.linalg.norm(opt.gravity) or opt.gravity[2] > 0.0):
+      self.warned_gravity = True  # Hydro() refuses such gravity; this one came after attach()
+      warnings.warn(f"mjfloat: opt.gravity is {opt.gravity.tolist()}, not along -z: the water surface stays "
+                    "horizontal and hydro uses the gravity's vertical part only", RuntimeWarning)
     hydro = self.hydro
     if any(v.tobytes() != b for v, b in zip(self.model_views, self.model_bytes)):  # domain randomization
       hydro.rebuild()
@@ -345,7 +351,8 @@ class CpuHook:
       return self.results[self._key(data._address)]
     except KeyError:
       raise ValueError("no hydro evaluation yet for this MjData: call mujoco.mj_forward or mj_step first (results "
-                       f"are kept for the last {_RESULT_CACHE} MjData evaluated)") from None
+                       f"are kept for the last {_RESULT_CACHE} MjData evaluated; and MuJoCo skips the passive "
+                       "callback where opt.disableflags disables both springs and dampers)") from None
 
   def wrench(self, data) -> np.ndarray:
     return self._result(data)[0].astype(np.float64)

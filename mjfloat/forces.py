@@ -65,8 +65,8 @@ mass answers is the hull's average, not the COM's, as a hull as long as the wave
 cancel: a_water is the average over the volume under the water surface, which linear theory gives from the
 wave part of the pressure force (F_wave/(ρ·V_η), so the term is the Froude–Krylov force scaled by the
 added-mass coefficients), plus, at the centre of buoyancy, the part of the water's acceleration that its
-pressure field does not give (the FFT sea's pressure decays with one wavenumber, so its short waves move the
-water more than they push it); and the water velocity in v_rel is the average over the wet surface. As the
+pressure field does not give (second order, and what the FFT sea's interpolation between depth layers
+leaves); and the water velocity in v_rel is the average over the wet surface. As the
 body enters the water its added mass grows; the momentum that mass takes, −ḟ·M_a·v_rel (von Kármán 1929,
 water entry), is applied too, so a growing mass matrix never adds kinetic energy; ḟ is the rate at which the
 wet surface sweeps through the water. It is a damping, ḟ·M_a, and goes through the same backward-Euler step as
@@ -1138,9 +1138,9 @@ def body_wrench_kernel(
     at = cb + wp.vec3(off[0], off[1], 0.0)
     at_eta = water_and_head_at(ocean, at, t_ocean)[0]
     at = wp.vec3(at[0], at[1], wp.min(at[2], at_eta - 2.0 * FD_STEP))
-    # Plus the part of the water's acceleration that its pressure field misses (on the FFT sea the pressure
-    # decays with one wavenumber, so its short waves push less than they move the water; for Gerstner waves
-    # it is second order).
+    # Plus the part of the water's acceleration that its pressure field misses (second order, and on the FFT
+    # sea what the interpolation between its depth layers leaves; with one decay wavenumber for all its
+    # components it was most of a small body's Morison force).
     unpushed = water_acceleration_at(ocean, at, t_ocean) - pressure_acceleration(ocean, at, t_ocean, g)
     # The added mass answers the water's acceleration as the body meets it, d/dt u(x_b(t), t) = ∂u/∂t +
     # (v·∇)u with v the body's velocity at its centre of buoyancy (the relative-motion form of Morison's

@@ -269,12 +269,16 @@ class Hydro:
         opt[key] = from_file[key] = cfg[key]
     for key in ("added_mass", "radiation_damping"):
       if args[key] is not None:
-        opt[key] = bool(args[key])
+        opt[key] = args[key]
       elif key in cfg:
-        opt[key] = bool(cfg[key])
+        opt[key] = from_file[key] = cfg[key]
     for key in ("implicit_drag", "world_offsets"):
       if args[key] is not None:
-        opt[key] = bool(args[key])
+        opt[key] = args[key]
+    if points is not None and points_per_area is not None:
+      raise ValueError("give points or points_per_area, not both: points_per_area would replace points")
+    if geoms is not None and groups is not None:
+      raise ValueError("give geoms or groups, not both: the geoms named would float and the groups be ignored")
     if drag is None and "drag" in cfg:
       drag = from_file["drag"] = cfg["drag"]
     if drag is not None:
@@ -569,6 +573,9 @@ class Hydro:
     ``world`` is a global world index: on the CPU path, the batched world whose random stream and sea
     offset to reproduce; on the GPU path, the index of the model's first world when a batch is sharded
     over several devices."""
+    _check_warp_model(m_warp, "attach")
+    if isinstance(world, (bool, np.bool_)) or not isinstance(world, (int, np.integer)) or world < 0:
+      raise ValueError(f"world must be a non-negative int (a global world index), got {world!r}")
     flags = (self.model.opt if m_warp is None else m_warp.opt).disableflags
     both = int(mujoco.mjtDisableBit.mjDSBL_SPRING) | int(mujoco.mjtDisableBit.mjDSBL_DAMPER)
     if flags & both == both:
@@ -737,9 +744,22 @@ def _with_follows_call(call_site, enter_site) -> bool:
   return all(ins.opname in _WITH_ENTRY_OPS for ins in between)
 
 
+def _check_warp_model(m_warp, what: str):
+  """A clear error for what is not a mujoco_warp Model where one is expected (None: the CPU path)."""
+  if isinstance(m_warp, mujoco.MjModel):
+    raise ValueError(f"{what}() takes a mujoco_warp Model (mujoco_warp.put_model(mjm)); for the CPU path of a "
+                     "mujoco.MjModel, call it with no argument")
+  if m_warp is not None and not (hasattr(m_warp, "callback") and hasattr(m_warp, "opt")):
+    raise ValueError(f"{what}() takes a mujoco_warp Model (mujoco_warp.put_model(mjm)), or nothing for the CPU "
+                     f"path; got {type(m_warp).__module__}.{type(m_warp).__name__}")
+
+
 def detach(model) -> Hydro | None:
   """Detaches whatever Hydro is attached to ``model`` (a ``mujoco.MjModel``: its CPU hook; a mujoco_warp
   Model: its passive callback), for when that Hydro object is out of reach. Returns it, or None."""
+  if not isinstance(model, mujoco.MjModel) and not (hasattr(model, "callback") and hasattr(model, "opt")):
+    raise ValueError("mjfloat.detach() takes a mujoco.MjModel or a mujoco_warp Model, got "
+                     f"{type(model).__module__}.{type(model).__name__}")
   if isinstance(model, mujoco.MjModel):
     from mjfloat import cpu
 

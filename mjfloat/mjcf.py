@@ -17,6 +17,7 @@ Python arguments to ``mjfloat.Hydro`` or ``mjfloat.load`` override the file.
 
 from __future__ import annotations
 
+import warnings
 
 import mujoco
 import numpy as np
@@ -26,6 +27,8 @@ from mjfloat.ocean import Ocean
 from mjfloat.types import OVERLAP_RULES, PRESSURE_MODELS, GerstnerWave
 
 PREFIX = "mjfloat/"
+MAX_LISTED = 8
+"""Geoms named in one warning; the rest are elided."""
 
 # key: (kind, expected count or None for any, description)
 NUMERIC_KEYS = {
@@ -69,14 +72,31 @@ def _names(model: mujoco.MjModel, obj: int, count: int):
     yield i, mujoco.mj_id2name(model, obj, i) or ""
 
 
+def _field_key(name: str) -> tuple[str, str] | None:
+  """(prefix, key) of a custom field named ``[prefix]mjfloat/key``, or None. A model composed with
+  ``MjSpec.attach(prefix="boat/")`` names its child's fields ``boat/mjfloat/…``; dm_control's mjcf, which
+  forbids '/' in identifiers unless ``escape_separators=True``, writes ``mjfloat\\…``."""
+  normal = name.replace("\\", "/")
+  at = normal.rfind(PREFIX)
+  if at < 0 or (at > 0 and normal[at - 1] != "/"):
+    if "mjfloat" in name.lower():
+      warnings.warn(f"custom field '{name}' looks like an mjfloat setting but is not read: mjfloat reads fields "
+                    f"named {PREFIX}<key> (after a prefix ending in '/', as MjSpec.attach adds)", stacklevel=3)
+    return None
+  return normal[:at], normal[at + len(PREFIX):]
+
+
 def read_custom(model: mujoco.MjModel) -> dict:
   """The ``mjfloat/`` fields of a compiled model as a dict of Python values; raises ValueError naming
-  the field for an unknown key or a value of the wrong type or count."""
-  out: dict = {}
+  the field for an unknown key or a value of the wrong type or count. Fields under a prefix (``boat/mjfloat/…``,
+  from ``MjSpec.attach``) count too: their ``geoms`` name the geoms with that prefix, and the fields of several
+  prefixes must agree, but for their geoms, which all float."""
+  fields: list[tuple[str, str, str, object]] = []  # (field name, prefix, key, value)
   for i, name in _names(model, mujoco.mjtObj.mjOBJ_NUMERIC, model.nnumeric):
-    if not name.startswith(PREFIX):
+    split = _field_key(name)
+    if split is None:
       continue
-    key = name[len(PREFIX):]
+    prefix, key = split
     if key in TEXT_KEYS:
       raise ValueError(f"custom field '{name}' must be a <text> element ({TEXT_KEYS[key]}), not <numeric>")
     if key not in NUMERIC_KEYS:
@@ -94,22 +114,31 @@ def read_custom(model: mujoco.MjModel) -> dict:
         raise ValueError(f"custom field '{name}' must be an integer ({what}), got {got}")
     if key in ("added_mass", "radiation_damping") and values[0] not in (0.0, 1.0):
       raise ValueError(f"custom field '{name}' must be 0 or 1 ({what}), got {values[0]}")
-    if key in INT_KEYS:
-      out[key] = int(values[0])
-    elif count == 1:
-      out[key] = float(values[0])
-    else:
-      out[key] = values
+    value = int(values[0]) if key in INT_KEYS else float(values[0]) if count == 1 else values
+    fields.append((name, prefix, key, value))
   for i, name in _names(model, mujoco.mjtObj.mjOBJ_TEXT, model.ntext):
-    if not name.startswith(PREFIX):
+    split = _field_key(name)
+    if split is None:
       continue
-    key = name[len(PREFIX):]
+    prefix, key = split
     if key in NUMERIC_KEYS:
       raise ValueError(f"custom field '{name}' must be a <numeric> element ({NUMERIC_KEYS[key][1]}), not <text>")
     if key not in TEXT_KEYS:
       raise ValueError(f"unknown custom field '{name}'; known mjfloat/ keys: {sorted(NUMERIC_KEYS) + sorted(TEXT_KEYS)}")
     adr, size = model.text_adr[i], model.text_size[i]
-    out[key] = bytes(model.text_data[adr:adr + size]).split(b"\0")[0].decode()
+    text = bytes(model.text_data[adr:adr + size]).split(b"\0")[0].decode()
+    fields.append((name, prefix, key, " ".join(prefix + g for g in text.split()) if key == "geoms" else text))
+  out: dict = {}
+  set_by: dict = {}
+  for name, prefix, key, value in fields:
+    if key == "geoms" and key in out:
+      out[key] += " " + value
+    elif key in out and not np.array_equal(out[key], value):
+      raise ValueError(f"custom fields '{set_by[key]}' and '{name}' set {key} differently ({out[key]!r} and "
+                       f"{value!r}); one model has one hydro setting of each: keep one")
+    else:
+      out[key] = value
+    set_by.setdefault(key, name)
   if "overlap" in out and out["overlap"] not in OVERLAP_RULES:
     raise ValueError(f"custom field 'mjfloat/overlap' must be one of {OVERLAP_RULES}, got '{out['overlap']}'")
   if "pressure" in out and out["pressure"] not in PRESSURE_MODELS:
@@ -230,11 +259,21 @@ def floating_geoms(model: mujoco.MjModel, names=None, groups=None) -> list[int]:
     # Planes and height fields bound no volume: a seabed or dock in a static body never floats.
     solid = [g for g in range(model.ngeom) if model.geom_bodyid[g] != 0 and int(model.geom_type[g]) not in _UNBOUNDED]
     if groups is not None:
+      if isinstance(groups, str) or not all(isinstance(g, (int, float)) and not isinstance(g, bool) and g == int(g)
+                                             for g in np.atleast_1d(groups).tolist()):
+        raise ValueError(f"groups takes geom group numbers (integers 0 to 5), got {groups!r}")
       groups = {int(g) for g in np.atleast_1d(groups)}
       ids = [g for g in solid if int(model.geom_group[g]) in groups]
     else:
       ids = solid
   ids = sorted(set(ids))
+  static = [g for g in ids if model.body_weldid[model.geom_bodyid[g]] == 0]
+  if static:
+    listed = [model.geom(g).name or f"geom {g} (body {model.body(model.geom_bodyid[g]).name or model.geom_bodyid[g]})"
+              for g in static]
+    warnings.warn(f"floating geoms {listed[:MAX_LISTED]}{' …' if len(listed) > MAX_LISTED else ''} are on bodies "
+                  "fixed to the world (no joint): their hydro wrench is computed (hydro.wrench) but moves nothing; "
+                  "name the geoms that float in mjfloat/geoms or mjfloat/groups to leave them out", stacklevel=3)
   if not ids and groups is not None and names is None:
     present = sorted({int(model.geom_group[g]) for g in range(model.ngeom) if model.geom_bodyid[g] != 0})
     raise ValueError(f"mjfloat/groups {sorted(groups)} selects no geom that can float (outside the world "

@@ -70,17 +70,56 @@ LABEL_POLISH_ITERS = 2
 The interpolated label is within a few cm of the root, in the root's cell almost always, so these steps
 reuse the four grid nodes that the sample then reads: one read of the label grid and one of the fields."""
 
+LAYER_TOP_DEPTH = 0.125
+"""Depth of the first depth layer of the FFT sea times its peak wavenumber, d₁·k_p. Under the surface each
+wave component decays as e^{−k·d} (linear theory, e.g. Dean & Dalrymple 1991, §4.4); one wavenumber for all
+(k_p) overstated the acceleration 1 m down 1.8× in rms (2.6–3.5× at 5–50 m, where short waves should have died
+out), so the FFT sea carries its fields to depths d₁·2^j on grids of their own (``depth_layers``), and a
+query between two of them interpolates linearly, exact for k = 0 and k = k_p. On a 10 m/s Pierson–Moskowitz
+spectrum that leaves rms errors (against each component's own decay) of 2–4% in the pressure, 1–8% in the
+velocity and 3–25% in the acceleration from 1 to 50 m down, the largest 1 m down (a spectrum-weighted
+integral over k, with each layer's truncation)."""
+
+LAYER_RATIO = 2.0
+"""Depth of each layer over that of the one above."""
+
+LAYER_CUTOFF = 8.0
+"""A layer at depth d holds the wavenumbers up to ``LAYER_CUTOFF``/d (its grid's π·n/L, for n the smallest power
+of two so): those it drops weigh less than e^{−8} there, and the ones it keeps have 16 or more nodes per
+wavelength where they weigh e^{−1} or more, so that bilinear interpolation between nodes errs little. (At a
+cutoff of 2, the layers' bilinear error left 14–17% rms in the acceleration 10–20 m down.)"""
+
+LAYER_MIN_RESOLUTION = 16
+"""Coarsest grid of a layer (n; at most the surface's N)."""
+
+LAYER_COARSENING = 2
+"""A layer's grid is at most N/2, or N up to ``LAYER_FULL_RESOLUTION``: at N = 256, the two shallowest layers
+(which the cutoff puts at N) doubled the CPU refresh of the default sea, for a velocity error 2 m down of 0.7%
+instead of 2.6% (1 m: 3.8% against 4.7%)."""
+
+LAYER_FULL_RESOLUTION = 128
+"""Surface grids up to this N give their layers N (cheap there; at N = 64, N/2 left 12% rms in the velocity
+5 m down)."""
+
+LAYER_REACH = 4.0
+"""The deepest layer lies at least ``LAYER_REACH``/k_min down, k_min = 2π/L the patch's longest wave, which
+keeps e^{−4} of itself there; under it the fields decay as that wave does."""
+
+LAYER_MAX = 12
+"""Most depth layers (only a patch of thousands of peak wavelengths needs more)."""
+
 _NO_SNAPSHOT = -(2**62)
 MAX_SNAPSHOT = 2**52
 """Largest snapshot index |t/ocean_dt| (int64 on the device, and exact in float64 arithmetic)."""
 
-SNAPSHOT_CACHE_BYTES = 48 * 2**20
-"""Memory for FFT snapshots of one ocean on the CPU device, bytes (24·N² each; at least two are kept).
+SNAPSHOT_CACHE_BYTES = 72 * 2**20
+"""Memory for FFT snapshots of one ocean on the CPU device, bytes (24 bytes a node of the surface's N² and of its
+depth layers; at least two are kept).
 Host-driven refreshes (the CPU path, Python queries) keep the snapshots of every clock in use, so that
 MjData stepped in turn at different times (environments reset at different moments, rollout threads)
 reuse them: with only the two of the current time, eight boats 0.37 s apart took 13.8 ms per step
-instead of 0.49 ms, recomputing two snapshots each time. 48 MiB holds 32 snapshots at 256², i.e. 16
-clocks; a clock stepping on reuses the slot it left, and pages of slots never used are not touched. CUDA
+instead of 0.49 ms, recomputing two snapshots each time. 72 MiB holds 26 snapshots of the default sea (256²
+and its depth layers, 2.9 MB each), i.e. 13 clocks; a clock stepping on reuses the slot it left, and pages of slots never used are not touched. CUDA
 devices keep two: their path follows one clock."""
 
 CLOCK_EXPIRY_ROUNDS = 2
@@ -172,6 +211,63 @@ def cell_variance(opt: FFTOption, wind_speed: float, subsamples: int = 4) -> np.
   total[n // 2, :] = 0.0
   total[:, n // 2] = 0.0
   return total
+
+
+def depth_layers(opt: FFTOption, peak_wavenumber: float) -> list[tuple[float, int]]:
+  """(depth d_j under the surface in m, grid resolution n_j) of each depth layer of an FFT sea (see
+  ``LAYER_TOP_DEPTH``): d_j = d₁·2^{j−1} down to ``LAYER_REACH``/k_min, n_j the coarsest power of two ≥
+  ``LAYER_MIN_RESOLUTION`` that holds the wavenumbers up to ``LAYER_CUTOFF``/d_j, at most N/``LAYER_COARSENING``
+  (N up to ``LAYER_FULL_RESOLUTION``)."""
+  k_min = 2.0 * math.pi / opt.size
+  finest = max(opt.resolution // LAYER_COARSENING, min(opt.resolution, LAYER_FULL_RESOLUTION))
+  depth = LAYER_TOP_DEPTH / peak_wavenumber
+  layers = []
+  while True:
+    n = 2 ** math.ceil(math.log2(max(opt.size * LAYER_CUTOFF / (math.pi * depth), 1.0)))
+    layers.append((depth, min(finest, max(LAYER_MIN_RESOLUTION, n))))
+    if depth * k_min >= LAYER_REACH or len(layers) == LAYER_MAX:
+      return layers
+    depth *= LAYER_RATIO
+
+
+def layer_attenuation(k: np.ndarray, depth: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+  """e^{−k·d} (n, n) at the wavenumbers of an n² layer ``depth`` m down, and the index (n,) of each of its
+  wavenumber rows and columns in the surface's grid, whose wavenumbers k (N, N, rad/m) it takes. The layer's
+  Nyquist row and column carry none, as the surface's do: there a cell would mirror onto itself."""
+  index = np.fft.fftfreq(n, d=1.0 / n).astype(np.int64) % k.shape[0]
+  attenuation = np.exp(-k[np.ix_(index, index)] * depth)
+  attenuation[n // 2, :] = 0.0
+  attenuation[:, n // 2] = 0.0
+  return attenuation, index
+
+
+LAYER_WEIGHT_SAMPLES = 17
+"""Depths per interval between two levels at which ``layer_weights`` tabulates the weights (linear between)."""
+
+
+def layer_weights(variance: np.ndarray, k: np.ndarray, layers: list[tuple[float, int]]) -> np.ndarray:
+  """Interpolation weights between depth levels, (L, ``LAYER_WEIGHT_SAMPLES``, 2) float32: for interval i
+  (between level i, the surface for i = 0, and layer i) and depth d at fraction m/(M − 1) of it, the (α, β)
+  that minimise the expected squared velocity error E|α·u_i + β·u_{i+1} − u(d)|² over the sea's random phases,
+  Σ_k var_k·ω_k²·(α·e^{−k·d_i}·[k ∈ i] + β·e^{−k·d_{i+1}}·[k ∈ i + 1] − e^{−k·d})² (a 2×2 normal equation;
+  [k ∈ j]: the wavenumbers level j's grid holds). ``variance`` and k are the surface grid's (N, N)."""
+  n = variance.shape[0]
+  m = np.abs(np.fft.fftfreq(n, d=1.0 / n))
+  held = [np.ones((n, n), bool)] + [(m[:, None] < nl // 2) & (m[None, :] < nl // 2) for _, nl in layers]
+  depths = [0.0] + [d for d, _ in layers]
+  weight = (variance * GRAVITY * k).ravel()  # var·ω²
+  kk = k.ravel()
+  out = np.zeros((len(layers), LAYER_WEIGHT_SAMPLES, 2))
+  for i in range(len(layers)):
+    upper = np.exp(-kk * depths[i]) * held[i].ravel()
+    lower = np.exp(-kk * depths[i + 1]) * held[i + 1].ravel()
+    normal = np.array([[np.dot(weight, upper * upper), np.dot(weight, upper * lower)],
+                       [np.dot(weight, upper * lower), np.dot(weight, lower * lower)]])
+    for j, f in enumerate(np.linspace(0.0, 1.0, LAYER_WEIGHT_SAMPLES)):
+      target = np.exp(-kk * (depths[i] + f * (depths[i + 1] - depths[i])))
+      out[i, j] = np.linalg.solve(normal, [np.dot(weight, upper * target), np.dot(weight, lower * target)])
+    out[i, 0], out[i, -1] = (1.0, 0.0), (0.0, 1.0)  # the levels themselves (the solve gives them to round-off)
+  return out.astype(np.float32)
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -299,6 +395,27 @@ def _pack_spectrum(spec_re_out: wp.array2d(dtype=float), spec_im_out: wp.array2d
   _put(spec_re_out, spec_im_out, row + 2 * n, my, _times_i(hdot) * kh[0] + _times_i(_times_i(hdot)) * kh[1])
 
 
+@wp.kernel
+def _layer_spectrum_kernel(
+  spec_re: wp.array2d(dtype=float), spec_im: wp.array2d(dtype=float), row_of: wp.array(dtype=int),
+  dirty: wp.array(dtype=int), n: int, attenuation: wp.array2d(dtype=float), index: wp.array(dtype=int),
+  layer_row_of: wp.array(dtype=int), nl: int, chunk: int,
+  layer_re_out: wp.array2d(dtype=float), layer_im_out: wp.array2d(dtype=float),
+):
+  """A depth layer's packed spectra from the surface's (``_spectrum_kernel``'s output, each block b of the
+  3 fields × 2 snapshots in turn): the same cells times e^{−k·d}, which is real, so it carries through the
+  packing. Rows k_x of the layer, ``chunk`` cells of a row per thread."""
+  b, mx, c = wp.tid()
+  if dirty[b // 3] == 0:
+    return
+  row = b * n + row_of[index[mx]]
+  layer_row = b * nl + layer_row_of[mx]
+  for my in range(c * chunk, (c + 1) * chunk):
+    a = attenuation[mx, my]
+    layer_re_out[layer_row, my] = spec_re[row, index[my]] * a
+    layer_im_out[layer_row, my] = spec_im[row, index[my]] * a
+
+
 @wp.func
 def _put(re_out: wp.array2d(dtype=float), im_out: wp.array2d(dtype=float), row: int, column: int, z: wp.vec2):
   re_out[row, column] = z[0]
@@ -359,9 +476,14 @@ def _cell(ocean: OceanData, xy: wp.vec2):
   and no division or remainder. The fraction u − ⌊u⌋ is exact in float32, as is the float wrap it replaces
   (u − N·⌊u/N⌋), so both give the same fraction. In the CPU point kernel on the FFT sea the cell took 14%
   before, 10% now (line profile, ``benchmarks/profile_cpu.py --lines``)."""
-  mask = ocean.resolution - 1
-  u = wp.clamp(xy[0] * ocean.cells_per_metre, -CELL_INDEX_LIMIT, CELL_INDEX_LIMIT)  # the int conversion stays defined
-  v = wp.clamp(xy[1] * ocean.cells_per_metre, -CELL_INDEX_LIMIT, CELL_INDEX_LIMIT)
+  return _cell_at(ocean.cells_per_metre, ocean.resolution - 1, xy)
+
+
+@wp.func
+def _cell_at(cells_per_metre: float, mask: int, xy: wp.vec2):
+  """``_cell`` on a grid of ``cells_per_metre`` (1/m) and mask N − 1."""
+  u = wp.clamp(xy[0] * cells_per_metre, -CELL_INDEX_LIMIT, CELL_INDEX_LIMIT)  # the int conversion stays defined
+  v = wp.clamp(xy[1] * cells_per_metre, -CELL_INDEX_LIMIT, CELL_INDEX_LIMIT)
   cu = wp.floor(u)
   cv = wp.floor(v)
   i0 = int(cu) & mask
@@ -388,6 +510,114 @@ def _fft_sample(ocean: OceanData, blended: bool, slots: wp.vec2i, value: wp.vec4
   a = g[sa, j0, i0] * w00 + g[sa, j0, i1] * w10 + g[sa, j1, i0] * w01 + g[sa, j1, i1] * w11
   b = g[sb, j0, i0] * w00 + g[sb, j0, i1] * w10 + g[sb, j1, i0] * w01 + g[sb, j1, i1] * w11
   return _hermite(a, b, value, rate)
+
+
+@wp.func
+def _layer_sample(ocean: OceanData, layer: int, slots: wp.vec2i, value: wp.vec4, rate: wp.vec4, xy: wp.vec2) -> vec6:
+  """``_fft_sample`` of depth layer ``layer`` (0-based, ``OceanData.layer_grid``) at xy, from its two
+  snapshots: (ζ, ξx, ξy, ∂ζ/∂t, ∂ξx/∂t, ∂ξy/∂t), the particle displacement (m) and velocity (m/s) of linear
+  theory there, ζ also the wave part of the pressure head (m)."""
+  shape = ocean.layer_shape[layer]
+  n = shape[1]
+  i0, j0, i1, j1, fu, fv = _cell_at(ocean.layer_depth[layer][1], n - 1, xy)
+  w00 = (1.0 - fu) * (1.0 - fv)
+  w10 = fu * (1.0 - fv)
+  w01 = (1.0 - fu) * fv
+  w11 = fu * fv
+  g = ocean.layer_grid
+  r0 = j0 * n
+  r1 = j1 * n
+  a0 = shape[0] + slots[0] * n * n
+  b0 = shape[0] + slots[1] * n * n
+  a = g[a0 + r0 + i0] * w00 + g[a0 + r0 + i1] * w10 + g[a0 + r1 + i0] * w01 + g[a0 + r1 + i1] * w11
+  b = g[b0 + r0 + i0] * w00 + g[b0 + r0 + i1] * w10 + g[b0 + r1 + i0] * w01 + g[b0 + r1 + i1] * w11
+  return _hermite(a, b, value, rate)
+
+
+@wp.func
+def _layer_interval(ocean: OceanData, depth: float):
+  """Where ``depth`` (m) lies among the depth levels, the surface (0) and the layers (j + 1 for layer j): the
+  level above it and the weights of that level and the next, ``OceanData.layer_weights`` interpolated
+  linearly (at depth ≤ 0: the surface, weights (1, 0)). Under the deepest layer: that layer, decayed as the
+  patch's longest wave."""
+  above, samples, fraction = _layer_place(ocean, depth)
+  if above == ocean.layers:
+    return above, wp.exp(-ocean.deep_decay * (depth - ocean.layer_depth[above - 1][0])), 0.0
+  w = ocean.layer_weights[above, samples] * (1.0 - fraction) + ocean.layer_weights[above, samples + 1] * fraction
+  return above, w[0], w[1]
+
+
+@wp.func
+def _layer_place(ocean: OceanData, depth: float):
+  """The level above ``depth`` (m), and the weight table's sample below it and the fraction past it."""
+  above = int(0)
+  upper = float(0.0)
+  while above < ocean.layers and depth >= ocean.layer_depth[above][0]:
+    upper = ocean.layer_depth[above][0]
+    above += 1
+  if above == ocean.layers:
+    return above, int(0), 0.0
+  intervals = float(ocean.layer_weights.shape[1] - 1)
+  u = wp.clamp((depth - upper) / (ocean.layer_depth[above][0] - upper), 0.0, 1.0) * intervals
+  samples = wp.min(int(u), ocean.layer_weights.shape[1] - 2)
+  return above, samples, u - float(samples)
+
+
+@wp.func
+def _layer_interval_slope(ocean: OceanData, above: int, depth: float):
+  """∂/∂depth (1/m) of ``_layer_interval``'s two weights at ``depth``, ``above`` its level above."""
+  if above == ocean.layers:
+    return -ocean.deep_decay * wp.exp(-ocean.deep_decay * (depth - ocean.layer_depth[above - 1][0])), 0.0
+  upper = float(0.0)
+  if above > 0:
+    upper = ocean.layer_depth[above - 1][0]
+  place = _layer_place(ocean, depth)
+  samples = place[1]
+  step = (ocean.layer_weights[above, samples + 1] - ocean.layer_weights[above, samples]) * (
+    float(ocean.layer_weights.shape[1] - 1) / (ocean.layer_depth[above][0] - upper))
+  return step[0], step[1]
+
+
+@wp.func
+def _level_sample(ocean: OceanData, level: int, slots: wp.vec2i, value: wp.vec4, rate: wp.vec4, x0: wp.vec2,
+                  surface: vec6) -> vec6:
+  """The fields of depth level ``level`` (``_layer_interval``) at label x0; ``surface`` is level 0's."""
+  if level == 0:
+    return surface
+  return _layer_sample(ocean, level - 1, slots, value, rate, x0)
+
+
+@wp.func
+def _level_weight(level: int, above: int, upper_weight: float, lower_weight: float) -> float:
+  """The weight of depth level ``level`` in the interval below level ``above`` (``_layer_interval``)."""
+  if level == above:
+    return upper_weight
+  if level == above + 1:
+    return lower_weight
+  return 0.0
+
+
+@wp.func
+def _fields_at_depth(ocean: OceanData, slots: wp.vec2i, value: wp.vec4, rate: wp.vec4, x0: wp.vec2,
+                     surface: vec6, above: int, upper_weight: float, lower_weight: float) -> vec6:
+  """The fields of ``_fft_sample`` at a depth between levels ``above`` and ``above`` + 1, with their weights
+  (``_layer_interval``), for the label x0 whose sample at the surface is ``surface`` (same time weights). The
+  loop's bound is not a constant, so that its one layer read is compiled once, not once per level."""
+  out = vec6()
+  for level in range(above, above + 1 + int(lower_weight != 0.0)):
+    out += _level_sample(ocean, level, slots, value, rate, x0, surface) * _level_weight(level, above, upper_weight,
+                                                                                      lower_weight)
+  return out
+
+
+@wp.func
+def _velocity_stretch(ocean: OceanData, z: float, eta: float) -> float:
+  """G = ``velocity_profile``(k_p)/e^{−k_p·(η − z)⁺}: the factor on the depth-stretched FFT velocity that gives
+  its peak wave linear theory's profile by depth under the mean level, e^{k_p·(z − level)}, linearly
+  extrapolated over it, and so the Stokes drift (``velocity_profile``); e^{k_p·(η − level)} under the mean
+  level. With the velocity by depth under the mean level for every component, short waves in the trough of a
+  long one lost their velocity but kept their height: a 1 cm plate was left 30 cm under the surface."""
+  return velocity_profile(ocean.decay, z, eta, ocean.level) * wp.exp(ocean.decay * wp.max(eta - z, 0.0))
 
 
 @wp.func
@@ -525,11 +755,11 @@ def _horizontal(g: vec6) -> wp.vec2:
 
 
 @wp.func
-def _blended_choppy_sample(ocean: OceanData, xy: wp.vec2) -> vec6:
+def _blended_choppy_sample(ocean: OceanData, xy: wp.vec2):
   """``_fft_sample`` of the pre-blended grid at the label under xy: the label grid ``now_label`` gives the
   start, bilinearly, and ``LABEL_POLISH_ITERS`` Newton steps on the four nodes of its cell converge it to the
   root that ``_choppy_label`` finds (quadratically: from cm to µm), which the sample then reads at the same
-  nodes. The nodes are read again only if a step leaves the cell."""
+  nodes. The nodes are read again only if a step leaves the cell. Returns the sample and the label."""
   i0, j0, i1, j1, fu, fv = _cell(ocean, xy)
   lab = ocean.now_label
   # Written out rather than through _bilinear: that form rounds differently here (queries move by ~3e-5).
@@ -554,7 +784,7 @@ def _blended_choppy_sample(ocean: OceanData, xy: wp.vec2) -> vec6:
       c10 = g[l0, k1]
       c01 = g[l1, k0]
       c11 = g[l1, k1]
-  return (c00 * (1.0 - fu) + c10 * fu) * (1.0 - fv) + (c01 * (1.0 - fu) + c11 * fu) * fv
+  return (c00 * (1.0 - fu) + c10 * fu) * (1.0 - fv) + (c01 * (1.0 - fu) + c11 * fu) * fv, x0
 
 
 @wp.func
@@ -731,18 +961,25 @@ def water_and_head_finite(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: 
     return vec5(eta, u[0], u[1], u[2], head), start
   s = vec6()
   offset = start
+  x0 = xy
   if ocean.choppiness > 0.0 and blended == 2:
-    s = _blended_choppy_sample(ocean, xy)
+    s, x0 = _blended_choppy_sample(ocean, xy)
   else:
-    x0 = xy
     if ocean.choppiness > 0.0:
       x0 = _choppy_label(ocean, blended != 0, slots, value, xy, start)
       offset = x0 - xy
     s = _fft_sample(ocean, blended != 0, slots, value, rate, x0)
   eta = ocean.level + s[0]
-  f = velocity_profile(ocean.decay, p[2], eta, ocean.level)
-  head = s[0] * wp.exp(ocean.decay * wp.min(p[2] - eta, 0.0)) + below_level  # Wheeler-stretched, zero at η
-  return vec5(eta, s[4] * f, s[5] * f, s[3] * f, head), offset
+  # Each wave component decays with its own wavenumber (``LAYER_TOP_DEPTH``), by depth under the surface
+  # (Wheeler 1970 stretching, so that the head is zero at η and short waves ride the long ones' crests and
+  # troughs); the velocity times ``_velocity_stretch``, which gives the peak wave linear theory's profile under
+  # the mean level and its linear extrapolation over it.
+  depth = eta - p[2]
+  above, upper_weight, lower_weight = _layer_interval(ocean, depth)
+  f = _fields_at_depth(ocean, slots, value, rate, x0, s, above, upper_weight, lower_weight)
+  u = wp.vec3(f[4], f[5], f[3]) * _velocity_stretch(ocean, p[2], eta)
+  wave_head = f[0]
+  return vec5(eta, u[0], u[1], u[2], wave_head + below_level), offset
 
 
 @wp.func
@@ -791,10 +1028,21 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
   second = _fft_sample(ocean, False, slots, accel, accel, x0)  # rows 0–2: the Hermite second derivatives
   first = _fft_sample(ocean, False, slots, value, rate, x0)
   eta = ocean.level + first[0]
-  surface_accel = wp.vec3(second[1], second[2], second[0])
-  surface_vel = wp.vec3(first[4], first[5], first[3])
-  return (surface_accel * velocity_profile(ocean.decay, p[2], eta, ocean.level)
-          + surface_vel * (velocity_profile_slope(ocean.decay, p[2], eta, ocean.level) * first[3]))
+  # u = F(η − z, t)·G(z, η) (``water_and_head_finite``), so ∂u/∂t = G·(∂F/∂t + ∂F/∂d·η̇) + F·∂G/∂η·η̇.
+  depth = eta - p[2]
+  above, upper_weight, lower_weight = _layer_interval(ocean, depth)
+  f_tt = _fields_at_depth(ocean, slots, accel, accel, x0, second, above, upper_weight, lower_weight)
+  f = _fields_at_depth(ocean, slots, value, rate, x0, first, above, upper_weight, lower_weight)
+  eta_rate = first[3]
+  stretch = _velocity_stretch(ocean, p[2], eta)
+  out = wp.vec3(f_tt[1], f_tt[2], f_tt[0]) * stretch
+  stretch_slope = velocity_profile_slope(ocean.decay, p[2], eta, ocean.level)  # above the surface
+  if depth > 0.0:  # under it the depth, and so the layers' weights, move with the surface
+    d_upper, d_lower = _layer_interval_slope(ocean, above, depth)
+    f_d = _fields_at_depth(ocean, slots, value, rate, x0, first, above, d_upper, d_lower)
+    out += wp.vec3(f_d[4], f_d[5], f_d[3]) * (stretch * eta_rate)
+    stretch_slope = ocean.decay * stretch
+  return out + wp.vec3(f[4], f[5], f[3]) * (stretch_slope * eta_rate)
 
 
 @wp.func
@@ -873,15 +1121,28 @@ def _accel_kernel(ocean: OceanData, points: wp.array(dtype=wp.vec3), t: wp.float
 class _FFTDeviceState:
   """Buffers of one FFT ocean on one Warp device."""
 
-  def __init__(self, h0: np.ndarray, omega: np.ndarray, khat: np.ndarray, n: int, device):
+  def __init__(self, h0: np.ndarray, omega: np.ndarray, khat: np.ndarray, n: int, device, layers: list):
+    """``layers``: ``Ocean._layers``, per depth layer (depth m, n_j, e^{−k·d}, index in the surface's grid)."""
     self.device = device
-    slots = 2 if device.is_cuda else max(2, SNAPSHOT_CACHE_BYTES // (24 * n * n))
+    layer_nodes = sum(nl * nl for _, nl, _, _ in layers)
+    slots = 2 if device.is_cuda else max(2, SNAPSHOT_CACHE_BYTES // (24 * (n * n + layer_nodes)))
     self.h0 = wp.array(h0, dtype=wp.vec2, device=device)
     self.omega = wp.array(omega, dtype=float, device=device)
     self.khat = wp.array(khat, dtype=wp.vec2, device=device)
     self.fft = InverseFFT2(6, n, device)  # two snapshots of three packed fields
     self.grid = wp.empty((slots, n, n), dtype=vec6, device=device)
     self.grid[:2].zero_()
+    # The depth layers: one flat array, layer by layer, each a block of slots like ``grid``.
+    self.layer_grid = wp.zeros(slots * layer_nodes, dtype=vec6, device=device)
+    self.layers, shapes, offset = [], [], 0
+    for _, nl, attenuation, index in layers:
+      view = wp.array(ptr=self.layer_grid.ptr + 24 * offset, dtype=vec6, shape=(slots, nl, nl), device=device)
+      view._owner = self.layer_grid  # noqa: SLF001 -- a view made from a pointer does not hold its memory
+      self.layers.append((nl, wp.array(attenuation.astype(np.float32), dtype=float, device=device),
+                          wp.array(index.astype(np.int32), dtype=int, device=device), InverseFFT2(6, nl, device), view))
+      shapes.append((offset, nl))
+      offset += slots * nl * nl
+    self.layer_shape = wp.array(np.array(shapes, dtype=np.int32).reshape(-1, 2), dtype=wp.vec2i, device=device)
     self.now = wp.zeros((n, n), dtype=vec6, device=device)
     self.now_d = wp.zeros((n, n), dtype=wp.vec2, device=device)
     self.now_label = wp.zeros((n, n), dtype=wp.vec2, device=device)
@@ -1011,6 +1272,8 @@ class Ocean:
     self._dir_table = np.zeros((1, 3), np.float32)
     self._omega_table = np.zeros(1, np.float64)
     self._h0 = None
+    self._layers = []  # the FFT sea's depth layers: (depth, n, e^{−k·d} (n, n), surface index (n,))
+    self._layer_weights = np.zeros((1, 2, 2), np.float32)
     self._states: dict[str, _FFTDeviceState] = {}
     self._data: dict[str, OceanData] = {}
 
@@ -1144,6 +1407,9 @@ class Ocean:
     with np.errstate(divide="ignore", invalid="ignore"):
       khat = np.nan_to_num(np.stack([kx / k, ky / k], axis=-1))
     ocean._h0 = (h0.astype(np.float32), np.sqrt(GRAVITY * k).astype(np.float32), khat.astype(np.float32))
+    layers = depth_layers(opt, ocean.peak_wavenumber)
+    ocean._layer_weights = layer_weights(variance, k, layers)
+    ocean._layers = [(depth, nl, *layer_attenuation(k, depth, nl)) for depth, nl in layers]
     if opt.choppiness > 0.0:
       folded, single_valued = fold_extent(h0, khat, opt.choppiness, opt.size / n)
       if folded > 0.0:
@@ -1160,7 +1426,8 @@ class Ocean:
     key = str(wp.get_device(device))
     if key not in self._states:
       h0, omega, khat = self._h0
-      self._states[key] = _FFTDeviceState(h0, omega, khat, self.option.resolution, wp.get_device(device))
+      self._states[key] = _FFTDeviceState(h0, omega, khat, self.option.resolution, wp.get_device(device),
+                                          self._layers)
     return self._states[key]
 
   def data(self, device=None) -> OceanData:
@@ -1187,6 +1454,12 @@ class Ocean:
       d.ocean_dt = self.option.ocean_dt
       d.choppiness = self.option.choppiness
       d.decay = self.peak_wavenumber
+      d.layers = len(self._layers)
+      d.layer_grid, d.layer_shape = st.layer_grid, st.layer_shape
+      d.layer_depth = wp.array(np.array([(depth, nl / self.option.size) for depth, nl, *_ in self._layers],
+                                        dtype=np.float32), dtype=wp.vec2, device=device)
+      d.layer_weights = wp.array(self._layer_weights, dtype=wp.vec2, device=device)
+      d.deep_decay = 2.0 * math.pi / self.option.size
       d.now, d.now_d, d.now_label = st.now, st.now_d, st.now_label
       d.now_time, d.now_label_time = st.now_time, st.now_label_time
     else:
@@ -1198,6 +1471,12 @@ class Ocean:
       d.ocean_dt = 1.0
       d.choppiness = 0.0
       d.decay = 0.0
+      d.layers = 0
+      d.layer_grid = wp.zeros(1, dtype=vec6, device=device)
+      d.layer_shape = wp.zeros(1, dtype=wp.vec2i, device=device)
+      d.layer_depth = wp.zeros(1, dtype=wp.vec2, device=device)
+      d.layer_weights = wp.zeros((1, 2), dtype=wp.vec2, device=device)
+      d.deep_decay = 0.0
       d.now = wp.zeros((1, 1), dtype=vec6, device=device)
       d.now_d = wp.zeros((1, 1), dtype=wp.vec2, device=device)
       d.now_label = wp.zeros((1, 1), dtype=wp.vec2, device=device)
@@ -1221,6 +1500,21 @@ class Ocean:
                   inputs=[fft.out_re, fft.out_im, st.dirty, st.target, n, _chunk(dev, n), st.grid], device=dev,
                   record_cmd=True),
       ]
+      # The fields at depth: the surface's spectrum, attenuated, before its transform overwrites it.
+      layer_spectra, layer_transforms = [], []
+      for nl, attenuation, index, lfft, lgrid in st.layers:
+        chunk = _chunk(dev, nl)
+        layer_spectra.append(
+          wp.launch(_layer_spectrum_kernel, dim=(6, nl, nl // chunk),
+                    inputs=[fft.in_re, fft.in_im, fft.in_row, st.dirty, n, attenuation, index, lfft.in_row, nl, chunk],
+                    outputs=[lfft.in_re, lfft.in_im], device=dev, record_cmd=True))
+        layer_transforms += [
+          *lfft.launches(st.dirty, group=3, record_cmd=True),
+          wp.launch(_pack_kernel, dim=(2, nl, nl // chunk),
+                    inputs=[lfft.out_re, lfft.out_im, st.dirty, st.target, nl, chunk, lgrid], device=dev,
+                    record_cmd=True),
+        ]
+      st.commands = st.commands[:1] + layer_spectra + st.commands[1:] + layer_transforms
     for cmd in st.commands:
       cmd.launch()
 

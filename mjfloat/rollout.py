@@ -34,6 +34,10 @@ def _devices(devices):
   if devices == "all":
     cuda = wp.get_cuda_devices()
     return cuda if cuda else [wp.get_device("cpu")]
+  if isinstance(devices, str):  # one device by name, e.g. "cuda:1" or "cpu"
+    devices = [devices]
+  if not len(devices):
+    raise ValueError('devices is empty: give None (the current device), "all", or a list of Warp devices')
   return [wp.get_device(d) for d in devices]
 
 
@@ -68,6 +72,14 @@ def rollout(model: mujoco.MjModel, hydro: Hydro | None, nworld: int, nstep: int,
   if nstep < record_every:
     raise ValueError(f"nstep ({nstep}) is less than record_every ({record_every}): nothing would be recorded; "
                      "take nstep >= record_every")
+  if nstep % record_every:
+    raise ValueError(f"nstep ({nstep}) is not a multiple of record_every ({record_every}): the last "
+                     f"{nstep % record_every} steps would not run; take nstep = {nstep - nstep % record_every} or "
+                     f"{nstep - nstep % record_every + record_every}")
+  if isinstance(record, str):  # one field
+    record = (record,)
+  if len(set(record)) != len(record):
+    raise ValueError(f"record names a field twice: {list(record)}")
   known = {f.name for f in dataclasses.fields(mujoco_warp.Data)}
   for field in record:
     if field not in known:

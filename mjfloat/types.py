@@ -91,6 +91,17 @@ def check_range(name: str, value: float, lo: float, hi: float) -> float:
   return value
 
 
+MAX_SEED = 2**31 - 1
+"""Largest hydro seed: the random streams hash 32-bit seeds (2**32 gave seed 0's points)."""
+
+
+def _check_int(name: str, value, low: int, high: int) -> int:
+  """``value`` as an int in [low, high] (numpy integers too), or a ValueError naming ``name``."""
+  if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not low <= value <= high:
+    raise ValueError(f"{name} must be an int in [{low}, {high}], got {value!r}")
+  return int(value)
+
+
 @dataclasses.dataclass(frozen=True)
 class GerstnerWave:
   """One trochoidal (Gerstner) wave component.
@@ -214,13 +225,16 @@ class HydroOption:
     check_range("density", self.density, 1.0, 2e4)
     for name in ("drag_a", "drag_b", "lift_c"):
       check_range(name, getattr(self, name), 0.0, 100.0)
-    if not isinstance(self.points, int) or isinstance(self.points, bool) or not 1 <= self.points <= 1_000_000:
-      raise ValueError(f"points must be an int in [1, 1000000], got {self.points!r}")
+    object.__setattr__(self, "points", _check_int("points", self.points, 1, 1_000_000))  # a frozen dataclass
     check_range("points_per_area", self.points_per_area, 0.0, 1e6)
-    if not isinstance(self.min_points_per_geom, int) or not 1 <= self.min_points_per_geom <= 10_000:
-      raise ValueError(f"min_points_per_geom must be an int in [1, 10000], got {self.min_points_per_geom!r}")
-    if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
-      raise ValueError(f"seed must be a non-negative int, got {self.seed!r}")
+    object.__setattr__(self, "min_points_per_geom", _check_int("min_points_per_geom", self.min_points_per_geom, 1,
+                                                               10_000))
+    object.__setattr__(self, "seed", _check_int("seed", self.seed, 0, MAX_SEED))
+    for name in ("added_mass", "implicit_drag", "radiation_damping", "world_offsets"):
+      value = getattr(self, name)
+      if not isinstance(value, (bool, np.bool_)) and value not in (0, 1):
+        raise ValueError(f"{name} must be True or False (or 1 or 0), got {value!r}")
+      object.__setattr__(self, name, bool(value))
     if self.overlap not in OVERLAP_RULES:
       raise ValueError(f"overlap must be one of {OVERLAP_RULES}, got {self.overlap!r}")
     if self.pressure not in PRESSURE_MODELS:
@@ -247,7 +261,16 @@ class OceanData:
     cells_per_metre: N / L, 1/m.
     ocean_dt: time between snapshots, s.
     choppiness: λ, scale of the horizontal displacement.
-    decay: wavenumber of the e^{k·(z − η)} velocity decay with depth, rad/m.
+    decay: the FFT sea's peak wavenumber k_p, rad/m: the velocity's linear extrapolation above the mean level,
+      and the wavenumber at which the interpolation between depth layers is exact.
+    layers: number of the FFT sea's depth layers (0 otherwise).
+    layer_grid: the depth layers' snapshots, flat, ``vec6`` per node as ``grid``: layer j's block of
+      S·n_j² nodes starts at ``layer_shape[j][0]``, slot s's n_j² nodes at that plus s·n_j², [iy, ix].
+    layer_shape: per layer (offset of its block in ``layer_grid``, n_j), n_j a power of two ≤ N.
+    layer_depth: per layer (depth d_j under the surface m, n_j / L 1/m), deepening.
+    layer_weights: per interval between depth levels, the interpolation weights at evenly spaced depths
+      (``ocean.layer_weights``), (L, M).
+    deep_decay: wavenumber of the decay under the deepest layer, that of the patch's longest wave, rad/m.
     search_iters: most Newton iterations of the choppy Gerstner height search.
     now: the two snapshots blended to time ``now_time[0]`` (same layout as one grid slot): one read per
       node instead of two, for the device-driven path whose queries all share one clock.
@@ -272,6 +295,12 @@ class OceanData:
   ocean_dt: wp.float64
   choppiness: float
   decay: float
+  layers: int
+  layer_grid: wp.array(dtype=vec6)
+  layer_shape: wp.array(dtype=wp.vec2i)
+  layer_depth: wp.array(dtype=wp.vec2)
+  layer_weights: wp.array2d(dtype=wp.vec2)
+  deep_decay: float
   search_iters: int
   now: wp.array2d(dtype=vec6)
   now_d: wp.array2d(dtype=wp.vec2)

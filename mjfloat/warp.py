@@ -64,6 +64,17 @@ def _clock_commit_kernel(
 
 
 @wp.kernel
+def _world_clock_kernel(time_in: wp.array(dtype=float), clock: wp.array(dtype=wp.float64),
+                        world_clock_out: wp.array(dtype=wp.float64)):
+  """Each world's ocean time: the shared clock, or NaN where the world's own time is not finite, so that the
+  hydro kernels give that world no force and a flag, as the CPU path does (it had the full force)."""
+  world = wp.tid()
+  world_clock_out[world] = clock[0]
+  if not finite(time_in[world]):
+    world_clock_out[world] = wp.float64(wp.nan)
+
+
+@wp.kernel
 def _add_mass_kernel(added_m: wp.array2d(dtype=float), m_out: wp.array2d(dtype=float)):
   """d.M += Jᵀ·M_a·J, both in MuJoCo's sparse layout."""
   world, entry = wp.tid()
@@ -81,6 +92,7 @@ class _WorldState:
     self.advance = wp.zeros(1, dtype=float, device=device)
     self.first = wp.full(1, -1e38, dtype=float, device=device)
     self.clock = wp.zeros(1, dtype=wp.float64, device=device)
+    self.world_clock = wp.zeros(nworld, dtype=wp.float64, device=device)
 
 
 def _check_model_fields(hydro, m):
@@ -183,9 +195,10 @@ class WarpHook:
     wp.launch(_clock_advance_kernel, dim=nworld, inputs=[d.time, st.started],
               outputs=[st.previous, st.advance, st.first], device=dev)
     wp.launch(_clock_commit_kernel, dim=1, inputs=[st.started, st.advance, st.first], outputs=[st.clock], device=dev)
+    wp.launch(_world_clock_kernel, dim=nworld, inputs=[d.time, st.clock], outputs=[st.world_clock], device=dev)
     hydro.ocean.refresh_from_clock(st.clock, dev)
     st.ws.flags.zero_()
-    hydro.launch(st.ws, ocean_time=st.clock, timestep=m.opt.timestep, gravity=self._gravity(m), xmat=d.xmat,
+    hydro.launch(st.ws, ocean_time=st.world_clock, timestep=m.opt.timestep, gravity=self._gravity(m), xmat=d.xmat,
                  xipos=d.xipos,
                  ximat=d.ximat, subtree_com=d.subtree_com, cvel=d.cvel, cdof=d.cdof, cdof_dot=d.cdof_dot,
                  qvel=d.qvel, qfrc=d.qfrc_passive,

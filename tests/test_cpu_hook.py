@@ -318,6 +318,13 @@ def test_disabling_springs_and_dampers_which_skips_the_passive_callback_is_refus
     mjfloat.Hydro(model).attach()
 
 
+def test_gravity_tilted_after_attach_warns(floating):
+  model, data, _ = floating(box_xml(), ocean=mjfloat.Ocean.calm())
+  model.opt.gravity[:] = [1.0, 0.0, -9.8]
+  with pytest.warns(RuntimeWarning, match=r"opt\.gravity is \[1\.0, 0\.0, -9\.8\], not along -z"):
+    mujoco.mj_step(model, data)
+
+
 def test_exception_inside_the_callback_is_reported_not_fatal(floating, monkeypatch):
   model, data, hydro = floating(box_xml(pos=(0, 0, 0.1)))
   hook = hydro._cpu_hook

@@ -222,11 +222,13 @@ def test_small_buoy_follows_a_long_wave(floating):
   assert heave == pytest.approx(amplitude, rel=WAVE_FOLLOW_RTOL)
 
 
-THIN_PLATE_MEAN_DEPTH = 0.02
+THIN_PLATE_MEAN_DEPTH = 0.03
 """m: the mean height of a thin floating plate's centre over the surface under it, from 10 s to 30 s, either
-way: riding a 50 m Airy wave (seen: +5.5 mm and −5.0 mm) and the choppy 10 m/s FFT sea (−11 mm). Before the
-added mass took the water's acceleration as the plate meets it: −0.83 m, −0.16 m and −29 mm; the plate sank
-under its added mass, 100 to 1000 times its own."""
+way: riding a 50 m Airy wave (seen: +5.5 mm and −5.0 mm) and the choppy 10 m/s FFT sea (−23 mm; −11 mm while
+the FFT sea's fields decayed with one wavenumber, when the bound was 2 cm: its short waves now move the water
+near the surface as linear theory has them, and the plate's added mass, 150 times its own, answers them).
+Before the added mass took the water's acceleration as the plate meets it: −0.83 m, −0.16 m and −29 mm; the
+plate sank under its added mass, 100 to 1000 times its own."""
 
 
 @pytest.mark.parametrize("thickness, amplitude", [(0.001, 0.3), (0.01, 1.0), (0.01, None)])
@@ -432,6 +434,45 @@ def test_wave_force_on_a_deep_sphere_decays_as_linear_theory(floating, depth):
   assert measured == pytest.approx(expected, rel=FROUDE_KRYLOV_RTOL)
 
 
+FFT_DEEP_FORCE_RTOL = 0.10
+"""Rms horizontal and vertical wave force on a 1 m sphere held deep in the 10 m/s FFT sea against
+(ρV + M_a)·a of linear theory, each wave component decayed with its own wavenumber, at its centre; measured
+0.93–1.01 over 5, 20 and 50 m (with one decay wavenumber for all components, before the depth layers:
+1.3–3.6)."""
+FFT_DEEP_FORCE_CORRELATION = 0.98
+"""Correlation of the same two series of the horizontal force; measured 0.995–0.997 (before: 0.18–0.64)."""
+
+
+@pytest.mark.parametrize("depth", [5.0, 20.0])
+def test_wave_force_on_a_sphere_held_deep_in_the_fft_sea_is_linear_theorys(floating, depth):
+  """A 0.5 m sphere held at rest under the FFT sea (drag off): Froude–Krylov plus added mass, (ρV + M_a)·a
+  with M_a = ρV/2 for a sphere small against the waves, the water's acceleration a summed over the sea's own
+  components, each decayed as e^{−k·d} (Newman 1977, §4.17)."""
+  from test_ocean import _linear_theory
+
+  radius = 0.5
+  volume = 4.0 / 3.0 * np.pi * radius**3
+  ocean = mjfloat.Ocean.fft(wind_speed=10.0, choppiness=0.0, seed=1)
+  model, data, hydro = floating(box_xml((radius,), RHO, pos=(0, 0, -depth), shape="sphere"), ocean=ocean,
+                                drag=(0, 0, 0), points=500)
+  rest = data.qpos.copy()
+  times = np.arange(0.0, 60.0, 0.25)
+  force = []
+  for t in times:
+    data.time, data.qpos[:], data.qvel[:] = t, rest, 0.0
+    mujoco.mj_forward(model, data)
+    force.append(hydro.wrench(data)[1, :3].copy())
+  force = np.array(force) - np.mean(force, axis=0)
+  expected = []
+  for t in times:
+    eta = ocean.height(np.zeros((1, 2)), t)  # the depth under the surface, and the velocity's stretch there
+    stretch = np.exp(ocean.peak_wavenumber * eta)[:, None] * [1.0, ocean.peak_wavenumber]
+    expected.append(1.5 * RHO * volume * _linear_theory(ocean, np.zeros((1, 2)), t, eta + depth, stretch)[2][0])
+  expected = np.array(expected)
+  np.testing.assert_allclose(force.std(axis=0), expected.std(axis=0), rtol=FFT_DEEP_FORCE_RTOL)
+  assert np.corrcoef(force[:, 0], expected[:, 0])[0, 1] > FFT_DEEP_FORCE_CORRELATION
+
+
 STOKES_DRIFT_RTOL = 0.05
 """Mean drift of a small neutrally buoyant sphere under a regular wave against the Stokes drift at its mean
 depth; measured +2.7% (added mass off) and +2.5% (on; −4.1% before the added mass took the water's
@@ -467,16 +508,16 @@ def test_a_small_neutral_sphere_drifts_with_the_stokes_drift(floating, added_mas
 
 SMALL_BODY_MORISON_RTOL = 0.05
 """Rms of the added mass's heave force on a 1 m box held 3 m deep in the FFT sea against M_a·a_z of the water
-at its centre; measured +0.2% (the Froude–Krylov-scaled term alone: 0.28 of it, the FFT's pressure decaying
-with one wavenumber)."""
+at its centre; measured −0.8% (+0.2% when the FFT's pressure decayed with one wavenumber, and the
+Froude–Krylov-scaled term alone gave 0.28 of it)."""
 SMALL_BODY_MORISON_ERR = 0.25
-"""Rms difference of the same two series over the rms of the second (random points); measured 0.13."""
+"""Rms difference of the same two series over the rms of the second (random points); measured 0.033 (0.13
+with one decay wavenumber)."""
 
 
 def test_a_small_body_in_the_fft_sea_gets_the_water_acceleration_in_full(floating):
   """A 1 × 1 × 0.4 m box held 3 m under a 15 m/s FFT sea, drag off: the added mass's heave force (with
-  against without it) is M_a·a_z of the water at the box (Morison), where the short waves that dominate the
-  acceleration push less through the FFT's pressure field than they move the water."""
+  against without it) is M_a·a_z of the water at the box (Morison)."""
   ocean = mjfloat.Ocean.fft(wind_speed=15.0, choppiness=0.0, seed=1)
   xml = box_xml((0.5, 0.5, 0.2), RHO, pos=(0, 0, -3.0), timestep=0.01).replace(
     "<freejoint/>", '<joint type="slide" axis="0 0 1"/>')

@@ -368,17 +368,66 @@ def test_a_search_started_from_the_last_label_gives_the_same_water(hs):
   np.testing.assert_allclose(warm.numpy(), cold.numpy(), atol=WARM_START_ATOL)
 
 
-@pytest.mark.parametrize("t", [6.02, 6.05, 6.099])
-def test_vertical_velocity_is_the_time_derivative_of_height(t):
-  """Linear theory's kinematic surface condition, w = ∂η/∂t at the mean level, with w decaying as e^{k·z}
-  below it (k the FFT sea's decay wavenumber): queried 2 m down, under every crest and trough."""
-  ocean = mjfloat.Ocean.fft(wind_speed=9.0, resolution=64, size=256.0, choppiness=0.0, seed=2)
-  xy = np.random.default_rng(1).uniform(0, 256, (400, 2))
-  h, depth = 1e-3, 2.0
-  fd = (ocean.height(xy, t + h) - ocean.height(xy, t - h)) / (2 * h)
-  w = ocean.velocity(np.concatenate([xy, np.full((len(xy), 1), -depth)], 1), t)[:, 2]
-  w_level = w * np.exp(ocean.peak_wavenumber * depth)
-  assert np.linalg.norm(w_level - fd) / np.linalg.norm(fd) < RATE_RTOL
+@wp.kernel
+def _head_kernel(ocean: OceanData, points: wp.array(dtype=wp.vec3), t: wp.float64, out: wp.array(dtype=vec5)):
+  i = wp.tid()
+  out[i] = ocean_mod.water_and_head_at(ocean, points[i], t)
+
+
+def _linear_theory(ocean, xy, t, depth, stretch):
+  """Each component of the FFT sea's own spectrum decayed with its own wavenumber, summed at xy (n, 2) at
+  time t, ``depth`` (n,) under the surface (Wheeler stretching): the head's wave part, and the velocity and
+  its rate at the fixed point times ``stretch`` = (G, ∂G/∂η) of ``ocean._velocity_stretch`` (n, 2)."""
+  h0, _, _ = ocean._h0
+  n, size = h0.shape[0], ocean.option.size
+  h0 = h0[..., 0].astype(np.float64) + 1j * h0[..., 1]
+  mirror = (-np.arange(n)) % n
+  wavenumber = np.fft.fftfreq(n, 1.0 / n) * 2 * np.pi / size
+  kx, ky = (a.ravel() for a in np.meshgrid(wavenumber, wavenumber, indexing="ij"))
+  k = np.hypot(kx, ky)
+  omega = np.sqrt(9.81 * k)
+  ahead, behind = h0.ravel() * np.exp(-1j * omega * t), np.conj(h0[mirror][:, mirror]).ravel() * np.exp(1j * omega * t)
+  h, rate = ahead + behind, -1j * omega * (ahead - behind)  # Tessendorf (2001) eq. 26 and its time derivative
+  with np.errstate(invalid="ignore", divide="ignore"):
+    across = np.nan_to_num(np.stack([1j * kx / k, 1j * ky / k, np.ones_like(k)]))  # i·k̂ and 1: (u, v, w) of η
+  phase = np.exp(1j * (xy[:, :1] * kx + xy[:, 1:] * ky))
+  decayed = phase * np.exp(-k * depth[:, None])
+  head = (decayed * h).sum(1).real
+  eta_rate = (phase * rate).sum(1).real  # the depth η − z moves with the surface
+  velocity = np.stack([(decayed * c * rate).sum(1).real for c in across], 1)
+  d_velocity = np.stack([(decayed * c * (-k) * rate).sum(1).real for c in across], 1)  # ∂/∂depth
+  d_time = np.stack([(decayed * c * (-omega**2) * h).sum(1).real for c in across], 1)
+  acceleration = stretch[:, :1] * (d_time + d_velocity * eta_rate[:, None]) + velocity * (stretch[:, 1:] * eta_rate[:, None])
+  return head, velocity * stretch[:, :1], acceleration
+
+
+DEPTH_FIELD_RTOL = 0.08
+"""Rms of the FFT sea's head, velocity and acceleration under the surface against linear theory's, each
+component decayed with its own wavenumber (under Wheeler stretching, the velocity times the peak's profile
+correction), over that of linear theory's, at grid nodes 1–60 m down: measured 0.6–6.4% (with the peak's
+wavenumber for all components, as before the depth layers: 11–240%)."""
+
+
+@pytest.mark.parametrize("depth", [1.0, 5.0, 20.0, 60.0])
+def test_the_water_under_the_fft_sea_decays_per_component_as_linear_theory(depth):
+  ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=64, size=256.0, choppiness=0.0, seed=3)
+  nodes = np.random.default_rng(0).integers(0, 64, (300, 2)) * 4.0  # where the surface's bilinear error is nil
+  errors, references = [[], [], []], [[], [], []]
+  for t in (3.01, 17.33):
+    eta = ocean.height(nodes, t)
+    xyz = np.c_[nodes, np.full(len(nodes), -depth)]
+    heads = wp.zeros(len(xyz), dtype=vec5)
+    wp.launch(_head_kernel, dim=len(xyz), inputs=[ocean.data("cpu"), wp.array(xyz, dtype=wp.vec3), t, heads])
+    wet = eta > -depth  # under the surface and the mean level: G = e^{k_p·(η − level)}, ∂G/∂η = k_p·G
+    stretch = np.exp(ocean.peak_wavenumber * eta[wet])[:, None] * [1.0, ocean.peak_wavenumber]
+    exact = _linear_theory(ocean, nodes[wet], t, eta[wet] + depth, stretch)
+    model = (heads.numpy()[wet, 4] - depth, ocean.velocity(xyz, t)[wet], ocean.acceleration(xyz, t)[wet])
+    for i in range(3):
+      errors[i].append(model[i] - exact[i])
+      references[i].append(exact[i])
+  for name, error, reference in zip(("head", "velocity", "acceleration"), errors, references):
+    rms = np.sqrt(np.mean(np.concatenate(error) ** 2) / np.mean(np.concatenate(reference) ** 2))
+    assert rms < DEPTH_FIELD_RTOL, name
 
 
 def _moving_water(kind: str, choppy: bool):
@@ -473,8 +522,9 @@ OVER_CAPACITY_COMPUTED_PER_ROUND = 4
 
 def test_more_clocks_than_cached_snapshots_still_give_the_same_water_and_most_hit(monkeypatch, computed_snapshots):
   """Evicting the least recently used slot here would make every query recompute its pair."""
-  monkeypatch.setattr(ocean_mod, "SNAPSHOT_CACHE_BYTES", 8 * 24 * 64 * 64)
   ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
+  snapshot_nodes = 64 * 64 + sum(n * n for _, n, _, _ in ocean._layers)  # the surface's and its depth layers'
+  monkeypatch.setattr(ocean_mod, "SNAPSHOT_CACHE_BYTES", 8 * 24 * snapshot_nodes)
   fresh = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
   xy = np.random.default_rng(2).uniform(0, 256, (300, 2))
   times = (0.1, 3.6, 11.3, 20.3, 7.9)

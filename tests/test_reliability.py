@@ -255,7 +255,7 @@ CONFIG_ERRORS = {
   "fft_resolution_100": r"resolution must be a power of two in \[64, 1024\], got 100",
   "hs_50": r"hs must be in \[0\.01, 30\.0\], got 50\.0",
   "wind_zero": r"wind_speed must be in \[0\.1, 60\.0\] m/s, got 0\.0",
-  "seed_negative": r"custom field 'mjfloat/seed': seed must be a non-negative int, got -1",
+  "seed_negative": r"custom field 'mjfloat/seed': seed must be an int in \[0, 2147483647\], got -1",
   "ocean_seed_negative": r"custom field 'mjfloat/ocean_seed': seed must be a non-negative int, got -1",
   "fft_size_zero": r"size must be > 0, got 0\.0",
   "ocean_dt_zero": r"ocean_dt must be in \[0\.0001, 10\.0\], got 0\.0",
@@ -316,7 +316,7 @@ def test_bad_geom_entries_are_named(geoms, message):
 
 
 @pytest.mark.parametrize("kwargs, message", [
-  ({"seed": -1}, r"^seed must be a non-negative int, got -1"),
+  ({"seed": -1}, r"^seed must be an int in \[0, 2147483647\], got -1"),
   ({"density": 0.0}, r"^density must be in \[1\.0, 20000\.0\], got 0\.0"),
   ({"drag": (1.0, -0.1, 1.0)}, r"^drag_b must be in \[0\.0, 100\.0\], got -0\.1"),
 ])
@@ -326,6 +326,53 @@ def test_a_bad_python_argument_is_named_as_the_argument_not_as_a_custom_field(kw
            '<numeric name="mjfloat/drag" data="1 0.1 1"/>'
   with pytest.raises(ValueError, match=message):
     mjfloat.Hydro(mujoco.MjModel.from_xml_string(custom_xml(fields)), **kwargs)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+  ({"seed": 2**32}, r"^seed must be an int in \[0, 2147483647\], got 4294967296"),  # it gave seed 0's points
+  ({"points": 2.5}, r"^points must be an int in \[1, 1000000\], got 2\.5"),
+  ({"added_mass": "no"}, r"^added_mass must be True or False \(or 1 or 0\), got 'no'"),  # was read as True
+  ({"points": 300, "points_per_area": 50.0}, r"^give points or points_per_area, not both"),
+  ({"geoms": ["hull"], "groups": [0]}, r"^give geoms or groups, not both"),
+  ({"groups": [0.5]}, r"^groups takes geom group numbers \(integers 0 to 5\), got \[0\.5\]"),
+  ({"groups": "0"}, r"^groups takes geom group numbers \(integers 0 to 5\), got '0'"),
+])
+def test_arguments_that_would_be_ignored_or_misread_are_refused(kwargs, message):
+  with pytest.raises(ValueError, match=message):
+    mjfloat.Hydro(mujoco.MjModel.from_xml_string(TWO_HULLS), **kwargs)
+
+
+def test_numpy_integers_are_taken_for_points_and_seed():
+  hydro = mjfloat.Hydro(mujoco.MjModel.from_xml_string(TWO_HULLS), points=np.int64(300), seed=np.int32(4))
+  assert (hydro.option.points, hydro.option.seed) == (300, 4) and type(hydro.option.seed) is int
+
+
+def test_the_settings_of_an_attached_child_model_are_read_under_its_prefix(models_dir):
+  """MjSpec.attach(prefix=...) renames the child's custom fields to boat/mjfloat/...: they were ignored, so
+  the cabin floated too (+14% buoyancy) on calm water instead of the file's sea."""
+  parent = mujoco.MjSpec.from_string('<mujoco><worldbody><geom type="plane" size="50 50 .1" pos="0 0 -20"/>'
+                                     '</worldbody></mujoco>')
+  parent.attach(mujoco.MjSpec.from_file(str(models_dir / "boat.xml")), prefix="boat/", frame=parent.worldbody.add_frame())
+  model = mjfloat.compile_model(parent)
+  alone, alone_hydro = mjfloat.load(models_dir / "boat.xml", attach=False)
+  hydro = mjfloat.Hydro(model)
+  assert [model.geom(g).name for g in hydro.geom_ids] == ["boat/" + alone.geom(g).name for g in alone_hydro.geom_ids]
+  assert hydro.ocean.kind == alone_hydro.ocean.kind and hydro.option == alone_hydro.option
+
+
+def test_two_prefixes_that_disagree_raise_and_a_near_miss_warns():
+  fields = '<numeric name="a/mjfloat/points" data="300"/><numeric name="b/mjfloat/points" data="400"/>'
+  with pytest.raises(ValueError, match=r"custom fields 'a/mjfloat/points' and 'b/mjfloat/points' set points differently"):
+    mjfloat.Hydro(mujoco.MjModel.from_xml_string(custom_xml(fields)))
+  with pytest.warns(UserWarning, match=r"custom field 'mjFloat/points' looks like an mjfloat setting but is not read"):
+    mjfloat.Hydro(mujoco.MjModel.from_xml_string(custom_xml('<numeric name="mjFloat/points" data="300"/>')))
+
+
+def test_a_floating_geom_on_a_body_fixed_to_the_world_warns():
+  xml = TWO_HULLS.replace("</worldbody>", '<body name="pier" pos="5 0 0"><geom name="pile" type="cylinder" '
+                          'size=".3 2"/></body></worldbody>')
+  with pytest.warns(UserWarning, match=r"floating geoms \['pile'\] are on bodies fixed to the world"):
+    mjfloat.Hydro(mujoco.MjModel.from_xml_string(xml))
 
 
 # ------------------------------------------------------------------------------------------------------------

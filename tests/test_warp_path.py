@@ -127,7 +127,7 @@ def test_cuda_block_layout_matches_the_cpu_path_on_cpu_fibers():
           batched_context=_cuda_blocks_on_cpu_fibers)
 
 
-def _batched(device, nworld=NWORLD, seed=0, poison=None, steps=20):
+def _batched(device, nworld=NWORLD, seed=0, poison=None, steps=20, poison_time=None):
   model = mujoco.MjModel.from_xml_string(TWO_BODIES)
   with wp.ScopedDevice(device):
     m = mjw.put_model(model)
@@ -137,6 +137,10 @@ def _batched(device, nworld=NWORLD, seed=0, poison=None, steps=20):
       qvel = d.qvel.numpy()
       qvel[poison, 0] = np.nan
       d.qvel.assign(qvel)
+    if poison_time is not None:
+      time = d.time.numpy()
+      time[poison_time] = np.nan
+      d.time.assign(time)
     for _ in range(steps):
       mjw.step(m, d)
     return hydro, d, d.qpos.numpy()
@@ -153,6 +157,16 @@ def test_a_nan_world_gets_zero_force_and_a_flag_and_leaves_the_others_alone(bloc
   assert flags[2] & forces.FLAG_NAN_STATE and np.all(flags[[0, 1, 3]] == 0)
   assert np.all(hydro.wrench(d)[2] == 0.0)
   np.testing.assert_array_equal(poisoned[[0, 1, 3]], clean[[0, 1, 3]])
+
+
+def test_a_world_whose_time_is_nan_gets_zero_force_and_a_flag_and_leaves_the_others_alone():
+  """As the CPU path does for a NaN d.time (the batched path gave it the full force of the shared clock)."""
+  _, _, clean = _batched("cpu")
+  hydro, d, poisoned = _batched("cpu", poison_time=1)
+  flags = hydro.flags(d)
+  assert flags[1] != 0 and np.all(flags[[0, 2, 3]] == 0)
+  assert np.all(hydro.wrench(d)[1] == 0.0)
+  np.testing.assert_array_equal(poisoned[[0, 2, 3]], clean[[0, 2, 3]])
 
 
 GRAVITY_RTOL = 1e-5
@@ -187,11 +201,30 @@ def test_a_second_hydro_on_one_mujoco_warp_model_is_refused_and_detach_by_model_
     assert mjfloat.detach(m) is hydro and m.callback.passive is None and not hydro._warp_hooks
 
 
+def test_attach_and_detach_name_what_they_take():
+  model = mjfloat.compile_model(box_xml())
+  hydro = mjfloat.Hydro(model, points=50)
+  with pytest.raises(ValueError, match=r"attach\(\) takes a mujoco_warp Model .*for the CPU path of a mujoco\.MjModel, "
+                     r"call it with no argument"):
+    hydro.attach(model)
+  with pytest.raises(ValueError, match=r"attach\(\) takes a mujoco_warp Model .*got mujoco\._structs\.MjData"):
+    hydro.attach(mujoco.MjData(model))
+  with pytest.raises(ValueError, match=r"world must be a non-negative int \(a global world index\), got -1"):
+    hydro.attach(world=-1)
+  with pytest.raises(ValueError, match=r"mjfloat\.detach\(\) takes a mujoco\.MjModel or a mujoco_warp Model"):
+    mjfloat.detach(mujoco.MjData(model))
+  assert hydro._cpu_hook is None and not hydro._warp_hooks
+
+
 @pytest.mark.parametrize("kwargs, match", [
   ({"nstep": 3, "record_every": 5}, r"nstep \(3\) is less than record_every \(5\)"),
   ({"record": ("nosuch",)}, r"record names 'nosuch', which mujoco_warp Data does not have"),
   ({"ctrl": np.zeros((3, 2))}, r"ctrl must have shape \(nu,\) = \(0,\) or \(nworld, nu\) = \(2, 0\), got \(3, 2\)"),
-], ids=["nstep_below_record_every", "unknown_field", "ctrl_shape"])
+  ({"nstep": 25, "record_every": 10}, r"nstep \(25\) is not a multiple of record_every \(10\): the last 5 steps"),
+  ({"record": ("qpos", "qpos")}, r"record names a field twice: \['qpos', 'qpos'\]"),
+  ({"devices": []}, r"devices is empty"),
+], ids=["nstep_below_record_every", "unknown_field", "ctrl_shape", "nstep_not_a_multiple", "field_twice",
+        "no_devices"])
 def test_rollout_bad_arguments_raise_before_anything_is_attached(kwargs, match):
   model = mjfloat.compile_model(box_xml())
   hydro = mjfloat.Hydro(model, points=50)
