@@ -893,8 +893,9 @@ def water_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, 
   the fixed point x0 ← x − D(x0)): Newton's method here, on the analytic displacement of Gerstner waves and on
   the bilinear field of the FFT ocean; both converge while the surface does not fold (λ·|∇D| < 1). The
   velocity is linear theory's at the mean level, carried to depth by ``velocity_profile`` (e^{k·(z − level)},
-  linearly extrapolated up to the surface): per component for Gerstner waves, with the spectral peak
-  wavenumber for the FFT ocean. Non-finite input gives NaN.
+  linearly extrapolated up to the surface) per component for Gerstner waves; on the FFT ocean each component
+  decays by depth under the surface through the depth layers, times ``_velocity_stretch`` (the peak wave's
+  profile). Non-finite input gives NaN.
   (blended, slots, value, rate) are ``query_clock(ocean, t)``.
   """
   w = water_and_head_at_clocked(ocean, p, t, blended, slots, value, rate)
@@ -917,7 +918,8 @@ def water_and_head_from(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: in
   e.g. Dean & Dalrymple 1991, *Water Wave Mechanics*, §4.4), with Wheeler (1970) stretching, so that h = 0 at
   the surface:
 
-      h = (η − level)·e^{k·(z − η)} + (level − z)   (per component for Gerstner waves),
+      h = (η − level)·e^{k·(z − η)} + (level − z)   (per component: for Gerstner waves analytic, for the FFT
+                                                  ocean through its depth layers),
 
   where the paper's hydrostatic p = ρ·g·(η − z) keeps the wave's full pressure at any depth (a body 60 m
   under a 50 m wave swayed as much as one at 20 m).
