@@ -1,4 +1,5 @@
-"""Ocean benchmark: FFT refresh time per snapshot and height+velocity query throughput.
+"""Ocean benchmark: FFT refresh time per snapshot (with the depth layers, and of the surface alone:
+``depth_layers=False``) and height+velocity query throughput.
 
   python benchmarks/bench_ocean.py [--device cpu|cuda] [--quick]
 On CUDA the refresh and the queries are captured in a CUDA graph and replayed. On the CPU it also splits the
@@ -17,18 +18,18 @@ from common import median_time, numpy_ifft2_time, report
 from scenes import OCEAN_SIZES, QUERY_POINTS
 
 
-def _one_slot_refresh(n: int, device):
+def _one_slot_refresh(n: int, device, depth_layers: bool = True):
   """An N² FFT ocean on ``device`` whose refresh recomputes exactly one of its two snapshots, run once."""
-  ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=n, size=float(n))
+  ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=n, size=float(n), depth_layers=depth_layers)
   st = ocean._state(device)
   st.dirty.assign(np.array([1, 0], np.int32))
   ocean._launch_refresh(st)
   return ocean, st
 
 
-def refresh_time(n: int, device) -> float:
-  """Seconds to recompute one FFT snapshot (spectrum, inverse FFT, packing) on ``device``."""
-  ocean, st = _one_slot_refresh(n, device)
+def refresh_time(n: int, device, depth_layers: bool = True) -> float:
+  """Seconds to recompute one FFT snapshot (spectrum, inverse FFT, packing; and the depth layers) on ``device``."""
+  ocean, st = _one_slot_refresh(n, device, depth_layers)
   run = lambda: ocean._launch_refresh(st)  # noqa: E731
   if device.is_cuda:
     with wp.ScopedCapture(device=device) as cap:
@@ -41,8 +42,9 @@ def refresh_time(n: int, device) -> float:
 
 def refresh_stage_times(n: int, device) -> dict:
   """Seconds per stage of one snapshot's refresh on ``device`` (not graph-captured: CPU use), by the names of
-  the recorded launches of ``Ocean._launch_refresh``: the spectrum, the FFT's stages, the packing."""
-  _, st = _one_slot_refresh(n, device)
+  the recorded launches of ``Ocean._launch_refresh`` of the surface alone: the spectrum, the FFT's stages, the
+  packing."""
+  _, st = _one_slot_refresh(n, device, depth_layers=False)
   names = ("spectrum", *(stage.replace(" ", "_") for stage in st.fft.stages), "pack")
   assert len(st.commands) == len(names)
   return {name: median_time(lambda: (cmd.launch(), wp.synchronize_device(device)), repeats=5, inner=5)
@@ -93,6 +95,7 @@ def main():
   print(f"# ocean benchmark on {device.name} ({device})")
   for n in OCEAN_SIZES[:2] if args.quick else OCEAN_SIZES:
     report(f"ocean_{tag}", f"refresh_{n}_ms", 1e3 * refresh_time(n, device), "ms")
+    report(f"ocean_{tag}", f"refresh_{n}_surface_only_ms", 1e3 * refresh_time(n, device, depth_layers=False), "ms")
   npts = QUERY_POINTS[tag] // (20 if args.quick else 1)
   for kind in ("fft", "fft_blended", "fft_label", "gerstner"):
     report(f"ocean_{tag}", f"query_{kind}_points_per_s", query_rate(kind, npts, device), "points/s")

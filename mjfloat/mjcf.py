@@ -51,6 +51,7 @@ NUMERIC_KEYS = {
   "ocean_dt": (1, "FFT refresh interval, s"),
   "spreading": (1, "FFT directional spreading exponent s of cos^2s((θ − θ_w)/2), in [0, 100]"),
   "gamma": (1, "JONSWAP peak enhancement factor, in [1, 10]"),
+  "depth_layers": (1, "FFT fields per wave component under the surface, 1 (default) or 0 (the peak's decay)"),
   "level": (1, "mean water level, m"),
   "waves": (None, "Gerstner waves, 5 numbers each: amplitude wavelength direction phase steepness"),
 }
@@ -63,7 +64,7 @@ TEXT_KEYS = {
 }
 OCEAN_KINDS = ("calm", "fft", "gerstner")
 FFT_KEYS = ("wind_speed", "hs", "wind_direction", "resolution", "size", "choppiness", "ocean_seed", "ocean_dt",
-            "spectrum", "spreading", "gamma")
+            "spectrum", "spreading", "gamma", "depth_layers")
 INT_KEYS = ("points", "min_points_per_geom", "seed", "resolution", "ocean_seed")
 
 
@@ -112,7 +113,7 @@ def read_custom(model: mujoco.MjModel) -> dict:
       if np.any(values != np.floor(values)):
         got = values[0] if len(values) == 1 else values.tolist()
         raise ValueError(f"custom field '{name}' must be an integer ({what}), got {got}")
-    if key in ("added_mass", "radiation_damping") and values[0] not in (0.0, 1.0):
+    if key in ("added_mass", "radiation_damping", "depth_layers") and values[0] not in (0.0, 1.0):
       raise ValueError(f"custom field '{name}' must be 0 or 1 ({what}), got {values[0]}")
     value = int(values[0]) if key in INT_KEYS else float(values[0]) if count == 1 else values
     fields.append((name, prefix, key, value))

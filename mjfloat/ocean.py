@@ -74,7 +74,7 @@ LAYER_TOP_DEPTH = 0.125
 """Depth of the first depth layer of the FFT sea times its peak wavenumber, d₁·k_p. Under the surface each
 wave component decays as e^{−k·d} (linear theory, e.g. Dean & Dalrymple 1991, §4.4); one wavenumber for all
 (k_p) overstated the acceleration 1 m down 1.8× in rms (2.6–3.5× at 5–50 m, where short waves should have died
-out), so the FFT sea carries its fields to depths d₁·2^j on grids of their own (``depth_layers``), and a
+out), so the FFT sea carries its fields to depths d₁·2^j on grids of their own (``layer_depths``), and a
 query between two of them interpolates linearly, exact for k = 0 and k = k_p. On a 10 m/s Pierson–Moskowitz
 spectrum that leaves rms errors (against each component's own decay) of 2–4% in the pressure, 1–8% in the
 velocity and 3–25% in the acceleration from 1 to 50 m down, the largest 1 m down (a spectrum-weighted
@@ -213,7 +213,7 @@ def cell_variance(opt: FFTOption, wind_speed: float, subsamples: int = 4) -> np.
   return total
 
 
-def depth_layers(opt: FFTOption, peak_wavenumber: float) -> list[tuple[float, int]]:
+def layer_depths(opt: FFTOption, peak_wavenumber: float) -> list[tuple[float, int]]:
   """(depth d_j under the surface in m, grid resolution n_j) of each depth layer of an FFT sea (see
   ``LAYER_TOP_DEPTH``): d_j = d₁·2^{j−1} down to ``LAYER_REACH``/k_min, n_j the coarsest power of two ≥
   ``LAYER_MIN_RESOLUTION`` that holds the wavenumbers up to ``LAYER_CUTOFF``/d_j, at most N/``LAYER_COARSENING``
@@ -265,7 +265,8 @@ def layer_weights(variance: np.ndarray, k: np.ndarray, layers: list[tuple[float,
                        [np.dot(weight, upper * lower), np.dot(weight, lower * lower)]])
     for j, f in enumerate(np.linspace(0.0, 1.0, LAYER_WEIGHT_SAMPLES)):
       target = np.exp(-kk * (depths[i] + f * (depths[i + 1] - depths[i])))
-      out[i, j] = np.linalg.solve(normal, [np.dot(weight, upper * target), np.dot(weight, lower * target)])
+      rhs = [np.dot(weight, upper * target), np.dot(weight, lower * target)]
+      out[i, j] = np.linalg.lstsq(normal, rhs, rcond=None)[0]  # singular where a level carries nothing there
     out[i, 0], out[i, -1] = (1.0, 0.0), (0.0, 1.0)  # the levels themselves (the solve gives them to round-off)
   return out.astype(np.float32)
 
@@ -540,6 +541,8 @@ def _layer_interval(ocean: OceanData, depth: float):
   level above it and the weights of that level and the next, ``OceanData.layer_weights`` interpolated
   linearly (at depth ≤ 0: the surface, weights (1, 0)). Under the deepest layer: that layer, decayed as the
   patch's longest wave."""
+  if ocean.layers == 0:  # ``Ocean.fft(depth_layers=False)``: every component decays as the peak does
+    return 0, wp.exp(-ocean.decay * wp.max(depth, 0.0)), 0.0
   above, samples, fraction = _layer_place(ocean, depth)
   if above == ocean.layers:
     return above, wp.exp(-ocean.deep_decay * (depth - ocean.layer_depth[above - 1][0])), 0.0
@@ -566,6 +569,8 @@ def _layer_place(ocean: OceanData, depth: float):
 @wp.func
 def _layer_interval_slope(ocean: OceanData, above: int, depth: float):
   """∂/∂depth (1/m) of ``_layer_interval``'s two weights at ``depth``, ``above`` its level above."""
+  if ocean.layers == 0:
+    return -ocean.decay * wp.exp(-ocean.decay * wp.max(depth, 0.0)), 0.0
   if above == ocean.layers:
     return -ocean.deep_decay * wp.exp(-ocean.deep_decay * (depth - ocean.layer_depth[above - 1][0])), 0.0
   upper = float(0.0)
@@ -1135,7 +1140,7 @@ class _FFTDeviceState:
     self.grid = wp.empty((slots, n, n), dtype=vec6, device=device)
     self.grid[:2].zero_()
     # The depth layers: one flat array, layer by layer, each a block of slots like ``grid``.
-    self.layer_grid = wp.zeros(slots * layer_nodes, dtype=vec6, device=device)
+    self.layer_grid = wp.zeros(max(slots * layer_nodes, 1), dtype=vec6, device=device)
     self.layers, shapes, offset = [], [], 0
     for _, nl, attenuation, index in layers:
       view = wp.array(ptr=self.layer_grid.ptr + 24 * offset, dtype=vec6, shape=(slots, nl, nl), device=device)
@@ -1144,7 +1149,8 @@ class _FFTDeviceState:
                           wp.array(index.astype(np.int32), dtype=int, device=device), InverseFFT2(6, nl, device), view))
       shapes.append((offset, nl))
       offset += slots * nl * nl
-    self.layer_shape = wp.array(np.array(shapes, dtype=np.int32).reshape(-1, 2), dtype=wp.vec2i, device=device)
+    self.layer_shape = wp.array(np.array(shapes or [(0, 1)], dtype=np.int32).reshape(-1, 2), dtype=wp.vec2i,
+                                device=device)
     self.now = wp.zeros((n, n), dtype=vec6, device=device)
     self.now_d = wp.zeros((n, n), dtype=wp.vec2, device=device)
     self.now_label = wp.zeros((n, n), dtype=wp.vec2, device=device)
@@ -1345,12 +1351,17 @@ class Ocean:
     gamma: float = 3.3,
     ocean_dt: float = 0.1,
     level: float = 0.0,
+    depth_layers: bool = True,
   ) -> "Ocean":
     """A Tessendorf (2001) FFT ocean on a periodic ``size``×``size`` m patch of ``resolution``² cells.
 
     Give either ``wind_speed`` (m/s at 19.5 m) or ``hs`` (significant wave height, m); with neither, the
-    wind is 10 m/s. ``ocean_dt`` (s) is the refresh interval of the FFT fields.
+    wind is 10 m/s. ``ocean_dt`` (s) is the refresh interval of the FFT fields. ``depth_layers``: each wave
+    component decays under the surface with its own wavenumber (``LAYER_TOP_DEPTH``); off, all decay with
+    the peak's, which overstates the fields at depth (2–3× at 5–50 m) but keeps the refresh to the surface's.
     """
+    if not isinstance(depth_layers, (bool, np.bool_)) and depth_layers not in (0, 1):
+      raise ValueError(f"depth_layers must be True or False, got {depth_layers!r}")
     if wind_speed is not None and hs is not None:
       raise ValueError("give either wind_speed or hs, not both")
     if spectrum not in SPECTRA:
@@ -1409,9 +1420,10 @@ class Ocean:
     with np.errstate(divide="ignore", invalid="ignore"):
       khat = np.nan_to_num(np.stack([kx / k, ky / k], axis=-1))
     ocean._h0 = (h0.astype(np.float32), np.sqrt(GRAVITY * k).astype(np.float32), khat.astype(np.float32))
-    layers = depth_layers(opt, ocean.peak_wavenumber)
-    ocean._layer_weights = layer_weights(variance, k, layers)
-    ocean._layers = [(depth, nl, *layer_attenuation(k, depth, nl)) for depth, nl in layers]
+    if depth_layers:
+      layers = layer_depths(opt, ocean.peak_wavenumber)
+      ocean._layer_weights = layer_weights(variance, k, layers)
+      ocean._layers = [(depth, nl, *layer_attenuation(k, depth, nl)) for depth, nl in layers]
     if opt.choppiness > 0.0:
       folded, single_valued = fold_extent(h0, khat, opt.choppiness, opt.size / n)
       if folded > 0.0:
@@ -1458,7 +1470,7 @@ class Ocean:
       d.decay = self.peak_wavenumber
       d.layers = len(self._layers)
       d.layer_grid, d.layer_shape = st.layer_grid, st.layer_shape
-      d.layer_depth = wp.array(np.array([(depth, nl / self.option.size) for depth, nl, *_ in self._layers],
+      d.layer_depth = wp.array(np.array([(depth, nl / self.option.size) for depth, nl, *_ in self._layers] or [(0, 1)],
                                         dtype=np.float32), dtype=wp.vec2, device=device)
       d.layer_weights = wp.array(self._layer_weights, dtype=wp.vec2, device=device)
       d.deep_decay = 2.0 * math.pi / self.option.size

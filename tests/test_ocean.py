@@ -430,6 +430,21 @@ def test_the_water_under_the_fft_sea_decays_per_component_as_linear_theory(depth
     assert rms < DEPTH_FIELD_RTOL, name
 
 
+@pytest.mark.parametrize("t", [6.02, 6.05, 6.099])
+def test_without_depth_layers_the_velocity_decays_as_the_peak_wave(t):
+  """``depth_layers=False``: linear theory's kinematic surface condition, w = ∂η/∂t at the mean level, with w
+  decaying as e^{k_p·z} below it for every component: queried 2 m down, under every crest and trough."""
+  ocean = mjfloat.Ocean.fft(wind_speed=9.0, resolution=64, size=256.0, choppiness=0.0, seed=2, depth_layers=False)
+  xy = np.random.default_rng(1).uniform(0, 256, (400, 2))
+  h, depth = 1e-3, 2.0
+  fd = (ocean.height(xy, t + h) - ocean.height(xy, t - h)) / (2 * h)
+  w = ocean.velocity(np.concatenate([xy, np.full((len(xy), 1), -depth)], 1), t)[:, 2]
+  w_level = w * np.exp(ocean.peak_wavenumber * depth)
+  assert np.linalg.norm(w_level - fd) / np.linalg.norm(fd) < RATE_RTOL
+  with pytest.raises(ValueError, match=r"depth_layers must be True or False, got 'no'"):
+    mjfloat.Ocean.fft(depth_layers="no")
+
+
 def _moving_water(kind: str, choppy: bool):
   """A 9 m/s FFT sea or two Gerstner waves, at choppiness 1 and steepness 0.8 and 0.6 if ``choppy`` (else
   none), and 300 points 0.5–3 m down: the sea and points of the rate tests below."""
