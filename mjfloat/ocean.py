@@ -73,12 +73,11 @@ reuse the four grid nodes that the sample then reads: one read of the label grid
 LAYER_TOP_DEPTH = 0.125
 """Depth of the first depth layer of the FFT sea times its peak wavenumber, d₁·k_p. Under the surface each
 wave component decays as e^{−k·d} (linear theory, e.g. Dean & Dalrymple 1991, §4.4); one wavenumber for all
-(k_p) overstated the acceleration 1 m down 1.8× in rms (2.6–3.5× at 5–50 m, where short waves should have died
-out), so the FFT sea carries its fields to depths d₁·2^j on grids of their own (``layer_depths``), and a
-query between two of them interpolates linearly, exact for k = 0 and k = k_p. On a 10 m/s Pierson–Moskowitz
-spectrum that leaves rms errors (against each component's own decay) of 2–4% in the pressure, 1–8% in the
-velocity and 3–25% in the acceleration from 1 to 50 m down, the largest 1 m down (a spectrum-weighted
-integral over k, with each layer's truncation)."""
+(k_p) overstated the head, velocity and acceleration 1–60 m down by 11–240% rms, so the FFT sea carries its
+fields to depths d₁·2^j on grids of their own (``layer_depths``), and a query between two of them weights the
+two by least squares over the sea's own spectrum (``layer_weights``). Against each component's own decay that
+leaves 0.6–6.3% rms from 1 to 60 m down at 64², and 2.5/4.4/11% (head, velocity, acceleration) 1 m down at
+256², 1–6% from 5 m (``test_the_water_under_the_fft_sea_decays_per_component_as_linear_theory``)."""
 
 LAYER_RATIO = 2.0
 """Depth of each layer over that of the one above."""
