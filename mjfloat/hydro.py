@@ -775,11 +775,27 @@ def detach(model) -> Hydro | None:
 
 
 def load(path: str, attach: bool = True, **overrides) -> tuple[mujoco.MjModel, Hydro]:
-  """Loads an MJCF and its hydro configuration; Python keywords override the file's ``mjfloat/`` fields.
+  """Loads an MJCF and its hydro configuration; Python keywords override the file's ``mjfloat/`` fields:
+  ``Hydro``'s arguments, and the FFT ocean's (``mjcf.FFT_KEYS``: wind_speed or hs, resolution, …, with
+  ``ocean_seed`` for its seed) where the file's ocean is an FFT sea.
   With ``attach`` (default) the CPU hook is installed, so ``mujoco.mj_step`` floats the bodies at once.
   The model is compiled by ``mjcf.compile_model``, so that the couplings of every body's added mass have a
   place in MuJoCo's mass matrix."""
   model = mjcf.compile_model(path)
+  sea = {k: overrides.pop(k) for k in list(overrides) if k in mjcf.FFT_KEYS}
+  if sea:
+    if overrides.get("ocean") is not None:
+      raise ValueError(f"give ocean= or the FFT ocean's parameters {sorted(sea)}, not both")
+    cfg = mjcf.read_custom(model)
+    kind = cfg.get("ocean", "fft" if ("wind_speed" in cfg or "hs" in cfg or "wind_speed" in sea or "hs" in sea)
+                   else "calm")
+    if kind != "fft":
+      raise ValueError(f"{sorted(sea)} are FFT ocean parameters, but the file's ocean is '{kind}'; pass "
+                       "ocean=mjfloat.Ocean.fft(...) instead")
+    if "hs" in sea or "wind_speed" in sea:  # the sea state given replaces the file's, whichever it was
+      cfg.pop("hs", None)
+      cfg.pop("wind_speed", None)
+    overrides["ocean"] = mjcf.ocean_from_config({**cfg, **sea, "ocean": "fft"})
   hydro = Hydro(model, **overrides)
   if attach:
     hydro.attach()

@@ -1003,8 +1003,11 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
   particle's (material) acceleration Du/Dt, not ∂u/∂t at the fixed point p: under choppy waves the label above p
   moves, and the two differ by 16–19% rms at choppiness 1 (none at 0). Between FFT snapshots it is linear in
   time; at a snapshot it may jump by O((ω·ocean_dt)²) of itself, as the interpolant is C¹. A point query
-  (``Ocean.acceleration``): the hydro kernels take the hull's average from the pressure force instead."""
-  if ocean.kind == 0 or not (finite3(p) and finite_time(t)):
+  (``Ocean.acceleration``): the hydro kernels take the hull's average from the pressure force instead.
+  Non-finite input gives NaN, as ``water_at`` does."""
+  if not (finite3(p) and finite_time(t)):
+    return wp.vec3(wp.nan)
+  if ocean.kind == 0:
     return wp.vec3(0.0)
   xy = wp.vec2(p[0], p[1])
   if ocean.kind == 1:

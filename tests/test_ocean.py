@@ -445,6 +445,15 @@ def test_without_depth_layers_the_velocity_decays_as_the_peak_wave(t):
     mjfloat.Ocean.fft(depth_layers="no")
 
 
+@pytest.mark.parametrize("make", [lambda: mjfloat.Ocean.calm(), lambda: mjfloat.Ocean.fft(resolution=64),
+                                  lambda: mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(0.5, 40.0)])],
+                         ids=["calm", "fft", "gerstner"])
+def test_a_nan_point_gives_nan_velocity_and_acceleration(make):
+  ocean = make()
+  point = np.array([[np.nan, 0.0, -1.0]])
+  assert np.all(np.isnan(ocean.velocity(point, 1.0))) and np.all(np.isnan(ocean.acceleration(point, 1.0)))
+
+
 def _moving_water(kind: str, choppy: bool):
   """A 9 m/s FFT sea or two Gerstner waves, at choppiness 1 and steepness 0.8 and 0.6 if ``choppy`` (else
   none), and 300 points 0.5–3 m down: the sea and points of the rate tests below."""

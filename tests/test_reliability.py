@@ -360,6 +360,19 @@ def test_the_settings_of_an_attached_child_model_are_read_under_its_prefix(model
   assert hydro.ocean.kind == alone_hydro.ocean.kind and hydro.option == alone_hydro.option
 
 
+def test_load_overrides_the_files_fft_sea_and_refuses_it_for_calm_water(models_dir):
+  """Python keywords override the file's fields, the FFT ocean's too (load(path, hs=2.0) was a TypeError)."""
+  _, hydro = mjfloat.load(models_dir / "boat.xml", attach=False, hs=2.0, resolution=64, ocean_seed=3)
+  assert hydro.ocean.option.resolution == 64 and hydro.ocean.option.seed == 3
+  assert hydro.ocean.hs_spectrum == pytest.approx(2.0, rel=1e-3)
+  _, hydro = mjfloat.load(box_xml(), attach=False, hs=2.0)  # a file that names no ocean: as mjfloat/hs would
+  assert hydro.ocean.kind == mjfloat.OceanKind.FFT
+  with pytest.raises(ValueError, match=r"\['hs'\] are FFT ocean parameters, but the file's ocean is 'calm'"):
+    mjfloat.load(custom_xml('<text name="mjfloat/ocean" data="calm"/>'), attach=False, hs=2.0)
+  with pytest.raises(ValueError, match=r"give ocean= or the FFT ocean's parameters \['hs'\], not both"):
+    mjfloat.load(models_dir / "boat.xml", attach=False, hs=2.0, ocean=mjfloat.Ocean.calm())
+
+
 def test_two_prefixes_that_disagree_raise_and_a_near_miss_warns():
   fields = '<numeric name="a/mjfloat/points" data="300"/><numeric name="b/mjfloat/points" data="400"/>'
   with pytest.raises(ValueError, match=r"custom fields 'a/mjfloat/points' and 'b/mjfloat/points' set points differently"):
