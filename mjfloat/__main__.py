@@ -417,7 +417,10 @@ def cmd_render(args) -> int:
         frames = render.render_frames(model, data, hydro, steps, fps=args.fps, renderer=r,
                                       progress=not args.no_progress)
     written = render.save(args.output, frames, fps=args.fps)
-    print(f"wrote {written} ({len(frames)} frame{'s' if len(frames) != 1 else ''}, {args.width}x{args.height}, "
+    size = f"{args.width}x{args.height}"
+    if ext == ".mp4" and (args.width % 2 or args.height % 2):  # render.save_video pads H.264 frames to even sides
+      size = f"{args.width + args.width % 2}x{args.height + args.height % 2} (padded from {size}: H.264 needs even sides)"
+    print(f"wrote {written} ({len(frames)} frame{'s' if len(frames) != 1 else ''}, {size}, "
           f"t={data.time:.2f} s, ocean {hydro.ocean!r})")
     return 0
   finally:

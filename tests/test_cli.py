@@ -200,6 +200,17 @@ def test_render_mp4(gl, tmp_path, capsys):
   assert _blue_fraction(frames[-1]) > MIN_WATER_FRACTION
 
 
+def test_render_mp4_of_odd_size_reports_the_padded_frames(gl, tmp_path, capsys):
+  out = tmp_path / "boat.mp4"
+  args = ["render", "boat", "-o", str(out), "--seconds", "0.1", "--fps", "10", "--width", "63", "--height", "47",
+          "--no-progress"]
+  assert cli.main(args) == 0
+  import imageio.v3 as iio
+
+  assert iio.imread(out, index=None, plugin="FFMPEG").shape[1:3] == (48, 64)
+  assert "64x48 (padded from 63x47: H.264 needs even sides)" in capsys.readouterr().out
+
+
 @pytest.mark.skipif(ctypes.util.find_library("EGL") is None,
                     reason="no libEGL (Debian: libegl1 libegl-mesa0, as README's test command installs)")
 def test_render_through_egl(tmp_path):
