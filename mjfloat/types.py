@@ -261,9 +261,9 @@ class OceanData:
     cells_per_metre: N / L, 1/m.
     ocean_dt: time between snapshots, s.
     choppiness: λ, scale of the horizontal displacement.
-    decay: the FFT sea's peak wavenumber k_p, rad/m: the velocity's linear extrapolation above the mean level,
-      and the wavenumber at which the interpolation between depth layers is exact.
-    layers: number of the FFT sea's depth layers (0 otherwise).
+    decay: the FFT sea's peak wavenumber k_p, rad/m: the velocity's profile (``ocean._velocity_stretch``), and
+      without depth layers every component's decay.
+    layers: number of the FFT sea's depth layers (0 otherwise, or with ``Ocean.fft(depth_layers=False)``).
     layer_grid: the depth layers' snapshots, flat, ``vec6`` per node as ``grid``: layer j's block of
       S·n_j² nodes starts at ``layer_shape[j][0]``, slot s's n_j² nodes at that plus s·n_j², [iy, ix].
     layer_shape: per layer (offset of its block in ``layer_grid``, n_j), n_j a power of two ≤ N.
