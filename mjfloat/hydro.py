@@ -744,12 +744,17 @@ def _with_follows_call(call_site, enter_site) -> bool:
   return all(ins.opname in _WITH_ENTRY_OPS for ins in between)
 
 
+def _is_warp_model(obj) -> bool:
+  """Whether ``obj`` is a mujoco_warp Model (what carries a passive callback and options), by its fields."""
+  return hasattr(obj, "callback") and hasattr(obj, "opt")
+
+
 def _check_warp_model(m_warp, what: str):
   """A clear error for what is not a mujoco_warp Model where one is expected (None: the CPU path)."""
   if isinstance(m_warp, mujoco.MjModel):
     raise ValueError(f"{what}() takes a mujoco_warp Model (mujoco_warp.put_model(mjm)); for the CPU path of a "
                      "mujoco.MjModel, call it with no argument")
-  if m_warp is not None and not (hasattr(m_warp, "callback") and hasattr(m_warp, "opt")):
+  if m_warp is not None and not _is_warp_model(m_warp):
     raise ValueError(f"{what}() takes a mujoco_warp Model (mujoco_warp.put_model(mjm)), or nothing for the CPU "
                      f"path; got {type(m_warp).__module__}.{type(m_warp).__name__}")
 
@@ -757,7 +762,7 @@ def _check_warp_model(m_warp, what: str):
 def detach(model) -> Hydro | None:
   """Detaches whatever Hydro is attached to ``model`` (a ``mujoco.MjModel``: its CPU hook; a mujoco_warp
   Model: its passive callback), for when that Hydro object is out of reach. Returns it, or None."""
-  if not isinstance(model, mujoco.MjModel) and not (hasattr(model, "callback") and hasattr(model, "opt")):
+  if not isinstance(model, mujoco.MjModel) and not _is_warp_model(model):
     raise ValueError("mjfloat.detach() takes a mujoco.MjModel or a mujoco_warp Model, got "
                      f"{type(model).__module__}.{type(model).__name__}")
   if isinstance(model, mujoco.MjModel):
@@ -787,15 +792,15 @@ def load(path: str, attach: bool = True, **overrides) -> tuple[mujoco.MjModel, H
     if overrides.get("ocean") is not None:
       raise ValueError(f"give ocean= or the FFT ocean's parameters {sorted(sea)}, not both")
     cfg = mjcf.read_custom(model)
-    kind = cfg.get("ocean", "fft" if ("wind_speed" in cfg or "hs" in cfg or "wind_speed" in sea or "hs" in sea)
-                   else "calm")
-    if kind != "fft":
-      raise ValueError(f"{sorted(sea)} are FFT ocean parameters, but the file's ocean is '{kind}'; pass "
-                       "ocean=mjfloat.Ocean.fft(...) instead")
     if "hs" in sea or "wind_speed" in sea:  # the sea state given replaces the file's, whichever it was
       cfg.pop("hs", None)
       cfg.pop("wind_speed", None)
-    overrides["ocean"] = mjcf.ocean_from_config({**cfg, **sea, "ocean": "fft"})
+    cfg.update(sea)
+    kind = mjcf.ocean_kind(cfg)
+    if kind != "fft":
+      raise ValueError(f"{sorted(sea)} are FFT ocean parameters, but the file's ocean is '{kind}'; pass "
+                       "ocean=mjfloat.Ocean.fft(...) instead")
+    overrides["ocean"] = mjcf.ocean_from_config(cfg)
   hydro = Hydro(model, **overrides)
   if attach:
     hydro.attach()

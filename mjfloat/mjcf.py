@@ -87,6 +87,12 @@ def _field_key(name: str) -> tuple[str, str] | None:
   return normal[:at], normal[at + len(PREFIX):]
 
 
+def ocean_kind(cfg: dict) -> str:
+  """The ocean a configuration (``read_custom``'s dict) describes: its mjfloat/ocean, else an FFT sea where it
+  gives a sea state (wind_speed or hs), else calm water."""
+  return cfg.get("ocean", "fft" if ("wind_speed" in cfg or "hs" in cfg) else "calm")
+
+
 def read_custom(model: mujoco.MjModel) -> dict:
   """The ``mjfloat/`` fields of a compiled model as a dict of Python values; raises ValueError naming
   the field for an unknown key or a value of the wrong type or count. Fields under a prefix (``boat/mjfloat/…``,
@@ -148,7 +154,7 @@ def read_custom(model: mujoco.MjModel) -> dict:
     raise ValueError(f"custom field 'mjfloat/ocean' must be one of {OCEAN_KINDS}, got '{out['ocean']}'")
   if "hs" in out and "wind_speed" in out:
     raise ValueError("custom fields 'mjfloat/hs' and 'mjfloat/wind_speed' both set the sea state; keep one")
-  kind = out.get("ocean", "fft" if ("wind_speed" in out or "hs" in out) else "calm")
+  kind = ocean_kind(out)
   stray = sorted(k for k in FFT_KEYS if k in out) if kind != "fft" else []
   if stray:
     raise ValueError(f"custom fields {['mjfloat/' + k for k in stray]} are FFT ocean parameters, but the ocean "
@@ -209,7 +215,7 @@ def ocean_from_config(cfg: dict) -> Ocean:
 
 
 def _ocean_from_config(cfg: dict) -> Ocean:
-  kind = cfg.get("ocean", "fft" if ("wind_speed" in cfg or "hs" in cfg) else "calm")
+  kind = ocean_kind(cfg)
   level = cfg.get("level", 0.0)
   if "waves" in cfg and kind != "gerstner":
     raise ValueError(f"custom field 'mjfloat/waves' describes Gerstner waves, but mjfloat/ocean is '{kind}'; "
@@ -260,8 +266,8 @@ def floating_geoms(model: mujoco.MjModel, names=None, groups=None) -> list[int]:
     # Planes and height fields bound no volume: a seabed or dock in a static body never floats.
     solid = [g for g in range(model.ngeom) if model.geom_bodyid[g] != 0 and int(model.geom_type[g]) not in _UNBOUNDED]
     if groups is not None:
-      if isinstance(groups, str) or not all(isinstance(g, (int, float)) and not isinstance(g, bool) and g == int(g)
-                                             for g in np.atleast_1d(groups).tolist()):
+      if isinstance(groups, str) or not all(isinstance(g, (int, float)) and not isinstance(g, bool)
+                                             and float(g).is_integer() for g in np.atleast_1d(groups).tolist()):
         raise ValueError(f"groups takes geom group numbers (integers 0 to 5), got {groups!r}")
       groups = {int(g) for g in np.atleast_1d(groups)}
       ids = [g for g in solid if int(model.geom_group[g]) in groups]

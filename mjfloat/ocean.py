@@ -118,8 +118,8 @@ Host-driven refreshes (the CPU path, Python queries) keep the snapshots of every
 MjData stepped in turn at different times (environments reset at different moments, rollout threads)
 reuse them: with only the two of the current time, eight boats 0.37 s apart took 13.8 ms per step
 instead of 0.49 ms, recomputing two snapshots each time. 72 MiB holds 26 snapshots of the default sea (256²
-and its depth layers, 2.9 MB each), i.e. 13 clocks; a clock stepping on reuses the slot it left, and pages of slots never used are not touched. CUDA
-devices keep two: their path follows one clock."""
+and its depth layers, 2.9 MB each), i.e. 13 clocks; a clock stepping on reuses the slot it left, and pages of
+slots never used are not touched. CUDA devices keep two: their path follows one clock."""
 
 CLOCK_EXPIRY_ROUNDS = 2
 """A clock (an MjData, or Python queries) whose last refresh is more than this many rounds of plans old, a
