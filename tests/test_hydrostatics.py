@@ -440,7 +440,7 @@ FFT_DEEP_FORCE_RTOL = 0.10
 0.93–1.01 over 5, 20 and 50 m (with one decay wavenumber for all components, before the depth layers:
 1.3–3.6)."""
 FFT_DEEP_FORCE_CORRELATION = 0.98
-"""Correlation of the same two series of the horizontal force; measured 0.995–0.997 (before: 0.18–0.64)."""
+"""Correlation of the same two series of the horizontal force; measured 0.996–0.998 (before: 0.18–0.64)."""
 
 
 @pytest.mark.parametrize("depth", [5.0, 20.0])

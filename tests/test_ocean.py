@@ -404,7 +404,7 @@ def _linear_theory(ocean, xy, t, depth, stretch):
 DEPTH_FIELD_RTOL = 0.08
 """Rms of the FFT sea's head, velocity and acceleration under the surface against linear theory's, each
 component decayed with its own wavenumber (under Wheeler stretching, the velocity times the peak's profile
-correction), over that of linear theory's, at grid nodes 1–60 m down: measured 0.6–6.4% (with the peak's
+correction), over that of linear theory's, at grid nodes 1–60 m down: measured 0.6–6.3% (with the peak's
 wavenumber for all components, as before the depth layers: 11–240%)."""
 
 
