@@ -168,6 +168,18 @@ def _transpose_kernel(
 # ----------------------------------------------------------------------------------------------------------
 
 
+def storage_floats(blocks: int, n: int) -> int:
+  """Floats of ``InverseFFT2``'s ``storage`` that its inputs take (both layouts: a complex cell each)."""
+  return 2 * blocks * n * n
+
+
+def _typed_view(owner: wp.array, offset_bytes: int, dtype, shape: tuple):
+  """A contiguous ``dtype`` view of ``shape`` into ``owner``'s memory (which the view keeps alive)."""
+  view = wp.array(ptr=owner.ptr + offset_bytes, dtype=dtype, shape=shape, device=owner.device)
+  view._owner = owner  # noqa: SLF001 -- a view made from a pointer does not hold its memory
+  return view
+
+
 def _float_view(owner: wp.array, offset_bytes: int, shape: tuple, strides_bytes: tuple):
   """A float32 view of ``shape`` into ``owner``'s memory (which the view keeps alive)."""
   view = wp.array(ptr=owner.ptr + offset_bytes, dtype=wp.float32, shape=shape, strides=strides_bytes,
@@ -198,19 +210,32 @@ class InverseFFT2:
       (k_x, k_y) of block b at row ``b·N + in_row[k_x]``, column k_y (wavenumber indices 0…N−1).
     in_row: int32 (N,): where the row of each k_x goes (the bit reversal for the vector passes, the identity
       for the tile FFT).
+    in_cell: (re, im, stride) in floats: the real part of input cell e = row·N + column (rows as ``in_re``'s)
+      lies at float re + e·stride of the storage, its imaginary part at im + e·stride. With ``storage``, the
+      flat float32 array that the inputs were placed in from float ``offset`` on (``storage_floats`` of them),
+      a kernel can fill the inputs of several transforms of different sizes through one array.
     out_re, out_im: float32 (blocks·N, N) arrays of the result: sample (x, y) of block b at row b·N + y,
       column x.
     stages: names of the launches, in order.
   """
 
-  def __init__(self, blocks: int, n: int, device, tile_fft: bool | None = None):
+  def __init__(self, blocks: int, n: int, device, tile_fft: bool | None = None, storage: wp.array | None = None,
+               offset: int = 0):
     device = wp.get_device(device)
     if n < LANES or n & (n - 1):
       raise ValueError(f"the FFT size must be a power of two ≥ {LANES}, got {n}")
     self.n, self.blocks, self.device = n, blocks, device
     self.tile_fft = device.is_cuda if tile_fft is None else tile_fft
+    cells = blocks * n * n
+
+    def placed(dtype, shape, first_float):  # an input array of its own, or a view into ``storage``
+      if storage is None:
+        return wp.zeros(shape, dtype=dtype, device=device)
+      return _typed_view(storage, 4 * (offset + first_float), dtype, shape)
+
     if self.tile_fft:
-      self._spec = wp.zeros((blocks, n, n), dtype=wp.vec2, device=device)
+      self._spec = placed(wp.vec2, (blocks, n, n), 0)
+      self.in_cell = (offset, offset + 1, 2)
       self._scratch = wp.zeros((blocks, n, n), dtype=wp.vec2, device=device)
       rows, strides = (blocks * n, n), (8 * n, 8)  # a complex (re, im) float32 pair per cell
       self.in_re = _float_view(self._spec, 0, rows, strides)
@@ -220,8 +245,9 @@ class InverseFFT2:
       self.stages = ("rows over k_y", "rows over k_x (transposed view)")
     else:
       shape = (blocks, n, n // LANES)
-      self._re = wp.zeros(shape, dtype=lane_vector, device=device)
-      self._im = wp.zeros(shape, dtype=lane_vector, device=device)
+      self._re = placed(lane_vector, shape, 0)
+      self._im = placed(lane_vector, shape, cells)
+      self.in_cell = (offset, offset + cells, 1)
       self._re_t, self._im_t = wp.zeros_like(self._re), wp.zeros_like(self._im)
       self._re_cells = _float_view(self._re, 0, (blocks, n, n), (4 * n * n, 4 * n, 4))  # what the transpose reads
       self._im_cells = _float_view(self._im, 0, (blocks, n, n), (4 * n * n, 4 * n, 4))

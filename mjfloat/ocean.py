@@ -22,7 +22,7 @@ from typing import Any, Sequence
 import numpy as np
 import warp as wp
 
-from mjfloat.fft import InverseFFT2
+from mjfloat.fft import InverseFFT2, _typed_view, storage_floats
 from mjfloat.types import (FLOAT32_MAX, HOST_KERNEL_LOCK, SPECTRA, FFTOption, GerstnerWave, OceanData, OceanKind,
                            check_range, finite3, finite_time, vec5, vec6)
 
@@ -229,15 +229,16 @@ def layer_depths(opt: FFTOption, peak_wavenumber: float) -> list[tuple[float, in
     depth *= LAYER_RATIO
 
 
-def layer_attenuation(k: np.ndarray, depth: float, n: int) -> tuple[np.ndarray, np.ndarray]:
-  """e^{−k·d} (n, n) at the wavenumbers of an n² layer ``depth`` m down, and the index (n,) of each of its
-  wavenumber rows and columns in the surface's grid, whose wavenumbers k (N, N, rad/m) it takes. The layer's
-  Nyquist row and column carry none, as the surface's do: there a cell would mirror onto itself."""
+def layer_attenuation(k: np.ndarray, depth: float, n: int) -> np.ndarray:
+  """e^{−k·d} (n, n) at the wavenumbers of an n² layer ``depth`` m down, whose rows and columns are the
+  surface grid's wavenumber indices −n/2…n/2 − 1 (in FFT order) and whose wavenumbers k (N, N, rad/m) it
+  takes. The layer's Nyquist row and column carry none, as the surface's do: there a cell would mirror onto
+  itself."""
   index = np.fft.fftfreq(n, d=1.0 / n).astype(np.int64) % k.shape[0]
   attenuation = np.exp(-k[np.ix_(index, index)] * depth)
   attenuation[n // 2, :] = 0.0
   attenuation[:, n // 2] = 0.0
-  return attenuation, index
+  return attenuation
 
 
 LAYER_WEIGHT_SAMPLES = 17
@@ -340,104 +341,229 @@ def _plan_kernel(
     pair_out[1] = 1 - parity
 
 
+PHASOR_BITS = 10
+"""Leading bits of a phase (in turns, as a 64-bit fraction) that index ``phasor_table``; the rest, under
+2π/2^10 rad, enter by their Taylor series to the cube, whose remainders (δ⁴/24, δ⁵/120 < 6e-11) lie far
+under float32's round-off."""
+
+_PHASOR_FINE_MASK = wp.constant(wp.uint64(2 ** (64 - PHASOR_BITS) - 1))
+_PHASOR_SHIFT = wp.constant(wp.uint64(64 - PHASOR_BITS))
+_RADIANS_PER_FINE_TURN = wp.constant(2.0 * math.pi / 2.0**64)
+
+layer_cell_vec = wp.types.vector(length=8, dtype=int)
+"""Where the spectrum kernel writes a depth layer's cells (``_FFTDeviceState``): (n, float offsets of the real
+and imaginary parts of input cell 0 and the stride of a cell in ``fft.InverseFFT2.in_cell``, offset of the
+layer's rows in the row table and of its e^{−k·d} table, its first block, the blocks per snapshot of its
+transform)."""
+
+
+def phasor_table() -> np.ndarray:
+  """e^{2πi·m/2^``PHASOR_BITS``} for each m, (2^bits, 2) float32, rounded once from float64."""
+  angle = 2.0 * np.pi * np.arange(2**PHASOR_BITS) / 2**PHASOR_BITS
+  return np.stack([np.cos(angle), np.sin(angle)], axis=-1).astype(np.float32)
+
+
+def turns_per_snapshot(omega: np.ndarray, ocean_dt: float) -> np.ndarray:
+  """ω·Δt/2π modulo 1 (ω in rad/s, float64; Δt in s) as a 64-bit binary fraction (uint64), per cell: snapshot
+  j's phase in turns is then j times it modulo 2^64, an exact integer product (``_spectrum_kernel``). The
+  product of float64's 53-bit fraction drifts from ω·j·Δt by 1e-16 turns per snapshot, as a float64 ω·t
+  would."""
+  frac = np.mod(omega.astype(np.float64) * (ocean_dt / (2.0 * math.pi)), 1.0)
+  high = np.floor(frac * 2.0**32)  # both halves exact: scaling by a power of two keeps every bit
+  low = np.floor((frac * 2.0**32 - high) * 2.0**32)
+  return (high.astype(np.uint64) << np.uint64(32)) | low.astype(np.uint64)
+
+
+@wp.func
+def _phasor(turns: wp.uint64, table: wp.array(dtype=wp.vec2)) -> wp.vec2:
+  """e^{2πi·turns/2^64}: the table's entry at its leading bits times the Taylor series of the remainder.
+  On one CPU core a 256² spectrum took 1.47 ms with a float64 phase reduced modulo 2π and float32 sin and
+  cos; those were 0.85 ms of it."""
+  fine = float(turns & _PHASOR_FINE_MASK) * _RADIANS_PER_FINE_TURN
+  fine2 = fine * fine
+  return _cmul(table[int(turns >> _PHASOR_SHIFT)], wp.vec2(1.0 - 0.5 * fine2, fine * (1.0 - fine2 / 6.0)))
+
+
+@wp.func
+def _signed_index(m: int, n: int) -> int:
+  """Wavenumber index m of an N grid as −N/2…N/2 (N/2 for the Nyquist cell)."""
+  if m > n / 2:
+    return m - n
+  return m
+
+
+@wp.func
+def _put_cell(re_out: wp.array2d(dtype=float), im_out: wp.array2d(dtype=float), row: int, n: int, column: int,
+              z0: wp.vec2, z1: wp.vec2, z2: wp.vec2):
+  """The three packed fields of a cell, in blocks N rows apart (``fft.InverseFFT2``'s input)."""
+  re_out[row, column] = z0[0]
+  im_out[row, column] = z0[1]
+  re_out[row + n, column] = z1[0]
+  im_out[row + n, column] = z1[1]
+  re_out[row + 2 * n, column] = z2[0]
+  im_out[row + 2 * n, column] = z2[1]
+
+
+@wp.func
+def _put_layer_cells(layers: int, layer_cell: wp.array(dtype=layer_cell_vec), layer_row_of: wp.array(dtype=int),
+                     layer_attenuation: wp.array(dtype=float), layer_in: wp.array(dtype=float), s: int, sx: int,
+                     sy: int, z0: wp.vec2, z1: wp.vec2, z2: wp.vec2):
+  """Cell (sx, sy) (signed indices) of snapshot block s in each depth layer that holds it: the surface's packed
+  fields times the layer's e^{−k·d}, which is real, so it carries through the packing. The layers come by
+  depth, their grids never finer than the one above, so the first that lacks the cell ends the loop."""
+  ax = wp.abs(sx)
+  ay = wp.abs(sy)
+  for l in range(layers):
+    cell = layer_cell[l]
+    n = cell[0]
+    half = n >> 1
+    if ax > half or ay > half:
+      break
+    lx = sx
+    if sx < 0:
+      lx = sx + n
+    ly = sy
+    if sy < 0:
+      ly = sy + n
+    a = layer_attenuation[cell[5] + lx * n + ly]
+    row = (cell[6] + s * cell[7]) * n + layer_row_of[cell[4] + lx]
+    e = (row * n + ly) * cell[3]
+    block = n * n * cell[3]  # the next field's block: N rows on
+    layer_in[cell[1] + e] = z0[0] * a
+    layer_in[cell[2] + e] = z0[1] * a
+    layer_in[cell[1] + e + block] = z1[0] * a
+    layer_in[cell[2] + e + block] = z1[1] * a
+    layer_in[cell[1] + e + 2 * block] = z2[0] * a
+    layer_in[cell[2] + e + 2 * block] = z2[1] * a
+
+
+@wp.func
+def _put_layer_rows(layers: int, layer_cell: wp.array(dtype=layer_cell_vec), layer_row_of: wp.array(dtype=int),
+                    layer_attenuation: wp.array(dtype=float), spec_re: wp.array2d(dtype=float),
+                    spec_im: wp.array2d(dtype=float), row: int, n_surface: int, s: int, sx: int,
+                    layer_in: wp.array(dtype=float)):
+  """``_put_layer_cells`` for a whole surface row (signed index sx, at ``row`` of the surface's input)."""
+  ax = wp.abs(sx)
+  for l in range(layers):
+    cell = layer_cell[l]
+    n = cell[0]
+    half = n >> 1
+    if ax > half:
+      break
+    lx = sx
+    if sx < 0:
+      lx = sx + n
+    stride = cell[3]
+    block = n * n * stride
+    e = ((cell[6] + s * cell[7]) * n + layer_row_of[cell[4] + lx]) * n * stride
+    attenuation = cell[5] + lx * n
+    # Columns 0…n/2 from the surface's 0…n/2, n/2 + 1…n − 1 from its last ones (a loop each: no branch inside)
+    for span in range(2):
+      first = span * (half + 1)
+      shift = span * (n_surface - n)
+      for ly in range(first, first + half + 1 - span * 2):
+        a = layer_attenuation[attenuation + ly]
+        el = e + ly * stride
+        column = ly + shift
+        layer_in[cell[1] + el] = spec_re[row, column] * a
+        layer_in[cell[2] + el] = spec_im[row, column] * a
+        layer_in[cell[1] + el + block] = spec_re[row + n_surface, column] * a
+        layer_in[cell[2] + el + block] = spec_im[row + n_surface, column] * a
+        layer_in[cell[1] + el + 2 * block] = spec_re[row + 2 * n_surface, column] * a
+        layer_in[cell[2] + el + 2 * block] = spec_im[row + 2 * n_surface, column] * a
+
+
+@wp.func
+def _packed_fields(h: wp.vec2, hdot: wp.vec2, kh: wp.vec2):
+  """(η + i·∂η/∂t, Dx + i·Dy, ∂Dx/∂t + i·∂Dy/∂t) of one cell, each the spectrum of a complex field whose
+  real and imaginary parts are real fields."""
+  return (h + _times_i(hdot), _times_i(h) * kh[0] - h * kh[1], _times_i(hdot) * kh[0] - hdot * kh[1])
+
+
 @wp.kernel
 def _spectrum_kernel(
   # Ocean:
   h0: wp.array2d(dtype=wp.vec2),
   omega: wp.array2d(dtype=float),
   khat: wp.array2d(dtype=wp.vec2),
+  turns: wp.array2d(dtype=wp.uint64),
+  phasors: wp.array(dtype=wp.vec2),
   work_index: wp.array(dtype=wp.int64),
   dirty: wp.array(dtype=int),
-  ocean_dt: wp.float64,
   n: int,
   chunk: int,
   row_of: wp.array(dtype=int),
+  # Depth layers:
+  layers: int,
+  layer_cell: wp.array(dtype=layer_cell_vec),
+  layer_row_of: wp.array(dtype=int),
+  layer_attenuation: wp.array(dtype=float),
   # Out:
   spec_re_out: wp.array2d(dtype=float),
   spec_im_out: wp.array2d(dtype=float),
+  layer_in_out: wp.array(dtype=float),
 ):
   """h(k,t) = h0(k)·e^{−iωt} + h0*(−k)·e^{iωt} (Tessendorf 2001, eq. 26, waves travelling along +k),
-  the choppy displacement D(k) = i·k̂·h (eq. 29) and their time derivatives, packed in pairs of real fields:
-  (η + i·∂η/∂t, Dx + i·Dy, ∂Dx/∂t + i·∂Dy/∂t). Each thread does a cell k and its mirror −k, as the fields
-  are real: h(−k,t) = h(k,t)*, the same sums in the other order, so half the phases are evaluated. Threads
-  run over rows k_x = 0…N/2 (of rows 0 and N/2, which mirror onto themselves, the cells k_y ≤ N/2), each
-  doing ``chunk`` consecutive cells of its row (the whole row on the CPU device, where per-thread overhead
-  dominates; one cell on CUDA)."""
+  the choppy displacement D(k) = i·k̂·h (eq. 29) and their time derivatives, packed in pairs of real fields
+  (``_packed_fields``), for the surface and, attenuated, for each depth layer (``_put_layer_cells``). Each
+  thread does a cell k and its mirror −k, as the fields are real: h(−k,t) = h(k,t)*, the same sums in the
+  other order, so half the phases are evaluated. Threads run over rows k_x = 0…N/2 (of rows 0 and N/2, which
+  mirror onto themselves, the cells k_y ≤ N/2), each doing ``chunk`` consecutive cells of its row (the whole
+  row on the CPU device, where per-thread overhead dominates; one cell on CUDA). Snapshot j's phase ω·j·Δt is
+  an exact product of integers in turns (``turns_per_snapshot``)."""
   s, mx, c = wp.tid()
   if dirty[s] == 0:
     return
-  t = wp.float64(work_index[s]) * ocean_dt
+  j = wp.uint64(work_index[s])  # two's complement: j·turns modulo 2^64 is right for j < 0 too
   base = s * 3 * n
   half = n / 2
   mirror_x = (n - mx) % n
+  sx = _signed_index(mx, n)
   row, mirror_row = base + row_of[mx], base + row_of[mirror_x]  # loaded once: the stores might alias them
   for my in range(c * chunk, (c + 1) * chunk):
     if (mx == 0 or mx == half) and my > half:
       continue
     mirror_y = (n - my) % n
     w = omega[mx, my]
-    phase = _phase(wp.float64(w), t)
-    e = wp.vec2(wp.cos(phase), -wp.sin(phase))  # e^{-iωt}
+    e = _conj(_phasor(j * turns[mx, my], phasors))  # e^{-iωt}
     a = _cmul(h0[mx, my], e)
     b = _cmul(_conj(h0[mirror_x, mirror_y]), _conj(e))
     h = a + b
     hdot = _times_i(a - b) * (-w)
-    _pack_spectrum(spec_re_out, spec_im_out, row, n, my, h, hdot, khat[mx, my])
-    _pack_spectrum(spec_re_out, spec_im_out, mirror_row, n, mirror_y, _conj(h), _conj(hdot), khat[mirror_x, mirror_y])
-
-
-@wp.func
-def _pack_spectrum(spec_re_out: wp.array2d(dtype=float), spec_im_out: wp.array2d(dtype=float), row: int, n: int,
-                   my: int, h: wp.vec2, hdot: wp.vec2, kh: wp.vec2):
-  """The three packed fields of cell (row, my), in blocks N rows apart (``fft.InverseFFT2``'s input)."""
-  _put(spec_re_out, spec_im_out, row, my, h + _times_i(hdot))
-  _put(spec_re_out, spec_im_out, row + n, my, _times_i(h) * kh[0] + _times_i(_times_i(h)) * kh[1])
-  _put(spec_re_out, spec_im_out, row + 2 * n, my, _times_i(hdot) * kh[0] + _times_i(_times_i(hdot)) * kh[1])
-
-
-@wp.kernel
-def _layer_spectrum_kernel(
-  spec_re: wp.array2d(dtype=float), spec_im: wp.array2d(dtype=float), row_of: wp.array(dtype=int),
-  dirty: wp.array(dtype=int), n: int, attenuation: wp.array2d(dtype=float), index: wp.array(dtype=int),
-  layer_row_of: wp.array(dtype=int), nl: int, chunk: int,
-  layer_re_out: wp.array2d(dtype=float), layer_im_out: wp.array2d(dtype=float),
-):
-  """A depth layer's packed spectra from the surface's (``_spectrum_kernel``'s output, each block b of the
-  3 fields × 2 snapshots in turn): the same cells times e^{−k·d}, which is real, so it carries through the
-  packing. Rows k_x of the layer, ``chunk`` cells of a row per thread."""
-  b, mx, c = wp.tid()
-  if dirty[b // 3] == 0:
-    return
-  row = b * n + row_of[index[mx]]
-  layer_row = b * nl + layer_row_of[mx]
-  for my in range(c * chunk, (c + 1) * chunk):
-    a = attenuation[mx, my]
-    layer_re_out[layer_row, my] = spec_re[row, index[my]] * a
-    layer_im_out[layer_row, my] = spec_im[row, index[my]] * a
-
-
-@wp.func
-def _put(re_out: wp.array2d(dtype=float), im_out: wp.array2d(dtype=float), row: int, column: int, z: wp.vec2):
-  re_out[row, column] = z[0]
-  im_out[row, column] = z[1]
+    z0, z1, z2 = _packed_fields(h, hdot, khat[mx, my])
+    _put_cell(spec_re_out, spec_im_out, row, n, my, z0, z1, z2)
+    m0, m1, m2 = _packed_fields(_conj(h), _conj(hdot), khat[mirror_x, mirror_y])
+    _put_cell(spec_re_out, spec_im_out, mirror_row, n, mirror_y, m0, m1, m2)
+    if chunk != n:
+      sy = _signed_index(my, n)
+      _put_layer_cells(layers, layer_cell, layer_row_of, layer_attenuation, layer_in_out, s, sx, sy, z0, z1, z2)
+      _put_layer_cells(layers, layer_cell, layer_row_of, layer_attenuation, layer_in_out, s, -sx, -sy, m0, m1, m2)
+  if chunk == n:  # a whole row: the layers' rows from it, while it is in cache
+    _put_layer_rows(layers, layer_cell, layer_row_of, layer_attenuation, spec_re_out, spec_im_out, row, n, s, sx,
+                    layer_in_out)
+    if mirror_x != mx:
+      _put_layer_rows(layers, layer_cell, layer_row_of, layer_attenuation, spec_re_out, spec_im_out, mirror_row, n,
+                      s, -sx, layer_in_out)
 
 
 @wp.kernel
 def _pack_kernel(
   field_re: wp.array2d(dtype=float), field_im: wp.array2d(dtype=float), dirty: wp.array(dtype=int),
-  target: wp.array(dtype=int), n: int, chunk: int, grid_out: wp.array3d(dtype=vec6)
+  target: wp.array(dtype=int), n: int, count: int, first: int, chunk: int, grid_shape: wp.array(dtype=wp.vec2i),
+  grid_out: wp.array(dtype=vec6)
 ):
-  """grid[target[s], iy, ix] = (η, Dx, Dy, ∂η/∂t, ∂Dx/∂t, ∂Dy/∂t) of work block s, from the three packed
-  fields that the inverse FFT left as [iy, ix]."""
-  s, iy, c = wp.tid()
+  """Grid ``first`` + q (``grid_shape``: its offset in ``grid_out`` and n) gets at slot target[s], node
+  (iy, ix), (η, Dx, Dy, ∂η/∂t, ∂Dx/∂t, ∂Dy/∂t) of work block s from the three packed fields of its transform's
+  blocks s·3·count + 3q…, which the inverse FFT left as [iy, ix]. (The surface: one grid, count 1.)"""
+  sq, iy, c = wp.tid()
+  s = sq / count
   if dirty[s] == 0:
     return
-  base = s * 3 * n
-  slot = target[s]
+  r = sq * 3 * n + iy  # block s·3·count + 3q
+  out = grid_shape[first + sq - s * count][0] + target[s] * n * n + iy * n
   for ix in range(c * chunk, (c + 1) * chunk):
-    r = base + iy
-    grid_out[slot, iy, ix] = vec6(field_re[r, ix], field_re[r + n, ix], field_im[r + n, ix], field_im[r, ix],
-                                  field_re[r + 2 * n, ix], field_im[r + 2 * n, ix])
+    grid_out[out + ix] = vec6(field_re[r, ix], field_re[r + n, ix], field_im[r + n, ix], field_im[r, ix],
+                              field_re[r + 2 * n, ix], field_im[r + 2 * n, ix])
 
 
 def _chunk(device, n: int) -> int:
@@ -1130,29 +1256,55 @@ def _accel_kernel(ocean: OceanData, points: wp.array(dtype=wp.vec3), t: wp.float
 class _FFTDeviceState:
   """Buffers of one FFT ocean on one Warp device."""
 
-  def __init__(self, h0: np.ndarray, omega: np.ndarray, khat: np.ndarray, n: int, device, layers: list):
-    """``layers``: ``Ocean._layers``, per depth layer (depth m, n_j, e^{−k·d}, index in the surface's grid)."""
+  def __init__(self, h0: np.ndarray, omega: np.ndarray, khat: np.ndarray, turns: np.ndarray, n: int, device,
+               layers: list):
+    """``turns``: ``turns_per_snapshot``; ``layers``: ``Ocean._layers``, per depth layer (depth m, n_j,
+    e^{−k·d} (n_j, n_j))."""
     self.device = device
-    layer_nodes = sum(nl * nl for _, nl, _, _ in layers)
+    layer_nodes = sum(nl * nl for _, nl, _ in layers)
     slots = 2 if device.is_cuda else max(2, SNAPSHOT_CACHE_BYTES // (24 * (n * n + layer_nodes)))
     self.h0 = wp.array(h0, dtype=wp.vec2, device=device)
     self.omega = wp.array(omega, dtype=float, device=device)
     self.khat = wp.array(khat, dtype=wp.vec2, device=device)
+    self.turns = wp.array(turns, dtype=wp.uint64, device=device)
+    self.phasors = wp.array(phasor_table(), dtype=wp.vec2, device=device)
     self.fft = InverseFFT2(6, n, device)  # two snapshots of three packed fields
     self.grid = wp.empty((slots, n, n), dtype=vec6, device=device)
     self.grid[:2].zero_()
-    # The depth layers: one flat array, layer by layer, each a block of slots like ``grid``.
+    self.grid_nodes = _typed_view(self.grid, 0, vec6, (slots * n * n,))  # what the pack kernel writes
+    self.grid_shape = wp.array([(0, n)], dtype=wp.vec2i, device=device)
+    # The depth layers: their grids one flat array, layer by layer, each a block of slots like ``grid``.
     self.layer_grid = wp.zeros(max(slots * layer_nodes, 1), dtype=vec6, device=device)
-    self.layers, shapes, offset = [], [], 0
-    for _, nl, attenuation, index in layers:
-      view = wp.array(ptr=self.layer_grid.ptr + 24 * offset, dtype=vec6, shape=(slots, nl, nl), device=device)
-      view._owner = self.layer_grid  # noqa: SLF001 -- a view made from a pointer does not hold its memory
-      self.layers.append((nl, wp.array(attenuation.astype(np.float32), dtype=float, device=device),
-                          wp.array(index.astype(np.int32), dtype=int, device=device), InverseFFT2(6, nl, device), view))
+    shapes, offset = [], 0
+    for _, nl, _ in layers:
       shapes.append((offset, nl))
       offset += slots * nl * nl
     self.layer_shape = wp.array(np.array(shapes or [(0, 1)], dtype=np.int32).reshape(-1, 2), dtype=wp.vec2i,
                                 device=device)
+    # Their transforms: one per grid size, 6 blocks (3 fields × 2 snapshots) per layer of that size, block
+    # s·3·count + 3q + field for layer q of the size; the inputs of all in one flat array (``layer_in``) that
+    # the spectrum kernel fills. Grouped, the default sea's 8 layers take 4 transforms, not 8.
+    sizes = [nl for _, nl, _ in layers]
+    if sizes != sorted(sizes, reverse=True):
+      raise AssertionError(f"depth layers must not refine with depth, got grids {sizes}")
+    groups = [(nl, sizes.index(nl), sizes.count(nl)) for nl in sorted(set(sizes), reverse=True)]
+    self.layer_in = wp.zeros(max(sum(storage_floats(6 * count, nl) for nl, _, count in groups), 1), dtype=float,
+                             device=device)
+    self.layer_groups, cells, row_of, attenuation, offset = [], [], [], [], 0
+    for nl, first, count in groups:
+      transform = InverseFFT2(6 * count, nl, device, storage=self.layer_in, offset=offset)
+      offset += storage_floats(6 * count, nl)
+      self.layer_groups.append((nl, first, count, transform))
+      re, im, stride = transform.in_cell
+      for q in range(count):
+        cells.append((nl, re, im, stride, sum(map(len, row_of)), sum(map(len, attenuation)), 3 * q, 3 * count))
+        row_of.append(transform.in_row.numpy())
+        attenuation.append(layers[first + q][2].astype(np.float32).ravel())
+    self.layer_cell = wp.array(np.array(cells or [(1,) + (0,) * 7], dtype=np.int32), dtype=layer_cell_vec,
+                               device=device)
+    self.layer_row_of = wp.array(np.concatenate(row_of or [np.zeros(1, np.int32)]), dtype=int, device=device)
+    self.layer_attenuation = wp.array(np.concatenate(attenuation or [np.zeros(1, np.float32)]), dtype=float,
+                                      device=device)
     self.now = wp.zeros((n, n), dtype=vec6, device=device)
     self.now_d = wp.zeros((n, n), dtype=wp.vec2, device=device)
     self.now_label = wp.zeros((n, n), dtype=wp.vec2, device=device)
@@ -1282,7 +1434,8 @@ class Ocean:
     self._dir_table = np.zeros((1, 3), np.float32)
     self._omega_table = np.zeros(1, np.float64)
     self._h0 = None
-    self._layers = []  # the FFT sea's depth layers: (depth, n, e^{−k·d} (n, n), surface index (n,))
+    self._turns = None  # ``turns_per_snapshot`` of the FFT sea's cells
+    self._layers = []  # the FFT sea's depth layers: (depth, n, e^{−k·d} (n, n))
     self._layer_weights = np.zeros((1, 2, 2), np.float32)
     self._states: dict[str, _FFTDeviceState] = {}
     self._data: dict[str, OceanData] = {}
@@ -1421,11 +1574,13 @@ class Ocean:
     k = np.hypot(kx, ky)
     with np.errstate(divide="ignore", invalid="ignore"):
       khat = np.nan_to_num(np.stack([kx / k, ky / k], axis=-1))
-    ocean._h0 = (h0.astype(np.float32), np.sqrt(GRAVITY * k).astype(np.float32), khat.astype(np.float32))
+    omega = np.sqrt(GRAVITY * k)
+    ocean._h0 = (h0.astype(np.float32), omega.astype(np.float32), khat.astype(np.float32))
+    ocean._turns = turns_per_snapshot(omega, opt.ocean_dt)  # of float64 ω (``test_fft_phase_stays_exact_at_late_times``)
     if depth_layers:
       layers = layer_depths(opt, ocean.peak_wavenumber)
       ocean._layer_weights = layer_weights(variance, k, layers)
-      ocean._layers = [(depth, nl, *layer_attenuation(k, depth, nl)) for depth, nl in layers]
+      ocean._layers = [(depth, nl, layer_attenuation(k, depth, nl)) for depth, nl in layers]
     if opt.choppiness > 0.0:
       folded, single_valued = fold_extent(h0, khat, opt.choppiness, opt.size / n)
       if folded > 0.0:
@@ -1442,8 +1597,8 @@ class Ocean:
     key = str(wp.get_device(device))
     if key not in self._states:
       h0, omega, khat = self._h0
-      self._states[key] = _FFTDeviceState(h0, omega, khat, self.option.resolution, wp.get_device(device),
-                                          self._layers)
+      self._states[key] = _FFTDeviceState(h0, omega, khat, self._turns, self.option.resolution,
+                                          wp.get_device(device), self._layers)
     return self._states[key]
 
   def data(self, device=None) -> OceanData:
@@ -1508,29 +1663,22 @@ class Ocean:
       fft = st.fft
       st.commands = [
         wp.launch(_spectrum_kernel, dim=(2, n // 2 + 1, n // _chunk(dev, n)),
-                  inputs=[st.h0, st.omega, st.khat, st.work_index, st.dirty, self.option.ocean_dt, n, _chunk(dev, n),
-                          fft.in_row],
-                  outputs=[fft.in_re, fft.in_im], device=dev, record_cmd=True),
+                  inputs=[st.h0, st.omega, st.khat, st.turns, st.phasors, st.work_index, st.dirty, n, _chunk(dev, n),
+                          fft.in_row, len(self._layers), st.layer_cell, st.layer_row_of, st.layer_attenuation],
+                  outputs=[fft.in_re, fft.in_im, st.layer_in], device=dev, record_cmd=True),
         *fft.launches(st.dirty, group=3, record_cmd=True),
         wp.launch(_pack_kernel, dim=(2, n, n // _chunk(dev, n)),
-                  inputs=[fft.out_re, fft.out_im, st.dirty, st.target, n, _chunk(dev, n), st.grid], device=dev,
-                  record_cmd=True),
+                  inputs=[fft.out_re, fft.out_im, st.dirty, st.target, n, 1, 0, _chunk(dev, n), st.grid_shape,
+                          st.grid_nodes], device=dev, record_cmd=True),
       ]
-      # The fields at depth: the surface's spectrum, attenuated, before its transform overwrites it.
-      layer_spectra, layer_transforms = [], []
-      for nl, attenuation, index, lfft, lgrid in st.layers:
+      for nl, first, count, transform in st.layer_groups:  # the fields at depth
         chunk = _chunk(dev, nl)
-        layer_spectra.append(
-          wp.launch(_layer_spectrum_kernel, dim=(6, nl, nl // chunk),
-                    inputs=[fft.in_re, fft.in_im, fft.in_row, st.dirty, n, attenuation, index, lfft.in_row, nl, chunk],
-                    outputs=[lfft.in_re, lfft.in_im], device=dev, record_cmd=True))
-        layer_transforms += [
-          *lfft.launches(st.dirty, group=3, record_cmd=True),
-          wp.launch(_pack_kernel, dim=(2, nl, nl // chunk),
-                    inputs=[lfft.out_re, lfft.out_im, st.dirty, st.target, nl, chunk, lgrid], device=dev,
-                    record_cmd=True),
+        st.commands += [
+          *transform.launches(st.dirty, group=3 * count, record_cmd=True),
+          wp.launch(_pack_kernel, dim=(2 * count, nl, nl // chunk),
+                    inputs=[transform.out_re, transform.out_im, st.dirty, st.target, nl, count, first, chunk,
+                            st.layer_shape, st.layer_grid], device=dev, record_cmd=True),
         ]
-      st.commands = st.commands[:1] + layer_spectra + st.commands[1:] + layer_transforms
     for cmd in st.commands:
       cmd.launch()
 

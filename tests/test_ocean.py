@@ -63,18 +63,26 @@ def test_inverse_fft_matches_numpy(n, device, tile_fft):
   np.testing.assert_array_equal(got[2:], before[2:])  # skipped
 
 
-def test_ocean_on_the_tile_fft_matches_the_vector_passes(monkeypatch):
-  """The spectrum and pack kernels through CUDA's layout (strided float views of complex cells, rows in
-  natural order), run here on the CPU device: the same water as the CPU's own layout."""
-  xyz = np.concatenate([np.random.default_rng(3).uniform(0, 128, (500, 2)), np.zeros((500, 1))], axis=1)
+@pytest.mark.parametrize("tile_fft,cell_per_thread", [(True, False), (False, True), (True, True)],
+                         ids=["tile_fft", "cell_per_thread", "cuda"])
+def test_ocean_through_cuda_layouts_matches_the_cpu_layout(monkeypatch, tile_fft, cell_per_thread):
+  """The spectrum and pack kernels through CUDA's layouts, run here on the CPU device: the tile FFT's (strided
+  float views of complex cells, rows in natural order) and one cell per thread (the spectrum kernel then
+  writes each depth layer's cells one by one, not a row at a time): the same water as the CPU's own layout,
+  at the surface and through the depth layers down to 40 m."""
+  rng = np.random.default_rng(3)
+  xyz = np.concatenate([rng.uniform(0, 128, (500, 2)), rng.uniform(-40.0, 0.0, (500, 1))], axis=1)
   kw = dict(wind_speed=9.0, resolution=64, size=128.0, seed=4)
   vector = mjfloat.Ocean.fft(**kw).query(xyz, 12.34)
-  monkeypatch.setattr(ocean_mod, "InverseFFT2", functools.partial(fft_mod.InverseFFT2, tile_fft=True))
+  if tile_fft:
+    monkeypatch.setattr(ocean_mod, "InverseFFT2", functools.partial(fft_mod.InverseFFT2, tile_fft=True))
+  if cell_per_thread:
+    monkeypatch.setattr(ocean_mod, "_chunk", lambda device, n: 1)
   ocean = mjfloat.Ocean.fft(**kw)
-  tile = ocean.query(xyz, 12.34)
-  assert ocean._state("cpu").fft.tile_fft
+  other = ocean.query(xyz, 12.34)
+  assert ocean._state("cpu").fft.tile_fft == tile_fft and len(ocean._layers) > 1
   scale = np.abs(vector).max(axis=0)
-  assert np.abs(tile - vector).max(axis=0) / scale == pytest.approx(0.0, abs=FFT_PARITY_RTOL)
+  assert np.abs(other - vector).max(axis=0) / scale == pytest.approx(0.0, abs=FFT_PARITY_RTOL)
 
 
 def test_inverse_fft_rejects_a_size_that_is_not_a_power_of_two():
@@ -155,6 +163,20 @@ def test_single_fft_mode_travels_at_deep_water_phase_speed():
   shift = -np.angle(np.exp(1j * (phase(t1) - phase(t0))))  # crest moves +x: phase kx − ωt falls
   speed = shift / k / (t1 - t0)
   assert speed == pytest.approx(math.sqrt(9.81 / k), rel=DISPERSION_RTOL)
+
+
+@pytest.mark.parametrize("t", [1e5, 1e7, 3e8, 1e9])
+def test_fft_phase_stays_exact_at_late_times(t):
+  """A snapshot's phase is an integer product in turns (``ocean.turns_per_snapshot``) of float64 ω: the
+  single mode's height at t up to 30 years against float64 ω = √(g·k), to ``LATE_PHASE_ATOL`` (a float32 ω
+  would move this wave 15 cm in 116 days)."""
+  size, mode, amplitude = 256.0, (4, 0), 0.4
+  ocean = _single_mode_ocean(mode, amplitude=amplitude, size=size)
+  k = 2 * np.pi * mode[0] / size
+  x = np.linspace(0.0, size, 9)
+  expected = amplitude * np.cos(k * x - np.mod(math.sqrt(9.81 * k) * t, 2.0 * np.pi))
+  np.testing.assert_allclose(ocean.height(np.stack([x, np.full_like(x, 3.0)], 1), t), expected,
+                             atol=LATE_PHASE_ATOL)
 
 
 def test_gerstner_wave_is_analytic_and_travels_at_phase_speed():
@@ -547,7 +569,7 @@ OVER_CAPACITY_COMPUTED_PER_ROUND = 4
 def test_more_clocks_than_cached_snapshots_still_give_the_same_water_and_most_hit(monkeypatch, computed_snapshots):
   """Evicting the least recently used slot here would make every query recompute its pair."""
   ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
-  snapshot_nodes = 64 * 64 + sum(n * n for _, n, _, _ in ocean._layers)  # the surface's and its depth layers'
+  snapshot_nodes = 64 * 64 + sum(n * n for _, n, _ in ocean._layers)  # the surface's and its depth layers'
   monkeypatch.setattr(ocean_mod, "SNAPSHOT_CACHE_BYTES", 8 * 24 * snapshot_nodes)
   fresh = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
   xy = np.random.default_rng(2).uniform(0, 256, (300, 2))
