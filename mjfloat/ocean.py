@@ -341,47 +341,11 @@ def _plan_kernel(
     pair_out[1] = 1 - parity
 
 
-PHASOR_BITS = 10
-"""Leading bits of a phase (in turns, as a 64-bit fraction) that index ``phasor_table``; the rest, under
-2π/2^10 rad, enter by their Taylor series to the cube, whose remainders (δ⁴/24, δ⁵/120 < 6e-11) lie far
-under float32's round-off."""
-
-_PHASOR_FINE_MASK = wp.constant(wp.uint64(2 ** (64 - PHASOR_BITS) - 1))
-_PHASOR_SHIFT = wp.constant(wp.uint64(64 - PHASOR_BITS))
-_RADIANS_PER_FINE_TURN = wp.constant(2.0 * math.pi / 2.0**64)
-
 layer_cell_vec = wp.types.vector(length=8, dtype=int)
 """Where the spectrum kernel writes a depth layer's cells (``_FFTDeviceState``): (n, float offsets of the real
 and imaginary parts of input cell 0 and the stride of a cell in ``fft.InverseFFT2.in_cell``, offset of the
 layer's rows in the row table and of its e^{−k·d} table, its first block, the blocks per snapshot of its
 transform)."""
-
-
-def phasor_table() -> np.ndarray:
-  """e^{2πi·m/2^``PHASOR_BITS``} for each m, (2^bits, 2) float32, rounded once from float64."""
-  angle = 2.0 * np.pi * np.arange(2**PHASOR_BITS) / 2**PHASOR_BITS
-  return np.stack([np.cos(angle), np.sin(angle)], axis=-1).astype(np.float32)
-
-
-def turns_per_snapshot(omega: np.ndarray, ocean_dt: float) -> np.ndarray:
-  """ω·Δt/2π modulo 1 (ω in rad/s, float64; Δt in s) as a 64-bit binary fraction (uint64), per cell: snapshot
-  j's phase in turns is then j times it modulo 2^64, an exact integer product (``_spectrum_kernel``). The
-  product of float64's 53-bit fraction drifts from ω·j·Δt by 1e-16 turns per snapshot, as a float64 ω·t
-  would."""
-  frac = np.mod(omega.astype(np.float64) * (ocean_dt / (2.0 * math.pi)), 1.0)
-  high = np.floor(frac * 2.0**32)  # both halves exact: scaling by a power of two keeps every bit
-  low = np.floor((frac * 2.0**32 - high) * 2.0**32)
-  return (high.astype(np.uint64) << np.uint64(32)) | low.astype(np.uint64)
-
-
-@wp.func
-def _phasor(turns: wp.uint64, table: wp.array(dtype=wp.vec2)) -> wp.vec2:
-  """e^{2πi·turns/2^64}: the table's entry at its leading bits times the Taylor series of the remainder.
-  On one CPU core a 256² spectrum took 1.47 ms with a float64 phase reduced modulo 2π and float32 sin and
-  cos; those were 0.85 ms of it."""
-  fine = float(turns & _PHASOR_FINE_MASK) * _RADIANS_PER_FINE_TURN
-  fine2 = fine * fine
-  return _cmul(table[int(turns >> _PHASOR_SHIFT)], wp.vec2(1.0 - 0.5 * fine2, fine * (1.0 - fine2 / 6.0)))
 
 
 @wp.func
@@ -484,12 +448,11 @@ def _packed_fields(h: wp.vec2, hdot: wp.vec2, kh: wp.vec2):
 def _spectrum_kernel(
   # Ocean:
   h0: wp.array2d(dtype=wp.vec2),
-  omega: wp.array2d(dtype=float),
+  omega: wp.array2d(dtype=wp.float64),
   khat: wp.array2d(dtype=wp.vec2),
-  turns: wp.array2d(dtype=wp.uint64),
-  phasors: wp.array(dtype=wp.vec2),
   work_index: wp.array(dtype=wp.int64),
   dirty: wp.array(dtype=int),
+  ocean_dt: wp.float64,
   n: int,
   chunk: int,
   row_of: wp.array(dtype=int),
@@ -509,12 +472,14 @@ def _spectrum_kernel(
   thread does a cell k and its mirror −k, as the fields are real: h(−k,t) = h(k,t)*, the same sums in the
   other order, so half the phases are evaluated. Threads run over rows k_x = 0…N/2 (of rows 0 and N/2, which
   mirror onto themselves, the cells k_y ≤ N/2), each doing ``chunk`` consecutive cells of its row (the whole
-  row on the CPU device, where per-thread overhead dominates; one cell on CUDA). Snapshot j's phase ω·j·Δt is
-  an exact product of integers in turns (``turns_per_snapshot``)."""
+  row on the CPU device, where per-thread overhead dominates; one cell on CUDA). ω is float64, so that a phase
+  stays exact at late times (``_phase``; a float32 ω, off by 3e-8 of itself, moves a wave 15 cm in 116 days).
+  (Tried and slower on one CPU core, in a refresh that runs cache-cold: phases as integer products in turns
+  with a table for e^{iθ}, 0.82 against 0.69 ms at 256²; ω and k̂ computed from the cell's index.)"""
   s, mx, c = wp.tid()
   if dirty[s] == 0:
     return
-  j = wp.uint64(work_index[s])  # two's complement: j·turns modulo 2^64 is right for j < 0 too
+  t = wp.float64(work_index[s]) * ocean_dt
   base = s * 3 * n
   half = n / 2
   mirror_x = (n - mx) % n
@@ -524,18 +489,19 @@ def _spectrum_kernel(
     if (mx == 0 or mx == half) and my > half:
       continue
     mirror_y = (n - my) % n
+    sy = _signed_index(my, n)
     w = omega[mx, my]
-    e = _conj(_phasor(j * turns[mx, my], phasors))  # e^{-iωt}
+    phase = _phase(w, t)
+    e = wp.vec2(wp.cos(phase), -wp.sin(phase))  # e^{-iωt}
     a = _cmul(h0[mx, my], e)
     b = _cmul(_conj(h0[mirror_x, mirror_y]), _conj(e))
     h = a + b
-    hdot = _times_i(a - b) * (-w)
+    hdot = _times_i(a - b) * (-float(w))
     z0, z1, z2 = _packed_fields(h, hdot, khat[mx, my])
     _put_cell(spec_re_out, spec_im_out, row, n, my, z0, z1, z2)
     m0, m1, m2 = _packed_fields(_conj(h), _conj(hdot), khat[mirror_x, mirror_y])
     _put_cell(spec_re_out, spec_im_out, mirror_row, n, mirror_y, m0, m1, m2)
     if chunk != n:
-      sy = _signed_index(my, n)
       _put_layer_cells(layers, layer_cell, layer_row_of, layer_attenuation, layer_in_out, s, sx, sy, z0, z1, z2)
       _put_layer_cells(layers, layer_cell, layer_row_of, layer_attenuation, layer_in_out, s, -sx, -sy, m0, m1, m2)
   if chunk == n:  # a whole row: the layers' rows from it, while it is in cache
@@ -1256,18 +1222,14 @@ def _accel_kernel(ocean: OceanData, points: wp.array(dtype=wp.vec3), t: wp.float
 class _FFTDeviceState:
   """Buffers of one FFT ocean on one Warp device."""
 
-  def __init__(self, h0: np.ndarray, omega: np.ndarray, khat: np.ndarray, turns: np.ndarray, n: int, device,
-               layers: list):
-    """``turns``: ``turns_per_snapshot``; ``layers``: ``Ocean._layers``, per depth layer (depth m, n_j,
-    e^{−k·d} (n_j, n_j))."""
+  def __init__(self, h0: np.ndarray, omega: np.ndarray, khat: np.ndarray, n: int, device, layers: list):
+    """``layers``: ``Ocean._layers``, per depth layer (depth m, n_j, e^{−k·d} (n_j, n_j))."""
     self.device = device
     layer_nodes = sum(nl * nl for _, nl, _ in layers)
     slots = 2 if device.is_cuda else max(2, SNAPSHOT_CACHE_BYTES // (24 * (n * n + layer_nodes)))
     self.h0 = wp.array(h0, dtype=wp.vec2, device=device)
-    self.omega = wp.array(omega, dtype=float, device=device)
+    self.omega = wp.array(omega, dtype=wp.float64, device=device)
     self.khat = wp.array(khat, dtype=wp.vec2, device=device)
-    self.turns = wp.array(turns, dtype=wp.uint64, device=device)
-    self.phasors = wp.array(phasor_table(), dtype=wp.vec2, device=device)
     self.fft = InverseFFT2(6, n, device)  # two snapshots of three packed fields
     self.grid = wp.empty((slots, n, n), dtype=vec6, device=device)
     self.grid[:2].zero_()
@@ -1434,7 +1396,6 @@ class Ocean:
     self._dir_table = np.zeros((1, 3), np.float32)
     self._omega_table = np.zeros(1, np.float64)
     self._h0 = None
-    self._turns = None  # ``turns_per_snapshot`` of the FFT sea's cells
     self._layers = []  # the FFT sea's depth layers: (depth, n, e^{−k·d} (n, n))
     self._layer_weights = np.zeros((1, 2, 2), np.float32)
     self._states: dict[str, _FFTDeviceState] = {}
@@ -1574,9 +1535,7 @@ class Ocean:
     k = np.hypot(kx, ky)
     with np.errstate(divide="ignore", invalid="ignore"):
       khat = np.nan_to_num(np.stack([kx / k, ky / k], axis=-1))
-    omega = np.sqrt(GRAVITY * k)
-    ocean._h0 = (h0.astype(np.float32), omega.astype(np.float32), khat.astype(np.float32))
-    ocean._turns = turns_per_snapshot(omega, opt.ocean_dt)  # of float64 ω (``test_fft_phase_stays_exact_at_late_times``)
+    ocean._h0 = (h0.astype(np.float32), np.sqrt(GRAVITY * k), khat.astype(np.float32))  # ω float64: ``_phase``
     if depth_layers:
       layers = layer_depths(opt, ocean.peak_wavenumber)
       ocean._layer_weights = layer_weights(variance, k, layers)
@@ -1596,9 +1555,7 @@ class Ocean:
   def _state(self, device) -> _FFTDeviceState:
     key = str(wp.get_device(device))
     if key not in self._states:
-      h0, omega, khat = self._h0
-      self._states[key] = _FFTDeviceState(h0, omega, khat, self._turns, self.option.resolution,
-                                          wp.get_device(device), self._layers)
+      self._states[key] = _FFTDeviceState(*self._h0, self.option.resolution, wp.get_device(device), self._layers)
     return self._states[key]
 
   def data(self, device=None) -> OceanData:
@@ -1663,7 +1620,7 @@ class Ocean:
       fft = st.fft
       st.commands = [
         wp.launch(_spectrum_kernel, dim=(2, n // 2 + 1, n // _chunk(dev, n)),
-                  inputs=[st.h0, st.omega, st.khat, st.turns, st.phasors, st.work_index, st.dirty, n, _chunk(dev, n),
+                  inputs=[st.h0, st.omega, st.khat, st.work_index, st.dirty, self.option.ocean_dt, n, _chunk(dev, n),
                           fft.in_row, len(self._layers), st.layer_cell, st.layer_row_of, st.layer_attenuation],
                   outputs=[fft.in_re, fft.in_im, st.layer_in], device=dev, record_cmd=True),
         *fft.launches(st.dirty, group=3, record_cmd=True),

@@ -167,9 +167,8 @@ def test_single_fft_mode_travels_at_deep_water_phase_speed():
 
 @pytest.mark.parametrize("t", [1e5, 1e7, 3e8, 1e9])
 def test_fft_phase_stays_exact_at_late_times(t):
-  """A snapshot's phase is an integer product in turns (``ocean.turns_per_snapshot``) of float64 ω: the
-  single mode's height at t up to 30 years against float64 ω = √(g·k), to ``LATE_PHASE_ATOL`` (a float32 ω
-  would move this wave 15 cm in 116 days)."""
+  """Snapshot phases from float64 ω (``ocean._spectrum_kernel``): the single mode's height at t up to 30 years
+  against float64 ω = √(g·k), to ``LATE_PHASE_ATOL`` (a float32 ω moves this wave 15 cm in 116 days)."""
   size, mode, amplitude = 256.0, (4, 0), 0.4
   ocean = _single_mode_ocean(mode, amplitude=amplitude, size=size)
   k = 2 * np.pi * mode[0] / size
