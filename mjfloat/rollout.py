@@ -8,6 +8,7 @@ Recorded fields are copied back between graph launches, which is the only host t
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 
 import mujoco
@@ -52,7 +53,7 @@ def rollout(model: mujoco.MjModel, hydro: Hydro | None, nworld: int, nstep: int,
     hydro: the ``Hydro`` of that model (None: no water).
     nworld: number of worlds.
     nstep: number of steps.
-    data: initial state for every world.
+    data: initial state for every world (not modified).
     ctrl: constant controls, (nu,) or (nworld, nu).
     record: mujoco_warp Data fields to record, e.g. ("qpos", "qvel", "time").
     record_every: steps between records (and the length of the captured graph).
@@ -93,9 +94,10 @@ def rollout(model: mujoco.MjModel, hydro: Hydro | None, nworld: int, nstep: int,
   devs = _devices(devices)
   if len(devs) > nworld:
     devs = devs[:nworld]
-  data = data if data is not None else mujoco.MjData(model)
-  if data.time == 0 and not np.any(data.qvel):
-    mujoco.mj_forward(model, data)
+  # The derived fields (xpos, ...) that put_data copies, of the start state, on a copy: the caller's MjData
+  # stays as it was (mj_forward would also run an attached CPU hook on it).
+  data = mujoco.MjData(model) if data is None else copy.copy(data)
+  mujoco.mj_forward(model, data)
   bounds = np.linspace(0, nworld, len(devs) + 1).round().astype(int)
   shards: list[_Shard] = []
   try:

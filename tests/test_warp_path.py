@@ -352,6 +352,22 @@ def test_rollout_helper_gives_the_same_worlds_however_sharded():
   _sharding("cpu")
 
 
+def test_rollout_starts_from_the_callers_data_and_leaves_it_untouched():
+  """The worlds start from ``data``'s state; its derived fields are computed on a copy (the caller's MjData was
+  forwarded in place, running an attached CPU hook on it)."""
+  model = mujoco.MjModel.from_xml_string(box_xml(pos=(0, 0, 0.1), timestep=0.005))
+  hydro = mjfloat.Hydro(model, ocean=_ocean(), points=100)
+  data = mujoco.MjData(model)
+  data.qpos[:3] = (3.0, -2.0, 0.05)
+  qpos, xpos = data.qpos.copy(), data.xpos.copy()
+  out = mjfloat.rollout(model, hydro, nworld=2, nstep=2, data=data, record=("qpos",), devices=["cpu"],
+                        progress=False)
+  np.testing.assert_array_equal(data.qpos, qpos)
+  np.testing.assert_array_equal(data.xpos, xpos)  # never forwarded: still zero
+  assert not np.any(xpos)
+  np.testing.assert_allclose(out["qpos"][0, :, :2], np.tile(qpos[:2], (2, 1)), atol=1e-3)
+
+
 @requires_cuda
 def test_rollout_sharding_with_graphs_on_cuda():
   _sharding("cuda:0")
