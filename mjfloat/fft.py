@@ -163,6 +163,39 @@ def _transpose_kernel(
     dst_im[b, row, row_block] = _gather_rows(src_im, b, r0, c)
 
 
+@wp.kernel
+def _low_pass_kernel(
+  src_re: wp.array3d(dtype=lane_vector), src_im: wp.array3d(dtype=lane_vector), src_row: wp.array(dtype=int),
+  src_n: int, weight: wp.array3d(dtype=lane_vector), dirty: wp.array(dtype=int), fields: int, count: int,
+  dst_row: wp.array(dtype=int), dst_re: wp.array3d(dtype=lane_vector), dst_im: wp.array3d(dtype=lane_vector),
+):
+  """Row k_x of destination block b = (s·count + q)·fields + f: source block s·fields + f's cells at the
+  destination's wavenumbers (indices −n/2…n/2 − 1, whose columns are two runs of whole vectors in the
+  source's row) times weight[q], lane by lane."""
+  b, kx = wp.tid()
+  per_snapshot = count * fields
+  s = b / per_snapshot
+  if dirty[s] == 0:
+    return
+  q = (b - s * per_snapshot) / fields
+  source = s * fields + b % fields
+  n = dst_re.shape[1]
+  width = n / LANES
+  source_kx = kx
+  if kx >= n / 2:
+    source_kx = kx + src_n - n
+  row = src_row[source_kx]
+  out = dst_row[kx]
+  skip = (src_n - n) / LANES  # the source's vectors between the two runs
+  for v in range(width):
+    sv = v
+    if v >= width / 2:
+      sv = v + skip
+    w = weight[q, kx, v]
+    dst_re[b, out, v] = wp.cw_mul(src_re[source, row, sv], w)
+    dst_im[b, out, v] = wp.cw_mul(src_im[source, row, sv], w)
+
+
 # ----------------------------------------------------------------------------------------------------------
 # The transform
 # ----------------------------------------------------------------------------------------------------------
@@ -259,6 +292,21 @@ class InverseFFT2:
       self._twiddle_re = wp.array(np.cos(angle).astype(np.float32), device=device)
       self._twiddle_im = wp.array(np.sin(angle).astype(np.float32), device=device)
       self.stages = ("columns over k_x", "transpose", "columns over k_y")
+
+  def low_pass_from(self, source: "InverseFFT2", weight: wp.array, fields: int, count: int, dirty: wp.array,
+                    record_cmd: bool = False):
+    """Fills this transform's inputs from ``source``'s, a finer one's (run it before ``source``'s own launches,
+    which transform in place): block (s·count + q)·fields + f takes source block s·fields + f's wavenumbers
+    −n/2…n/2 − 1 on both axes (n this transform's size), each times weight[q] (float32, (count, n, n)), for
+    the s with ``dirty[s]`` non-zero. The Nyquist row and column take the source's cells at −n/2, so their
+    weight should be 0. Both transforms must use the vector passes (not ``tile_fft``)."""
+    if self.tile_fft or source.tile_fft:
+      raise ValueError("low_pass_from needs the vector layout on both transforms")
+    lanes = _typed_view(weight, 0, lane_vector, (count, self.n, self.n // LANES))
+    return wp.launch(_low_pass_kernel, dim=(self.blocks, self.n),
+                     inputs=[source._re, source._im, source.in_row, source.n, lanes, dirty, fields, count,
+                             self.in_row],
+                     outputs=[self._re, self._im], device=self.device, record_cmd=record_cmd)
 
   def launches(self, dirty: wp.array, group: int = 1, record_cmd: bool = False) -> list:
     """Runs the transform (or, with ``record_cmd``, returns its recorded launches) of the blocks b with

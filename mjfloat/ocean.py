@@ -402,42 +402,6 @@ def _put_layer_cells(layers: int, layer_cell: wp.array(dtype=layer_cell_vec), la
 
 
 @wp.func
-def _put_layer_rows(layers: int, layer_cell: wp.array(dtype=layer_cell_vec), layer_row_of: wp.array(dtype=int),
-                    layer_attenuation: wp.array(dtype=float), spec_re: wp.array2d(dtype=float),
-                    spec_im: wp.array2d(dtype=float), row: int, n_surface: int, s: int, sx: int,
-                    layer_in: wp.array(dtype=float)):
-  """``_put_layer_cells`` for a whole surface row (signed index sx, at ``row`` of the surface's input)."""
-  ax = wp.abs(sx)
-  for l in range(layers):
-    cell = layer_cell[l]
-    n = cell[0]
-    half = n >> 1
-    if ax > half:
-      break
-    lx = sx
-    if sx < 0:
-      lx = sx + n
-    stride = cell[3]
-    block = n * n * stride
-    e = ((cell[6] + s * cell[7]) * n + layer_row_of[cell[4] + lx]) * n * stride
-    attenuation = cell[5] + lx * n
-    # Columns 0…n/2 from the surface's 0…n/2, n/2 + 1…n − 1 from its last ones (a loop each: no branch inside)
-    for span in range(2):
-      first = span * (half + 1)
-      shift = span * (n_surface - n)
-      for ly in range(first, first + half + 1 - span * 2):
-        a = layer_attenuation[attenuation + ly]
-        el = e + ly * stride
-        column = ly + shift
-        layer_in[cell[1] + el] = spec_re[row, column] * a
-        layer_in[cell[2] + el] = spec_im[row, column] * a
-        layer_in[cell[1] + el + block] = spec_re[row + n_surface, column] * a
-        layer_in[cell[2] + el + block] = spec_im[row + n_surface, column] * a
-        layer_in[cell[1] + el + 2 * block] = spec_re[row + 2 * n_surface, column] * a
-        layer_in[cell[2] + el + 2 * block] = spec_im[row + 2 * n_surface, column] * a
-
-
-@wp.func
 def _packed_fields(h: wp.vec2, hdot: wp.vec2, kh: wp.vec2):
   """(η + i·∂η/∂t, Dx + i·Dy, ∂Dx/∂t + i·∂Dy/∂t) of one cell, each the spectrum of a complex field whose
   real and imaginary parts are real fields."""
@@ -468,7 +432,9 @@ def _spectrum_kernel(
 ):
   """h(k,t) = h0(k)·e^{−iωt} + h0*(−k)·e^{iωt} (Tessendorf 2001, eq. 26, waves travelling along +k),
   the choppy displacement D(k) = i·k̂·h (eq. 29) and their time derivatives, packed in pairs of real fields
-  (``_packed_fields``), for the surface and, attenuated, for each depth layer (``_put_layer_cells``). Each
+  (``_packed_fields``), for the surface and, attenuated, for each of ``layers`` depth layers
+  (``_put_layer_cells``: in the tile FFT's layout; in the CPU's vector layout ``layers`` is 0 and the layers'
+  transforms take their inputs from the surface's, ``fft.InverseFFT2.low_pass_from``, 8 lanes at a time). Each
   thread does a cell k and its mirror −k, as the fields are real: h(−k,t) = h(k,t)*, the same sums in the
   other order, so half the phases are evaluated. Threads run over rows k_x = 0…N/2 (of rows 0 and N/2, which
   mirror onto themselves, the cells k_y ≤ N/2), each doing ``chunk`` consecutive cells of its row (the whole
@@ -501,15 +467,8 @@ def _spectrum_kernel(
     _put_cell(spec_re_out, spec_im_out, row, n, my, z0, z1, z2)
     m0, m1, m2 = _packed_fields(_conj(h), _conj(hdot), khat[mirror_x, mirror_y])
     _put_cell(spec_re_out, spec_im_out, mirror_row, n, mirror_y, m0, m1, m2)
-    if chunk != n:
-      _put_layer_cells(layers, layer_cell, layer_row_of, layer_attenuation, layer_in_out, s, sx, sy, z0, z1, z2)
-      _put_layer_cells(layers, layer_cell, layer_row_of, layer_attenuation, layer_in_out, s, -sx, -sy, m0, m1, m2)
-  if chunk == n:  # a whole row: the layers' rows from it, while it is in cache
-    _put_layer_rows(layers, layer_cell, layer_row_of, layer_attenuation, spec_re_out, spec_im_out, row, n, s, sx,
-                    layer_in_out)
-    if mirror_x != mx:
-      _put_layer_rows(layers, layer_cell, layer_row_of, layer_attenuation, spec_re_out, spec_im_out, mirror_row, n,
-                      s, -sx, layer_in_out)
+    _put_layer_cells(layers, layer_cell, layer_row_of, layer_attenuation, layer_in_out, s, sx, sy, z0, z1, z2)
+    _put_layer_cells(layers, layer_cell, layer_row_of, layer_attenuation, layer_in_out, s, -sx, -sy, m0, m1, m2)
 
 
 @wp.kernel
@@ -1252,21 +1211,23 @@ class _FFTDeviceState:
     groups = [(nl, sizes.index(nl), sizes.count(nl)) for nl in sorted(set(sizes), reverse=True)]
     self.layer_in = wp.zeros(max(sum(storage_floats(6 * count, nl) for nl, _, count in groups), 1), dtype=float,
                              device=device)
+    self.layer_attenuation = wp.array(
+      np.concatenate([a.astype(np.float32).ravel() for _, _, a in layers] or [np.zeros(1, np.float32)]), dtype=float,
+      device=device)  # layer by layer, as the groups take them
     self.layer_groups, cells, row_of, attenuation, offset = [], [], [], [], 0
     for nl, first, count in groups:
       transform = InverseFFT2(6 * count, nl, device, storage=self.layer_in, offset=offset)
       offset += storage_floats(6 * count, nl)
-      self.layer_groups.append((nl, first, count, transform))
+      weight = _typed_view(self.layer_attenuation, 4 * sum(map(len, attenuation)), float, (count, nl, nl))
+      self.layer_groups.append((nl, first, count, transform, weight))
       re, im, stride = transform.in_cell
       for q in range(count):
         cells.append((nl, re, im, stride, sum(map(len, row_of)), sum(map(len, attenuation)), 3 * q, 3 * count))
         row_of.append(transform.in_row.numpy())
-        attenuation.append(layers[first + q][2].astype(np.float32).ravel())
+        attenuation.append(layers[first + q][2].ravel())
     self.layer_cell = wp.array(np.array(cells or [(1,) + (0,) * 7], dtype=np.int32), dtype=layer_cell_vec,
                                device=device)
     self.layer_row_of = wp.array(np.concatenate(row_of or [np.zeros(1, np.int32)]), dtype=int, device=device)
-    self.layer_attenuation = wp.array(np.concatenate(attenuation or [np.zeros(1, np.float32)]), dtype=float,
-                                      device=device)
     self.now = wp.zeros((n, n), dtype=vec6, device=device)
     self.now_d = wp.zeros((n, n), dtype=wp.vec2, device=device)
     self.now_label = wp.zeros((n, n), dtype=wp.vec2, device=device)
@@ -1618,17 +1579,23 @@ class Ocean:
       n = self.option.resolution
       dev = st.device
       fft = st.fft
+      # The layers' inputs: 8 lanes at a time from the surface's in the CPU's vector layout, else cell by cell
+      # from the spectrum kernel; either way before the surface's transform overwrites its input.
+      vector_layout = not fft.tile_fft and not any(g[3].tile_fft for g in st.layer_groups)
       st.commands = [
         wp.launch(_spectrum_kernel, dim=(2, n // 2 + 1, n // _chunk(dev, n)),
                   inputs=[st.h0, st.omega, st.khat, st.work_index, st.dirty, self.option.ocean_dt, n, _chunk(dev, n),
-                          fft.in_row, len(self._layers), st.layer_cell, st.layer_row_of, st.layer_attenuation],
+                          fft.in_row, 0 if vector_layout else len(self._layers), st.layer_cell, st.layer_row_of,
+                          st.layer_attenuation],
                   outputs=[fft.in_re, fft.in_im, st.layer_in], device=dev, record_cmd=True),
+        *[transform.low_pass_from(fft, weight, 3, count, st.dirty, record_cmd=True)
+          for _, _, count, transform, weight in st.layer_groups if vector_layout],
         *fft.launches(st.dirty, group=3, record_cmd=True),
         wp.launch(_pack_kernel, dim=(2, n, n // _chunk(dev, n)),
                   inputs=[fft.out_re, fft.out_im, st.dirty, st.target, n, 1, 0, _chunk(dev, n), st.grid_shape,
                           st.grid_nodes], device=dev, record_cmd=True),
       ]
-      for nl, first, count, transform in st.layer_groups:  # the fields at depth
+      for nl, first, count, transform, _ in st.layer_groups:  # the fields at depth
         chunk = _chunk(dev, nl)
         st.commands += [
           *transform.launches(st.dirty, group=3 * count, record_cmd=True),

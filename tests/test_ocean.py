@@ -67,8 +67,9 @@ def test_inverse_fft_matches_numpy(n, device, tile_fft):
                          ids=["tile_fft", "cell_per_thread", "cuda"])
 def test_ocean_through_cuda_layouts_matches_the_cpu_layout(monkeypatch, tile_fft, cell_per_thread):
   """The spectrum and pack kernels through CUDA's layouts, run here on the CPU device: the tile FFT's (strided
-  float views of complex cells, rows in natural order) and one cell per thread (the spectrum kernel then
-  writes each depth layer's cells one by one, not a row at a time): the same water as the CPU's own layout,
+  float views of complex cells, rows in natural order; the spectrum kernel then writes each depth layer's
+  cells itself, where the CPU's vector layout fills the layers' inputs from the surface's with
+  ``fft.InverseFFT2.low_pass_from``) and one spectrum cell per thread: the same water as the CPU's own layout,
   at the surface and through the depth layers down to 40 m."""
   rng = np.random.default_rng(3)
   xyz = np.concatenate([rng.uniform(0, 128, (500, 2)), rng.uniform(-40.0, 0.0, (500, 1))], axis=1)
