@@ -671,8 +671,15 @@ def _velocity_stretch(ocean: OceanData, z: float, eta: float) -> float:
   its peak wave linear theory's profile by depth under the mean level, e^{k_p·(z − level)}, linearly
   extrapolated over it, and so the Stokes drift (``velocity_profile``); e^{k_p·(η − level)} under the mean
   level. With the velocity by depth under the mean level for every component, short waves in the trough of a
-  long one lost their velocity but kept their height: a 1 cm plate was left 30 cm under the surface."""
-  return velocity_profile(ocean.decay, z, eta, ocean.level) * wp.exp(ocean.decay * wp.max(eta - z, 0.0))
+  long one lost their velocity but kept their height: a 1 cm plate was left 30 cm under the surface. Written
+  with one exponent under the mean level: the quotient's two factors overflowed float32 once k_p·(η − z) > 88
+  (300 m down in a 5 m/s sea), giving an infinite velocity."""
+  k = ocean.decay
+  stretched = wp.max(eta - z, 0.0)
+  above_level = wp.min(z, eta) - ocean.level
+  if above_level <= 0.0:
+    return wp.exp(k * (above_level + stretched))
+  return (1.0 + k * above_level) * wp.exp(k * stretched)
 
 
 @wp.func

@@ -695,6 +695,11 @@ def fft_sea():
   return mjfloat.Ocean.fft(hs=2.0, size=256.0, resolution=128)
 
 
+def mild_fft_sea():
+  """Short waves (k_p = 0.56 rad/m): e^{k_p·d} overflows float32 past 160 m down."""
+  return mjfloat.Ocean.fft(hs=0.3, size=256.0, resolution=128)
+
+
 def nan_in_step(field, index):
   def check(floating):
     model, data, hydro = state_box(floating)
@@ -865,6 +870,8 @@ STATE_CASES = [
   Case("deep_calm_1000m", "−1000 m, calm", "Fz = ρgV within 1e-3, no horizontal force",
        deep(mjfloat.Ocean.calm, DEEP_HORIZONTAL_CALM)),
   Case("deep_fft_1000m", "−1000 m, FFT sea", "Fz = ρgV within 1e-3", deep(fft_sea, None)),
+  Case("deep_mild_fft_1000m", "−1000 m under a sea of Hs 0.3 m (k_p·d = 560)", "Fz = ρgV within 1e-3, no flag",
+       deep(mild_fft_sea, None)),
   Case("negative_time_fft", "data.time = −5 s on an FFT sea", "healthy", negative_time),
   Case("time_1e4s_fft", "t = 1e4 s (2.8 h) on an FFT sea", "sea and random points change every step",
        late_time(1e4)),
