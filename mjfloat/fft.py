@@ -206,7 +206,7 @@ def storage_floats(blocks: int, n: int) -> int:
   return 2 * blocks * n * n
 
 
-def _typed_view(owner: wp.array, offset_bytes: int, dtype, shape: tuple):
+def typed_view(owner: wp.array, offset_bytes: int, dtype, shape: tuple):
   """A contiguous ``dtype`` view of ``shape`` into ``owner``'s memory (which the view keeps alive)."""
   view = wp.array(ptr=owner.ptr + offset_bytes, dtype=dtype, shape=shape, device=owner.device)
   view._owner = owner  # noqa: SLF001 -- a view made from a pointer does not hold its memory
@@ -264,7 +264,7 @@ class InverseFFT2:
     def placed(dtype, shape, first_float):  # an input array of its own, or a view into ``storage``
       if storage is None:
         return wp.zeros(shape, dtype=dtype, device=device)
-      return _typed_view(storage, 4 * (offset + first_float), dtype, shape)
+      return typed_view(storage, 4 * (offset + first_float), dtype, shape)
 
     if self.tile_fft:
       self._spec = placed(wp.vec2, (blocks, n, n), 0)
@@ -302,7 +302,7 @@ class InverseFFT2:
     weight should be 0. Both transforms must use the vector passes (not ``tile_fft``)."""
     if self.tile_fft or source.tile_fft:
       raise ValueError("low_pass_from needs the vector layout on both transforms")
-    lanes = _typed_view(weight, 0, lane_vector, (count, self.n, self.n // LANES))
+    lanes = typed_view(weight, 0, lane_vector, (count, self.n, self.n // LANES))
     return wp.launch(_low_pass_kernel, dim=(self.blocks, self.n),
                      inputs=[source._re, source._im, source.in_row, source.n, lanes, dirty, fields, count,
                              self.in_row],

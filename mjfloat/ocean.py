@@ -22,7 +22,7 @@ from typing import Any, Sequence
 import numpy as np
 import warp as wp
 
-from mjfloat.fft import InverseFFT2, _typed_view, storage_floats
+from mjfloat.fft import InverseFFT2, typed_view, storage_floats
 from mjfloat.types import (FLOAT32_MAX, HOST_KERNEL_LOCK, SPECTRA, FFTOption, GerstnerWave, OceanData, OceanKind,
                            check_range, finite3, finite_time, vec5, vec6)
 
@@ -1199,7 +1199,7 @@ class _FFTDeviceState:
     self.fft = InverseFFT2(6, n, device)  # two snapshots of three packed fields
     self.grid = wp.empty((slots, n, n), dtype=vec6, device=device)
     self.grid[:2].zero_()
-    self.grid_nodes = _typed_view(self.grid, 0, vec6, (slots * n * n,))  # what the pack kernel writes
+    self.grid_nodes = typed_view(self.grid, 0, vec6, (slots * n * n,))  # what the pack kernel writes
     self.grid_shape = wp.array([(0, n)], dtype=wp.vec2i, device=device)
     # The depth layers: their grids one flat array, layer by layer, each a block of slots like ``grid``.
     self.layer_grid = wp.zeros(max(slots * layer_nodes, 1), dtype=vec6, device=device)
@@ -1210,8 +1210,9 @@ class _FFTDeviceState:
     self.layer_shape = wp.array(np.array(shapes or [(0, 1)], dtype=np.int32).reshape(-1, 2), dtype=wp.vec2i,
                                 device=device)
     # Their transforms: one per grid size, 6 blocks (3 fields × 2 snapshots) per layer of that size, block
-    # s·3·count + 3q + field for layer q of the size; the inputs of all in one flat array (``layer_in``) that
-    # the spectrum kernel fills. Grouped, the default sea's 8 layers take 4 transforms, not 8.
+    # s·3·count + 3q + field for layer q of the size; the inputs of all in one flat array (``layer_in``), which
+    # ``low_pass_from`` fills in the vector layout and the spectrum kernel in the tile FFT's. Grouped, the
+    # default sea's 8 layers take 4 transforms, not 8.
     sizes = [nl for _, nl, _ in layers]
     if sizes != sorted(sizes, reverse=True):
       raise AssertionError(f"depth layers must not refine with depth, got grids {sizes}")
@@ -1225,7 +1226,7 @@ class _FFTDeviceState:
     for nl, first, count in groups:
       transform = InverseFFT2(6 * count, nl, device, storage=self.layer_in, offset=offset)
       offset += storage_floats(6 * count, nl)
-      weight = _typed_view(self.layer_attenuation, 4 * sum(map(len, attenuation)), float, (count, nl, nl))
+      weight = typed_view(self.layer_attenuation, 4 * sum(map(len, attenuation)), float, (count, nl, nl))
       self.layer_groups.append((nl, first, count, transform, weight))
       re, im, stride = transform.in_cell
       for q in range(count):

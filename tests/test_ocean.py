@@ -86,6 +86,33 @@ def test_ocean_through_cuda_layouts_matches_the_cpu_layout(monkeypatch, tile_fft
   assert np.abs(other - vector).max(axis=0) / scale == pytest.approx(0.0, abs=FFT_PARITY_RTOL)
 
 
+def test_low_pass_takes_the_coarse_grids_wavenumbers_from_the_fine_one():
+  """``InverseFFT2.low_pass_from``: block (s·count + q)·fields + f of a 16² transform gets the cells of a 64²
+  one's block s·fields + f at wavenumber indices −8…7 on both axes, times weight[q]; snapshot blocks not
+  flagged dirty are left alone."""
+  fields, count, n, fine_n = 3, 2, 16, 64
+  rng = np.random.default_rng(5)
+  fine = fft_mod.InverseFFT2(2 * fields, fine_n, "cpu")
+  spec = rng.standard_normal((2, 2 * fields, fine_n, fine_n)).astype(np.float32)  # re/im, block, k_x, k_y
+  rows = np.concatenate([b * fine_n + fine.in_row.numpy() for b in range(2 * fields)])
+  for part, view in zip(spec, (fine.in_re, fine.in_im)):
+    placed = np.zeros((2 * fields * fine_n, fine_n), np.float32)
+    placed[rows] = part.reshape(-1, fine_n)
+    wp.copy(view, wp.array(placed, device="cpu"))
+  weight = rng.uniform(0.5, 1.0, (count, n, n)).astype(np.float32)
+  coarse = fft_mod.InverseFFT2(2 * count * fields, n, "cpu")
+  coarse.low_pass_from(fine, wp.array(weight, device="cpu"), fields, count, wp.array([1, 0], dtype=int))
+  index = np.fft.fftfreq(n, 1.0 / n).astype(int) % fine_n  # the fine grid's index of each coarse wavenumber
+  got = [view.numpy().reshape(2 * count * fields, n, n)[:, coarse.in_row.numpy()]  # rows by k_x
+         for view in (coarse.in_re, coarse.in_im)]
+  for q in range(count):
+    for f in range(fields):
+      for part in range(2):
+        want = spec[part, f][np.ix_(index, index)] * weight[q]
+        np.testing.assert_array_equal(got[part][q * fields + f], want)
+        assert not np.any(got[part][(count + q) * fields + f])  # snapshot 1, not dirty: still zero
+
+
 def test_inverse_fft_rejects_a_size_that_is_not_a_power_of_two():
   with pytest.raises(ValueError, match="FFT size must be a power of two ≥ 8, got 96"):
     fft_mod.InverseFFT2(1, 96, "cpu")
