@@ -92,9 +92,17 @@ LAYER_MIN_RESOLUTION = 16
 """Coarsest grid of a layer (n; at most the surface's N)."""
 
 LAYER_COARSENING = 2
-"""A layer's grid is at most N/2, or N up to ``LAYER_FULL_RESOLUTION``: at N = 256, the two shallowest layers
-(which the cutoff puts at N) doubled the CPU refresh of the default sea, for a velocity error 2 m down of 0.7%
-instead of 2.6% (1 m: 3.8% against 4.7%)."""
+"""A layer whose cutoff asks for the surface's N takes N/2 instead where that drops at most
+``LAYER_DROPPED_VARIANCE`` of the water's velocity variance at its depth (N up to ``LAYER_FULL_RESOLUTION``: N
+always): at N = 256, the two shallowest layers at N doubled the CPU refresh of the default sea, for a velocity
+error 2 m down of 0.7% instead of 2.6% (1 m: 3.8% against 4.7%)."""
+
+LAYER_DROPPED_VARIANCE = 1e-4
+"""Largest share of the water's velocity variance at a layer's depth, Σ var·ω²·e^{−2kd} over the sea's
+spectrum, that ``LAYER_COARSENING``'s coarser grid may leave out (1% rms): 7e-5 at the default sea's first
+layer (256 m, 256²). On coarse grids the band it drops carries much of the short waves that still reach the
+first layers' depths: a 1024 m, 256² sea lost 3.6% of it 1.7 m down, and the vertical velocity there was 24%
+rms off linear theory's (62% for a 40 m/s, 100 km, 512² sea)."""
 
 LAYER_FULL_RESOLUTION = 128
 """Surface grids up to this N give their layers N (cheap there; at N = 64, N/2 left 12% rms in the velocity
@@ -212,18 +220,27 @@ def cell_variance(opt: FFTOption, wind_speed: float, subsamples: int = 4) -> np.
   return total
 
 
-def layer_depths(opt: FFTOption, peak_wavenumber: float) -> list[tuple[float, int]]:
+def layer_depths(opt: FFTOption, peak_wavenumber: float, variance: np.ndarray, k: np.ndarray) -> list[tuple[float, int]]:
   """(depth d_j under the surface in m, grid resolution n_j) of each depth layer of an FFT sea (see
   ``LAYER_TOP_DEPTH``): d_j = d₁·2^{j−1} down to ``LAYER_REACH``/k_min, n_j the coarsest power of two ≥
-  ``LAYER_MIN_RESOLUTION`` that holds the wavenumbers up to ``LAYER_CUTOFF``/d_j, at most N/``LAYER_COARSENING``
-  (N up to ``LAYER_FULL_RESOLUTION``)."""
+  ``LAYER_MIN_RESOLUTION`` that holds the wavenumbers up to ``LAYER_CUTOFF``/d_j, at most N, and N/2 where
+  that drops little (``LAYER_COARSENING``). ``variance`` and k (rad/m) are the surface grid's (N, N)."""
   k_min = 2.0 * math.pi / opt.size
-  finest = max(opt.resolution // LAYER_COARSENING, min(opt.resolution, LAYER_FULL_RESOLUTION))
+  n_surface = opt.resolution
+  m = np.abs(np.fft.fftfreq(n_surface, d=1.0 / n_surface))
+  coarse = n_surface // LAYER_COARSENING
+  dropped = ~((m[:, None] < coarse // 2) & (m[None, :] < coarse // 2))  # the cells that the N/2 grid lacks
+  velocity_variance = variance * GRAVITY * k  # var·ω²
   depth = LAYER_TOP_DEPTH / peak_wavenumber
   layers = []
   while True:
     n = 2 ** math.ceil(math.log2(max(opt.size * LAYER_CUTOFF / (math.pi * depth), 1.0)))
-    layers.append((depth, min(finest, max(LAYER_MIN_RESOLUTION, n))))
+    n = min(n_surface, max(LAYER_MIN_RESOLUTION, n))
+    if n > coarse >= LAYER_MIN_RESOLUTION and n_surface > LAYER_FULL_RESOLUTION:
+      at_depth = velocity_variance * np.exp(-2.0 * k * depth)
+      if at_depth[dropped].sum() <= LAYER_DROPPED_VARIANCE * at_depth.sum():
+        n = coarse
+    layers.append((depth, n))
     if depth * k_min >= LAYER_REACH or len(layers) == LAYER_MAX:
       return layers
     depth *= LAYER_RATIO
@@ -1506,7 +1523,7 @@ class Ocean:
       khat = np.nan_to_num(np.stack([kx / k, ky / k], axis=-1))
     ocean._h0 = (h0.astype(np.float32), np.sqrt(GRAVITY * k), khat.astype(np.float32))  # ω float64: ``_phase``
     if depth_layers:
-      layers = layer_depths(opt, ocean.peak_wavenumber)
+      layers = layer_depths(opt, ocean.peak_wavenumber, variance, k)
       ocean._layer_weights = layer_weights(variance, k, layers)
       ocean._layers = [(depth, nl, layer_attenuation(k, depth, nl)) for depth, nl in layers]
     if opt.choppiness > 0.0:

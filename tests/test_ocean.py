@@ -457,10 +457,14 @@ correction), over that of linear theory's, at grid nodes 1–60 m down: measured
 wavenumber for all components, as before the depth layers: 11–240%)."""
 
 
-@pytest.mark.parametrize("depth", [1.0, 5.0, 20.0, 60.0])
-def test_the_water_under_the_fft_sea_decays_per_component_as_linear_theory(depth):
-  ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=64, size=256.0, choppiness=0.0, seed=3)
-  nodes = np.random.default_rng(0).integers(0, 64, (300, 2)) * 4.0  # where the surface's bilinear error is nil
+@pytest.mark.parametrize("size,resolution,depth", [(256.0, 64, 1.0), (256.0, 64, 5.0), (256.0, 64, 20.0),
+                                                   (256.0, 64, 60.0), (1024.0, 256, 1.66), (1024.0, 256, 3.3)])
+def test_the_water_under_the_fft_sea_decays_per_component_as_linear_theory(size, resolution, depth):
+  """Also on a coarse grid (4 m cells, λ_p/19), whose first layers must keep the surface's N: at N/2 they
+  dropped 3.6% of the velocity variance 1.66 m down, 24% rms (``ocean.LAYER_DROPPED_VARIANCE``)."""
+  ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=resolution, size=size, choppiness=0.0, seed=3)
+  cell = size / resolution
+  nodes = np.random.default_rng(0).integers(0, resolution, (300, 2)) * cell  # the surface's bilinear error nil
   errors, references = [[], [], []], [[], [], []]
   for t in (3.01, 17.33):
     eta = ocean.height(nodes, t)
