@@ -258,6 +258,26 @@ def layer_attenuation(k: np.ndarray, depth: float, n: int) -> np.ndarray:
   return attenuation
 
 
+SNAPSHOT_VELOCITY_RTOL = 0.02
+"""Largest rms error, relative, of the water velocity midway between two FFT snapshots (``snapshot_error``)
+that ``Ocean.fft`` takes without a warning: 3e-5 for the default sea at its ``ocean_dt`` of 0.1 s, 2% at
+0.5 s; at 2 s the sea's Hs midway between snapshots was 8% under its value at them, at 10 s twice it."""
+
+
+def snapshot_error(variance: np.ndarray, k: np.ndarray, ocean_dt: float) -> float:
+  """Relative rms error of the water velocity midway between snapshots ``ocean_dt`` s apart, over the sea's
+  velocity variance var·ω² (``variance`` and k, rad/m, of its grid): per component, the cubic Hermite
+  interpolant of e^{iωt} from its values and rates at the two snapshots, (1 + e^{iθ})/2 + iθ·(1 − e^{iθ})/8 at
+  the middle, against e^{iθ/2}, θ = ω·Δt."""
+  omega = np.sqrt(GRAVITY * k)
+  turn = np.exp(1j * omega * ocean_dt)
+  middle = (1.0 + turn) / 2.0 + 1j * omega * ocean_dt * (1.0 - turn) / 8.0
+  error2 = np.abs(middle * np.exp(-0.5j * omega * ocean_dt) - 1.0) ** 2
+  weight = variance * omega**2
+  total = weight.sum()
+  return float(math.sqrt((weight * error2).sum() / total)) if total > 0.0 else 0.0
+
+
 LAYER_WEIGHT_SAMPLES = 17
 """Depths per interval between two levels at which ``layer_weights`` tabulates the weights (linear between)."""
 
@@ -1074,12 +1094,15 @@ def water_and_head_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> vec5:
 def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec3:
   """Acceleration of the water at p, m/s²: that of the surface particle whose label lies above p (the
   second derivative of the same Hermite interpolant for the FFT ocean; analytic for Gerstner waves), decayed
-  with depth as the velocity is, plus the change of that decay as the surface rises and falls. It is the
-  particle's (material) acceleration Du/Dt, not ∂u/∂t at the fixed point p: under choppy waves the label above p
-  moves, and the two differ by 16–19% rms at choppiness 1 (none at 0). Between FFT snapshots it is linear in
-  time; at a snapshot it may jump by O((ω·ocean_dt)²) of itself, as the interpolant is C¹. A point query
-  (``Ocean.acceleration``): the hydro kernels take the hull's average from the pressure force instead.
-  Non-finite input gives NaN, as ``water_at`` does."""
+  with depth as the velocity is, plus the change of that decay as the surface rises and falls at p's height.
+  So it is the rate of the velocity at p's height z following the label above p, which moves sideways at the
+  label drift w (``label_drift``): ∂u/∂t + (w·∇)u (tested), ∂u/∂t at p without choppiness. At the surface
+  that is the surface particle's acceleration; a particle under it also moves up and down (and, without
+  choppiness, sideways), and its acceleration Du/Dt differs by the rest of (u·∇)u, second order in the wave
+  slope: 13–22% rms in the top metre of a 10 m/s sea, 7% 5 m down. (The hydro kernels add the body's own
+  (v − w)·∇u.) Between FFT snapshots it is linear in time; at a snapshot it may jump by O((ω·ocean_dt)²) of
+  itself, as the interpolant is C¹. A point query (``Ocean.acceleration``): the hydro kernels take the hull's
+  average from the pressure force instead. Non-finite input gives NaN, as ``water_at`` does."""
   if not (finite3(p) and finite_time(t)):
     return wp.vec3(wp.nan)
   if ocean.kind == 0:
@@ -1474,8 +1497,7 @@ class Ocean:
       wind_speed = math.sqrt(hs / hs_per_u2)
     elif wind_speed is None:
       wind_speed = 10.0
-    if wind_speed is not None and (not math.isfinite(wind_speed) or wind_speed <= 0):
-      raise ValueError(f"wind_speed must be in [0.1, 60.0] m/s, got {wind_speed}")
+    wind_speed = check_range("wind_speed", wind_speed, 0.1, 60.0, "m/s")
     opt = FFTOption(
       wind_speed=wind_speed, wind_direction=wind_direction, resolution=resolution, size=size,
       choppiness=choppiness, seed=seed, spectrum=spectrum, spreading=spreading, gamma=gamma, ocean_dt=ocean_dt,
@@ -1522,6 +1544,17 @@ class Ocean:
     with np.errstate(divide="ignore", invalid="ignore"):
       khat = np.nan_to_num(np.stack([kx / k, ky / k], axis=-1))
     ocean._h0 = (h0.astype(np.float32), np.sqrt(GRAVITY * k), khat.astype(np.float32))  # ω float64: ``_phase``
+    interpolation = snapshot_error(variance, k, opt.ocean_dt)
+    if interpolation > SNAPSHOT_VELOCITY_RTOL:
+      fine, coarse = 1e-4, opt.ocean_dt  # the largest ocean_dt within the bound, by bisection (error grows with it)
+      for _ in range(20):
+        middle = math.sqrt(fine * coarse)
+        fine, coarse = (middle, coarse) if snapshot_error(variance, k, middle) <= SNAPSHOT_VELOCITY_RTOL else (fine, middle)
+      warnings.warn(
+        f"Ocean.fft: at ocean_dt = {opt.ocean_dt} s the water velocity between snapshots is {100 * interpolation:.2g}% "
+        f"rms off (cubic interpolation in time across waves of periods down to "
+        f"{2 * math.pi / math.sqrt(GRAVITY * math.pi * n / opt.size):.3g} s); use ocean_dt <= {fine:.2g} s",
+        stacklevel=2)
     if depth_layers:
       layers = layer_depths(opt, ocean.peak_wavenumber, variance, k)
       ocean._layer_weights = layer_weights(variance, k, layers)
@@ -1708,8 +1741,9 @@ class Ocean:
     return self._launch_points(_query_kernel, wp.vec4, xyz, t, device)
 
   def acceleration(self, xyz, t: float, device=None) -> np.ndarray:
-    """Water acceleration at points ``xyz`` (n, 3) in m, at time ``t`` in s: (n, 3) in m/s², that of the
-    water particle (``water_acceleration_at``), not the rate of ``velocity`` at a fixed point."""
+    """Water acceleration at points ``xyz`` (n, 3) in m, at time ``t`` in s: (n, 3) in m/s², the rate of the
+    velocity at each point's height following the surface label above it (``water_acceleration_at``): the
+    surface particle's acceleration at the surface, ∂u/∂t + (w·∇)u with w the label drift under it."""
     return self._launch_points(_accel_kernel, wp.vec3, xyz, t, device)
 
   def height(self, xy, t: float, device=None) -> np.ndarray:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
+import numbers
 import threading
 
 import numpy as np
@@ -69,7 +70,8 @@ PRESSURE_MODELS = ("linear", "hydrostatic")
 
 
 def _check_finite(name: str, value: float) -> float:
-  if isinstance(value, (bool, np.bool_)):  # float(True) is 1.0: a flag passed where a quantity belongs
+  # float(True) is 1.0: a flag passed where a quantity belongs; float("10") is 10.0: a string
+  if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.floating, np.integer)):
     raise ValueError(f"{name} must be a number, got {value!r}")
   value = float(value)
   if not math.isfinite(value):
@@ -84,10 +86,10 @@ def check_positive(name: str, value: float) -> float:
   return value
 
 
-def check_range(name: str, value: float, lo: float, hi: float) -> float:
+def check_range(name: str, value: float, lo: float, hi: float, unit: str = "") -> float:
   value = _check_finite(name, value)
   if not lo <= value <= hi:
-    raise ValueError(f"{name} must be in [{lo}, {hi}], got {value}")
+    raise ValueError(f"{name} must be in [{lo}, {hi}]{' ' + unit if unit else ''}, got {value}")
   return value
 
 
@@ -166,12 +168,15 @@ class FFTOption:
     check_range("wind_speed", self.wind_speed, 0.1, 60.0)
     _check_finite("wind_direction", self.wind_direction)
     n = self.resolution
-    if not isinstance(n, (int,)) or isinstance(n, bool) or n < 64 or n > 1024 or n & (n - 1):
+    if (isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) or n < 64 or n > 1024
+        or n & (n - 1)):
       raise ValueError(f"resolution must be a power of two in [64, 1024], got {n!r}")
     check_positive("size", self.size)
     check_range("choppiness", self.choppiness, 0.0, 2.0)
-    if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
+    if isinstance(self.seed, (bool, np.bool_)) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
       raise ValueError(f"seed must be a non-negative int, got {self.seed!r}")
+    object.__setattr__(self, "resolution", int(n))  # numpy integers as Python ints (frozen dataclass)
+    object.__setattr__(self, "seed", int(self.seed))
     if self.spectrum not in SPECTRA:
       raise ValueError(f"spectrum must be one of {SPECTRA}, got {self.spectrum!r}")
     check_range("spreading", self.spreading, 0.0, 100.0)

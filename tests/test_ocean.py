@@ -206,6 +206,31 @@ def test_fft_phase_stays_exact_at_late_times(t):
                              atol=LATE_PHASE_ATOL)
 
 
+SNAPSHOT_ERROR_RTOL = 1e-3
+"""``ocean.snapshot_error`` of one wave against the rms error of its height midway between snapshots (measured:
+4e-6 of it)."""
+
+
+def test_snapshot_error_predicts_the_interpolation_between_snapshots_and_a_long_ocean_dt_warns():
+  """A single 64 m wave (ω·Δt = 0.98 rad at ocean_dt = 1 s): its height midway between snapshots is off the
+  exact wave by what ``snapshot_error`` predicts for it; a 10 m/s sea on 4 m cells at that ocean_dt warns
+  (3.3% rms velocity error), naming the ocean_dt that keeps within ``ocean.SNAPSHOT_VELOCITY_RTOL``."""
+  with pytest.warns(UserWarning, match=r"at ocean_dt = 1\.0 s the water velocity between snapshots is 3\.3% rms "
+                                       r"off .*; use ocean_dt <= 0\.88 s"):
+    ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=64, size=256.0, choppiness=0.0, ocean_dt=1.0)
+  h0 = np.zeros_like(ocean._h0[0])
+  h0[4, 0, 0] = 0.25
+  ocean._h0 = (h0, *ocean._h0[1:])
+  k = 2 * np.pi * 4 / 256.0
+  x = np.linspace(0.0, 256.0, 64, endpoint=False)
+  t = 7.5  # midway between the snapshots at 7 and 8 s
+  exact = 0.5 * np.cos(k * x - math.sqrt(9.81 * k) * t)
+  got = ocean.height(np.stack([x, np.zeros_like(x)], 1), t)
+  one_wave = np.zeros((1, 1))
+  predicted = ocean_mod.snapshot_error(one_wave + 1.0, one_wave + k, 1.0)
+  assert np.sqrt(np.mean((got - exact) ** 2) / np.mean(exact**2)) == pytest.approx(predicted, rel=SNAPSHOT_ERROR_RTOL)
+
+
 def test_gerstner_wave_is_analytic_and_travels_at_phase_speed():
   wave = mjfloat.GerstnerWave(amplitude=0.4, wavelength=30.0, direction=90.0, phase=0.3, steepness=0.0)
   ocean = mjfloat.Ocean.gerstner([wave])
@@ -681,11 +706,23 @@ def test_hs_parameter_sets_the_wind():
     ({"choppiness": 5.0}, r"choppiness must be in \[0.0, 2.0\], got 5.0"),
     ({"wind_speed": 5.0, "hs": 1.0}, r"either wind_speed or hs"),
     ({"wind_speed": True}, r"wind_speed must be a number, got True"),
+    ({"wind_speed": "10"}, r"wind_speed must be a number, got '10'"),
+    ({"size": None}, r"size must be a number, got None"),
+    ({"resolution": "256"}, r"resolution must be a power of two in \[64, 1024\], got '256'"),
+    ({"seed": 1.5}, r"seed must be a non-negative int, got 1\.5"),
   ],
 )
 def test_bad_fft_parameters_raise(kwargs, match):
   with pytest.raises(ValueError, match=match):
     mjfloat.Ocean.fft(**kwargs)
+
+
+def test_numpy_integers_are_taken_for_the_resolution_and_seed():
+  ocean = mjfloat.Ocean.fft(resolution=np.int64(64), seed=np.int32(3), size=128.0)
+  assert type(ocean.option.resolution) is int and type(ocean.option.seed) is int
+  same = mjfloat.Ocean.fft(resolution=64, seed=3, size=128.0)
+  xy = np.random.default_rng(0).uniform(0, 128, (50, 2))
+  np.testing.assert_array_equal(ocean.height(xy, 1.0), same.height(xy, 1.0))
 
 
 def test_a_patch_shorter_than_the_peak_wavelength_warns():
