@@ -91,7 +91,7 @@ import numpy as np
 import warp as wp
 
 from mjfloat.ocean import (label_drift, query_clock, water_acceleration_at, water_and_head_at,
-                           water_and_head_finite)
+                           water_and_head_finite, water_and_wave_head)
 from mjfloat.sampling import step_key, stratum_uniforms, stream_seed, surface_point
 from mjfloat.types import OceanData, finite3, finite_time
 
@@ -417,16 +417,29 @@ def vertical_gravity(gravity_in: wp.array(dtype=wp.vec3), world: int) -> float:
 
 
 @wp.func
+def _wave_head(ocean: OceanData, p: wp.vec3, t: wp.float64) -> float:
+  """The wave part of the pressure head at p, m (``water_and_wave_head``); NaN for a non-finite p or t."""
+  if not (finite3(p) and finite_time(t)):
+    return wp.nan
+  blended, slots, value, rate = query_clock(ocean, t)
+  water, _ = water_and_wave_head(ocean, p, t, blended, slots, value, rate, wp.vec2(0.0))
+  return water[4]
+
+
+@wp.func
 def pressure_acceleration(ocean: OceanData, p: wp.vec3, t: wp.float64, g: float) -> wp.vec3:
-  """The water acceleration at p (m/s²) that the pressure field gives, −∇p/ρ − g·ẑ = −g·(∇h + ẑ), h the
-  pressure head (``water_and_head_at``), by central differences over ``FD_STEP``."""
+  """The water acceleration at p (m/s²) that the pressure field gives, −∇p/ρ − g·ẑ = −g·(∇h + ẑ) = −g·∇h_w,
+  h = h_w + level − z the pressure head and h_w its wave part (``water_and_wave_head``), by central
+  differences over ``FD_STEP``. Of h_w alone: differences of h, 2 km down, were float32's round-off of the
+  depth over the step (6e-3·g, which the added mass of a neutrally buoyant box turned into 0.6% of its
+  buoyancy: it sank or rose 2–5 m in 30 s)."""
   dx = wp.vec3(FD_STEP, 0.0, 0.0)
   dy = wp.vec3(0.0, FD_STEP, 0.0)
   dz = wp.vec3(0.0, 0.0, FD_STEP)
-  gradient = wp.vec3(water_and_head_at(ocean, p + dx, t)[4] - water_and_head_at(ocean, p - dx, t)[4],
-                     water_and_head_at(ocean, p + dy, t)[4] - water_and_head_at(ocean, p - dy, t)[4],
-                     water_and_head_at(ocean, p + dz, t)[4] - water_and_head_at(ocean, p - dz, t)[4])
-  return -(gradient / (2.0 * FD_STEP) + wp.vec3(0.0, 0.0, 1.0)) * g
+  gradient = wp.vec3(_wave_head(ocean, p + dx, t) - _wave_head(ocean, p - dx, t),
+                     _wave_head(ocean, p + dy, t) - _wave_head(ocean, p - dy, t),
+                     _wave_head(ocean, p + dz, t) - _wave_head(ocean, p - dz, t))
+  return -gradient * (g / (2.0 * FD_STEP))
 
 
 PLANE_TURN_STEP = 0.01
@@ -576,6 +589,7 @@ def _crossed_cluster(span: wp.vec2i, cluster_tri: wp.array(dtype=int), tri_vert:
 def submerged_volume_kernel(
   # Model:
   hbody_body: wp.array(dtype=int),
+  hbody_reach: wp.array(dtype=float),
   hbody_cluster: wp.array(dtype=wp.vec2i),
   cluster_span: wp.array(dtype=wp.vec2i),
   cluster_tri: wp.array(dtype=int),
@@ -615,10 +629,15 @@ def submerged_volume_kernel(
     # Submerged volume under the water plane and its moment, from the apex o on the plane above the COM.
     # Done in the body frame, with positions relative to the COM (the tables are stored so): the plane's
     # depth h(v) = apex_z − α·v is three dot products per triangle, and a fully wet triangle's cone,
-    # V = (a·(b×c) − o·(a×b + b×c + c×a))/6, comes from its precomputed terms.
-    apex = wp.vec3(0.0, 0.0, plane[0] - com[2])
+    # V = (a·(b×c) − o·(a×b + b×c + c×a))/6, comes from its precomputed terms. A body wholly under the plane
+    # has no lid, so its cones start from the COM instead: from a plane 2 km up, the o terms, each a depth
+    # long, cancelled to float32's round-off only, and the buoyancy was 1.6e-3 off (6e-3 at 5 km).
+    plane_depth = plane[0] - com[2]
     rot_t = wp.transpose(rot)
     alpha = rot_t * wp.vec3(-plane[1], -plane[2], 1.0)
+    apex = wp.vec3(0.0, 0.0, plane_depth)
+    if plane_depth > 2.0 * wp.length(alpha) * hbody_reach[hb]:  # twice the reach: the COM may have moved
+      apex = wp.vec3(0.0)
     apex_body = rot_t * apex
     # Also the wet surface's ∫n dA and ∫r × n dA, which give the rate of change of the submerged volume.
     wet_body = wet_sums_t()  # as wet_sums_t, in the body frame
@@ -632,7 +651,7 @@ def submerged_volume_kernel(
       cl = base + lane
       crossed = False
       if cl < cluster_range[1]:
-        depth_mid = apex[2] - wp.dot(alpha, cluster_centre[cl])
+        depth_mid = plane_depth - wp.dot(alpha, cluster_centre[cl])
         depth_spread = wp.dot(abs_alpha, cluster_half[cl])
         if depth_mid - depth_spread > 0.0:
           cone = cluster_cone[cl]
@@ -645,12 +664,12 @@ def submerged_volume_kernel(
       while wp.tile_stack_count(crossed_clusters) >= lanes:
         cl_crossed, slot = wp.tile_stack_pop(crossed_clusters)
         wet_body += _crossed_cluster(cluster_span[cl_crossed], cluster_tri, tri_vert, tri_normal, tri_cone,
-                                     tri_exposed, apex[2], alpha, apex_body, rot[0], rot[1])
+                                     tri_exposed, plane_depth, alpha, apex_body, rot[0], rot[1])
     while wp.tile_stack_count(crossed_clusters) > 0:
       cl_crossed, slot = wp.tile_stack_pop(crossed_clusters)
       if slot >= 0:
         wet_body += _crossed_cluster(cluster_span[cl_crossed], cluster_tri, tri_vert, tri_normal, tri_cone,
-                                     tri_exposed, apex[2], alpha, apex_body, rot[0], rot[1])
+                                     tri_exposed, plane_depth, alpha, apex_body, rot[0], rot[1])
     # Volume shared by geoms of the body was counted by each of their surfaces: take off the cells' wet
     # part, as a cell of height l whose centre lies at depth h is wet by clamp(h/l + ½, 0, 1).
     # Summed apart, then taken off once: many small terms off a large float32 sum would lose their low bits.
@@ -660,13 +679,15 @@ def submerged_volume_kernel(
     for q in range(cell_range[0] + lane, cell_range[1], lanes):
       c = cell[q]
       r_cell = wp.vec3(c[0], c[1], c[2])
-      wet = c[3] * wp.clamp((apex[2] - wp.dot(alpha, r_cell)) / cell_height[q] + 0.5, 0.0, 1.0)
+      wet = c[3] * wp.clamp((plane_depth - wp.dot(alpha, r_cell)) / cell_height[q] + 0.5, 0.0, 1.0)
       shared_volume += wet
       shared_moment += (r_cell - apex_body) * wet
-    moment_world = rot * (wp.vec3(wet_body[1], wet_body[2], wet_body[3]) - shared_moment)
+    sums[0] = wet_body[0] - shared_volume
+    # The moment about the apex on the plane, as ``body_wrench_kernel`` takes it, whichever apex the cones had.
+    moment_world = rot * (wp.vec3(wet_body[1], wet_body[2], wet_body[3]) - shared_moment) + (
+      apex - wp.vec3(0.0, 0.0, plane_depth)) * sums[0]
     wet_n = rot * wp.vec3(wet_body[4], wet_body[5], wet_body[6])
     wet_rn = rot * wp.vec3(wet_body[7], wet_body[8], wet_body[9])
-    sums[0] = wet_body[0] - shared_volume
     for k in range(3):
       sums[1 + k] = moment_world[k]
       sums[4 + k] = wet_n[k]

@@ -1038,10 +1038,19 @@ def water_and_head_finite(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: 
   """``water_and_head_from`` for a caller that has checked t, and p's parts, to be finite: the point kernel
   checks its body and clock once, not each point (the checks were 7% of a calm-water point on the CPU). An
   infinite p still gives grid reads inside the grid (``_cell`` clamps) and a non-finite result."""
+  water, offset = water_and_wave_head(ocean, p, t, blended, slots, value, rate, start)
+  water[4] += ocean.level - p[2]
+  return water, offset
+
+
+@wp.func
+def water_and_wave_head(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, slots: wp.vec2i,
+                        value: wp.vec4, rate: wp.vec4, start: wp.vec2):
+  """``water_and_head_finite`` with the head's wave part alone, h − (level − z) (m), summed apart from the
+  hydrostatic part: a difference of two heads 2 km down lost all but float32's last digits of it."""
   xy = wp.vec2(p[0], p[1])
-  below_level = ocean.level - p[2]
   if ocean.kind == 0:
-    return vec5(ocean.level, 0.0, 0.0, 0.0, below_level), start
+    return vec5(ocean.level, 0.0, 0.0, 0.0, 0.0), start
   if ocean.kind == 1:
     x0 = _gerstner_label(ocean, xy, t)
     eta = ocean.level
@@ -1051,7 +1060,7 @@ def water_and_head_finite(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: 
       theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
       eta += w[0] * wp.cos(theta)
     u = wp.vec3(0.0)
-    head = below_level
+    head = float(0.0)
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
@@ -1080,7 +1089,7 @@ def water_and_head_finite(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: 
   f = _fields_at_depth(ocean, slots, value, rate, x0, s, above, upper_weight, lower_weight)
   u = wp.vec3(f[4], f[5], f[3]) * _velocity_stretch(ocean, p[2], eta)
   wave_head = f[0]
-  return vec5(eta, u[0], u[1], u[2], wave_head + below_level), offset
+  return vec5(eta, u[0], u[1], u[2], wave_head), offset
 
 
 @wp.func

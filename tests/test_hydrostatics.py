@@ -222,13 +222,18 @@ def test_small_buoy_follows_a_long_wave(floating):
   assert heave == pytest.approx(amplitude, rel=WAVE_FOLLOW_RTOL)
 
 
-THIN_PLATE_MEAN_DEPTH = 0.03
+THIN_PLATE_MEAN_DEPTH = 0.04
 """m: the mean height of a thin floating plate's centre over the surface under it, from 10 s to 30 s, either
-way: riding a 50 m Airy wave (seen: +5.5 mm and −5.0 mm) and the choppy 10 m/s FFT sea (−23 mm; −11 mm while
-the FFT sea's fields decayed with one wavenumber, when the bound was 2 cm: its short waves now move the water
-near the surface as linear theory has them, and the plate's added mass, 150 times its own, answers them).
-Before the added mass took the water's acceleration as the plate meets it: −0.83 m, −0.16 m and −29 mm; the
-plate sank under its added mass, 100 to 1000 times its own."""
+way: riding a 50 m Airy wave (seen: +5.5 mm and −5.0 mm) and the choppy 10 m/s FFT sea, there averaged over
+``THIN_PLATE_SEEDS`` random-point seeds (seen: −23 mm; one seed's is −4 to −45 mm, and seed 0's moved from
+−23 to −32 mm with float round-off in the water velocity: so the bound, 3 cm on one seed, is now 4 cm on
+eight; the plate's added mass, 150 times its own, answers the short waves, which move
+the water near the surface as linear theory has them). Before the added mass took the water's acceleration
+as the plate meets it: −0.83 m, −0.16 m and −29 mm; the plate sank under its added mass, 100 to 1000 times
+its own."""
+
+THIN_PLATE_SEEDS = 8
+"""Random-point seeds over which the plate's mean height on the FFT sea is averaged."""
 
 
 @pytest.mark.parametrize("thickness, amplitude", [(0.001, 0.3), (0.01, 1.0), (0.01, None)])
@@ -237,12 +242,13 @@ def test_a_thin_plate_rides_a_wave_without_sinking(floating, thickness, amplitud
   ocean = (mjfloat.Ocean.fft(wind_speed=10.0) if amplitude is None
            else mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(amplitude, 50.0, steepness=0.0)]))
   xml = box_xml((0.5, 0.5, thickness / 2), 500.0, timestep=0.005)
-  model, data, _ = floating(xml, points=500, ocean=ocean)
   above = []
-  for i in range(int(30.0 / model.opt.timestep)):
-    mujoco.mj_step(model, data)
-    if data.time > 10.0 and i % 10 == 0:
-      above.append(data.qpos[2] - ocean.height(data.qpos[None, :2], data.time)[0])
+  for seed in range(THIN_PLATE_SEEDS if amplitude is None else 1):
+    model, data, _ = floating(xml, points=500, ocean=ocean, seed=seed)
+    for i in range(int(30.0 / model.opt.timestep)):
+      mujoco.mj_step(model, data)
+      if data.time > 10.0 and i % 10 == 0:
+        above.append(data.qpos[2] - ocean.height(data.qpos[None, :2], data.time)[0])
   assert abs(np.mean(above)) < THIN_PLATE_MEAN_DEPTH
 
 

@@ -32,6 +32,11 @@ FAR_DRAFT_ATOL = 1e-3
 """Floating height 1e6 m from the origin against the same box at the origin, m (float32 positions there: 6 cm)."""
 DEEP_BUOYANCY_RTOL = 1e-3
 """Vertical hydro force 1000 m down against ρ·g·V."""
+DEEP_NEUTRAL_RTOL = 1e-5
+"""Vertical hydro force on a tilted, neutrally buoyant box 5 m to 10 km down in calm water against ρ·g·V (float32:
+1e-7 seen; the water-plane cones' apex and the pressure's finite differences were 2 and 10 km long before)."""
+DEEP_NEUTRAL_DRIFT = 1e-3
+"""Its largest displacement released at rest, over 10 s, m (at 2 km it sank 1.8 m in 30 s before)."""
 DEEP_HORIZONTAL_CALM = 1e-6
 """Horizontal force 1000 m down in calm water, as a fraction of ρ·g·V."""
 SURFACE_BAND = 2.0
@@ -822,6 +827,28 @@ def deep(ocean_factory, horizontal_tol):
     run(model, data, 0.5)
     assert_healthy(data, hydro)
   return check
+
+
+@pytest.mark.parametrize("depth", [5.0, 2000.0, 10000.0])
+def test_a_deep_neutrally_buoyant_body_feels_its_weight_and_no_torque(depth):
+  """Each water-plane cone began on the plane a depth above (its terms cancelled to float32's round-off of the
+  depth: buoyancy 1e-5–6e-5 off, torques up to 5.7 kN·m on this 4 kN box at 10 km), and the added mass took
+  the pressure's finite differences of heads a depth long (0.6% of the buoyancy at 5 km)."""
+  xml = """<mujoco><option timestep="0.005" density="0" viscosity="0"/><worldbody>
+  <body name="b"><freejoint/><geom type="box" size="0.5 0.5 0.2" density="1025"/></body></worldbody></mujoco>"""
+  model = mjfloat.compile_model(xml)
+  with mjfloat.Hydro(model, ocean=mjfloat.Ocean.calm(), seed=0) as hydro:
+    data = mujoco.MjData(model)
+    start = np.array([0.3, 0.2, -depth, 0.9, 0.1, 0.3, 0.2])
+    data.qpos[:] = start
+    mujoco.mj_forward(model, data)
+    weight = RHO * G * hydro.bodies[0].volume
+    wrench = hydro.wrench(data)[1]
+    assert wrench[2] == pytest.approx(weight, rel=DEEP_NEUTRAL_RTOL)
+    assert np.all(np.abs(wrench[3:]) < DEEP_NEUTRAL_RTOL * weight * 0.5)  # against the box's half width
+    for _ in range(2000):
+      mujoco.mj_step(model, data)
+    assert np.abs(data.qpos[:3] - start[:3]).max() < DEEP_NEUTRAL_DRIFT
 
 
 def negative_time(floating):
