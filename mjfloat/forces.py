@@ -630,8 +630,8 @@ def submerged_volume_kernel(
     # Done in the body frame, with positions relative to the COM (the tables are stored so): the plane's
     # depth h(v) = apex_z − α·v is three dot products per triangle, and a fully wet triangle's cone,
     # V = (a·(b×c) − o·(a×b + b×c + c×a))/6, comes from its precomputed terms. A body wholly under the plane
-    # has no lid, so its cones start from the COM instead: from a plane 2 km up, the o terms, each a depth
-    # long, cancelled to float32's round-off only, and the buoyancy was 1.6e-3 off (6e-3 at 5 km).
+    # has no lid, so its cones start from the COM instead: from a plane 10 km up, the o terms, each a depth
+    # long, cancelled to float32's round-off only (volume 6e-5 off, and torques of 5.7 kN·m on a 4 kN box).
     plane_depth = plane[0] - com[2]
     rot_t = wp.transpose(rot)
     alpha = rot_t * wp.vec3(-plane[1], -plane[2], 1.0)

@@ -533,8 +533,8 @@ class Hydro:
               outputs=[ws.plane, ws.water_vel, ws.water_spin], block_dim=world_block, device=device)
     wp.launch_tiled(
       forces.submerged_volume_kernel, dim=(nworld, self.nhbody),
-      inputs=[tab.hbody_body, tab.hbody_reach, tab.hbody_cluster, tab.cluster_span, tab.cluster_tri, tab.cluster_centre,
-              tab.cluster_half, tab.cluster_cone, tab.cluster_cone_moment, tab.cluster_cone_cross,
+      inputs=[tab.hbody_body, tab.hbody_reach, tab.hbody_cluster, tab.cluster_span, tab.cluster_tri,
+              tab.cluster_centre, tab.cluster_half, tab.cluster_cone, tab.cluster_cone_moment, tab.cluster_cone_cross,
               tab.cluster_wet_n, tab.cluster_wet_rn, tab.tri_vert, tab.tri_normal, tab.tri_cone, tab.tri_exposed,
               tab.hbody_cell, tab.cell, tab.cell_height, xmat, xipos, ws.plane],
       outputs=[ws.wet], block_dim=surface_block, device=device)
