@@ -430,9 +430,9 @@ def _wave_head(ocean: OceanData, p: wp.vec3, t: wp.float64) -> float:
 def pressure_acceleration(ocean: OceanData, p: wp.vec3, t: wp.float64, g: float) -> wp.vec3:
   """The water acceleration at p (m/s²) that the pressure field gives, −∇p/ρ − g·ẑ = −g·(∇h + ẑ) = −g·∇h_w,
   h = h_w + level − z the pressure head and h_w its wave part (``water_and_wave_head``), by central
-  differences over ``FD_STEP``. Of h_w alone: differences of h, 2 km down, were float32's round-off of the
-  depth over the step (6e-3·g, which the added mass of a neutrally buoyant box turned into 0.6% of its
-  buoyancy: it sank or rose 2–5 m in 30 s)."""
+  differences over ``FD_STEP``. Of h_w alone: differences of h, a depth long, carried float32's round-off of
+  the depth over the step, which the added mass of a neutrally buoyant box turned into 0.16% of its
+  buoyancy at 2 km and 0.6% at 5 km (it sank or rose 2–5 m in 30 s)."""
   dx = wp.vec3(FD_STEP, 0.0, 0.0)
   dy = wp.vec3(0.0, FD_STEP, 0.0)
   dz = wp.vec3(0.0, 0.0, FD_STEP)
