@@ -206,19 +206,18 @@ def storage_floats(blocks: int, n: int) -> int:
   return 2 * blocks * n * n
 
 
-def typed_view(owner: wp.array, offset_bytes: int, dtype, shape: tuple):
-  """A contiguous ``dtype`` view of ``shape`` into ``owner``'s memory (which the view keeps alive)."""
-  view = wp.array(ptr=owner.ptr + offset_bytes, dtype=dtype, shape=shape, device=owner.device)
+def typed_view(owner: wp.array, offset_bytes: int, dtype, shape: tuple, strides_bytes: tuple | None = None):
+  """A ``dtype`` view of ``shape`` into ``owner``'s memory (contiguous, or with ``strides_bytes``), which the
+  view keeps alive."""
+  view = wp.array(ptr=owner.ptr + offset_bytes, dtype=dtype, shape=shape, strides=strides_bytes,
+                  device=owner.device)
   view._owner = owner  # noqa: SLF001 -- a view made from a pointer does not hold its memory
   return view
 
 
 def _float_view(owner: wp.array, offset_bytes: int, shape: tuple, strides_bytes: tuple):
-  """A float32 view of ``shape`` into ``owner``'s memory (which the view keeps alive)."""
-  view = wp.array(ptr=owner.ptr + offset_bytes, dtype=wp.float32, shape=shape, strides=strides_bytes,
-                  device=owner.device)
-  view._owner = owner  # noqa: SLF001 -- a view made from a pointer does not hold its memory
-  return view
+  """A float32 ``typed_view``."""
+  return typed_view(owner, offset_bytes, wp.float32, shape, strides_bytes)
 
 
 def bit_reversal(n: int) -> np.ndarray:
