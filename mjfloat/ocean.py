@@ -220,6 +220,12 @@ def cell_variance(opt: FFTOption, wind_speed: float, subsamples: int = 4) -> np.
   return total
 
 
+def _held_by(n_surface: int, n: int) -> np.ndarray:
+  """(N, N) bool: the cells of the surface's N grid (FFT order) that an n² grid of the same patch holds."""
+  m = np.abs(np.fft.fftfreq(n_surface, d=1.0 / n_surface))
+  return (m[:, None] < n // 2) & (m[None, :] < n // 2)
+
+
 def layer_depths(opt: FFTOption, peak_wavenumber: float, variance: np.ndarray, k: np.ndarray) -> list[tuple[float, int]]:
   """(depth d_j under the surface in m, grid resolution n_j) of each depth layer of an FFT sea (see
   ``LAYER_TOP_DEPTH``): d_j = d₁·2^{j−1} down to ``LAYER_REACH``/k_min, n_j the coarsest power of two ≥
@@ -227,9 +233,8 @@ def layer_depths(opt: FFTOption, peak_wavenumber: float, variance: np.ndarray, k
   that drops little (``LAYER_COARSENING``). ``variance`` and k (rad/m) are the surface grid's (N, N)."""
   k_min = 2.0 * math.pi / opt.size
   n_surface = opt.resolution
-  m = np.abs(np.fft.fftfreq(n_surface, d=1.0 / n_surface))
   coarse = n_surface // LAYER_COARSENING
-  dropped = ~((m[:, None] < coarse // 2) & (m[None, :] < coarse // 2))  # the cells that the N/2 grid lacks
+  dropped = ~_held_by(n_surface, coarse)
   velocity_variance = variance * GRAVITY * k  # var·ω²
   depth = LAYER_TOP_DEPTH / peak_wavenumber
   layers = []
@@ -289,8 +294,7 @@ def layer_weights(variance: np.ndarray, k: np.ndarray, layers: list[tuple[float,
   Σ_k var_k·ω_k²·(α·e^{−k·d_i}·[k ∈ i] + β·e^{−k·d_{i+1}}·[k ∈ i + 1] − e^{−k·d})² (a 2×2 normal equation;
   [k ∈ j]: the wavenumbers level j's grid holds). ``variance`` and k are the surface grid's (N, N)."""
   n = variance.shape[0]
-  m = np.abs(np.fft.fftfreq(n, d=1.0 / n))
-  held = [np.ones((n, n), bool)] + [(m[:, None] < nl // 2) & (m[None, :] < nl // 2) for _, nl in layers]
+  held = [np.ones((n, n), bool)] + [_held_by(n, nl) for _, nl in layers]
   depths = [0.0] + [d for d, _ in layers]
   weight = (variance * GRAVITY * k).ravel()  # var·ω²
   kk = k.ravel()
@@ -630,7 +634,7 @@ def _layer_interval(ocean: OceanData, depth: float):
   patch's longest wave."""
   if ocean.layers == 0:  # ``Ocean.fft(depth_layers=False)``: every component decays as the peak does
     return 0, wp.exp(-ocean.decay * wp.max(depth, 0.0)), 0.0
-  above, samples, fraction = _layer_place(ocean, depth)
+  above, samples, fraction, _ = _layer_place(ocean, depth)
   if above == ocean.layers:
     return above, wp.exp(-ocean.deep_decay * (depth - ocean.layer_depth[above - 1][0])), 0.0
   w = ocean.layer_weights[above, samples] * (1.0 - fraction) + ocean.layer_weights[above, samples + 1] * fraction
@@ -639,34 +643,31 @@ def _layer_interval(ocean: OceanData, depth: float):
 
 @wp.func
 def _layer_place(ocean: OceanData, depth: float):
-  """The level above ``depth`` (m), and the weight table's sample below it and the fraction past it."""
+  """The level above ``depth`` (m), the weight table's sample below it, the fraction past it, and the table's
+  samples per metre in that interval (1/m)."""
   above = int(0)
   upper = float(0.0)
   while above < ocean.layers and depth >= ocean.layer_depth[above][0]:
     upper = ocean.layer_depth[above][0]
     above += 1
   if above == ocean.layers:
-    return above, int(0), 0.0
+    return above, int(0), 0.0, 0.0
   intervals = float(ocean.layer_weights.shape[1] - 1)
-  u = wp.clamp((depth - upper) / (ocean.layer_depth[above][0] - upper), 0.0, 1.0) * intervals
+  length = ocean.layer_depth[above][0] - upper
+  u = wp.clamp((depth - upper) / length, 0.0, 1.0) * intervals
   samples = wp.min(int(u), ocean.layer_weights.shape[1] - 2)
-  return above, samples, u - float(samples)
+  return above, samples, u - float(samples), intervals / length
 
 
 @wp.func
-def _layer_interval_slope(ocean: OceanData, above: int, depth: float):
-  """∂/∂depth (1/m) of ``_layer_interval``'s two weights at ``depth``, ``above`` its level above."""
+def _layer_interval_slope(ocean: OceanData, depth: float):
+  """∂/∂depth (1/m) of ``_layer_interval``'s two weights at ``depth``."""
   if ocean.layers == 0:
     return -ocean.decay * wp.exp(-ocean.decay * wp.max(depth, 0.0)), 0.0
+  above, samples, _, per_metre = _layer_place(ocean, depth)
   if above == ocean.layers:
     return -ocean.deep_decay * wp.exp(-ocean.deep_decay * (depth - ocean.layer_depth[above - 1][0])), 0.0
-  upper = float(0.0)
-  if above > 0:
-    upper = ocean.layer_depth[above - 1][0]
-  place = _layer_place(ocean, depth)
-  samples = place[1]
-  step = (ocean.layer_weights[above, samples + 1] - ocean.layer_weights[above, samples]) * (
-    float(ocean.layer_weights.shape[1] - 1) / (ocean.layer_depth[above][0] - upper))
+  step = (ocean.layer_weights[above, samples + 1] - ocean.layer_weights[above, samples]) * per_metre
   return step[0], step[1]
 
 
@@ -1154,7 +1155,7 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
   out = wp.vec3(f_tt[1], f_tt[2], f_tt[0]) * stretch
   stretch_slope = velocity_profile_slope(ocean.decay, p[2], eta, ocean.level)  # above the surface
   if depth > 0.0:  # under it the depth, and so the layers' weights, move with the surface
-    d_upper, d_lower = _layer_interval_slope(ocean, above, depth)
+    d_upper, d_lower = _layer_interval_slope(ocean, depth)
     f_d = _fields_at_depth(ocean, slots, value, rate, x0, first, above, d_upper, d_lower)
     out += wp.vec3(f_d[4], f_d[5], f_d[3]) * (stretch * eta_rate)
     stretch_slope = ocean.decay * stretch
