@@ -18,10 +18,17 @@ from common import median_time, numpy_ifft2_time, report
 from scenes import OCEAN_SIZES, QUERY_POINTS
 
 
+SNAPSHOT_TIME = 3600.0
+"""Time of the timed snapshot, s: an hour in, where its phases are those of any late time (at t = 0 every
+phase is 0, and libm's sine and cosine return at once: a spectrum timed there took 0.7 against 1.2 ms)."""
+
+
 def _one_slot_refresh(n: int, device, depth_layers: bool = True):
-  """An N² FFT ocean on ``device`` whose refresh recomputes exactly one of its two snapshots, run once."""
+  """An N² FFT ocean on ``device`` whose refresh recomputes exactly one of its two snapshots (the one at
+  ``SNAPSHOT_TIME``), run once."""
   ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=n, size=float(n), depth_layers=depth_layers)
   st = ocean._state(device)
+  st.work_index.assign(np.array([round(SNAPSHOT_TIME / ocean.option.ocean_dt), 0], np.int64))
   st.dirty.assign(np.array([1, 0], np.int32))
   ocean._launch_refresh(st)
   return ocean, st

@@ -246,6 +246,8 @@ class InverseFFT2:
       lies at float re + e·stride of the storage, its imaginary part at im + e·stride. With ``storage``, the
       flat float32 array that the inputs were placed in from float ``offset`` on (``storage_floats`` of them),
       a kernel can fill the inputs of several transforms of different sizes through one array.
+    in_lanes: the vector layout's ``in_re`` and ``in_im`` as (blocks·N, N/8) arrays of ``lane_vector``
+      (absent with ``tile_fft``).
     out_re, out_im: float32 (blocks·N, N) arrays of the result: sample (x, y) of block b at row b·N + y,
       column x.
     stages: names of the launches, in order.
@@ -285,6 +287,8 @@ class InverseFFT2:
       self._im_cells = _float_view(self._im, 0, (blocks, n, n), (4 * n * n, 4 * n, 4))
       rows, strides = (blocks * n, n), (4 * n, 4)
       self.in_re, self.in_im = _float_view(self._re, 0, rows, strides), _float_view(self._im, 0, rows, strides)
+      self.in_lanes = (typed_view(self._re, 0, lane_vector, (blocks * n, n // LANES)),
+                       typed_view(self._im, 0, lane_vector, (blocks * n, n // LANES)))
       self.out_re, self.out_im = _float_view(self._re_t, 0, rows, strides), _float_view(self._im_t, 0, rows, strides)
       self.in_row = wp.array(bit_reversal(n), device=device)
       angle = 2.0 * np.pi * np.arange(n // 2) / n  # float64, then rounded once

@@ -22,7 +22,7 @@ from typing import Any, Sequence
 import numpy as np
 import warp as wp
 
-from mjfloat.fft import InverseFFT2, typed_view, storage_floats
+from mjfloat.fft import LANES, InverseFFT2, lane_vector, storage_floats, typed_view
 from mjfloat.types import (FLOAT32_MAX, HOST_KERNEL_LOCK, SPECTRA, FFTOption, GerstnerWave, OceanData, OceanKind,
                            check_range, finite3, finite_time, vec5, vec6)
 
@@ -135,6 +135,9 @@ round being one plan per clock known, no longer holds its snapshots: it was free
 that was reset or stepped on holds only its new pair.)"""
 
 wp.set_module_options({"enable_backward": False})
+
+lane_f64 = wp.types.vector(length=LANES, dtype=wp.float64)
+"""``LANES`` float64s: ω of a vector of cells in ``_spectrum_lanes_kernel``."""
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -348,6 +351,33 @@ def _phase(omega: wp.float64, t: wp.float64) -> float:
   return float(phase - TWO_PI_F64 * wp.floor(phase * INV_TWO_PI_F64))
 
 
+HALF_PI_F64 = wp.constant(wp.float64(0.5 * math.pi))
+INV_HALF_PI_F64 = wp.constant(wp.float64(2.0 / math.pi))
+
+
+@wp.func
+def _phasor(omega: wp.float64, t: wp.float64) -> wp.vec2:
+  """e^{−iωt} as (cos ωt, −sin ωt), within 1e-7 of float64's (ω in rad/s, t in s). ω·t is reduced to
+  r ∈ [−π/4, π/4] and a quadrant q (mod 4) in float64, so it stays exact at late times as ``_phase`` does; sin r
+  and cos r are the minimax polynomials of Cephes' sinf and cosf (Moshier 1989, *Methods and Programs for
+  Mathematical Functions*, §6.6); the quadrant's swap and signs are arithmetic. With no branch or call, LLVM
+  vectorises it across the lanes of ``_spectrum_lanes_kernel``; libm's cosf and sinf, one call each, took
+  1.2 ms of a 256² snapshot's spectrum on one CPU core at t > 0."""
+  x = omega * t
+  turns = wp.floor(x * INV_HALF_PI_F64 + wp.float64(0.5))
+  r = float(x - turns * HALF_PI_F64)
+  q = float(turns - wp.float64(4.0) * wp.floor(turns * wp.float64(0.25)))  # 0, 1, 2 or 3
+  r2 = r * r
+  sin_r = r + r * r2 * (-1.6666654611e-1 + r2 * (8.3321608736e-3 + r2 * (-1.9515295891e-4)))
+  cos_r = 1.0 - 0.5 * r2 + r2 * r2 * (4.166664568298827e-2 + r2 * (-1.388731625493765e-3 + r2 * 2.443315711809948e-5))
+  half_q = wp.floor(q * 0.5)
+  odd = q - 2.0 * half_q  # cos(r + qπ/2) and sin(r + qπ/2) swap sin r and cos r for odd q
+  q_next = q + 1.0
+  cos_sign = 1.0 - 2.0 * wp.floor((q_next - 4.0 * wp.floor(q_next * 0.25)) * 0.5)  # −1 for q = 1, 2
+  sin_sign = 1.0 - 2.0 * half_q  # −1 for q = 2, 3
+  return wp.vec2((cos_r + odd * (sin_r - cos_r)) * cos_sign, -(sin_r + odd * (cos_r - sin_r)) * sin_sign)
+
+
 @wp.kernel
 def _plan_kernel(
   # In:
@@ -480,7 +510,7 @@ def _spectrum_kernel(
   other order, so half the phases are evaluated. Threads run over rows k_x = 0…N/2 (of rows 0 and N/2, which
   mirror onto themselves, the cells k_y ≤ N/2), each doing ``chunk`` consecutive cells of its row (the whole
   row on the CPU device, where per-thread overhead dominates; one cell on CUDA). ω is float64, so that a phase
-  stays exact at late times (``_phase``; a float32 ω, off by 3e-8 of itself, moves a wave 15 cm in 116 days).
+  stays exact at late times (``_phasor``; a float32 ω, off by 3e-8 of itself, moves a wave 15 cm in 116 days).
   (Tried and slower on one CPU core, in a refresh that runs cache-cold: phases as integer products in turns
   with a table for e^{iθ}, 0.82 against 0.69 ms at 256²; ω and k̂ computed from the cell's index.)"""
   s, mx, c = wp.tid()
@@ -498,8 +528,7 @@ def _spectrum_kernel(
     mirror_y = (n - my) % n
     sy = _signed_index(my, n)
     w = omega[mx, my]
-    phase = _phase(w, t)
-    e = wp.vec2(wp.cos(phase), -wp.sin(phase))  # e^{-iωt}
+    e = _phasor(w, t)
     a = _cmul(h0[mx, my], e)
     b = _cmul(_conj(h0[mirror_x, mirror_y]), _conj(e))
     h = a + b
@@ -510,6 +539,75 @@ def _spectrum_kernel(
     _put_cell(spec_re_out, spec_im_out, mirror_row, n, mirror_y, m0, m1, m2)
     _put_layer_cells(layers, layer_cell, layer_row_of, layer_attenuation, layer_in_out, s, sx, sy, z0, z1, z2)
     _put_layer_cells(layers, layer_cell, layer_row_of, layer_attenuation, layer_in_out, s, -sx, -sy, m0, m1, m2)
+
+
+SPECTRUM_LANES_CPU_FLAGS = "-march=native"
+"""Clang flags of ``_spectrum_lanes_kernel``: LLVM's default inlining and SLP depth, under which its lanes are
+vectorised (Warp's default flags, SLP depth 4, left them scalar: 1.14 against 0.34 ms at 256²)."""
+
+
+@wp.func
+def _spectrum_cell(omega: wp.float64, t: wp.float64, h0: wp.vec2, h0_minus: wp.vec2, kh: wp.vec2):
+  """``_packed_fields`` of cell k at time t (s): h = h0(k)·e^{−iωt} + h0*(−k)·e^{iωt} and ∂h/∂t, from
+  ``h0_minus`` = h0*(−k) (Tessendorf 2001, eq. 26)."""
+  e = _phasor(omega, t)
+  a = _cmul(h0, e)
+  b = _cmul(h0_minus, _conj(e))
+  return _packed_fields(a + b, _times_i(a - b) * (-float(omega)), kh)
+
+
+@wp.kernel(module="unique", module_options={"enable_backward": False, "cpu_compiler_flags": SPECTRUM_LANES_CPU_FLAGS})
+def _spectrum_lanes_kernel(
+  # Ocean, by rows k_x of vectors along k_y:
+  omega: wp.array2d(dtype=lane_f64),
+  h0_re: wp.array2d(dtype=lane_vector),
+  h0_im: wp.array2d(dtype=lane_vector),
+  h0_minus_re: wp.array2d(dtype=lane_vector),
+  h0_minus_im: wp.array2d(dtype=lane_vector),
+  khat_x: wp.array2d(dtype=lane_vector),
+  khat_y: wp.array2d(dtype=lane_vector),
+  work_index: wp.array(dtype=wp.int64),
+  dirty: wp.array(dtype=int),
+  ocean_dt: wp.float64,
+  n: int,
+  row_of: wp.array(dtype=int),
+  # Out:
+  spec_re_out: wp.array2d(dtype=lane_vector),
+  spec_im_out: wp.array2d(dtype=lane_vector),
+):
+  """``_spectrum_kernel`` for ``fft.InverseFFT2``'s vector layout (the CPU's): row k_x of work block s,
+  ``LANES`` cells k_y at a time, each lane by ``_spectrum_cell``, which LLVM vectorises across the lanes (AVX2).
+  Every cell evaluates its own phase, from tables laid out by lanes (h0*(−k) among them), where the scalar
+  kernel pairs each cell with its mirror: on one CPU core, 0.34 against 1.2 ms for a 256² snapshot."""
+  s, mx = wp.tid()
+  if dirty[s] == 0:
+    return
+  t = wp.float64(work_index[s]) * ocean_dt
+  row = s * 3 * n + row_of[mx]
+  for v in range(n / LANES):
+    w = omega[mx, v]
+    ar = h0_re[mx, v]
+    ai = h0_im[mx, v]
+    br = h0_minus_re[mx, v]
+    bi = h0_minus_im[mx, v]
+    kx = khat_x[mx, v]
+    ky = khat_y[mx, v]
+    z0r, z0i, z1r, z1i, z2r, z2i = lane_vector(), lane_vector(), lane_vector(), lane_vector(), lane_vector(), lane_vector()
+    for lane in range(LANES):
+      z0, z1, z2 = _spectrum_cell(w[lane], t, wp.vec2(ar[lane], ai[lane]), wp.vec2(br[lane], bi[lane]),
+                                  wp.vec2(kx[lane], ky[lane]))
+      z0r[lane] = z0[0]
+      z0i[lane] = z0[1]
+      z1r[lane] = z1[0]
+      z1i[lane] = z1[1]
+      z2r[lane] = z2[0]
+      z2i[lane] = z2[1]
+    spec_re_out[row, v] = z0r
+    spec_im_out[row, v] = z0i
+    spec_re_out[row + n, v] = z1r
+    spec_im_out[row + n, v] = z1i
+    spec_re_out[row + 2 * n, v] = z2r
+    spec_im_out[row + 2 * n, v] = z2i
 
 
 @wp.kernel
@@ -1247,6 +1345,13 @@ class _FFTDeviceState:
     self.omega = wp.array(omega, dtype=wp.float64, device=device)
     self.khat = wp.array(khat, dtype=wp.vec2, device=device)
     self.fft = InverseFFT2(6, n, device)  # two snapshots of three packed fields
+    if not self.fft.tile_fft:  # ``_spectrum_lanes_kernel``'s tables: by rows k_x, LANES cells k_y a vector
+      mirror = (-np.arange(n)) % n
+      h0_minus = h0[mirror][:, mirror] * np.array([1.0, -1.0], np.float32)  # h0*(−k)
+      lanes = lambda a, dtype=lane_vector: wp.array(np.ascontiguousarray(a).reshape(n, n // LANES, LANES),  # noqa: E731
+                                                    dtype=dtype, device=device)
+      self.lane_tables = (lanes(omega.astype(np.float64), lane_f64), lanes(h0[..., 0]), lanes(h0[..., 1]),
+                          lanes(h0_minus[..., 0]), lanes(h0_minus[..., 1]), lanes(khat[..., 0]), lanes(khat[..., 1]))
     self.grid = wp.empty((slots, n, n), dtype=vec6, device=device)
     self.grid[:2].zero_()
     self.grid_nodes = typed_view(self.grid, 0, vec6, (slots * n * n,))  # what the pack kernel writes
@@ -1650,12 +1755,19 @@ class Ocean:
       # The layers' inputs: 8 lanes at a time from the surface's in the CPU's vector layout, else cell by cell
       # from the spectrum kernel; either way before the surface's transform overwrites its input.
       vector_layout = not fft.tile_fft and not any(g[3].tile_fft for g in st.layer_groups)
+      if fft.tile_fft:
+        spectrum = wp.launch(
+          _spectrum_kernel, dim=(2, n // 2 + 1, n // _chunk(dev, n)),
+          inputs=[st.h0, st.omega, st.khat, st.work_index, st.dirty, self.option.ocean_dt, n, _chunk(dev, n),
+                  fft.in_row, 0 if vector_layout else len(self._layers), st.layer_cell, st.layer_row_of,
+                  st.layer_attenuation],
+          outputs=[fft.in_re, fft.in_im, st.layer_in], device=dev, record_cmd=True)
+      else:
+        spectrum = wp.launch(_spectrum_lanes_kernel, dim=(2, n),
+                             inputs=[*st.lane_tables, st.work_index, st.dirty, self.option.ocean_dt, n, fft.in_row],
+                             outputs=list(fft.in_lanes), device=dev, record_cmd=True)
       st.commands = [
-        wp.launch(_spectrum_kernel, dim=(2, n // 2 + 1, n // _chunk(dev, n)),
-                  inputs=[st.h0, st.omega, st.khat, st.work_index, st.dirty, self.option.ocean_dt, n, _chunk(dev, n),
-                          fft.in_row, 0 if vector_layout else len(self._layers), st.layer_cell, st.layer_row_of,
-                          st.layer_attenuation],
-                  outputs=[fft.in_re, fft.in_im, st.layer_in], device=dev, record_cmd=True),
+        spectrum,
         *[transform.low_pass_from(fft, weight, 3, count, st.dirty, record_cmd=True)
           for _, _, count, transform, weight in st.layer_groups if vector_layout],
         *fft.launches(st.dirty, group=3, record_cmd=True),

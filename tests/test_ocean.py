@@ -69,8 +69,9 @@ def test_ocean_through_cuda_layouts_matches_the_cpu_layout(monkeypatch, tile_fft
   """The spectrum and pack kernels through CUDA's layouts, run here on the CPU device: the tile FFT's (strided
   float views of complex cells, rows in natural order; the spectrum kernel then writes each depth layer's
   cells itself, where the CPU's vector layout fills the layers' inputs from the surface's with
-  ``fft.InverseFFT2.low_pass_from``) and one spectrum cell per thread: the same water as the CPU's own layout,
-  at the surface and through the depth layers down to 40 m."""
+  ``fft.InverseFFT2.low_pass_from``, and ``_spectrum_lanes_kernel`` its spectrum) and one cell per thread (of
+  the pack kernel, and of the scalar spectrum kernel under the tile FFT): the same water as the CPU's own
+  layout, at the surface and through the depth layers down to 40 m."""
   rng = np.random.default_rng(3)
   xyz = np.concatenate([rng.uniform(0, 128, (500, 2)), rng.uniform(-40.0, 0.0, (500, 1))], axis=1)
   kw = dict(wind_speed=9.0, resolution=64, size=128.0, seed=4)
@@ -195,7 +196,7 @@ def test_single_fft_mode_travels_at_deep_water_phase_speed():
 
 @pytest.mark.parametrize("t", [1e5, 1e7, 3e8, 1e9])
 def test_fft_phase_stays_exact_at_late_times(t):
-  """Snapshot phases from float64 ω (``ocean._spectrum_kernel``): the single mode's height at t up to 30 years
+  """Snapshot phases from float64 ω (``ocean._phasor``): the single mode's height at t up to 30 years
   against float64 ω = √(g·k), to ``LATE_PHASE_ATOL`` (a float32 ω moves this wave 15 cm in 116 days)."""
   size, mode, amplitude = 256.0, (4, 0), 0.4
   ocean = _single_mode_ocean(mode, amplitude=amplitude, size=size)
@@ -204,6 +205,37 @@ def test_fft_phase_stays_exact_at_late_times(t):
   expected = amplitude * np.cos(k * x - np.mod(math.sqrt(9.81 * k) * t, 2.0 * np.pi))
   np.testing.assert_allclose(ocean.height(np.stack([x, np.full_like(x, 3.0)], 1), t), expected,
                              atol=LATE_PHASE_ATOL)
+
+
+PHASOR_ATOL = 2e-7
+"""``ocean._phasor`` against float64's cos and sin of the same float64 ω·t; measured 1.4e-7 (float32's rounding
+of values near 1 is 6e-8)."""
+
+
+@wp.kernel
+def _phasor_kernel(omega: wp.array(dtype=wp.float64), t: wp.float64, out: wp.array(dtype=wp.vec2)):
+  i = wp.tid()
+  out[i] = ocean_mod._phasor(omega[i], t)
+
+
+@pytest.mark.parametrize("t", [0.0, 3.3, 1e6, 1e9])
+def test_the_spectrum_phasor_is_exp_minus_i_omega_t(t):
+  """e^{−iωt} of the spectrum kernels, branch-free polynomials after a float64 reduction to a quadrant: within
+  ``PHASOR_ATOL`` of float64 over the FFT sea's ω (0.01–40 rad/s), and on each side of the quadrant
+  boundaries, where its swap and signs change."""
+  rng = np.random.default_rng(7)
+  omega = rng.uniform(0.01, 40.0, 4000)
+  if t > 0.0:
+    edges = np.pi / 4 * np.arange(1, 17)  # ω·t = m·π/4 ± a hair: the reduction's quadrant edges
+    omega = np.concatenate([omega, edges / t * (1 + 1e-12), edges / t * (1 - 1e-12)])
+  out = wp.zeros(len(omega), dtype=wp.vec2, device="cpu")
+  wp.launch(_phasor_kernel, dim=len(omega), inputs=[wp.array(omega, dtype=wp.float64, device="cpu"), t],
+            outputs=[out], device="cpu")
+  phase = omega * t
+  error = np.abs(out.numpy() - np.stack([np.cos(phase), -np.sin(phase)], 1)).max(axis=1)
+  # Beyond float32's rounding, float64's π/2 (off by 2e-17 of itself) shifts the reduced angle by that much of
+  # ω·t: 4e-6 rad at ω·t = 3e10 (a 4 cm wave after 30 years), as numpy reduces by the exact π.
+  assert np.all(error <= PHASOR_ATOL + np.finfo(np.float64).eps * phase)
 
 
 SNAPSHOT_ERROR_RTOL = 1e-3
