@@ -501,18 +501,15 @@ def _spectrum_kernel(
   spec_im_out: wp.array2d(dtype=float),
   layer_in_out: wp.array(dtype=float),
 ):
-  """h(k,t) = h0(k)·e^{−iωt} + h0*(−k)·e^{iωt} (Tessendorf 2001, eq. 26, waves travelling along +k),
-  the choppy displacement D(k) = i·k̂·h (eq. 29) and their time derivatives, packed in pairs of real fields
-  (``_packed_fields``), for the surface and, attenuated, for each of ``layers`` depth layers
-  (``_put_layer_cells``: in the tile FFT's layout; in the CPU's vector layout ``layers`` is 0 and the layers'
-  transforms take their inputs from the surface's, ``fft.InverseFFT2.low_pass_from``, 8 lanes at a time). Each
-  thread does a cell k and its mirror −k, as the fields are real: h(−k,t) = h(k,t)*, the same sums in the
+  """The spectra of a snapshot in the tile FFT's layout (CUDA's; ``_spectrum_lanes_kernel`` fills the CPU's
+  vector layout): h(k,t) = h0(k)·e^{−iωt} + h0*(−k)·e^{iωt} (Tessendorf 2001, eq. 26, waves travelling along
+  +k; ``_spectrum_cell``), the choppy displacement D(k) = i·k̂·h (eq. 29) and their time derivatives, packed in
+  pairs of real fields (``_packed_fields``), for the surface and, attenuated, for each of ``layers`` depth
+  layers (``_put_layer_cells``). Each thread does a cell k and its mirror −k, as the fields are real: h(−k,t) = h(k,t)*, the same sums in the
   other order, so half the phases are evaluated. Threads run over rows k_x = 0…N/2 (of rows 0 and N/2, which
   mirror onto themselves, the cells k_y ≤ N/2), each doing ``chunk`` consecutive cells of its row (the whole
   row on the CPU device, where per-thread overhead dominates; one cell on CUDA). ω is float64, so that a phase
-  stays exact at late times (``_phasor``; a float32 ω, off by 3e-8 of itself, moves a wave 15 cm in 116 days).
-  (Tried and slower on one CPU core, in a refresh that runs cache-cold: phases as integer products in turns
-  with a table for e^{iθ}, 0.82 against 0.69 ms at 256²; ω and k̂ computed from the cell's index.)"""
+  stays exact at late times (``_phasor``; a float32 ω, off by 3e-8 of itself, moves a wave 15 cm in 116 days)."""
   s, mx, c = wp.tid()
   if dirty[s] == 0:
     return
@@ -549,7 +546,9 @@ vectorised (Warp's default flags, SLP depth 4, left them scalar: 1.14 against 0.
 @wp.func
 def _spectrum_cell(omega: wp.float64, t: wp.float64, h0: wp.vec2, h0_minus: wp.vec2, kh: wp.vec2):
   """``_packed_fields`` of cell k at time t (s): h = h0(k)·e^{−iωt} + h0*(−k)·e^{iωt} and ∂h/∂t, from
-  ``h0_minus`` = h0*(−k) (Tessendorf 2001, eq. 26)."""
+  ``h0_minus`` = h0*(−k) (Tessendorf 2001, eq. 26). ``_spectrum_kernel`` writes the same sums out, as it also
+  packs the mirror cell's fields from h and ∂h/∂t: split into a function returning those two (as a pair or
+  one vector), the lanes kernel was 1.4–7 times slower, its lanes no longer vectorised together."""
   e = _phasor(omega, t)
   a = _cmul(h0, e)
   b = _cmul(h0_minus, _conj(e))
