@@ -30,7 +30,8 @@ import mujoco
 import numpy as np
 import warp as wp
 
-from mjfloat.types import HOST_KERNEL_LOCK
+from mjfloat.forces import FLAG_CALLBACK_FAILED
+from mjfloat.types import HOST_KERNEL_LOCK, PASSIVE_OFF
 
 
 _PASSIVE = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
@@ -184,6 +185,7 @@ class CpuHook:
     # back out first, instead of adding it again on every call.
     self.mass_added: collections.OrderedDict = collections.OrderedDict()
     self.errors = 0
+    self.broken: BaseException | None = None  # the error of a rebuild for the model as it is now
     self.nan_steps = 0
     self.warned_gravity = False
     self.last_error: BaseException | None = None
@@ -234,13 +236,22 @@ class CpuHook:
       if self.address in _registry:
         raise ValueError("this MjModel already has a Hydro attached on the CPU path; detach it first: "
                          "hydro.detach(), or mjfloat.detach(model) where that Hydro is out of reach")
-      if not _registry:
-        _previous = mujoco.get_mjcb_passive()
-        if _previous is not None and not isinstance(_previous, ctypes._CFuncPtr):
+      current = mujoco.get_mjcb_passive()
+      if _registry and current is not _c_trampoline:
+        # Another library replaced the trampoline since the first attach: chain its callback from now on,
+        # and restore it, not the one before, on the last detach.
+        warnings.warn("another passive callback replaced mjfloat's since its first attach(); mjfloat now calls "
+                      "it before its own for every model (a Python one is not called: it cannot run inside "
+                      "model compilation)", stacklevel=3)
+        _previous = None
+      if current is not _c_trampoline:
+        if _previous is None:
+          _previous = current
+        if current is not None and not isinstance(current, ctypes._CFuncPtr):
           warnings.warn("an earlier Python passive callback is set; it is restored on detach() but not called "
                         "while hydro is attached (a Python callback cannot run inside model compilation)",
                         stacklevel=3)
-        _c_previous = _previous if isinstance(_previous, ctypes._CFuncPtr) and _previous is not _c_trampoline else None
+        _c_previous = current if isinstance(current, ctypes._CFuncPtr) else None
         mujoco.set_mjcb_passive(_c_trampoline)
       _registry[self.address] = self
 
@@ -250,7 +261,8 @@ class CpuHook:
       if _registry.get(self.address) is self:
         del _registry[self.address]
       if not _registry:
-        mujoco.set_mjcb_passive(_previous)
+        if mujoco.get_mjcb_passive() is _c_trampoline:  # else another library's callback replaced it: keep that
+          mujoco.set_mjcb_passive(_previous)
         _previous = _c_previous = None
 
   # -- evaluation ------------------------------------------------------------------------------------------
@@ -284,9 +296,20 @@ class CpuHook:
         self._evaluate(m_ptr, d_ptr)
     except Exception as exc:  # never raise through C
       self.errors += 1
+      if repr(exc) != repr(self.last_error):  # each new failure warns once, not every step
+        warnings.warn(f"mjfloat hydro callback failed and adds no force: {exc!r}", RuntimeWarning)
       self.last_error = exc
-      if self.errors == 1:
-        warnings.warn(f"mjfloat hydro callback failed and added no force this step: {exc!r}", RuntimeWarning)
+      try:  # what wrench() and flags() then read for this MjData: no force, and why
+        self._keep_result(self._key(d_ptr), np.zeros_like(self.np["wrench"]), np.zeros_like(self.np["submerged"]),
+                          FLAG_CALLBACK_FAILED)
+      except Exception:  # noqa: BLE001 -- an unreadable mjData: nothing to record
+        pass
+
+  def _keep_result(self, key: tuple, wrench: np.ndarray, submerged: np.ndarray, flags: int):
+    self.results[key] = (wrench, submerged, flags)
+    self.results.move_to_end(key)
+    while len(self.results) > _RESULT_CACHE:
+      self.results.popitem(last=False)
 
   def _evaluate(self, m_ptr: int, d_ptr: int):
     key = self._key(d_ptr)
@@ -307,9 +330,17 @@ class CpuHook:
                     "horizontal and hydro uses the gravity's vertical part only", RuntimeWarning)
     hydro = self.hydro
     if any(v.tobytes() != b for v, b in zip(self.model_views, self.model_bytes)):  # domain randomization
-      hydro.rebuild()
+      try:
+        hydro.rebuild()
+      except Exception as exc:
+        self.broken = exc  # until the model changes again: a rebuild can take seconds, so it is not retried
+        self.model_bytes = [v.tobytes() for v in self.model_views]
+        raise
+      self.broken = None
       self._watch_model()
       self._record()
+    elif self.broken is not None:
+      raise self.broken
     elif hydro.ocean is not self.ocean:
       self._record()
     if np.isfinite(t):
@@ -339,14 +370,21 @@ class CpuHook:
         self.lib.mj_factorM(m_ptr, d_ptr)
         if mujoco.mj_isDual(self.model):  # PGS and noslip use efc_AR = J·M⁻¹·Jᵀ, computed before this stage
           self.lib.mj_projectConstraint(m_ptr, d_ptr)
-    self.results[key] = (a["wrench"].copy(), a["submerged"].copy(), flags)
-    self.results.move_to_end(key)
-    while len(self.results) > _RESULT_CACHE:
-      self.results.popitem(last=False)
+    self._keep_result(key, a["wrench"].copy(), a["submerged"].copy(), flags)
 
   # -- results ---------------------------------------------------------------------------------------------
 
   def _result(self, data: mujoco.MjData):
+    if mujoco.get_mjcb_passive() is not _c_trampoline:
+      raise ValueError("mjfloat's passive callback is no longer installed: another library replaced it with "
+                       "mujoco.set_mjcb_passive, so hydro adds no force; hydro.detach() then hydro.attach() "
+                       "installs it again, calling that library's callback first")
+    if self.opt.disableflags & PASSIVE_OFF == PASSIVE_OFF:
+      raise ValueError("the model's opt.disableflags now disable both springs and dampers, so MuJoCo skips the "
+                       "passive stage with hydro's callback: hydro adds no force; enable either")
+    if data.model._address != self.address:
+      raise ValueError("this MjData is of another MjModel than the one hydro is attached to (a copy of it has "
+                       "no hydro: attach a Hydro to the copy)")
     try:
       return self.results[self._key(data._address)]
     except KeyError:

@@ -93,7 +93,7 @@ import warp as wp
 from mjfloat.ocean import (label_drift, query_clock, water_acceleration_at, water_and_head_at,
                            water_and_head_finite, water_and_wave_head)
 from mjfloat.sampling import step_key, stratum_uniforms, stream_seed, surface_point
-from mjfloat.types import OceanData, finite3, finite_time
+from mjfloat.types import OceanData, finite, finite3, finite_time
 
 wp.set_module_options({"enable_backward": False, "max_unroll": 64})  # unrolled 6×6 loops stay in registers
 
@@ -141,6 +141,9 @@ FLAG_NAN_STATE = 1
 """World flag bit: a floating body's state was not finite; its hydro wrench was set to zero."""
 FLAG_NAN_FORCE = 2
 """World flag bit: the hydro wrench came out non-finite (e.g. absurd speeds); it was set to zero."""
+FLAG_CALLBACK_FAILED = 4
+"""Flag bit of the CPU hook: its evaluation raised (``Hydro.callback_error``), so it added no force, and its
+wrench and submerged fractions read zero."""
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -1227,7 +1230,8 @@ def generalized_force_kernel(
   """qfrc += Jᵀ·wrench at each body's COM, exactly as xfrc_applied acts, and the added mass Jᵀ·M_a·J (J at
   the centre that carries it) in MuJoCo's sparse mass-matrix layout (row ``dof``: the dof and its ancestors,
   ``M_colind``), off-diagonal couplings included: the bodies that move with dof i are its subtree, and every
-  dof of the row moves them."""
+  dof of the row moves them. A term that is not finite (a body whose state is not, with its wrench zeroed and
+  flagged by ``body_wrench_kernel``) adds zero: no NaN goes into MuJoCo's arrays."""
   world, dof = wp.tid()
   body = dof_bodyid[dof]
   cdof = cdof_in[world, dof]
@@ -1243,6 +1247,8 @@ def generalized_force_kernel(
     wr = wrench_in[world, k]
     v = lin + wp.cross(ang, xipos_in[world, k] - root_com)
     force += wp.dot(v, wp.spatial_top(wr)) + wp.dot(ang, wp.spatial_bottom(wr))
+  if not finite(force):  # a dof of a body whose state is not finite: its zeroed wrench times a NaN Jacobian
+    force = 0.0
   qfrc_out[world, dof] += force
   adr = M_rowadr[dof]
   for entry in range(adr, adr + M_rownnz[dof]):
@@ -1257,4 +1263,6 @@ def generalized_force_kernel(
       arm = added_centre_in[world, hb] - root_com
       added += (wp.dot(lin + wp.cross(ang, arm), added_trans_in[world, hb] * (lin_j + wp.cross(ang_j, arm)))
                 + wp.dot(ang, added_rot_in[world, hb] * ang_j))
+    if not finite(added):
+      added = 0.0
     added_m_out[world, entry] = added

@@ -21,7 +21,7 @@ import warp as wp
 
 from mjfloat import forces, mjcf, sampling, surface
 from mjfloat.ocean import Ocean
-from mjfloat.types import HydroOption, OceanKind
+from mjfloat.types import PASSIVE_OFF, HydroOption, OceanKind
 
 CUDA_POINT_BLOCK_DIM = 32
 """Lanes per (world, body) block of the random-point kernel on CUDA: one warp (at 8192 worlds × 1000 points
@@ -277,6 +277,9 @@ class Hydro:
         opt[key] = args[key]
     if points is not None and points_per_area is not None:
       raise ValueError("give points or points_per_area, not both: points_per_area would replace points")
+    for given, other in (("points", "points_per_area"), ("points_per_area", "points")):
+      if args[given] is not None and other in from_file:  # a keyword overrides the file's count either way
+        del opt[other], from_file[other]
     if geoms is not None and groups is not None:
       raise ValueError("give geoms or groups, not both: the geoms named would float and the groups be ignored")
     if drag is None and "drag" in cfg:
@@ -309,7 +312,8 @@ class Hydro:
       raise ValueError(f"mjfloat needs gravity along -z (the water surface is horizontal), got opt.gravity={g.tolist()}")
     names = geoms if geoms is not None else (None if groups is not None else cfg.get("geoms"))
     groups = groups if groups is not None else cfg.get("groups")
-    self.geom_ids = mjcf.floating_geoms(model, names, groups)
+    prefixes = cfg.get(mjcf.GEOM_PREFIXES) if geoms is None and groups is None else None
+    self.geom_ids = mjcf.floating_geoms(model, names, groups, composed_from=prefixes)
     self.allow_open = bool(allow_open)
     try:
       self._build()
@@ -577,8 +581,7 @@ class Hydro:
     if isinstance(world, (bool, np.bool_)) or not isinstance(world, (int, np.integer)) or world < 0:
       raise ValueError(f"world must be a non-negative int (a global world index), got {world!r}")
     flags = (self.model.opt if m_warp is None else m_warp.opt).disableflags
-    both = int(mujoco.mjtDisableBit.mjDSBL_SPRING) | int(mujoco.mjtDisableBit.mjDSBL_DAMPER)
-    if flags & both == both:
+    if flags & PASSIVE_OFF == PASSIVE_OFF:
       raise ValueError("the model disables both springs and dampers (<flag spring=\"disable\" damper=\"disable\"/>), "
                        "and MuJoCo then skips the passive stage with its callback, so hydro would add nothing; "
                        "enable either (zero stiffness and damping in the MJCF turn them off instead)")
@@ -667,6 +670,12 @@ class Hydro:
   def flags(self, data) -> np.ndarray | int:
     """Bits of ``forces.FLAG_*`` from the last evaluation: an int for a MjData, (nworld,) for Warp."""
     return self._hook_for(data).flags(data)
+
+  def __getstate__(self):
+    if self._cpu_hook is not None or self._warp_hooks:
+      raise TypeError("an attached Hydro cannot be pickled (its hooks hold Warp arrays and MuJoCo's callback); "
+                      "detach() it first, or pickle the model and build a Hydro from it")
+    return self.__dict__
 
   def summary(self) -> str:
     lines = [f"{'body':<16}{'geoms':>6}{'tris':>7}{'points':>8}{'area m²':>10}{'volume m³':>11}{'shared m³':>11}"

@@ -73,6 +73,21 @@ def _names(model: mujoco.MjModel, obj: int, count: int):
     yield i, mujoco.mj_id2name(model, obj, i) or ""
 
 
+GEOM_PREFIXES = "geom_prefixes"
+"""``read_custom``'s entry (not a field) for the prefixes whose ``mjfloat/geoms`` chose geoms: "" for the
+model's own, "boat/" for a child attached with that prefix."""
+
+
+def owned_by(model: mujoco.MjModel, body: int, prefixes: set) -> bool:
+  """Whether ``body`` came with a child attached under one of ``prefixes`` (non-empty; ``MjSpec.attach``
+  prefixes the names of the bodies it attaches): by its name, or an unnamed body by its nearest named
+  ancestor's."""
+  while body > 0 and not model.body(body).name:
+    body = int(model.body_parentid[body])
+  name = model.body(body).name if body > 0 else ""
+  return any(p and name.startswith(p) for p in prefixes)
+
+
 def _field_key(name: str) -> tuple[str, str] | None:
   """(prefix, key) of a custom field named ``[prefix]mjfloat/key``, or None. A model composed with
   ``MjSpec.attach(prefix="boat/")`` names its child's fields ``boat/mjfloat/…``; dm_control's mjcf, which
@@ -85,6 +100,15 @@ def _field_key(name: str) -> tuple[str, str] | None:
                     f"named {PREFIX}<key> (after a prefix ending in '/', as MjSpec.attach adds)", stacklevel=3)
     return None
   return normal[:at], normal[at + len(PREFIX):]
+
+
+def _unknown_field(name: str, key: str) -> ValueError:
+  """The error for a custom field whose key mjfloat does not know, with the known keys."""
+  known = sorted(NUMERIC_KEYS) + sorted(TEXT_KEYS)
+  stem = max((k for k in known if key.startswith(k)), key=len, default=None)
+  suffix = (f" (if '{key[len(stem):]}' is a suffix of MjSpec.attach: mjfloat reads prefixed fields only, so "
+            "attach with prefix= alone)") if stem else ""
+  return ValueError(f"unknown custom field '{name}'{suffix}; known mjfloat/ keys: {known}")
 
 
 def ocean_kind(cfg: dict) -> str:
@@ -107,7 +131,7 @@ def read_custom(model: mujoco.MjModel) -> dict:
     if key in TEXT_KEYS:
       raise ValueError(f"custom field '{name}' must be a <text> element ({TEXT_KEYS[key]}), not <numeric>")
     if key not in NUMERIC_KEYS:
-      raise ValueError(f"unknown custom field '{name}'; known mjfloat/ keys: {sorted(NUMERIC_KEYS) + sorted(TEXT_KEYS)}")
+      raise _unknown_field(name, key)
     adr, size = model.numeric_adr[i], model.numeric_size[i]
     values = np.array(model.numeric_data[adr:adr + size], float)
     count, what = NUMERIC_KEYS[key]
@@ -131,13 +155,15 @@ def read_custom(model: mujoco.MjModel) -> dict:
     if key in NUMERIC_KEYS:
       raise ValueError(f"custom field '{name}' must be a <numeric> element ({NUMERIC_KEYS[key][1]}), not <text>")
     if key not in TEXT_KEYS:
-      raise ValueError(f"unknown custom field '{name}'; known mjfloat/ keys: {sorted(NUMERIC_KEYS) + sorted(TEXT_KEYS)}")
+      raise _unknown_field(name, key)
     adr, size = model.text_adr[i], model.text_size[i]
     text = bytes(model.text_data[adr:adr + size]).split(b"\0")[0].decode()
     fields.append((name, prefix, key, " ".join(prefix + g for g in text.split()) if key == "geoms" else text))
   out: dict = {}
   set_by: dict = {}
   for name, prefix, key, value in fields:
+    if key == "geoms":
+      out.setdefault(GEOM_PREFIXES, set()).add(prefix)
     if key == "geoms" and key in out:
       out[key] += " " + value
     elif key in out and not np.array_equal(out[key], value):
@@ -146,6 +172,15 @@ def read_custom(model: mujoco.MjModel) -> dict:
     else:
       out[key] = value
     set_by.setdefault(key, name)
+  if "geoms" in out and "groups" in out:
+    raise ValueError(f"custom fields '{set_by['geoms']}' and '{set_by['groups']}' both choose the floating geoms; "
+                     "keep one (the geoms named would float and the groups be ignored)")
+  if "groups" in out and not np.all((out["groups"] >= 0) & (out["groups"] < mujoco.mjNGROUP)):
+    raise ValueError(f"custom field '{set_by['groups']}' takes geom groups 0 to {mujoco.mjNGROUP - 1}, got "
+                     f"{out['groups'].astype(int).tolist()}")
+  if "points" in out and "points_per_area" in out:
+    raise ValueError(f"custom fields '{set_by['points']}' and '{set_by['points_per_area']}' both set the number of "
+                     "points; keep one")
   if "overlap" in out and out["overlap"] not in OVERLAP_RULES:
     raise ValueError(f"custom field 'mjfloat/overlap' must be one of {OVERLAP_RULES}, got '{out['overlap']}'")
   if "pressure" in out and out["pressure"] not in PRESSURE_MODELS:
@@ -242,9 +277,18 @@ def _ocean_from_config(cfg: dict) -> Ocean:
 _UNBOUNDED = (int(mujoco.mjtGeom.mjGEOM_PLANE), int(mujoco.mjtGeom.mjGEOM_HFIELD))
 
 
-def floating_geoms(model: mujoco.MjModel, names=None, groups=None) -> list[int]:
+def _solid_geoms(model: mujoco.MjModel) -> list[int]:
+  """The geoms that float by default: every geom of every body but the world, but planes and height fields,
+  which bound no volume (a seabed or dock in a static body never floats)."""
+  return [g for g in range(model.ngeom) if model.geom_bodyid[g] != 0 and int(model.geom_type[g]) not in _UNBOUNDED]
+
+
+def floating_geoms(model: mujoco.MjModel, names=None, groups=None, composed_from: set | None = None) -> list[int]:
   """Geom ids that float: by name or id (``names``), by group, or every geom of every body but the world (by
-  group or by default, planes and height fields are left out)."""
+  group or by default, planes and height fields are left out). ``composed_from``: the prefixes whose
+  ``mjfloat/geoms`` gave ``names`` (``read_custom``'s ``GEOM_PREFIXES``); where the model's own fields name
+  none (no "" among them), the bodies that no such child brought float by default beside the named geoms, as
+  they would without the child."""
   if names is not None:
     if isinstance(names, str):
       names = names.split()
@@ -262,9 +306,10 @@ def floating_geoms(model: mujoco.MjModel, names=None, groups=None) -> list[int]:
         known = [nm for _, nm in _names(model, mujoco.mjtObj.mjOBJ_GEOM, model.ngeom) if nm]
         raise ValueError(f"mjfloat/geoms names geom '{n}', which the model does not have; geoms: {known}")
       ids.append(gid)
+    if composed_from and "" not in composed_from:
+      ids += [g for g in _solid_geoms(model) if not owned_by(model, int(model.geom_bodyid[g]), composed_from)]
   else:
-    # Planes and height fields bound no volume: a seabed or dock in a static body never floats.
-    solid = [g for g in range(model.ngeom) if model.geom_bodyid[g] != 0 and int(model.geom_type[g]) not in _UNBOUNDED]
+    solid = _solid_geoms(model)
     if groups is not None:
       if isinstance(groups, str) or not all(isinstance(g, (int, float)) and not isinstance(g, bool)
                                              and float(g).is_integer() for g in np.atleast_1d(groups).tolist()):
@@ -274,6 +319,13 @@ def floating_geoms(model: mujoco.MjModel, names=None, groups=None) -> list[int]:
     else:
       ids = solid
   ids = sorted(set(ids))
+  mocap = [g for g in ids if model.body_mocapid[model.body_weldid[model.geom_bodyid[g]]] >= 0]
+  if mocap:
+    listed = [model.geom(g).name or f"geom {g}" for g in mocap]
+    warnings.warn(f"floating geoms {listed[:MAX_LISTED]}{' …' if len(listed) > MAX_LISTED else ''} are on mocap "
+                  "bodies, which mocap_pos moves and no force does: their hydro wrench is computed but moves "
+                  "nothing; name the geoms that float in mjfloat/geoms or mjfloat/groups to leave them out",
+                  stacklevel=3)
   static = [g for g in ids if model.body_weldid[model.geom_bodyid[g]] == 0]
   if static:
     listed = [model.geom(g).name or f"geom {g} (body {model.body(model.geom_bodyid[g]).name or model.geom_bodyid[g]})"

@@ -238,33 +238,44 @@ ALLOW_OPEN_HINT = "pass allow_open=True to accept it with approximate buoyancy"
 """The way out that every closure error names."""
 
 
+PRIMITIVE_SIZES = {mujoco.mjtGeom.mjGEOM_SPHERE: 1, mujoco.mjtGeom.mjGEOM_CAPSULE: 1,
+                   mujoco.mjtGeom.mjGEOM_CYLINDER: 2, mujoco.mjtGeom.mjGEOM_ELLIPSOID: 3, mujoco.mjtGeom.mjGEOM_BOX: 3}
+"""How many of a primitive's ``geom_size`` must be positive for it to enclose a volume (MuJoCo's XML reference,
+geom/size; a capsule of half-length 0 is a sphere)."""
+
+
 def check_closed(verts: np.ndarray, faces: np.ndarray, label: str) -> None:
   """Raises ValueError naming ``label`` unless every edge is shared by exactly two triangles in opposite
   directions and the signed volume is positive."""
   edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+  undirected = np.sort(edges, axis=1)
+  _, ucounts = np.unique(undirected, axis=0, return_counts=True)
+  if np.any(ucounts > 2):  # before the winding check, which such an edge also fails
+    raise ValueError(f"geom {label}: {int(np.sum(ucounts > 2))} edges are shared by more than two triangles "
+                     f"(non-manifold mesh); split it into closed parts, or {ALLOW_OPEN_HINT}")
   directed, counts = np.unique(edges, axis=0, return_counts=True)
   if np.any(counts > 1):
     raise ValueError(
-      f"geom {label}: {int(np.sum(counts > 1))} edges are used twice in the same direction, so the mesh is "
-      "non-manifold or its faces are inconsistently wound; fix the winding (all faces counter-clockwise seen "
-      f"from outside), or {ALLOW_OPEN_HINT}"
+      f"geom {label}: {int(np.sum(counts > 1))} edges are used twice in the same direction, so its faces are "
+      "inconsistently wound; fix the winding (all faces counter-clockwise seen from outside), or "
+      f"{ALLOW_OPEN_HINT}"
     )
-  undirected = np.sort(edges, axis=1)
-  _, ucounts = np.unique(undirected, axis=0, return_counts=True)
   open_edges = int(np.sum(ucounts == 1))
   if open_edges:
     raise ValueError(
       f"geom {label}: the mesh is open ({open_edges} boundary edges); hydrostatic pressure needs a closed "
       f"surface: close the mesh (e.g. add a deck or caps), or {ALLOW_OPEN_HINT}"
     )
-  if np.any(ucounts > 2):
-    raise ValueError(f"geom {label}: {int(np.sum(ucounts > 2))} edges are shared by more than two triangles "
-                     f"(non-manifold mesh); split it into closed parts, or {ALLOW_OPEN_HINT}")
-  volume = _mesh_volume(verts, faces)
+  check_outward(_mesh_volume(verts, faces), label)
+
+
+def check_outward(volume: float, label: str) -> None:
+  """Raises ValueError naming ``label`` unless the signed volume (m³) is positive: an inside-out surface, open
+  or closed, would take buoyancy pointing down."""
   if volume <= 0.0:
     raise ValueError(
       f"geom {label}: the mesh is inside-out (signed volume {volume:.4g} m³ <= 0); reverse the winding of "
-      "its faces so normals point outward"
+      "its faces so normals point outward (allow_open does not accept it: its buoyancy would point down)"
     )
 
 
@@ -287,6 +298,10 @@ def geom_surface(model: mujoco.MjModel, geom_id: int, allow_open: bool = False) 
       "leave it out of mjfloat/geoms"
     )
   else:
+    extent = size[:PRIMITIVE_SIZES.get(gtype, 0)]
+    if not np.all(extent > 0.0):
+      raise ValueError(f"geom {label}: a {mujoco.mjtGeom(gtype).name[7:].lower()} of size {extent.tolist()} m "
+                       "encloses no volume; give it positive sizes")
     verts, faces = primitive_mesh(gtype, size)
   scale = float(np.ptp(verts, axis=0).max()) or 1.0
   verts, faces = weld_vertices(verts, faces, 1e-9 * scale)
@@ -311,6 +326,8 @@ def geom_surface(model: mujoco.MjModel, geom_id: int, allow_open: bool = False) 
   tris = body_verts[faces]
   area = float(0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1).sum())
   volume = float(np.einsum("ij,ij->i", tris[:, 0], np.cross(tris[:, 1], tris[:, 2])).sum() / 6.0)
+  if not closed:  # an open surface that ``allow_open`` let through: its volume about the geom's own origin
+    check_outward(_mesh_volume(verts, faces), label)
   name = model.geom(geom_id).name or f"geom {geom_id}"
   return GeomSurface(geom_id, name, int(model.geom_bodyid[geom_id]), tris, area, volume, dropped, closed)
 

@@ -12,6 +12,7 @@ import math
 import numbers
 import threading
 
+import mujoco
 import numpy as np
 import warp as wp
 
@@ -44,6 +45,9 @@ def finite3(v: wp.vec3) -> bool:
   """``finite`` for each component of v."""
   return finite(v[0]) and finite(v[1]) and finite(v[2])
 
+
+PASSIVE_OFF = int(mujoco.mjtDisableBit.mjDSBL_SPRING) | int(mujoco.mjtDisableBit.mjDSBL_DAMPER)
+"""opt.disableflags with both bits set: MuJoCo skips the passive stage, and with it the hydro callback."""
 
 HOST_KERNEL_LOCK = threading.RLock()
 """Held by every host-driven run of mjfloat's kernels (the CPU hook, ocean refreshes, Python queries), so

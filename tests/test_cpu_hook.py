@@ -259,6 +259,81 @@ def test_detach_restores_and_chains_the_previous_c_callback():
   assert mujoco.get_mjcb_passive() is None
 
 
+def test_a_c_callback_set_after_attach_is_chained_by_the_next_attach_and_kept_on_detach():
+  """Another library's C callback, set after the first attach, replaced the trampoline: the next model's
+  attach() then added no force, and the last detach() put back the callback from before the first attach,
+  erasing that library's."""
+  calls = []
+  other = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)(lambda m, d: calls.append(m))
+  first = mujoco.MjModel.from_xml_string(box_xml(pos=(0, 0, 0.1)))
+  second = mujoco.MjModel.from_xml_string(box_xml(pos=(0, 0, 0.1)))
+  hydro_first = mjfloat.Hydro(first).attach()
+  try:
+    mujoco.set_mjcb_passive(other)
+    data_first = mujoco.MjData(first)
+    mujoco.mj_forward(first, data_first)
+    with pytest.raises(ValueError, match=r"mjfloat's passive callback is no longer installed: another library "
+                                         r"replaced it"):
+      hydro_first.wrench(data_first)
+    with pytest.warns(UserWarning, match=r"another passive callback replaced mjfloat's since its first attach"):
+      hydro_second = mjfloat.Hydro(second).attach()
+    data = mujoco.MjData(second)
+    mujoco.mj_forward(second, data)
+    assert calls and hydro_second.wrench(data)[1, 2] > 0 and data.qfrc_passive[2] > 0
+    hydro_second.detach()
+    hydro_first.detach()
+    assert mujoco.get_mjcb_passive() is other
+  finally:
+    hydro_first.detach()
+    mujoco.set_mjcb_passive(None)
+
+
+def test_a_failed_evaluation_reads_as_no_force_and_is_not_retried_until_the_model_changes(floating):
+  """A rebuild that fails (here a box edited to zero size) adds no force; ``wrench`` and ``flags`` say so,
+  where ``wrench`` showed the last good step's buoyancy. The rebuild, seconds for a large model, is tried
+  again only once the model changes again."""
+  model, data, hydro = floating(box_xml(pos=(0, 0, 0.1)))
+  mujoco.mj_forward(model, data)
+  size = model.geom_size[0].copy()
+  model.geom_size[0, 0] = 0.0
+  with pytest.warns(RuntimeWarning, match=r"hydro callback failed and adds no force: .*geom 'hull': a box of size "
+                                          r"\[0\.0, 0\.5, 0\.2\] m encloses no volume"):
+    mujoco.mj_forward(model, data)
+  assert hydro.flags(data) == forces.FLAG_CALLBACK_FAILED and np.all(hydro.wrench(data) == 0.0)
+  assert data.qfrc_passive[2] == 0.0
+  rebuilds = []
+  original = hydro.rebuild
+  hydro.rebuild = lambda: (rebuilds.append(1), original())
+  _step(model, data, 5)
+  assert not rebuilds and hydro.flags(data) == forces.FLAG_CALLBACK_FAILED
+  model.geom_size[0] = size
+  mujoco.mj_forward(model, data)
+  assert rebuilds == [1] and hydro.flags(data) == 0 and hydro.wrench(data)[1, 2] > 0
+
+
+def test_wrench_of_a_copied_model_or_with_the_passive_stage_disabled_says_why_there_is_no_force(floating):
+  """A copy of an attached MjModel has no hydro, and a model whose springs and dampers are both disabled after
+  attach() skips the callback: ``wrench`` says so, where it told the user to call mj_forward."""
+  model, data, hydro = floating(box_xml(pos=(0, 0, 0.1)))
+  copied = copy.copy(model)
+  data_copy = mujoco.MjData(copied)
+  mujoco.mj_forward(copied, data_copy)
+  with pytest.raises(ValueError, match=r"this MjData is of another MjModel than the one hydro is attached to"):
+    hydro.wrench(data_copy)
+  model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SPRING | mujoco.mjtDisableBit.mjDSBL_DAMPER
+  mujoco.mj_forward(model, data)
+  with pytest.raises(ValueError, match=r"disable both springs and dampers, so MuJoCo skips the passive stage"):
+    hydro.wrench(data)
+
+
+def test_an_attached_hydro_refuses_pickling_with_a_reason(floating):
+  import pickle  # noqa: PLC0415
+
+  model, _, hydro = floating(box_xml(pos=(0, 0, 0.1)))
+  with pytest.raises(TypeError, match=r"an attached Hydro cannot be pickled .*detach\(\) it first"):
+    pickle.dumps(hydro)
+
+
 def test_with_hydro_attaches_on_the_cpu_path_and_detaches_on_exit():
   model = mujoco.MjModel.from_xml_string(box_xml(pos=(0, 0, 0.1)))
   with mjfloat.Hydro(model) as hydro:
@@ -346,6 +421,7 @@ def test_nan_state_adds_no_force_and_raises_a_flag(floating):
     mujoco.mj_forward(model, data)
   assert hydro.flags(data) & forces.FLAG_NAN_STATE
   assert np.all(hydro.wrench(data) == 0.0)
+  assert np.all(np.isfinite(data.qfrc_passive))  # the zero wrench times the NaN Jacobian put NaN there
   data.qvel[:] = 0.0
   mujoco.mj_forward(model, data)
   assert hydro.flags(data) == 0 and hydro.wrench(data)[1, 2] > 0

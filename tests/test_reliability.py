@@ -184,8 +184,8 @@ CONFIG_CASES = [
   Case("geoms_missing", "geoms 'hull keel', no keel", "ValueError naming geom 'keel'",
        '<text name="mjfloat/geoms" data="hull keel"/>'),
   Case("geoms_empty", "geoms ''", "MuJoCo's XML ValueError", '<text name="mjfloat/geoms" data=""/>'),
-  Case("groups_without_geoms", "groups 7, no geom in it", "ValueError naming the groups and those present",
-       '<numeric name="mjfloat/groups" data="7"/>'),
+  Case("groups_without_geoms", "groups 4, no geom in it", "ValueError naming the groups and those present",
+       '<numeric name="mjfloat/groups" data="4"/>'),
   Case("fft_resolution_100", "fft at resolution 100", "ValueError naming resolution",
        FFT + '<numeric name="mjfloat/resolution" data="100"/>'),
   Case("hs_50", "hs 50 m", "ValueError naming hs", '<numeric name="mjfloat/hs" data="50"/>'),
@@ -255,7 +255,7 @@ CONFIG_ERRORS = {
   "density_negative": r"density must be in \[1\.0, 20000\.0\], got -1025\.0",
   "geoms_missing": r"mjfloat/geoms names geom 'keel', which the model does not have; geoms: \['hull'\]",
   "geoms_empty": r"XML Error: text field cannot be empty",
-  "groups_without_geoms": r"mjfloat/groups \[7\] selects no geom that can float \(outside the world body, not a "
+  "groups_without_geoms": r"mjfloat/groups \[4\] selects no geom that can float \(outside the world body, not a "
                           r"plane or height field\); the model's other geoms are in groups \[0\]",
   "fft_resolution_100": r"resolution must be a power of two in \[64, 1024\], got 100",
   "hs_50": r"hs must be in \[0\.01, 30\.0\], got 50\.0",
@@ -347,6 +347,28 @@ def test_arguments_that_would_be_ignored_or_misread_are_refused(kwargs, message)
     mjfloat.Hydro(mujoco.MjModel.from_xml_string(TWO_HULLS), **kwargs)
 
 
+@pytest.mark.parametrize("custom, message", [
+  ('<text name="mjfloat/geoms" data="hull"/><numeric name="mjfloat/groups" data="2"/>',
+   r"custom fields 'mjfloat/geoms' and 'mjfloat/groups' both choose the floating geoms"),  # groups was ignored
+  ('<numeric name="mjfloat/groups" data="-1 0 99"/>', r"custom field 'mjfloat/groups' takes geom groups 0 to 5, "
+                                                      r"got \[-1, 0, 99\]"),
+  ('<numeric name="mjfloat/points" data="300"/><numeric name="mjfloat/points_per_area" data="2"/>',
+   r"custom fields 'mjfloat/points' and 'mjfloat/points_per_area' both set the number of points"),
+])
+def test_fields_that_would_be_ignored_are_refused(custom, message):
+  with pytest.raises(ValueError, match=message):
+    mjfloat.Hydro(mujoco.MjModel.from_xml_string(TWO_HULLS.replace("<worldbody>", f"<custom>{custom}</custom><worldbody>")))
+
+
+def test_a_points_keyword_overrides_the_files_points_per_area_and_the_reverse():
+  """The file's points_per_area took precedence over points=300: 12 points a step, not 300."""
+  model = mujoco.MjModel.from_xml_string(custom_xml('<numeric name="mjfloat/points_per_area" data="2"/>'))
+  assert [b.points for b in mjfloat.Hydro(model, points=300).bodies] == [300]
+  model = mujoco.MjModel.from_xml_string(custom_xml('<numeric name="mjfloat/points" data="300"/>'))
+  area = mjfloat.Hydro(model).bodies[0].area
+  assert [b.points for b in mjfloat.Hydro(model, points_per_area=100.0).bodies] == [round(100.0 * area)]
+
+
 def test_numpy_integers_are_taken_for_points_and_seed():
   hydro = mjfloat.Hydro(mujoco.MjModel.from_xml_string(TWO_HULLS), points=np.int64(300), seed=np.int32(4))
   assert (hydro.option.points, hydro.option.seed) == (300, 4) and type(hydro.option.seed) is int
@@ -376,6 +398,33 @@ def test_load_overrides_the_files_fft_sea_and_refuses_it_for_calm_water(models_d
     mjfloat.load(custom_xml('<text name="mjfloat/ocean" data="calm"/>'), attach=False, hs=2.0)
   with pytest.raises(ValueError, match=r"give ocean= or the FFT ocean's parameters \['hs'\], not both"):
     mjfloat.load(models_dir / "boat.xml", attach=False, hs=2.0, ocean=mjfloat.Ocean.calm())
+
+
+def test_an_attached_child_that_names_its_geoms_leaves_the_parents_own_bodies_floating():
+  """A scene of its own bodies (a buoy, floating by default), with a boat attached whose boat/mjfloat/geoms
+  names its hull: the buoy stopped floating, silently, as the child's names replaced the default. With
+  MjSpec.attach's suffix, the fields are not read, and the error says why."""
+  boat = ('<mujoco><custom><text name="mjfloat/geoms" data="hull"/></custom><worldbody><body name="boat" pos="0 0 0">'
+          '<freejoint/><geom name="hull" type="box" size="1 .5 .3" density="300"/><body name="mast"><geom '
+          'type="cylinder" size=".05 1" pos="0 0 1.3"/></body></body></worldbody></mujoco>')
+  scene = ('<mujoco><worldbody><body name="buoy" pos="5 0 0"><freejoint/><geom name="float" type="sphere" '
+           'size=".4" density="300"/><body><geom name="lamp" size=".1" pos="0 0 .5"/></body></body></worldbody></mujoco>')
+  parent = mujoco.MjSpec.from_string(scene)
+  parent.attach(mujoco.MjSpec.from_string(boat), prefix="boat/", frame=parent.worldbody.add_frame())
+  model = mjfloat.compile_model(parent)
+  assert sorted(model.geom(g).name for g in mjfloat.Hydro(model).geom_ids) == ["boat/hull", "float", "lamp"]
+  parent = mujoco.MjSpec.from_string(scene)
+  parent.attach(mujoco.MjSpec.from_string(boat), prefix="boat/", suffix="_1", frame=parent.worldbody.add_frame())
+  with pytest.raises(ValueError, match=r"unknown custom field 'boat/mjfloat/geoms_1' \(if '_1' is a suffix of "
+                                       r"MjSpec.attach: mjfloat reads prefixed fields only"):
+    mjfloat.Hydro(mjfloat.compile_model(parent))
+
+
+def test_a_floating_geom_on_a_mocap_body_warns():
+  xml = TWO_HULLS.replace("</worldbody>", '<body name="target" mocap="true" pos="5 0 0"><geom name="marker" '
+                          'type="sphere" size=".3"/></body></worldbody>')
+  with pytest.warns(UserWarning, match=r"floating geoms \['marker'\] are on mocap bodies"):
+    mjfloat.Hydro(mujoco.MjModel.from_xml_string(xml))
 
 
 def test_two_prefixes_that_disagree_raise_and_a_near_miss_warns():
@@ -433,6 +482,7 @@ MESHES = {
   "closed": (BOX_VERTS, BOX_FACES),
   "open": (BOX_VERTS, BOX_FACES[:-2]),  # no top (z = +0.2) face
   "inverted": (BOX_VERTS, [f[::-1] for f in BOX_FACES]),
+  "open_inverted": (BOX_VERTS, [f[::-1] for f in BOX_FACES[:-2]]),
   "one_face_flipped": (BOX_VERTS, BOX_FACES[:-1] + [BOX_FACES[-1][::-1]]),
   "sliver": sliver_box(),
   "repeated_vertex": (BOX_VERTS, BOX_FACES + [(0, 0, 1)]),
@@ -484,10 +534,15 @@ MESH_CASES = [
        dict(mesh="inverted", error=r"geom 'hull': the mesh is inside-out \(signed volume -0\.4 m³ <= 0\)")),
   Case("inverted_stl", "every face reversed, STL", "ValueError: geom 'hull' inside-out",
        dict(mesh="inverted", fmt="stl", error=r"geom 'hull': the mesh is inside-out")),
+  Case("inverted_allowed", "every face reversed, allow_open=True", "ValueError: geom 'hull' inside-out",
+       dict(mesh="inverted", hydro=dict(allow_open=True), error=r"geom 'hull': the mesh is inside-out .*allow_open "
+            r"does not accept it: its buoyancy would point down")),  # it took a volume of −0.4 m³: it sank
+  Case("open_inverted_allowed", "open box, faces reversed, allow_open=True", "ValueError: geom 'hull' inside-out",
+       dict(mesh="open_inverted", hydro=dict(allow_open=True), error=r"geom 'hull': the mesh is inside-out")),
   Case("one_face_flipped", "one triangle wound the wrong way", "ValueError: geom 'hull' inconsistently wound",
        dict(mesh="one_face_flipped", error=r"geom 'hull': 3 edges are used twice in the same direction")),
   Case("bowtie", "two boxes sharing an edge", "ValueError: geom 'hull' non-manifold",
-       dict(mesh="bowtie", error=r"geom 'hull': .*non-manifold")),
+       dict(mesh="bowtie", error=r"geom 'hull': 1 edges are shared by more than two triangles \(non-manifold")),
   Case("sliver", "closed box plus a zero-area sliver triangle", "warns 'dropped 1'; floats at its draft",
        dict(mesh="sliver", warns=r"geom 'hull': dropped 1 degenerate \(zero-area\) triangles",
             check=check_floats_at_archimedes)),
