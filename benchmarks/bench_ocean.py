@@ -37,7 +37,7 @@ def _one_slot_refresh(n: int, device, depth_layers: bool = True):
 def refresh_time(n: int, device, depth_layers: bool = True) -> float:
   """Seconds to recompute one FFT snapshot (spectrum, inverse FFT, packing; and the depth layers) on ``device``."""
   ocean, st = _one_slot_refresh(n, device, depth_layers)
-  run = lambda: ocean._launch_refresh(st)  # noqa: E731
+  run = lambda: ocean._launch_refresh(st, replay=not device.is_cuda)  # noqa: E731 -- as Ocean.refresh runs it
   if device.is_cuda:
     with wp.ScopedCapture(device=device) as cap:
       for _ in range(20):
