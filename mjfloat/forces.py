@@ -142,8 +142,8 @@ FLAG_NAN_STATE = 1
 FLAG_NAN_FORCE = 2
 """World flag bit: the hydro wrench came out non-finite (e.g. absurd speeds); it was set to zero."""
 FLAG_CALLBACK_FAILED = 4
-"""Flag bit of the CPU hook: its evaluation raised (``Hydro.callback_error``), so it added no force, and its
-wrench and submerged fractions read zero."""
+"""Flag bit of the CPU hook: its evaluation raised (the callback warns with the error, once per new one), so it
+added no force, and its wrench and submerged fractions read zero."""
 
 
 # ----------------------------------------------------------------------------------------------------------

@@ -505,8 +505,8 @@ def _spectrum_kernel(
   vector layout): h(k,t) = h0(k)·e^{−iωt} + h0*(−k)·e^{iωt} (Tessendorf 2001, eq. 26, waves travelling along
   +k; ``_spectrum_cell``), the choppy displacement D(k) = i·k̂·h (eq. 29) and their time derivatives, packed in
   pairs of real fields (``_packed_fields``), for the surface and, attenuated, for each of ``layers`` depth
-  layers (``_put_layer_cells``). Each thread does a cell k and its mirror −k, as the fields are real: h(−k,t) = h(k,t)*, the same sums in the
-  other order, so half the phases are evaluated. Threads run over rows k_x = 0…N/2 (of rows 0 and N/2, which
+  layers (``_put_layer_cells``). Each thread does a cell k and its mirror −k, as the fields are real:
+  h(−k,t) = h(k,t)*, the same sums in the other order, so half the phases are evaluated. Threads run over rows k_x = 0…N/2 (of rows 0 and N/2, which
   mirror onto themselves, the cells k_y ≤ N/2), each doing ``chunk`` consecutive cells of its row (the whole
   row on the CPU device, where per-thread overhead dominates; one cell on CUDA). ω is float64, so that a phase
   stays exact at late times (``_phasor``; a float32 ω, off by 3e-8 of itself, moves a wave 15 cm in 116 days)."""
@@ -540,7 +540,7 @@ def _spectrum_kernel(
 
 SPECTRUM_LANES_CPU_FLAGS = "-march=native"
 """Clang flags of ``_spectrum_lanes_kernel``: LLVM's default inlining and SLP depth, under which its lanes are
-vectorised (Warp's default flags, SLP depth 4, left them scalar: 1.14 against 0.34 ms at 256²)."""
+vectorised (Warp's default flags, SLP depth 4, left them scalar: 1.14 against 0.23 ms at 256²)."""
 
 
 @wp.func
@@ -577,7 +577,7 @@ def _spectrum_lanes_kernel(
   """``_spectrum_kernel`` for ``fft.InverseFFT2``'s vector layout (the CPU's): row k_x of work block s,
   ``LANES`` cells k_y at a time, each lane by ``_spectrum_cell``, which LLVM vectorises across the lanes (AVX2).
   Every cell evaluates its own phase, from tables laid out by lanes (h0*(−k) among them), where the scalar
-  kernel pairs each cell with its mirror: on one CPU core, 0.34 against 1.2 ms for a 256² snapshot."""
+  kernel pairs each cell with its mirror: on one CPU core, 0.23 against 1.2 ms for a 256² snapshot."""
   s, mx = wp.tid()
   if dirty[s] == 0:
     return
