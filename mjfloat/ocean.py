@@ -506,10 +506,10 @@ def _spectrum_kernel(
   +k; ``_spectrum_cell``), the choppy displacement D(k) = i·k̂·h (eq. 29) and their time derivatives, packed in
   pairs of real fields (``_packed_fields``), for the surface and, attenuated, for each of ``layers`` depth
   layers (``_put_layer_cells``). Each thread does a cell k and its mirror −k, as the fields are real:
-  h(−k,t) = h(k,t)*, the same sums in the other order, so half the phases are evaluated. Threads run over rows k_x = 0…N/2 (of rows 0 and N/2, which
-  mirror onto themselves, the cells k_y ≤ N/2), each doing ``chunk`` consecutive cells of its row (the whole
-  row on the CPU device, where per-thread overhead dominates; one cell on CUDA). ω is float64, so that a phase
-  stays exact at late times (``_phasor``; a float32 ω, off by 3e-8 of itself, moves a wave 15 cm in 116 days)."""
+  h(−k,t) = h(k,t)*, the same sums in the other order, so half the phases are evaluated. Threads run over rows
+  k_x = 0…N/2 (of rows 0 and N/2, which mirror onto themselves, the cells k_y ≤ N/2), each doing ``chunk``
+  consecutive cells of its row (the whole row on the CPU device, where per-thread overhead dominates; one cell
+  on CUDA). ω is float64, so that a phase stays exact at late times (``_phasor``; a float32 ω, off by 3e-8 of itself, moves a wave 15 cm in 116 days)."""
   s, mx, c = wp.tid()
   if dirty[s] == 0:
     return
