@@ -656,6 +656,9 @@ class Hydro:
     for hook in self._warp_hooks:
       if hook.owns(data):
         return hook
+    if self._warp_hooks and hasattr(data, "qfrc_passive"):  # a mujoco_warp Data that no hook has evaluated yet
+      raise ValueError("no hydro evaluation yet for this mujoco_warp Data: mujoco_warp.step or forward it, with "
+                       "the Model this hydro is attached to, first")
     raise ValueError("this data is neither a mujoco.MjData nor a mujoco_warp Data this hydro is attached to")
 
   def wrench(self, data) -> np.ndarray:

@@ -229,6 +229,43 @@ def _held_by(n_surface: int, n: int) -> np.ndarray:
   return (m[:, None] < n // 2) & (m[None, :] < n // 2)
 
 
+SETDOWN_SAMPLES = 129
+"""Depths of the ``setdown_correction`` table, spaced as j² so that they crowd near the surface."""
+SETDOWN_REACH = 12.0
+"""Deepest depth of that table, in units of 1/κ_min (the slowest decay): e^{−12} of the shallowest value."""
+
+
+def setdown_correction(variance: np.ndarray, k: np.ndarray, decay: np.ndarray, label_ratio: np.ndarray):
+  """The table of C(d), m, that turns the stretched wave head's second-order mean into linear theory's:
+  (C at d_j = D·(j/(M − 1))² m under the mean level, D m), for components of variance var = a²/2 (m²),
+  wavenumber k (rad/m), head decay κ (rad/m: k, or the peak's for the FFT sea without depth layers) and
+  horizontal label displacement λ·a (λ: the FFT sea's choppiness, a Gerstner wave's Q).
+
+  The head h = (level − z) + Σ a·cos θ(x0)·e^{κ(z − η)} (Wheeler stretching, at the surface label x0) has, at a
+  fixed depth, the mean −Σ (κ + λ·k)·var·e^{κz} (the stretch's η·∂h/∂z and the label's D·∇h, both second
+  order). Its vertical gradient, averaged along the water's orbits (displacements a·e^{κz}), is then
+  −1 + Σ var·((k + κ)·κ·e^{2κz} − (κ + λk)·κ·e^{κz}), where potential flow has exactly −1 (a water particle has
+  no mean acceleration; the Bernoulli term −|u|²/2g gives the e^{2κz} part, e.g. Dean & Dalrymple 1991,
+  *Water Wave Mechanics*, §3.6): a neutrally buoyant body riding the orbits rose at 0.1 m/s 20 m under a sea of
+  Hs 8 m, and one held still felt the e^{κz} excess where second-order theory has e^{2κz}. Adding
+
+      C(d) = Σ var·((κ + λk)·(e^{−κd} − 1) − (k + κ)/2·(e^{−2κd} − 1)),   d = level − z > 0,
+
+  makes the orbit average exactly −1 and the fixed-point mean gradient −1 − Σ (k + κ)·κ·var·e^{2κz}, linear
+  theory's second order, while C(0) = 0 keeps the head zero at the mean level and C′(0) = Σ (1 − λ)·k·κ·var
+  leaves a choppy sea's (λ = 1) near-surface pressure as it was."""
+  keep = variance > 0.0
+  variance, k, decay, label_ratio = (np.asarray(a, np.float64).ravel()[keep.ravel()] for a in (variance, k, decay, label_ratio))
+  if not variance.size:
+    return np.zeros(2, np.float32), 1.0
+  reach = SETDOWN_REACH / float(decay.min())
+  depths = reach * (np.arange(SETDOWN_SAMPLES) / (SETDOWN_SAMPLES - 1)) ** 2
+  first = variance * (decay + label_ratio * k)
+  second = variance * 0.5 * (k + decay)
+  table = [float(np.dot(first, np.expm1(-decay * d)) - np.dot(second, np.expm1(-2.0 * decay * d))) for d in depths]
+  return np.array(table, np.float32), reach
+
+
 def layer_depths(opt: FFTOption, peak_wavenumber: float, variance: np.ndarray, k: np.ndarray) -> list[tuple[float, int]]:
   """(depth d_j under the surface in m, grid resolution n_j) of each depth layer of an FFT sea (see
   ``LAYER_TOP_DEPTH``): d_j = d₁·2^{j−1} down to ``LAYER_REACH``/k_min, n_j the coarsest power of two ≥
@@ -1073,6 +1110,19 @@ def velocity_profile_slope(k: float, z: float, eta: float, level: float) -> floa
 
 
 @wp.func
+def setdown(ocean: OceanData, z: float) -> float:
+  """``setdown_correction``'s C at height z (m): zero at and over the mean level, linear between its samples."""
+  d = ocean.level - z
+  if not (d > 0.0):
+    return 0.0
+  last = ocean.setdown.shape[0] - 1
+  u = wp.sqrt(wp.min(d / ocean.setdown_depth, 1.0)) * float(last)
+  j = wp.min(int(u), last - 1)
+  f = u - float(j)
+  return ocean.setdown[j] * (1.0 - f) + ocean.setdown[j + 1] * f
+
+
+@wp.func
 def water_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec4:
   """``water_at_clocked`` with its clock computed here: the query of one point."""
   blended, slots, value, rate = query_clock(ocean, t)
@@ -1166,7 +1216,7 @@ def water_and_wave_head(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: in
       amp = w[0] * w[2] * velocity_profile(w[1], p[2], eta, ocean.level)
       u += wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta)) * amp
       head += w[0] * wp.cos(theta) * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
-    return vec5(eta, u[0], u[1], u[2], head), start
+    return vec5(eta, u[0], u[1], u[2], head + setdown(ocean, p[2]) - setdown(ocean, eta)), start
   s = vec6()
   offset = start
   x0 = xy
@@ -1186,7 +1236,7 @@ def water_and_wave_head(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: in
   above, upper_weight, lower_weight = _layer_interval(ocean, depth)
   f = _fields_at_depth(ocean, slots, value, rate, x0, s, above, upper_weight, lower_weight)
   u = wp.vec3(f[4], f[5], f[3]) * _velocity_stretch(ocean, p[2], eta)
-  wave_head = f[0]
+  wave_head = f[0] + setdown(ocean, p[2]) - setdown(ocean, eta)  # zero at the surface, as the stretch is
   return vec5(eta, u[0], u[1], u[2], wave_head), offset
 
 
@@ -1522,6 +1572,7 @@ class Ocean:
     self._h0 = None
     self._layers = []  # the FFT sea's depth layers: (depth, n, e^{−k·d} (n, n))
     self._layer_weights = np.zeros((1, 2, 2), np.float32)
+    self._setdown = (np.zeros(2, np.float32), 1.0)  # ``setdown_correction``: none for calm water
     self._states: dict[str, _FFTDeviceState] = {}
     self._data: dict[str, OceanData] = {}
 
@@ -1571,6 +1622,9 @@ class Ocean:
     ocean._dir_table = np.array(dirs, np.float32)
     ocean._omega_table = np.array([row[2] for row in table], np.float64)  # float32 ω drifts: 15 cm in 116 days
     ocean.hs = ocean.hs_spectrum = 4.0 * math.sqrt(sum(0.5 * w.amplitude**2 for w in waves))
+    k = ocean._wave_table[:, 1].astype(np.float64)
+    ocean._setdown = setdown_correction(0.5 * ocean._wave_table[:, 0].astype(np.float64) ** 2, k, k,
+                                        ocean._dir_table[:, 2])
     longest = max(waves, key=lambda w: w.wavelength)
     ocean.peak_period = 2.0 * math.pi / math.sqrt(GRAVITY * 2.0 * math.pi / longest.wavelength)
     return ocean
@@ -1674,6 +1728,9 @@ class Ocean:
       layers = layer_depths(opt, ocean.peak_wavenumber, variance, k)
       ocean._layer_weights = layer_weights(variance, k, layers)
       ocean._layers = [(depth, nl, layer_attenuation(k, depth, nl)) for depth, nl in layers]
+    # This patch's own components: 2|h0(k)|² is the variance of the wave along +k̂ that cell k carries.
+    decay = k if depth_layers else np.full_like(k, ocean.peak_wavenumber)
+    ocean._setdown = setdown_correction(2.0 * (h0**2).sum(axis=-1), k, decay, np.full_like(k, opt.choppiness))
     if opt.choppiness > 0.0:
       folded, single_valued = fold_extent(h0, khat, opt.choppiness, opt.size / n)
       if folded > 0.0:
@@ -1706,6 +1763,8 @@ class Ocean:
     d.wave_dir = wp.array(self._dir_table, dtype=wp.vec3, device=device)
     d.wave_omega = wp.array(self._omega_table, dtype=wp.float64, device=device)
     d.search_iters = SEARCH_ITERS
+    d.setdown = wp.array(self._setdown[0], dtype=float, device=device)
+    d.setdown_depth = self._setdown[1]
     if self.kind == OceanKind.FFT:
       st = self._state(device)
       d.grid = st.grid

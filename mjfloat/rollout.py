@@ -35,7 +35,7 @@ def _devices(devices):
   if devices == "all":
     cuda = wp.get_cuda_devices()
     return cuda if cuda else [wp.get_device("cpu")]
-  if isinstance(devices, str):  # one device by name, e.g. "cuda:1" or "cpu"
+  if isinstance(devices, (str, wp.Device)):  # one device, e.g. "cuda:1" or "cpu"
     devices = [devices]
   if not len(devices):
     raise ValueError('devices is empty: give None (the current device), "all", or a list of Warp devices')
@@ -68,6 +68,14 @@ def rollout(model: mujoco.MjModel, hydro: Hydro | None, nworld: int, nstep: int,
   """
   import mujoco_warp
 
+  if hydro is not None and not isinstance(hydro, Hydro):
+    raise ValueError(f"hydro must be a mjfloat.Hydro (or None for no water), got {type(hydro).__name__}")
+  for name, value in (("nworld", nworld), ("nstep", nstep), ("record_every", record_every)):
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+      raise ValueError(f"{name} must be an int, got {value!r}")
+  if data is not None and (data.qpos.shape != (model.nq,) or data.qvel.shape != (model.nv,)):
+    raise ValueError(f"data is not an MjData of this model (nq={data.qpos.shape[0]}, nv={data.qvel.shape[0]}; the "
+                     f"model has nq={model.nq}, nv={model.nv})")
   if nworld < 1 or nstep < 1 or record_every < 1:
     raise ValueError(f"nworld, nstep and record_every must be >= 1, got {nworld}, {nstep}, {record_every}")
   if nstep < record_every:
@@ -119,6 +127,11 @@ def _run(model, hydro, data, ctrl, record, record_every, nworld, nstep, graph, p
       if ctrl is not None:
         c = np.broadcast_to(ctrl, (nworld, model.nu))[lo:hi]
         d.ctrl.assign(np.ascontiguousarray(c))
+      for f in record:
+        value = getattr(d, f)
+        if not isinstance(value, wp.array) or value.shape[0] != d.time.shape[0]:
+          raise ValueError(f"record names '{f}', which is not an array with a row per world in mujoco_warp Data; "
+                           "e.g. qpos, qvel, time, xpos, sensordata")
       shards.append(_Shard(dev, int(lo), int(hi - lo), m, d))
       if hydro is not None:
         hydro.attach(m, world=int(lo))
@@ -148,11 +161,11 @@ def _run(model, hydro, data, ctrl, record, record_every, nworld, nstep, graph, p
               mujoco_warp.step(sh.m, sh.d)
       for f in record:
         out[f].append(np.concatenate([getattr(sh.d, f).numpy() for sh in shards]))
-      if hydro is not None:
-        flags |= np.concatenate([hydro._hook_for(sh.d).flags(sh.d) for sh in shards]).astype(np.int32)
       bar.update(record_every)
   finally:
     bar.close()
+  if hydro is not None:  # every evaluation's, not only those at the records
+    flags = np.concatenate([hydro._hook_for_model(sh.m).flags_seen(sh.d) for sh in shards]).astype(np.int32)
   result = {f: np.stack(v) for f, v in out.items()}
   result["flags"] = flags
   return result

@@ -281,6 +281,9 @@ class OceanData:
       (``ocean.layer_weights``), (L, M).
     deep_decay: wavenumber of the decay under the deepest layer, that of the patch's longest wave, rad/m.
     search_iters: most Newton iterations of the choppy Gerstner height search.
+    setdown: the second-order mean correction of the wave head, m (``ocean.setdown_correction``), at depths
+      d_j = ``setdown_depth``·(j/(M − 1))² under the mean level; zero at d = 0 and for calm water.
+    setdown_depth: the table's deepest depth, m; deeper, its last entry holds.
     now: the two snapshots blended to time ``now_time[0]`` (same layout as one grid slot): one read per
       node instead of two, for the device-driven path whose queries all share one clock.
     now_d: the horizontal displacement of ``now`` alone, for the height search.
@@ -311,6 +314,8 @@ class OceanData:
   layer_weights: wp.array2d(dtype=wp.vec2)
   deep_decay: float
   search_iters: int
+  setdown: wp.array(dtype=float)
+  setdown_depth: float
   now: wp.array2d(dtype=vec6)
   now_d: wp.array2d(dtype=wp.vec2)
   now_label: wp.array2d(dtype=wp.vec2)

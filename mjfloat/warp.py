@@ -8,9 +8,10 @@ floats at capture.
 
 The ocean clock: the FFT sea is one field shared by all worlds, each world seeing it through its seeded
 offset. Its time starts at the largest ``d.time`` on the first call and then advances by the largest
-per-world increase of ``d.time`` since the previous call. Worlds that are reset (time jumps back) do not
-pull the sea back for the others, and repeated calls at one state (RK4 stages, extra forward calls) do not
-move it. Gerstner and calm water are analytic and need no clock: each world uses the same clock too, so
+per-world increase of ``d.time`` since the previous call, in whole time steps. Worlds that are reset (time
+jumps back, or ahead by more than ``CLOCK_JUMP_STEPS``) do not move the sea for the others, and repeated
+calls at one state (RK4 stages, extra forward calls) do not move it. Worlds with different time steps share
+it too: it advances by the largest. Gerstner and calm water are analytic and need no clock: each world uses the same clock too, so
 that all ocean kinds behave alike.
 """
 
@@ -22,27 +23,48 @@ import weakref
 import numpy as np
 import warp as wp
 
-from mjfloat.types import HOST_KERNEL_LOCK, finite
+from mjfloat.types import HOST_KERNEL_LOCK, PASSIVE_OFF
 
 wp.set_module_options({"enable_backward": False})
+
+
+CLOCK_JUMP_STEPS = 1000
+"""A world whose time moves on by more than this many of its time steps between two calls was reset (e.g. to
+a random start time): the shared sea does not follow it."""
+WORLD_TIME_LIMIT = 1e9
+"""s: a world's ``d.time`` beyond ±this (30 years) counts as not finite: no force and a flag, and it does not
+move the clock (a finite 1e30 froze every world's sea, as the clock plus a step rounds back to itself)."""
+
+
+@wp.func
+def _usable_time(t: float) -> bool:
+  return wp.abs(t) <= WORLD_TIME_LIMIT
 
 
 @wp.kernel
 def _clock_advance_kernel(
   time_in: wp.array(dtype=float),
+  timestep_in: wp.array(dtype=float),
   started: wp.array(dtype=int),
   previous_out: wp.array(dtype=float),
   advance_out: wp.array(dtype=float),
   first_out: wp.array(dtype=float),
 ):
+  """The shared clock's advance: the largest per-world increase of ``d.time``, in whole time steps of that
+  world (mujoco_warp's float32 ``d.time`` moves by 0.00488 or 0.00513 s for a 5 ms step an hour in, which
+  made the sea 2.3% slow there and 17% fast at 5.5 h); an increase of more than ``CLOCK_JUMP_STEPS`` steps is
+  a reset and moves nothing."""
   world = wp.tid()
   t = time_in[world]
-  if not finite(t):
+  if not _usable_time(t):
     return
   if started[0] == 0:
     wp.atomic_max(first_out, 0, t)
   elif t > previous_out[world]:
-    wp.atomic_max(advance_out, 0, t - previous_out[world])
+    dt = timestep_in[world % timestep_in.shape[0]]
+    steps = wp.floor((t - previous_out[world]) / dt + 0.5)
+    if steps >= 1.0 and steps <= float(CLOCK_JUMP_STEPS):
+      wp.atomic_max(advance_out, 0, steps * dt)
   previous_out[world] = t
 
 
@@ -66,12 +88,19 @@ def _clock_commit_kernel(
 @wp.kernel
 def _world_clock_kernel(time_in: wp.array(dtype=float), clock: wp.array(dtype=wp.float64),
                         world_clock_out: wp.array(dtype=wp.float64)):
-  """Each world's ocean time: the shared clock, or NaN where the world's own time is not finite, so that the
-  hydro kernels give that world no force and a flag, as the CPU path does (it had the full force)."""
+  """Each world's ocean time: the shared clock, or NaN where the world's own time is not finite (or beyond
+  ``WORLD_TIME_LIMIT``), so that the hydro kernels give that world no force and a flag, as the CPU path does
+  (it had the full force)."""
   world = wp.tid()
   world_clock_out[world] = clock[0]
-  if not finite(time_in[world]):
+  if not _usable_time(time_in[world]):
     world_clock_out[world] = wp.float64(wp.nan)
+
+
+@wp.kernel
+def _or_flags_kernel(flags: wp.array(dtype=int), seen_out: wp.array(dtype=int)):
+  world = wp.tid()
+  seen_out[world] = seen_out[world] | flags[world]
 
 
 @wp.kernel
@@ -93,6 +122,7 @@ class _WorldState:
     self.first = wp.full(1, -1e38, dtype=float, device=device)
     self.clock = wp.zeros(1, dtype=wp.float64, device=device)
     self.world_clock = wp.zeros(nworld, dtype=wp.float64, device=device)
+    self.flags_seen = wp.zeros(nworld, dtype=int, device=device)  # the OR of every evaluation's flags
 
 
 def _check_model_fields(hydro, m):
@@ -147,6 +177,7 @@ class WarpHook:
     self.tables = hydro.tables(self.device)  # the geometry m holds: a later rebuild of the Hydro leaves it
     self.states: dict[int, tuple] = {}  # id(Data) -> (weakref to it, _WorldState): own clock and outputs
     self._no_gravity = wp.zeros(1, dtype=wp.vec3, device=self.device)
+    hydro.ocean.data(self.device)  # the ocean's buffers, now: built on first use inside a capture, they crashed it
     self.previous = m.callback.passive
     m.callback.passive = self._passive
 
@@ -162,9 +193,10 @@ class WarpHook:
     """Allocates this Data's buffers (done by the first step; must happen before capturing a graph)."""
     if self.owns(d):
       return self.states[id(d)][1]
-    if self.device.is_cuda and self.device.is_capturing:
+    if self.device.is_capturing:  # on the CPU device too: a capture records the buffers' first fills and
+      # replays them from host memory freed since (a segfault)
       raise RuntimeError("mjfloat: the hydro buffers for this Data do not exist yet and cannot be allocated "
-                         "during CUDA graph capture; run mujoco_warp.step(m, d) once before capturing")
+                         "during graph capture; run mujoco_warp.step(m, d) once before capturing")
     for key in [k for k, (ref, _) in self.states.items() if ref() is None]:
       del self.states[key]  # Data objects that are gone
     st = _WorldState(self.hydro, d.time.shape[0], self.world_base, self.device)
@@ -192,7 +224,7 @@ class WarpHook:
     nworld = d.time.shape[0]
     dev = self.device
     hydro = self.hydro
-    wp.launch(_clock_advance_kernel, dim=nworld, inputs=[d.time, st.started],
+    wp.launch(_clock_advance_kernel, dim=nworld, inputs=[d.time, m.opt.timestep, st.started],
               outputs=[st.previous, st.advance, st.first], device=dev)
     wp.launch(_clock_commit_kernel, dim=1, inputs=[st.started, st.advance, st.first], outputs=[st.clock], device=dev)
     wp.launch(_world_clock_kernel, dim=nworld, inputs=[d.time, st.clock], outputs=[st.world_clock], device=dev)
@@ -203,6 +235,7 @@ class WarpHook:
                  ximat=d.ximat, subtree_com=d.subtree_com, cvel=d.cvel, cdof=d.cdof, cdof_dot=d.cdof_dot,
                  qvel=d.qvel, qfrc=d.qfrc_passive,
                  world_offset=st.offsets, world_base=self.world_base, device=dev, tables=self.tables)
+    wp.launch(_or_flags_kernel, dim=nworld, inputs=[st.ws.flags], outputs=[st.flags_seen], device=dev)
     if hydro.option.added_mass and m.nv:
       import mujoco_warp
 
@@ -212,6 +245,12 @@ class WarpHook:
   # -- results (these read back; not for use inside a captured graph) -------------------------------------
 
   def _state(self, d) -> _WorldState:
+    if self.m.callback.passive != self._passive:
+      raise ValueError("hydro's passive callback is no longer this mujoco_warp Model's (m.callback.passive was "
+                       "replaced), so it adds no force; attach it again")
+    if int(self.m.opt.disableflags) & PASSIVE_OFF == PASSIVE_OFF:
+      raise ValueError("the model's opt.disableflags disable both springs and dampers, so mujoco_warp skips the "
+                       "passive stage with hydro's callback: hydro adds no force; enable either")
     if not self.owns(d):
       raise ValueError("no hydro evaluation yet for this mujoco_warp Data: step or forward it first")
     return self.states[id(d)][1]
@@ -224,4 +263,8 @@ class WarpHook:
 
   def flags(self, d):
     return self._state(d).ws.flags.numpy()
+
+  def flags_seen(self, d):
+    """The OR of the flags of every evaluation of this Data so far, per world (``mjfloat.rollout``'s)."""
+    return self._state(d).flags_seen.numpy()
 

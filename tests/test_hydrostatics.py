@@ -88,6 +88,58 @@ def test_neutral_buoyancy_fully_submerged(floating):
   assert np.linalg.norm(np.mean(acc, axis=0)) < NEUTRAL_ACC_G * G
 
 
+SECOND_ORDER_MEAN_RTOL = 0.03
+"""The mean vertical force on a sphere held under an Airy wave, beyond ρ·g·V, against second-order theory;
+measured +0.5%, +0.8% and +1.2% at 5, 15 and 30 m. The stretched head's own mean gave 0.84, 2.4 and 11.6
+times it."""
+
+
+@pytest.mark.parametrize("depth", [5.0, 15.0, 30.0])
+def test_a_held_sphere_feels_the_second_order_mean_force_of_linear_theory(floating, depth):
+  """A 1 m sphere held under a 1.5 m, 60 m Airy wave, added mass and drag off: its mean vertical force over
+  eight periods is ρ·g·V·(1 + 2k²·var·e^{−2kd}), the gradient of the Bernoulli term −ρ·⟨|u|²⟩/2 of linear
+  theory's second order (e.g. Dean & Dalrymple 1991, §3.6; var = A²/2), not the stretched head's e^{−kd}."""
+  amplitude, wavelength = 1.5, 60.0
+  k = 2 * math.pi / wavelength
+  period = 2 * math.pi / math.sqrt(G * k)
+  ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(amplitude, wavelength, 0.0, 0.0, 0.0)])
+  xml = box_xml((1.0,), RHO, pos=(0, 0, -depth), timestep=0.01, shape="sphere")
+  model, data, hydro = floating(xml, ocean=ocean, points=500, added_mass=False, drag=(0, 0, 0))
+  force = []
+  for t in np.arange(0.0, 8 * period, 0.05):
+    data.time, data.qpos[:], data.qvel[:] = t, [0, 0, -depth, 1, 0, 0, 0], 0.0
+    mujoco.mj_forward(model, data)
+    force.append(hydro.wrench(data)[1, 2])
+  excess = np.mean(force) / (RHO * G * hydro.bodies[0].volume) - 1.0
+  assert excess == pytest.approx(2 * k**2 * 0.5 * amplitude**2 * math.exp(-2 * k * depth), rel=SECOND_ORDER_MEAN_RTOL)
+
+
+NEUTRAL_RISE_RATE = 0.02
+"""m/s: the steady vertical drift of neutrally buoyant spheres released 20 m under an irregular sea, fitted
+over 60–150 s; measured −0.005 m/s (after a rise of 1–2 m in the first minute, from being released at rest).
+The stretched head's second-order mean lifted them at +0.15 m/s (a sea of Hs 8 m: 18 m in 3 minutes)."""
+
+
+def test_neutrally_buoyant_spheres_under_an_irregular_sea_do_not_rise(floating):
+  """Two 1 m spheres of the water's density, 20 m under five Airy components of 45–120 m, released at rest:
+  water particles have no mean vertical velocity, and neither do bodies that ride their orbits."""
+  rng = np.random.default_rng(2)
+  waves = [mjfloat.GerstnerWave(a, length, d, p, 0.0) for a, length, d, p in
+           zip([1.2, 0.9, 0.8, 0.6, 0.5], [120, 90, 70, 55, 45], rng.uniform(-30, 30, 5), rng.uniform(0, 6, 5))]
+  bodies = "".join(f'<body pos="{x} 0 -20"><freejoint/><geom type="sphere" size="0.5" density="{RHO}"/></body>'
+                   for x in (0.0, 250.0))
+  xml = f'<mujoco><option timestep="0.01" density="0" viscosity="0"/><worldbody>{bodies}</worldbody></mujoco>'
+  model, data, hydro = floating(xml, ocean=mjfloat.Ocean.gerstner(waves))
+  ids = [b.body_id for b in hydro.bodies]
+  times, heights = [], []
+  for i in range(15000):
+    mujoco.mj_step(model, data)
+    if i % 10 == 0 and data.time >= 60.0:
+      times.append(data.time)
+      heights.append(data.xipos[ids, 2].mean())
+  assert abs(np.polyfit(times, heights, 1)[0]) < NEUTRAL_RISE_RATE
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("what", ["box", "boat"])
 def test_still_water_drift(floating, what, models_dir):

@@ -169,6 +169,91 @@ def test_a_world_whose_time_is_nan_gets_zero_force_and_a_flag_and_leaves_the_oth
   np.testing.assert_array_equal(poisoned[[0, 2, 3]], clean[[0, 2, 3]])
 
 
+def test_a_world_with_an_absurd_time_is_flagged_and_does_not_freeze_the_others_sea():
+  """A finite d.time of 1e30 in one world moved the shared clock there, where a step no longer changes it: the
+  sea and the random points of every world stopped, with no flag. Now that world gets no force and a flag."""
+  _, _, clean = _batched("cpu")
+  model = mujoco.MjModel.from_xml_string(TWO_BODIES)
+  with wp.ScopedDevice("cpu"):
+    m = mjw.put_model(model)
+    d = mjw.put_data(model, mujoco.MjData(model), nworld=NWORLD)
+    hydro = mjfloat.Hydro(model, ocean=_ocean(), points=100, seed=0).attach(m)
+    time = d.time.numpy()
+    time[1] = 1e30
+    d.time.assign(time)
+    for _ in range(20):
+      mjw.step(m, d)
+  assert hydro.flags(d)[1] & forces.FLAG_NAN_STATE and np.all(hydro.flags(d)[[0, 2, 3]] == 0)
+  np.testing.assert_array_equal(d.qpos.numpy()[[0, 2, 3]], clean[[0, 2, 3]])
+
+
+SEA_CLOCK_RTOL = 1e-6
+"""The shared sea clock's advance over 200 steps against 200 time steps."""
+
+
+@pytest.mark.parametrize("start", [0.5, 3600.5, 20000.5])
+def test_the_sea_clock_advances_by_whole_time_steps_at_late_start_times(start):
+  """mujoco_warp's d.time is float32: a 5 ms step moves it by 4.88 or 5.13 ms an hour in, and the sea, which
+  followed those increments, ran 2.3% slow there and 17% fast at 5.5 h."""
+  model = mujoco.MjModel.from_xml_string(TWO_BODIES)
+  with wp.ScopedDevice("cpu"):
+    m = mjw.put_model(model)
+    d = mjw.put_data(model, mujoco.MjData(model), nworld=2)
+    d.time.fill_(start)
+    hydro = mjfloat.Hydro(model, ocean=_ocean(), points=50).attach(m)
+    mjw.step(m, d)
+    state = hydro._hook_for(d)._state(d)
+    before = state.clock.numpy()[0]
+    for _ in range(200):
+      mjw.step(m, d)
+    assert state.clock.numpy()[0] - before == pytest.approx(200 * model.opt.timestep, rel=SEA_CLOCK_RTOL)
+
+
+def test_capturing_before_the_first_step_is_refused_on_the_cpu_device_too():
+  """On Warp's CPU device a capture records the first fills of the hydro buffers and replays them from freed
+  memory: the replay crashed the process. As on CUDA, it is refused; after one step it works."""
+  model = mujoco.MjModel.from_xml_string(TWO_BODIES)
+  with wp.ScopedDevice("cpu"):
+    m = mjw.put_model(model)
+    d = mjw.put_data(model, mujoco.MjData(model), nworld=2)
+    mjw.step(m, mjw.put_data(model, mujoco.MjData(model), nworld=2))  # mujoco_warp's kernels, outside
+    hydro = mjfloat.Hydro(model, ocean=_ocean(), points=50).attach(m)
+    with pytest.raises(RuntimeError, match=r"cannot be allocated during graph capture; run mujoco_warp.step\(m, d\) "
+                                           r"once before capturing"):
+      with wp.ScopedCapture(device="cpu"):
+        mjw.step(m, d)
+    mjw.step(m, d)
+    with wp.ScopedCapture(device="cpu") as capture:
+      mjw.step(m, d)
+    wp.capture_launch(capture.graph)
+    assert np.all(np.isfinite(d.qpos.numpy())) and np.all(hydro.wrench(d)[:, :, 2].sum(axis=1) != 0)
+
+
+def test_batched_wrench_says_when_the_passive_stage_no_longer_runs():
+  model = mujoco.MjModel.from_xml_string(TWO_BODIES)
+  with wp.ScopedDevice("cpu"):
+    m = mjw.put_model(model)
+    d = mjw.put_data(model, mujoco.MjData(model), nworld=2)
+    hydro = mjfloat.Hydro(model, ocean=mjfloat.Ocean.calm(), points=50).attach(m)
+    with pytest.raises(ValueError, match=r"no hydro evaluation yet for this mujoco_warp Data"):
+      hydro.wrench(d)
+    mjw.step(m, d)
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SPRING | mujoco.mjtDisableBit.mjDSBL_DAMPER
+    with pytest.raises(ValueError, match=r"mujoco_warp skips the passive stage with hydro's callback"):
+      hydro.wrench(d)
+
+
+def test_rollout_flags_are_those_of_every_step_not_only_of_the_records():
+  """A NaN world's flag, raised between records, was lost with record_every > 1."""
+  model = mujoco.MjModel.from_xml_string(TWO_BODIES)
+  data = mujoco.MjData(model)
+  data.qvel[0] = np.nan
+  hydro = mjfloat.Hydro(model, ocean=_ocean(), points=50)
+  flags = mjfloat.rollout(model, hydro, nworld=2, nstep=10, data=data, record_every=5, devices="cpu",
+                          progress=False)["flags"]
+  assert np.all(flags & forces.FLAG_NAN_STATE)
+
+
 GRAVITY_RTOL = 1e-5
 """Buoyancy of a fully submerged box on calm water against ρ·g·V for each world's gravity (float32)."""
 
@@ -223,8 +308,11 @@ def test_attach_and_detach_name_what_they_take():
   ({"nstep": 25, "record_every": 10}, r"nstep \(25\) is not a multiple of record_every \(10\): the last 5 steps"),
   ({"record": ("qpos", "qpos")}, r"record names a field twice: \['qpos', 'qpos'\]"),
   ({"devices": []}, r"devices is empty"),
+  ({"record": ("contact",)}, r"record names 'contact', which is not an array with a row per world"),
+  ({"nstep": "10"}, r"nstep must be an int, got '10'"),
+  ({"data": mujoco.MjData(mujoco.MjModel.from_xml_string(TWO_BODIES))}, r"data is not an MjData of this model"),
 ], ids=["nstep_below_record_every", "unknown_field", "ctrl_shape", "nstep_not_a_multiple", "field_twice",
-        "no_devices"])
+        "no_devices", "not_per_world", "nstep_string", "other_models_data"])
 def test_rollout_bad_arguments_raise_before_anything_is_attached(kwargs, match):
   model = mjfloat.compile_model(box_xml())
   hydro = mjfloat.Hydro(model, points=50)
