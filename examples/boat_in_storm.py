@@ -24,6 +24,8 @@ import mujoco
 import numpy as np
 
 MODEL = ROOT / "models" / "boat.xml"
+FPS = 15.0
+"""Frames per simulated second of ``--render``."""
 
 
 def roll_pitch(xmat) -> tuple[float, float]:
@@ -54,9 +56,10 @@ def main(argv=None) -> int:
   dt = model.opt.timestep
   nsteps = round(seconds / dt)
   every = max(1, round(0.05 / dt))  # samples at 20 Hz
-  renderer, frames, frame_every = None, [], max(1, round(1 / (15 * dt)))
+  renderer, frames, frame_every = None, [], 1
   if args.render:
     renderer = render.WaterRenderer(model, hydro, 480, 320, camera="track")
+    frame_every = render.frame_every(FPS, dt)
   t_, z_, eta_, roll_, pitch_, sub_ = [], [], [], [], [], []
   wall = time.perf_counter()
   try:
@@ -90,7 +93,7 @@ def main(argv=None) -> int:
   print(f"  submerged volume fraction: mean {np.mean(sub_):.3f}, max {np.max(sub_):.3f}")
   print(f"  {'CAPSIZED (|roll| > 90°)' if capsized else 'stayed upright'}")
   if args.render:
-    out = render.save(args.render, frames, fps=15)
+    out = render.save(args.render, frames, fps=render.recorded_fps(FPS, dt))
     print(f"  wrote {out} ({len(frames)} frames)")
   return 0
 

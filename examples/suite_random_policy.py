@@ -39,6 +39,8 @@ def main(argv=None):
   parser.add_argument("--calm", action="store_true", help="flat water")
   parser.add_argument("--quick", action="store_true", help="1 episode of 5 s per task, 100 hydro points")
   args = parser.parse_args(argv)
+  if args.episodes < 1:
+    parser.error(f"--episodes must be at least 1, got {args.episodes}")
   wp.config.log_level = wp.LOG_WARNING  # no module-load chatter (wp.config.quiet is a no-op in Warp 1.19)
   wp.init()
   wp.set_device("cpu")
@@ -67,7 +69,7 @@ def main(argv=None):
       returns.append(total)
     wall = time.time() - t0
     print(f"{domain + '/' + task:<28} returns {np.round(returns, 2).tolist()} "
-          f"(max {steps}, {steps} steps of {env.control_timestep():.3g} s; {wall:.1f} s wall)")
+          f"(max return {steps}: {steps} steps of {env.control_timestep():.3g} s; {wall:.1f} s wall)")
     env.close()
 
 

@@ -91,6 +91,7 @@ def sea_state(model: mujoco.MjModel, args) -> Ocean | None:
   if wind is None and hs is None and cfg.get("ocean", "fft") != "fft":
     raise CliError("--ocean-seed needs an FFT ocean: give --wind-speed or --hs too")
   cfg = dict(cfg, ocean="fft")
+  cfg.pop("waves", None)  # a model's Gerstner waves give way to the FFT sea the flags ask for
   if wind is not None or hs is not None:
     cfg.pop("wind_speed", None)
     cfg.pop("hs", None)
@@ -100,7 +101,15 @@ def sea_state(model: mujoco.MjModel, args) -> Ocean | None:
       cfg["hs"] = hs
   if seed is not None:
     cfg["ocean_seed"] = seed
-  return mjcf.ocean_from_config(cfg)
+  flags = {"wind_speed": "--wind-speed", "hs": "--hs", "ocean_seed": "--ocean-seed"}
+  try:
+    return mjcf.ocean_from_config(cfg)
+  except ValueError as exc:  # a flag's bad value: name the flag, not the model's custom field
+    message = str(exc)
+    for key, flag in flags.items():
+      if f"'mjfloat/{key}'" in message and getattr(args, key, None) is not None:
+        raise CliError(f"{flag}: {message.split(': ', 1)[-1]}") from None
+    raise
 
 
 def build(model_arg, args):
@@ -190,6 +199,16 @@ def _roll_pitch(xmat: np.ndarray) -> tuple[float, float]:
 # ----------------------------------------------------------------------------------------------------------
 
 
+def check_writable_folder(folder: Path, flag: str) -> None:
+  """CliError, before any simulation, unless ``folder`` is or can be made a writable directory."""
+  try:
+    folder.mkdir(parents=True, exist_ok=True)
+  except OSError as exc:
+    raise CliError(f"{flag}: cannot make the folder '{folder}': {exc.strerror or exc}") from None
+  if not os.access(folder, os.W_OK):
+    raise CliError(f"{flag}: the folder '{folder}' is not writable")
+
+
 def cmd_demo(args) -> int:
   quick = args.quick
   seconds = args.seconds if args.seconds is not None else (QUICK["seconds"] if quick else DEMO_SECONDS)
@@ -197,6 +216,7 @@ def cmd_demo(args) -> int:
   gif = QUICK["gif"] if quick else DEMO_GIF
   png = QUICK["png"] if quick else DEMO_PNG
   out = Path(args.out)
+  check_writable_folder(out, "--out")
   path, model, data, hydro = build(args.model, args)
   try:
     return _demo(args, path, model, data, hydro, seconds, gif, png, out)
@@ -230,7 +250,7 @@ def _demo(args, path, model, data, hydro, seconds, gif, png, out) -> int:
     out.mkdir(parents=True, exist_ok=True)
     select_gl_backend()
     renderer = render.WaterRenderer(model, hydro, gif["width"], gif["height"], camera=args.camera or _gif_camera(model))
-  frame_every = max(1, round(1.0 / (gif["fps"] * dt)))
+  frame_every = render.frame_every(gif["fps"], dt)
   gif_start = nsteps - round(min(gif["seconds"], seconds) / dt)
 
   samples = {k: [] for k in ("t", "xyz", "eta", "roll", "pitch", "draft", "sub")}
@@ -300,7 +320,7 @@ def _demo(args, path, model, data, hydro, seconds, gif, png, out) -> int:
     with render.WaterRenderer(model, hydro, png["width"], png["height"], camera=args.camera) as r:
       written.append(render.save_image(out / "demo.png", r.render(data)))
     if gif_frames:
-      written.append(render.save_video(out / "demo.gif", gif_frames, fps=gif["fps"]))
+      written.append(render.save_video(out / "demo.gif", gif_frames, fps=render.recorded_fps(gif["fps"], dt)))
     render_s += time.perf_counter() - t0
     print(f"rendering: {len(gif_frames)} GIF frames and a picture in {render_s:.1f} s")
   if not args.no_plots:
@@ -391,6 +411,12 @@ def cmd_render(args) -> int:
     ext = render.check_output(args.output)
   except (ValueError, RuntimeError) as exc:  # unsupported, or .mp4 without imageio-ffmpeg
     raise CliError(str(exc)) from None
+  if ext == ".gif" and args.fps > 1.0 / render.GIF_MIN_DELAY:
+    raise CliError(f"--fps {args.fps:g}: a GIF's frames must last at least {1000 * render.GIF_MIN_DELAY:.0f} ms "
+                   f"(browsers show shorter ones for 100 ms): use --fps <= {1.0 / render.GIF_MIN_DELAY:.0f}, or an .mp4")
+  if Path(args.output).is_dir():
+    raise CliError(f"-o: '{args.output}' is a folder; give a file name, e.g. {Path(args.output) / 'out'}{ext}")
+  check_writable_folder(Path(args.output).parent, "-o")
   for name in ("--seconds", "--fps"):
     _check_positive(name, getattr(args, name[2:]))
   if not (1 <= args.width <= MAX_RENDER_SIDE and 1 <= args.height <= MAX_RENDER_SIDE):
@@ -416,7 +442,7 @@ def cmd_render(args) -> int:
       else:
         frames = render.render_frames(model, data, hydro, steps, fps=args.fps, renderer=r,
                                       progress=not args.no_progress)
-    written = render.save(args.output, frames, fps=args.fps)
+    written = render.save(args.output, frames, fps=render.recorded_fps(args.fps, model.opt.timestep))
     size = f"{args.width}x{args.height}"
     if ext == ".mp4" and (args.width % 2 or args.height % 2):  # render.save_video pads H.264 frames to even sides
       size = f"{args.width + args.width % 2}x{args.height + args.height % 2} (padded from {size}: H.264 needs even sides)"
@@ -537,6 +563,9 @@ def main(argv=None) -> int:
     print(f"mjfloat {args.command}: error: {exc}", file=sys.stderr)
     return 2
   except RuntimeError as exc:  # no OpenGL, no display, missing imageio-ffmpeg
+    print(f"mjfloat {args.command}: error: {exc}", file=sys.stderr)
+    return 1
+  except OSError as exc:  # a file that could not be written after all (disk full, permissions changed)
     print(f"mjfloat {args.command}: error: {exc}", file=sys.stderr)
     return 1
   except KeyboardInterrupt:

@@ -16,6 +16,7 @@ time derivatives from the FFT, so every query is C¹ in position and C⁰ in vel
 from __future__ import annotations
 
 import math
+import numbers
 import warnings
 from typing import Any, Sequence
 
@@ -115,6 +116,8 @@ keeps e^{−4} of itself there; under it the fields decay as that wave does."""
 LAYER_MAX = 12
 """Most depth layers (only a patch of thousands of peak wavelengths needs more)."""
 
+STALE_SNAPSHOTS = wp.constant(1.0)
+"""Snapshot intervals past the current pair beyond which a query's time is not the refreshed one: NaN water."""
 _NO_SNAPSHOT = -(2**62)
 MAX_SNAPSHOT = 2**52
 """Largest snapshot index |t/ocean_dt| (int64 on the device, and exact in float64 arithmetic)."""
@@ -252,8 +255,8 @@ def setdown_correction(variance: np.ndarray, k: np.ndarray, decay: np.ndarray, l
       C(d) = Σ var·((κ + λk)·(e^{−κd} − 1) − (k + κ)/2·(e^{−2κd} − 1)),   d = level − z > 0,
 
   makes the orbit average exactly −1 and the fixed-point mean gradient −1 − Σ (k + κ)·κ·var·e^{2κz}, linear
-  theory's second order, while C(0) = 0 keeps the head zero at the mean level and C′(0) = Σ (1 − λ)·k·κ·var
-  leaves a choppy sea's (λ = 1) near-surface pressure as it was."""
+  theory's second order. Taken at the depth under the surface, C(η − z), as the head is stretched (the
+  shift changes it at third order only), it is zero at the surface with the head (``setdown``)."""
   keep = variance > 0.0
   variance, k, decay, label_ratio = (np.asarray(a, np.float64).ravel()[keep.ravel()] for a in (variance, k, decay, label_ratio))
   if not variance.size:
@@ -683,7 +686,13 @@ def _time_weights(ocean: OceanData, t: wp.float64):
   the rate is the derivative of the same interpolant, so height and velocity stay consistent and continuous."""
   slots = wp.vec2i(ocean.pair[0], ocean.pair[1])
   ja = ocean.slot_index[slots[0]]
-  tau = wp.clamp(float(t / ocean.ocean_dt - wp.float64(ja)), 0.0, 1.0)  # float64: exact at any time
+  tau = float(t / ocean.ocean_dt - wp.float64(ja))  # float64: exact at any time
+  if tau < -STALE_SNAPSHOTS or tau > 1.0 + STALE_SNAPSHOTS:
+    # Snapshots of another time, or none yet: a kernel that queries without ``Ocean.refresh`` (or
+    # ``refresh_from_clock``) at its time gets NaN water, not the sea frozen at the last refresh.
+    nan = wp.vec4(wp.nan)
+    return slots, nan, nan, nan
+  tau = wp.clamp(tau, 0.0, 1.0)  # a query just past the pair (a finite difference in time) takes its end
   dt = float(ocean.ocean_dt)
   t2 = tau * tau
   t3 = t2 * tau
@@ -1110,9 +1119,11 @@ def velocity_profile_slope(k: float, z: float, eta: float, level: float) -> floa
 
 
 @wp.func
-def setdown(ocean: OceanData, z: float) -> float:
-  """``setdown_correction``'s C at height z (m): zero at and over the mean level, linear between its samples."""
-  d = ocean.level - z
+def setdown(ocean: OceanData, d: float) -> float:
+  """``setdown_correction``'s C at depth d (m) under the surface, stretched as the head is (C(η − z), whose
+  second-order mean gradient is that of C(level − z), and which is zero at the surface, as the head must be:
+  taken under the mean level instead, its few millimetres at a trough's surface, scaled by the added mass of
+  a thin plate, 150 times its own, sank it 4 cm); zero over the surface, linear between the samples."""
   if not (d > 0.0):
     return 0.0
   last = ocean.setdown.shape[0] - 1
@@ -1216,7 +1227,7 @@ def water_and_wave_head(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: in
       amp = w[0] * w[2] * velocity_profile(w[1], p[2], eta, ocean.level)
       u += wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta)) * amp
       head += w[0] * wp.cos(theta) * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
-    return vec5(eta, u[0], u[1], u[2], head + setdown(ocean, p[2]) - setdown(ocean, eta)), start
+    return vec5(eta, u[0], u[1], u[2], head + setdown(ocean, eta - p[2])), start
   s = vec6()
   offset = start
   x0 = xy
@@ -1236,7 +1247,7 @@ def water_and_wave_head(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: in
   above, upper_weight, lower_weight = _layer_interval(ocean, depth)
   f = _fields_at_depth(ocean, slots, value, rate, x0, s, above, upper_weight, lower_weight)
   u = wp.vec3(f[4], f[5], f[3]) * _velocity_stretch(ocean, p[2], eta)
-  wave_head = f[0] + setdown(ocean, p[2]) - setdown(ocean, eta)  # zero at the surface, as the stretch is
+  wave_head = f[0] + setdown(ocean, depth)
   return vec5(eta, u[0], u[1], u[2], wave_head), offset
 
 
@@ -1543,7 +1554,8 @@ class Ocean:
   """A water surface: calm, a sum of Gerstner waves, or a Tessendorf FFT ocean.
 
   Build one with ``Ocean.calm``, ``Ocean.gerstner`` or ``Ocean.fft``. Query it from Python with
-  ``height``/``velocity``, or from a Warp kernel with ``water_at(ocean.data(device), p, t)``.
+  ``height``/``velocity``, or from a Warp kernel with ``water_at(ocean.data(device), p, t)``, after
+  ``refresh(t, device)`` on the FFT sea (``data``).
 
   Attributes:
     kind: an ``OceanKind``.
@@ -1598,6 +1610,8 @@ class Ocean:
 
     Each component moves the surface label x0 to x0 − Q·A·d̂·sin θ, z = A·cos θ, θ = k·d̂·x0 − ω·t + φ.
     """
+    if isinstance(waves, GerstnerWave):
+      raise ValueError("Ocean.gerstner takes a list of GerstnerWave, got one: pass [wave]")
     waves = tuple(waves)
     if not waves:
       raise ValueError("Ocean.gerstner needs at least one GerstnerWave; use Ocean.calm() for flat water")
@@ -1660,6 +1674,7 @@ class Ocean:
       raise ValueError("give either wind_speed or hs, not both")
     if spectrum not in SPECTRA:
       raise ValueError(f"spectrum must be one of {SPECTRA}, got {spectrum!r}")
+    gamma = check_range("gamma", gamma, 1.0, 10.0)  # before hs turns into a wind speed through it
     if hs is not None:
       hs = check_range("hs", hs, 0.01, 30.0)
       hs_per_u2 = 4.0 * math.sqrt(spectrum_m0(1.0, spectrum, gamma))
@@ -1750,7 +1765,9 @@ class Ocean:
     return self._states[key]
 
   def data(self, device=None) -> OceanData:
-    """The ``OceanData`` struct that kernels on ``device`` pass to ``water_at``."""
+    """The ``OceanData`` struct that kernels on ``device`` pass to ``water_at``. On the FFT sea its snapshots are
+    those of the last ``refresh`` (or ``refresh_from_clock``) on that device: a kernel's query at a time more
+    than one snapshot interval away from them gets NaN water."""
     device = wp.get_device(device)
     key = str(device)
     if key in self._data:
@@ -1915,6 +1932,8 @@ class Ocean:
   # -- Python queries --------------------------------------------------------------------------------------
 
   def _launch_points(self, kernel, dtype, xyz, t: float, device) -> np.ndarray:
+    if isinstance(t, (bool, np.bool_)) or not (isinstance(t, numbers.Real) or (isinstance(t, np.ndarray) and t.ndim == 0)):
+      raise ValueError(f"t must be a time in seconds (a number), got {t!r}")  # '1.0' and True were taken as 1 s
     t = float(t)
     if not math.isfinite(t):
       raise ValueError(f"t must be a finite time in seconds, got {t}")

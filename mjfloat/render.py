@@ -83,6 +83,9 @@ class WaterGrid:
       raise ValueError(f"water grid n must be a positive integer, got {self.n}")
     if int(self.far_cells) != self.far_cells or self.far_cells < 0:
       raise ValueError(f"water far_cells must be an integer >= 0, got {self.far_cells}")
+    if not math.isfinite(self.far) or (self.far_cells and self.far < 0.5 * self.extent):
+      raise ValueError(f"water far must be a number of metres >= half the extent ({0.5 * self.extent:g}) where "
+                       f"far_cells > 0, got {self.far}")
 
   def for_distance(self, distance: float, fit: float = PATCH_FIT) -> "WaterGrid":
     """This grid with the patch widened, in steps of √2 and with the same cells and triangles, to at least
@@ -316,12 +319,28 @@ class WaterRenderer:
       pass
 
 
+GIF_MIN_DELAY = 0.02
+"""s: the shortest GIF frame delay that browsers honour (shorter ones are shown for 0.1 s)."""
+
+
+def frame_every(fps: float, timestep: float) -> int:
+  """Steps between recorded frames for ``fps`` frames per simulated second at ``timestep`` s a step."""
+  return max(1, round(1.0 / (fps * timestep)))
+
+
+def recorded_fps(fps: float, timestep: float) -> float:
+  """The frame rate that frames recorded every ``frame_every`` steps play at in simulated time, frames/s: the
+  rate to write them at (asking 30 at dt = 5 ms records a frame every 7 steps, 28.6 per second)."""
+  return 1.0 / (frame_every(fps, timestep) * timestep)
+
+
 def render_frames(model: mujoco.MjModel, data: mujoco.MjData, hydro, steps: int, fps: float = 30.0, camera=None,
                   width: int = 640, height: int = 480, *, grid: WaterGrid | None = None,
                   control: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None,
                   progress: bool = False, renderer: WaterRenderer | None = None) -> list[np.ndarray]:
-  """Steps ``data`` ``steps`` times with ``mujoco.mj_step`` and records a frame every 1/``fps`` s of
-  simulated time (the first before the first step): a list of (height, width, 3) uint8 frames.
+  """Steps ``data`` ``steps`` times with ``mujoco.mj_step`` and records a frame every ``frame_every`` steps,
+  the nearest to 1/``fps`` s of simulated time (the first before the first step): a list of (height, width, 3)
+  uint8 frames, to be written at ``recorded_fps``.
 
   ``hydro`` must be attached (``mjfloat.load`` does it); its ocean is drawn. ``control(model, data)`` runs
   before each step. ``progress`` shows a tqdm bar. ``renderer`` reuses a ``WaterRenderer``.
@@ -331,7 +350,7 @@ def render_frames(model: mujoco.MjModel, data: mujoco.MjData, hydro, steps: int,
     raise ValueError(f"steps must be >= 0, got {steps}")
   if not (math.isfinite(fps) and fps > 0):
     raise ValueError(f"fps must be > 0, got {fps}")
-  every = max(1, round(1.0 / (fps * model.opt.timestep)))
+  every = frame_every(fps, model.opt.timestep)
   own = renderer is None
   r = renderer or WaterRenderer(model, hydro, width, height, camera, grid)
   frames = []
@@ -406,12 +425,18 @@ def save_video(path, frames: Sequence[np.ndarray], fps: float = 30.0) -> Path:
     raise ValueError("no frames to write")
   if not (math.isfinite(fps) and fps > 0):
     raise ValueError(f"fps must be > 0, got {fps}")
+  if ext == ".gif" and 1.0 / fps < GIF_MIN_DELAY - 1e-9:
+    raise ValueError(f"a GIF at {fps:.3g} frames/s has frames of {1000.0 / fps:.3g} ms, which browsers show for "
+                     f"100 ms: use at most {1.0 / GIF_MIN_DELAY:.0f} frames/s, or write an .mp4")
   import imageio.v3 as iio
 
   path.parent.mkdir(parents=True, exist_ok=True)
   stack = np.stack([np.asarray(f, np.uint8) for f in frames])
   if ext == ".gif":
-    iio.imwrite(path, stack, extension=".gif", duration=1000.0 / fps, loop=0)
+    # GIF delays are whole centiseconds: each frame's is the rounded difference of the cumulative times, so
+    # that the animation keeps the simulated time (a fixed 33.3 ms delay was stored as 30 ms: 11% fast).
+    ticks = np.round(np.arange(len(stack) + 1) * (100.0 / fps)).astype(int)
+    iio.imwrite(path, stack, extension=".gif", duration=(np.diff(ticks) * 10).tolist(), loop=0)
   else:
     _need_ffmpeg()
     import imageio

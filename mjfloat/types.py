@@ -282,7 +282,7 @@ class OceanData:
     deep_decay: wavenumber of the decay under the deepest layer, that of the patch's longest wave, rad/m.
     search_iters: most Newton iterations of the choppy Gerstner height search.
     setdown: the second-order mean correction of the wave head, m (``ocean.setdown_correction``), at depths
-      d_j = ``setdown_depth``·(j/(M − 1))² under the mean level; zero at d = 0 and for calm water.
+      d_j = ``setdown_depth``·(j/(M − 1))² under the surface; zero at d = 0 and for calm water.
     setdown_depth: the table's deepest depth, m; deeper, its last entry holds.
     now: the two snapshots blended to time ``now_time[0]`` (same layout as one grid slot): one read per
       node instead of two, for the device-driven path whose queries all share one clock.

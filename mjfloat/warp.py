@@ -143,7 +143,8 @@ def _check_model_fields(hydro, m):
                        "and volumes are built once for all worlds; change the MjModel, then rebuild the Hydro "
                        "(hydro.rebuild()) and put_model it again; per-world geometry is not supported")
     warnings.warn(f"m.{field} differs from the MjModel the Hydro was built from ({where}): buoyancy, drag and "
-                  "added mass are unaffected, but the implicit drag step uses the MjModel's inertia", stacklevel=4)
+                  "added mass are unaffected, but the implicit drag step uses the inertia the Hydro was built from",
+                  stacklevel=4)
 
 
 def attached_hook(m) -> "WarpHook | None":
@@ -174,6 +175,13 @@ class WarpHook:
       raise ValueError("this mujoco_warp Model already has a Hydro attached; detach it first: "
                        "hydro.detach_model(m), or mjfloat.detach(m) where that Hydro is out of reach")
     _check_model_fields(hydro, m)
+    gravity = m.opt.gravity.numpy().reshape(-1, 3)  # read back once, as the fields above
+    norm = np.linalg.norm(gravity, axis=1)
+    tilted = (norm > 0) & ((np.abs(gravity[:, :2]).sum(axis=1) > 1e-6 * norm) | (gravity[:, 2] > 0))
+    if tilted.any():
+      warnings.warn(f"m.opt.gravity is not along -z in worlds {np.flatnonzero(tilted)[:8].tolist()} (e.g. "
+                    f"{gravity[np.flatnonzero(tilted)[0]].tolist()}): the water surface stays horizontal and hydro "
+                    "uses the gravity's vertical part only (none for gravity pointing up)", stacklevel=3)
     self.tables = hydro.tables(self.device)  # the geometry m holds: a later rebuild of the Hydro leaves it
     self.states: dict[int, tuple] = {}  # id(Data) -> (weakref to it, _WorldState): own clock and outputs
     self._no_gravity = wp.zeros(1, dtype=wp.vec3, device=self.device)

@@ -121,6 +121,13 @@ def test_no_gl_error_says_what_to_install(boat, monkeypatch):
     render.WaterRenderer(model, hydro, 64, 48)
 
 
+def test_water_grid_refuses_a_far_edge_that_is_not_a_distance():
+  """far=NaN put NaN vertices into the scene."""
+  with pytest.raises(ValueError, match=r"water far must be a number of metres >= half the extent \(32\)"):
+    render.WaterGrid(far=float("nan"))
+  assert render.WaterGrid(far=-5.0, far_cells=0).far_cells == 0  # no far ring: far unused
+
+
 def test_save_formats(tmp_path):
   frame = np.zeros((8, 8, 3), np.uint8)
   with pytest.raises(ValueError, match=r"'\.jpg'.*\.png, \.gif, \.mp4"):
@@ -271,6 +278,53 @@ def test_mjcf_error_carries_mujocos_message(tmp_path, capsys):
 def test_bad_sea_state_flags(capsys):
   assert cli.main(["view", "boat", "--dry-run", "--calm", "--hs", "2"]) == 2
   assert "--calm cannot go with" in capsys.readouterr().err
+
+
+GERSTNER_BOX = """<mujoco><custom><text name="mjfloat/ocean" data="gerstner"/>
+<numeric name="mjfloat/waves" data="0.5 30 0 0 0"/></custom><worldbody><body><freejoint/>
+<geom type="box" size=".5 .5 .2" density="500"/></body></worldbody></mujoco>"""
+
+
+def test_sea_state_flags_replace_a_models_gerstner_waves_and_name_themselves(tmp_path, capsys):
+  """--hs on a model of Gerstner waves was refused, telling the user to edit the file; a flag's bad value was
+  blamed on a custom field of the model."""
+  model = tmp_path / "gerstner_box.xml"
+  model.write_text(GERSTNER_BOX)
+  assert cli.main(["view", str(model), "--dry-run", "--hs", "2"]) == 0
+  assert cli.main(["view", "boat", "--dry-run", "--wind-speed", "100"]) == 2
+  assert "error: --wind-speed: wind_speed must be in [0.1, 60.0] m/s, got 100.0" in capsys.readouterr().err
+
+
+def test_an_output_that_cannot_be_written_is_refused_before_simulating(tmp_path, capsys):
+  """It ended in a traceback after the whole run."""
+  blocker = tmp_path / "a_file"
+  blocker.write_text("")
+  assert cli.main(["render", "boat", "-o", str(blocker / "x.png"), "--seconds", "1000"]) == 2
+  assert f"-o: cannot make the folder '{blocker}'" in capsys.readouterr().err
+  assert cli.main(["demo", "--quick", "--out", str(blocker)]) == 2
+  assert f"--out: cannot make the folder '{blocker}'" in capsys.readouterr().err
+  assert cli.main(["render", "boat", "-o", str(tmp_path / "x.gif"), "--fps", "60"]) == 2
+  assert "--fps 60: a GIF's frames must last at least 20 ms" in capsys.readouterr().err
+
+
+GIF_TIME_ATOL = 0.01
+"""s: a GIF's playing time against the simulated time of its frames (its delays are whole centiseconds)."""
+
+
+def test_frames_are_written_at_the_rate_they_were_recorded_at(tmp_path):
+  """At dt = 5 ms, 30 frames/s records every 7 steps (35 ms): written at 30 frames/s, the animation ran 13%
+  fast (Pillow stored 33.3 ms as 30 ms besides)."""
+  assert render.frame_every(30.0, 0.005) == 7 and render.recorded_fps(30.0, 0.005) == pytest.approx(1 / 0.035)
+  frames = [np.full((8, 8, 3), i, np.uint8) for i in range(29)]
+  path = render.save_video(tmp_path / "x.gif", frames, fps=render.recorded_fps(30.0, 0.005))
+  from PIL import Image
+
+  with Image.open(path) as gif:
+    delays = []
+    for i in range(gif.n_frames):
+      gif.seek(i)
+      delays.append(gif.info["duration"])
+  assert sum(delays) / 1000.0 == pytest.approx(29 * 0.035, abs=GIF_TIME_ATOL)
 
 
 def test_view_dry_run(capsys):

@@ -89,17 +89,20 @@ def test_neutral_buoyancy_fully_submerged(floating):
 
 
 SECOND_ORDER_MEAN_RTOL = 0.03
-"""The mean vertical force on a sphere held under an Airy wave, beyond ρ·g·V, against second-order theory;
-measured +0.5%, +0.8% and +1.2% at 5, 15 and 30 m. The stretched head's own mean gave 0.84, 2.4 and 11.6
-times it."""
+"""The mean vertical force on a sphere held under an Airy wave (kA = 0.1), beyond ρ·g·V, against second-order
+theory; measured +1.2% and +0.6% at 5 and 15 m (+2.5% and +1.9% at kA = 0.16: higher orders). The stretched
+head's own mean gave 0.84 and 2.4 times it."""
+SECOND_ORDER_MEAN_ATOL = 2e-6
+"""Of ρ·g·V: the floor under which the 30 m case's excess (2e-5) is resolved, the rounding of float32 heads and
+of the correction's table; measured −8.7e-7 there (−4.2%), against 2.2e-4 for the stretched head alone."""
 
 
 @pytest.mark.parametrize("depth", [5.0, 15.0, 30.0])
 def test_a_held_sphere_feels_the_second_order_mean_force_of_linear_theory(floating, depth):
-  """A 1 m sphere held under a 1.5 m, 60 m Airy wave, added mass and drag off: its mean vertical force over
+  """A 1 m sphere held under a 1 m, 60 m Airy wave, added mass and drag off: its mean vertical force over
   eight periods is ρ·g·V·(1 + 2k²·var·e^{−2kd}), the gradient of the Bernoulli term −ρ·⟨|u|²⟩/2 of linear
   theory's second order (e.g. Dean & Dalrymple 1991, §3.6; var = A²/2), not the stretched head's e^{−kd}."""
-  amplitude, wavelength = 1.5, 60.0
+  amplitude, wavelength = 1.0, 60.0
   k = 2 * math.pi / wavelength
   period = 2 * math.pi / math.sqrt(G * k)
   ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(amplitude, wavelength, 0.0, 0.0, 0.0)])
@@ -111,7 +114,8 @@ def test_a_held_sphere_feels_the_second_order_mean_force_of_linear_theory(floati
     mujoco.mj_forward(model, data)
     force.append(hydro.wrench(data)[1, 2])
   excess = np.mean(force) / (RHO * G * hydro.bodies[0].volume) - 1.0
-  assert excess == pytest.approx(2 * k**2 * 0.5 * amplitude**2 * math.exp(-2 * k * depth), rel=SECOND_ORDER_MEAN_RTOL)
+  assert excess == pytest.approx(2 * k**2 * 0.5 * amplitude**2 * math.exp(-2 * k * depth), rel=SECOND_ORDER_MEAN_RTOL,
+                                 abs=SECOND_ORDER_MEAN_ATOL)
 
 
 NEUTRAL_RISE_RATE = 0.02

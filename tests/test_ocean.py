@@ -207,6 +207,29 @@ def test_fft_phase_stays_exact_at_late_times(t):
                              atol=LATE_PHASE_ATOL)
 
 
+@wp.kernel
+def _user_query_kernel(ocean: OceanData, points: wp.array(dtype=wp.vec3), t: wp.float64, out: wp.array(dtype=wp.vec4)):
+  i = wp.tid()
+  out[i] = mjfloat.water_at(ocean, points[i], t)
+
+
+def test_a_kernel_query_of_an_fft_sea_not_refreshed_at_its_time_is_nan():
+  """``water_at`` in a user's kernel read flat water before any refresh, and the sea frozen at the last
+  refreshed time for any other t: NaN now; after ``refresh(t)`` it is the Python query's water."""
+  ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=64, size=128.0)
+  points = wp.array(np.array([[10.0, 20.0, -1.0], [50.0, 3.0, -1.0]], np.float32), dtype=wp.vec3, device="cpu")
+
+  def kernel_water(t):
+    out = wp.empty(2, dtype=wp.vec4, device="cpu")
+    wp.launch(_user_query_kernel, dim=2, inputs=[ocean.data("cpu"), points, wp.float64(t)], outputs=[out], device="cpu")
+    return out.numpy()
+
+  assert np.all(np.isnan(kernel_water(5.0)))
+  ocean.refresh(5.0, "cpu")
+  np.testing.assert_array_equal(kernel_water(5.0), ocean.query(points.numpy(), 5.0))
+  assert np.all(np.isnan(kernel_water(50.0)))
+
+
 PHASOR_ATOL = 2e-7
 """``ocean._phasor`` against float64's cos and sin of the same float64 ω·t; measured 1.4e-7 (float32's rounding
 of values near 1 is 6e-8)."""
@@ -742,6 +765,9 @@ def test_hs_parameter_sets_the_wind():
     ({"size": None}, r"size must be a number, got None"),
     ({"resolution": "256"}, r"resolution must be a power of two in \[64, 1024\], got '256'"),
     ({"seed": 1.5}, r"seed must be a non-negative int, got 1\.5"),
+    ({"hs": 2.0, "spectrum": "jonswap", "gamma": float("nan")}, r"gamma must be a finite number, got nan"),
+    ({"hs": 2.0, "spectrum": "jonswap", "gamma": -1.0}, r"gamma must be in \[1\.0, 10\.0\], got -1\.0"),
+    ({"hs": 2.0, "spectrum": "jonswap", "gamma": "3.3"}, r"gamma must be a number, got '3\.3'"),  # hs went through it
   ],
 )
 def test_bad_fft_parameters_raise(kwargs, match):
@@ -768,6 +794,9 @@ def test_nan_time_raises():
   ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=64)
   with pytest.raises(ValueError, match=r"t must be a finite time in seconds, got nan"):
     ocean.height(np.zeros((1, 2)), float("nan"))
+  for t in ("1.0", True):  # both were taken as 1 s
+    with pytest.raises(ValueError, match=r"t must be a time in seconds \(a number\), got"):
+      ocean.height(np.zeros((1, 2)), t)
 
 
 @pytest.mark.parametrize("query", ["query", "velocity", "acceleration"])
@@ -782,6 +811,8 @@ def test_gerstner_bad_input_raises():
     mjfloat.GerstnerWave(amplitude=0.5, wavelength=-1.0)
   with pytest.raises(ValueError, match=r"fold over"):
     mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(2.0, 20.0, steepness=1.0)] * 2)
+  with pytest.raises(ValueError, match=r"Ocean.gerstner takes a list of GerstnerWave, got one: pass \[wave\]"):
+    mjfloat.Ocean.gerstner(mjfloat.GerstnerWave(0.5, 40.0))
 
 
 def test_nan_position_gives_nan_not_a_crash():

@@ -254,6 +254,16 @@ def test_rollout_flags_are_those_of_every_step_not_only_of_the_records():
   assert np.all(flags & forces.FLAG_NAN_STATE)
 
 
+def test_attach_warns_for_a_world_whose_gravity_is_not_along_minus_z():
+  """The CPU path warns; the batched path gave such a world zero buoyancy (gravity up), with no word."""
+  model = mujoco.MjModel.from_xml_string(TWO_BODIES)
+  with wp.ScopedDevice("cpu"):
+    m = mjw.put_model(model)
+    m.opt.gravity = wp.array(np.array([[0.0, 0.0, -9.81], [0.0, 0.0, 9.81]], np.float32), dtype=wp.vec3)
+    with pytest.warns(UserWarning, match=r"m.opt.gravity is not along -z in worlds \[1\]"):
+      mjfloat.Hydro(model, ocean=mjfloat.Ocean.calm(), points=50).attach(m)
+
+
 GRAVITY_RTOL = 1e-5
 """Buoyancy of a fully submerged box on calm water against ρ·g·V for each world's gravity (float32)."""
 
