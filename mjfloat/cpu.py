@@ -199,10 +199,11 @@ class CpuHook:
   def _watch_model(self):
     """Views of the model fields the tables come from, and their bytes when the tables were built (comparing
     them costs ~1 µs a step)."""
-    from mjfloat.hydro import MODEL_FIELDS
+    from mjfloat.hydro import MODEL_FIELDS, SHAPE_FIELDS
 
-    self.model_views = [getattr(self.model, f) for f in MODEL_FIELDS]
-    self.model_bytes = [self.hydro.built_from[f].tobytes() for f in MODEL_FIELDS]
+    watched = MODEL_FIELDS + SHAPE_FIELDS
+    self.model_views = [getattr(self.model, f) for f in watched]
+    self.model_bytes = [self.hydro.built_from[f].tobytes() for f in watched]
 
   def launcher(self):
     """One evaluation's kernel launches on the staging arrays, as a call with no arguments (what ``_record``

@@ -209,6 +209,9 @@ MODEL_FIELDS = ("geom_size", "geom_pos", "geom_quat", "body_pos", "body_quat", "
 any of these changes (gravity and the time step are read at every step)."""
 GEOMETRY_FIELDS = MODEL_FIELDS[:6]
 """Those that place the surfaces: per-world values on the batched path are refused."""
+SHAPE_FIELDS = ("geom_type", "geom_dataid")
+"""MjModel fields that choose each geom's shape (its primitive, its mesh): the CPU hook rebuilds when they change
+too (a box edited into a sphere kept the box's buoyancy); mujoco_warp has no per-world values of them."""
 
 
 class Hydro:
@@ -366,7 +369,7 @@ class Hydro:
       warnings.warn("; ".join(dropped), stacklevel=3)  # at the caller of Hydro() or rebuild()
     self._host = self._build_tables()
     self._devices: dict[str, _DeviceTables] = {}
-    self.built_from = {f: getattr(self.model, f).copy() for f in MODEL_FIELDS}
+    self.built_from = {f: getattr(self.model, f).copy() for f in MODEL_FIELDS + SHAPE_FIELDS}
 
   def rebuild(self):
     """Rebuilds surfaces and tables after the model's geometry or inertia changed (domain randomization).
@@ -683,8 +686,11 @@ class Hydro:
   def summary(self) -> str:
     lines = [f"{'body':<16}{'geoms':>6}{'tris':>7}{'points':>8}{'area m²':>10}{'volume m³':>11}{'shared m³':>11}"
              f"{'buoyancy/mass':>15}"]
-    for b in self.bodies:
-      ratio = self.option.density * b.volume / max(self.model.body_subtreemass[b.body_id], 1e-12)
+    weld = self.model.body_weldid
+    for b in self.bodies:  # against the mass of the rigid body it is part of (a welded child carrying a hull)
+      group = weld == weld[b.body_id]
+      mass = self.model.body_mass[group].sum() if weld[b.body_id] else self.model.body_subtreemass[b.body_id]
+      ratio = self.option.density * b.volume / max(mass, 1e-12)
       lines.append(f"{b.name or b.body_id:<16}{len(b.geoms):>6}{b.triangles:>7}{b.points:>8}{b.area:>10.3f}"
                    f"{b.volume:>11.4f}{b.overlap:>11.4f}{ratio:>15.3f}")
     return "\n".join(lines)

@@ -269,9 +269,9 @@ class WaterRenderer:
     self.ocean = _as_ocean(source)
     self.grid = grid or WaterGrid()
     self.water = water
+    if not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 1 for v in (width, height)):
+      raise ValueError(f"image size must be positive whole pixels, got {width!r}x{height!r}")  # 2.7 drew 2 pixels
     self.width, self.height = int(width), int(height)
-    if self.width < 1 or self.height < 1:
-      raise ValueError(f"image size must be positive, got {width}x{height}")
     self.camera = _camera(model, camera)
     vis = model.vis.global_
     vis.offwidth = max(int(vis.offwidth), self.width)
@@ -291,6 +291,8 @@ class WaterRenderer:
     ``MjvCamera``, or None for this renderer's default. ``center``: (x, y) of the fine water patch;
     default: where the camera looks."""
     cam = self.camera if camera is None else _camera(self.model, camera)
+    if self.renderer is None:
+      raise RuntimeError("this WaterRenderer is closed: make a new one")
     self.renderer.update_scene(data, cam)
     if self.water:
       if center is None:

@@ -121,6 +121,16 @@ def test_no_gl_error_says_what_to_install(boat, monkeypatch):
     render.WaterRenderer(model, hydro, 64, 48)
 
 
+def test_water_renderer_takes_whole_pixels_and_says_when_closed(gl, boat):
+  model, data, hydro = boat
+  with pytest.raises(ValueError, match=r"image size must be positive whole pixels, got 2\.7x3\.9"):
+    render.WaterRenderer(model, hydro, 2.7, 3.9)
+  r = render.WaterRenderer(model, hydro, 16, 12)
+  r.close()
+  with pytest.raises(RuntimeError, match=r"this WaterRenderer is closed"):
+    r.render(data)
+
+
 def test_water_grid_refuses_a_far_edge_that_is_not_a_distance():
   """far=NaN put NaN vertices into the scene."""
   with pytest.raises(ValueError, match=r"water far must be a number of metres >= half the extent \(32\)"):

@@ -420,6 +420,15 @@ def test_an_attached_child_that_names_its_geoms_leaves_the_parents_own_bodies_fl
     mjfloat.Hydro(mjfloat.compile_model(parent))
 
 
+def test_summary_weighs_a_hull_against_the_rigid_body_it_is_welded_into():
+  """A 0.1 kg child body carrying the hull of a 128 kg body read a buoyancy of 10250 times its mass."""
+  xml = ('<mujoco><custom><text name="mjfloat/geoms" data="hull"/></custom><worldbody><body><freejoint/>'
+         '<geom type="box" size=".2 .2 .2" density="2000"/><body name="carrier"><geom name="hull" type="box" '
+         'size=".5 .5 .5" mass="0.1"/></body></body></worldbody></mujoco>')
+  row = mjfloat.Hydro(mjfloat.compile_model(xml)).summary().splitlines()[1]
+  assert float(row.split()[-1]) == pytest.approx(1025.0 / (0.4**3 * 2000.0 + 0.1), rel=1e-3)
+
+
 def test_a_floating_geom_on_a_mocap_body_warns():
   xml = TWO_HULLS.replace("</worldbody>", '<body name="target" mocap="true" pos="5 0 0"><geom name="marker" '
                           'type="sphere" size=".3"/></body></worldbody>')
@@ -1106,6 +1115,10 @@ def test_geometry_and_mass_changed_after_attach_are_followed(floating):
   model.body_mass[1] *= 0.25
   mujoco.mj_forward(model, data)
   assert hydro._host["hbody_rigid_mass"][0] == pytest.approx(model.body_mass[1:].sum(), rel=1e-6)
+  model.geom_pos[0] = 0.0
+  model.geom_type[0] = mujoco.mjtGeom.mjGEOM_SPHERE  # radius 0.5: it kept the box's buoyancy
+  mujoco.mj_forward(model, data)
+  assert hydro.wrench(data)[1, 2] == pytest.approx(RHO * 9.81 * 4 / 3 * np.pi * 0.5**3, rel=GRAVITY_RTOL)
 
 
 # ------------------------------------------------------------------------------------------------------------
