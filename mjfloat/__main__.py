@@ -430,6 +430,8 @@ def cmd_render(args) -> int:
       raise CliError(str(exc)) from None
     select_gl_backend()
     steps = round(args.seconds / model.opt.timestep)
+    if steps < 1:
+      raise CliError(f"--seconds {args.seconds:g} is shorter than the model's time step ({model.opt.timestep:g} s)")
     with render.WaterRenderer(model, hydro, args.width, args.height, camera=args.camera) as r:
       if ext in render.IMAGE_FORMATS:
         with tqdm(total=steps, unit="step", desc="simulate", mininterval=0.5, disable=args.no_progress) as bar:

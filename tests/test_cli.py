@@ -315,6 +315,8 @@ def test_an_output_that_cannot_be_written_is_refused_before_simulating(tmp_path,
   assert f"--out: cannot make the folder '{blocker}'" in capsys.readouterr().err
   assert cli.main(["render", "boat", "-o", str(tmp_path / "x.gif"), "--fps", "60"]) == 2
   assert "--fps 60: a GIF's frames must last at least 20 ms" in capsys.readouterr().err
+  assert cli.main(["render", "boat", "-o", str(tmp_path / "x.gif"), "--seconds", "0.001"]) == 2
+  assert "--seconds 0.001 is shorter than the model's time step (0.005 s)" in capsys.readouterr().err
 
 
 GIF_TIME_ATOL = 0.01
