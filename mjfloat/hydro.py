@@ -337,6 +337,7 @@ class Hydro:
     self._offsets: dict[tuple[str, int], wp.array] = {}
     self._cpu_hook = None
     self._warp_hooks = []
+    self._evaluated_by: dict = {}  # id(mujoco_warp Data) -> the hook that evaluated it last
     self._attached_at = (None, None)  # (caller's frame and line, hook) of the last attach(), for __enter__
     self._with_hooks = []  # per open with statement: the hook it detaches on exit, or None
 
@@ -656,6 +657,9 @@ class Hydro:
       if self._cpu_hook is None:
         raise ValueError("hydro is not attached on the CPU path: call hydro.attach() first")
       return self._cpu_hook
+    last = self._evaluated_by.get(id(data))  # a Data stepped through two Models of this Hydro: the last one's
+    if last in self._warp_hooks and last.owns(data):
+      return last
     for hook in self._warp_hooks:
       if hook.owns(data):
         return hook

@@ -229,6 +229,7 @@ class WarpHook:
 
   def _evaluate(self, m, d):
     st = self.prepare(d)
+    self.hydro._evaluated_by[id(d)] = self  # (at capture, for a graph: the hook it replays)
     nworld = d.time.shape[0]
     dev = self.device
     hydro = self.hydro

@@ -254,6 +254,24 @@ def test_rollout_flags_are_those_of_every_step_not_only_of_the_records():
   assert np.all(flags & forces.FLAG_NAN_STATE)
 
 
+def test_a_data_stepped_through_two_models_reads_the_last_ones_wrench():
+  """One Hydro on two mujoco_warp Models of one MjModel (here with twice the gravity): the wrench of a Data is
+  that of the Model that stepped it last (it was the first hook's, stale)."""
+  model = mujoco.MjModel.from_xml_string(TWO_BODIES)
+  with wp.ScopedDevice("cpu"):
+    hydro = mjfloat.Hydro(model, ocean=mjfloat.Ocean.calm(), points=50)
+    m1, m2 = mjw.put_model(model), mjw.put_model(model)
+    m2.opt.gravity = wp.array([2.0 * np.array(model.opt.gravity)], dtype=wp.vec3)
+    hydro.attach(m1)
+    hydro.attach(m2)
+    d = mjw.put_data(model, mujoco.MjData(model), nworld=1)
+    mjw.forward(m1, d)
+    first = hydro.wrench(d)[0, 1, 2]
+    mjw.forward(m2, d)
+    assert hydro.wrench(d)[0, 1, 2] == pytest.approx(2.0 * first, rel=1e-5)
+    hydro.detach()
+
+
 def test_attach_warns_for_a_world_whose_gravity_is_not_along_minus_z():
   """The CPU path warns; the batched path gave such a world zero buoyancy (gravity up), with no word."""
   model = mujoco.MjModel.from_xml_string(TWO_BODIES)
