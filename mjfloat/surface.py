@@ -152,7 +152,7 @@ def _mesh_volume(verts: np.ndarray, faces: np.ndarray) -> float:
 
 def _scaled_to_volume(verts: np.ndarray, faces: np.ndarray, volume: float) -> np.ndarray:
   """Scales a tessellation about the origin so that it encloses exactly ``volume``: the polyhedron then
-  displaces what the primitive does, which keeps Archimedes' draft of spheres and capsules exact."""
+  displaces what the primitive does, which keeps Archimedes' draft of spheres exact (8e-4 at any draft)."""
   return verts * (volume / _mesh_volume(verts, faces)) ** (1.0 / 3.0)
 
 
@@ -202,12 +202,35 @@ def _cylinder(radius: float, half: float, segments: int) -> tuple[np.ndarray, np
   return _radially_scaled_to_volume(v, f, np.pi * radius**2 * 2 * half), f
 
 
+CAPSULE_BANDS = 8
+"""Latitude bands of each hemispherical end of a capsule: with four, the ends held 3–14% too little volume
+near their poles (their buoyancy while the waterline crossed them), the whole radius scaled up to make up."""
+
+
 def _capsule(radius: float, half: float, segments: int) -> tuple[np.ndarray, np.ndarray]:
-  lat = np.linspace(0.0, np.pi / 2, segments // 8 + 1)
-  bottom = [(radius * np.sin(a), -half - radius * np.cos(a)) for a in lat]
-  top = [(radius * np.sin(a), half + radius * np.cos(a)) for a in lat[::-1]]
-  v, f = _lathe(np.array(bottom + top), segments)
-  return _radially_scaled_to_volume(v, f, np.pi * radius**2 * (2 * half + 4.0 * radius / 3.0)), f
+  """A capsule whose every ring's polygon has its circle's area (the straight part, its waterplane, exact) and
+  whose ends, ``CAPSULE_BANDS`` latitude bands each, have their rings but the equator's scaled together to
+  hold a hemisphere's volume exactly."""
+  lat = np.linspace(0.0, np.pi / 2, CAPSULE_BANDS + 1)
+  ring = radius * np.sin(lat)  # each ring's area as π·ring², whatever its polygon
+  height = radius * (1.0 - np.cos(lat))  # from the pole
+
+  def cap_volume(scale):  # frustums between rings; the last ring, the equator's, is not scaled
+    r = np.append(ring[:-1] * scale, ring[-1])
+    return float(np.sum(np.pi * np.diff(height) / 3.0 * (r[:-1] ** 2 + r[:-1] * r[1:] + r[1:] ** 2)))
+
+  low, high = 1.0, 1.5  # cap_volume rises with the scale; rings on the sphere hold too little between them
+  for _ in range(60):
+    mid = 0.5 * (low + high)
+    low, high = (mid, high) if cap_volume(mid) < 2.0 / 3.0 * np.pi * radius**3 else (low, mid)
+  # A regular polygon of circumradius R has the area of a circle of radius R/area_factor.
+  area_factor = math.sqrt(2.0 * np.pi / (segments * math.sin(2.0 * np.pi / segments)))
+  r = np.append(ring[:-1] * 0.5 * (low + high), ring[-1]) * area_factor
+  bottom = [(r[j], -half - radius * math.cos(lat[j])) for j in range(CAPSULE_BANDS + 1)]
+  top = [(r[j], half + radius * math.cos(lat[j])) for j in range(CAPSULE_BANDS, -1, -1)]
+  if half == 0.0:
+    top = top[1:]  # the two equators coincide
+  return _lathe(np.array(bottom + top), segments)
 
 
 def primitive_mesh(geom_type: int, size: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -79,6 +79,30 @@ def test_archimedes_draft(floating, shape, density):
   assert measured == pytest.approx(draft, rel=DRAFT_RTOL)
 
 
+CAPSULE_CAP_RTOL = 0.03
+"""Buoyancy of a vertical capsule against its exact submerged volume, waterline within its lower end (at 20%,
+50% and 80% of the radius; measured −2.1%, −0.4%, +0.03%: the pole's flat cone); four latitude bands per end,
+with the whole radius scaled up for the total volume, gave −14%, −5.8% and −3.8%."""
+CAPSULE_STRAIGHT_RTOL = 1e-4
+"""… and along its straight part (measured 3e-8; +0.55% in the waterplane stiffness before)."""
+
+
+def test_a_capsule_floats_at_its_exact_volume_through_its_ends_and_its_straight_part(floating):
+  radius, half = 0.1, 0.4
+  model, data, hydro = floating(box_xml((radius, half), 500.0, shape="capsule"), ocean=mjfloat.Ocean.calm())
+
+  def volume(d):  # under a draft d of the capsule standing on its lower pole
+    if d <= radius:
+      return math.pi * d * d * (3 * radius - d) / 3
+    return 2 / 3 * math.pi * radius**3 + math.pi * radius**2 * (d - radius)
+
+  for draft, rtol in ((0.02, CAPSULE_CAP_RTOL), (0.05, CAPSULE_CAP_RTOL), (0.08, CAPSULE_CAP_RTOL),
+                      (0.3, CAPSULE_STRAIGHT_RTOL), (0.7, CAPSULE_STRAIGHT_RTOL)):
+    data.qpos[:] = [0, 0, half + radius - draft, 1, 0, 0, 0]
+    mujoco.mj_forward(model, data)
+    assert hydro.wrench(data)[1, 2] == pytest.approx(RHO * G * volume(draft), rel=rtol)
+
+
 def test_neutral_buoyancy_fully_submerged(floating):
   model, data, _ = floating(box_xml((0.4, 0.3, 0.2), RHO, pos=(0, 0, -3.0), timestep=0.002), points=500)
   acc = []

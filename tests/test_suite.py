@@ -233,7 +233,8 @@ def test_unknown_keyword():
   ({"calm": True, "hs": 1.0}, r"'calm' sea takes no"),
   ({"random_sea": False, "hs": (0.5, 1.0)}, r"random_sea=False needs fixed values"),
   ({"ocean_seed": -3}, r"'ocean_seed' must be an int"),
-  ({"resolution": 100}, r"'resolution' must be a power of two"),
+  ({"resolution": 100}, r"'resolution' must be a power of two in \[64, 1024\], got 100"),
+  ({"resolution": 16}, r"'resolution' must be a power of two in \[64, 1024\], got 16"),  # it failed at reset
 ])
 def test_bad_sea_state(kwargs, match):
   with pytest.raises(ValueError, match=match):
@@ -287,6 +288,22 @@ def test_reload_rebinds_hydro_to_the_new_model():
       env.step(np.zeros(2))
     z = physics.named.data.xipos["boat"][2]
     assert -1.0 < z < 0.5  # floats: without hydro it would have fallen ~2 m in 2 s
+
+
+def test_a_shared_copy_keeps_floating_after_the_original_env_is_collected():
+  """A planner's physics.copy(share_model=True) lost its water when the env it came from was collected: the
+  env's finaliser detached the Hydro that the copy still stepped."""
+  import gc  # noqa: PLC0415
+
+  env = suite.load("buoy", "stabilise", task_kwargs={"random": 0, "calm": True, "points": 60})
+  env.reset()
+  planner = env.physics.copy(share_model=True)
+  del env
+  gc.collect()
+  assert planner.model.ptr._address in _registry
+  planner.detach_hydro()  # it does not own the Hydro: explicit detaching is the original's
+  del planner
+  gc.collect()
 
 
 def test_copy_shares_or_owns_hydro():

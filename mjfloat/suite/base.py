@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import numbers
 import sys
+import weakref
 
 import mujoco as mj
 import numpy as np
@@ -120,9 +121,11 @@ class SeaState:
                 if k in kwargs and v is not None and v[0] != v[1]]
       if ranged:
         raise ValueError(f"random_sea=False needs fixed values, but {ranged} are ranges")
-    self.resolution = int(kwargs.get("resolution", DEFAULT_RESOLUTION))
-    if self.resolution < 16 or self.resolution & (self.resolution - 1):
-      raise ValueError(f"sea-state keyword 'resolution' must be a power of two >= 16, got {self.resolution}")
+    resolution = kwargs.get("resolution", DEFAULT_RESOLUTION)
+    if isinstance(resolution, (bool, np.bool_)) or not isinstance(resolution, (int, np.integer)) or not (
+        64 <= resolution <= 1024 and resolution & (resolution - 1) == 0):  # Ocean.fft's range, checked at load
+      raise ValueError(f"sea-state keyword 'resolution' must be a power of two in [64, 1024], got {resolution!r}")
+    self.resolution = int(resolution)
     self.size = kwargs.get("size")
     if self.size is not None:
       self.size = _range("size", self.size, 1.0, 1e5)[0]
@@ -223,10 +226,25 @@ class WaterPhysics(mujoco.Physics):
     self.hydro, self._owns_hydro = None, False
     if self._shared_hydro is not None and self._shared_hydro.model is model:
       self.hydro = self._shared_hydro
+      self._hydro_users().add(self)
       return
     opts = {k: v for k, v in self._hydro_options.items() if v is not None}
     self.hydro = mjfloat.Hydro(model, ocean=self._ocean or mjfloat.Ocean.calm(), **opts).attach()
     self._owns_hydro = True
+    self._hydro_users().add(self)
+
+  def _hydro_users(self) -> weakref.WeakSet:
+    """The physics alive that step this Hydro's model: the one that made it, and copies sharing the model."""
+    users = getattr(self.hydro, "_physics_users", None)
+    if users is None:
+      users = self.hydro._physics_users = weakref.WeakSet()  # pylint: disable=protected-access
+    return users
+
+  def _release_hydro(self):
+    """On collection: detaches the Hydro unless another physics alive still steps its model (a copy made with
+    ``share_model=True``, e.g. a planner's, kept stepping with no water once the original was collected)."""
+    if self.hydro is not None and not any(user is not self for user in self._hydro_users()):
+      self.hydro.detach()
 
   def detach_hydro(self):
     """Detaches this physics' own Hydro (a copy sharing the model leaves the original's alone)."""
@@ -279,7 +297,7 @@ class WaterPhysics(mujoco.Physics):
 
   def __del__(self):
     try:
-      self.detach_hydro()
+      self._release_hydro()
     except Exception:  # noqa: BLE001  (interpreter shutdown)
       pass
 
@@ -322,7 +340,7 @@ class Environment(control.Environment):
       physics = getattr(self, "_physics", None)
       # References: this attribute, the local name and getrefcount's argument; more means it is used elsewhere.
       if isinstance(physics, WaterPhysics) and sys.getrefcount(physics) <= 3:
-        physics.detach_hydro()
+        physics._release_hydro()  # pylint: disable=protected-access
     except Exception:  # noqa: BLE001  (interpreter shutdown)
       pass
 
