@@ -95,7 +95,14 @@ from mjfloat.ocean import (label_drift, query_clock, water_acceleration_at, wate
 from mjfloat.sampling import step_key, stratum_uniforms, stream_seed, surface_point
 from mjfloat.types import OceanData, finite, finite3, finite_time
 
-wp.set_module_options({"enable_backward": False, "max_unroll": 64})  # unrolled 6×6 loops stay in registers
+CPU_COMPILER_FLAGS = ("-march=native -mllvm=-inline-threshold=30000 -mllvm=-inline-cold-callsite-threshold=10000"
+                      " -mllvm=-slp-recursion-max-depth=4")
+"""Clang flags of this module's CPU kernels: Warp's defaults with the inlining thresholds raised 3×. Under
+Warp's (9000), the point kernel's ocean query stopped being inlined once the head's second-order correction
+was added: 89 against 53 µs for a calm-water body at 1000 points, 244 against 208 µs on the FFT sea."""
+
+# unrolled 6×6 loops stay in registers
+wp.set_module_options({"enable_backward": False, "max_unroll": 64, "cpu_compiler_flags": CPU_COMPILER_FLAGS})
 
 acc_t = wp.types.vector(length=29, dtype=float)
 """Per-lane sums of the random points: pressure force (0:3) and torque (3:6), drag and lift force (6:9) and
