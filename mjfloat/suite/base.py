@@ -70,6 +70,20 @@ def _is_number(x) -> bool:
   return isinstance(x, numbers.Real) and not isinstance(x, bool)
 
 
+def _flag(name: str, value) -> bool:
+  """A True/False sea-state keyword (1 and 0 too): a string such as "False" read as True."""
+  if isinstance(value, (bool, np.bool_)) or value in (0, 1):
+    return bool(value)
+  raise ValueError(f"sea-state keyword {name!r} must be True or False, got {value!r}")
+
+
+def _fixed(name: str, value, low: float, high: float) -> float:
+  """A number in [low, high] (a (low, high) pair used its low end)."""
+  if not _is_number(value):
+    raise ValueError(f"sea-state keyword {name!r} must be a number, got {value!r}")
+  return _range(name, value, low, high)[0]
+
+
 def _range(name: str, value, low: float, high: float):
   """A number or a (low, high) pair, checked against [low, high]; returned as a (lo, hi) tuple."""
   if _is_number(value):
@@ -100,8 +114,8 @@ class SeaState:
     unknown = sorted(set(kwargs) - set(SEA_KEYS))
     if unknown:
       raise ValueError(f"unknown sea-state keyword(s) {unknown}; valid: {sorted(SEA_KEYS)}")
-    self.calm = bool(kwargs.get("calm", False))
-    self.random_sea = bool(kwargs.get("random_sea", True))
+    self.calm = _flag("calm", kwargs.get("calm", False))
+    self.random_sea = _flag("random_sea", kwargs.get("random_sea", True))
     if "hs" in kwargs and "wind_speed" in kwargs:
       raise ValueError("give either 'hs' or 'wind_speed' as the sea state, not both")
     if self.calm and ("hs" in kwargs or "wind_speed" in kwargs):
@@ -128,8 +142,8 @@ class SeaState:
     self.resolution = int(resolution)
     self.size = kwargs.get("size")
     if self.size is not None:
-      self.size = _range("size", self.size, 1.0, 1e5)[0]
-    self.choppiness = _range("choppiness", kwargs.get("choppiness", 1.0), 0.0, 2.0)[0]
+      self.size = _fixed("size", self.size, 1.0, 1e5)
+    self.choppiness = _fixed("choppiness", kwargs.get("choppiness", 1.0), 0.0, 2.0)
     self._fixed: mjfloat.Ocean | None = None
 
   def __repr__(self):
@@ -351,6 +365,9 @@ def make_environment(physics: WaterPhysics, task, time_limit: float, control_tim
   if "n_sub_steps" not in kwargs:
     kwargs.setdefault("control_timestep", control_timestep)
   kwargs.setdefault("time_limit", time_limit)
+  limit = kwargs["time_limit"]
+  if isinstance(limit, (bool, np.bool_)) or not isinstance(limit, numbers.Real) or not limit > 0:
+    raise ValueError(f"time_limit must be a positive number of seconds (math.inf for no limit), got {limit!r}")
   return Environment(physics, task, **kwargs)
 
 

@@ -147,9 +147,9 @@ class Waypoint(_BoatTask):
 
   def __init__(self, sea, random=None, n_waypoints: int = N_WAYPOINTS):
     super().__init__(sea, random=random)
-    if not isinstance(n_waypoints, int) or n_waypoints < 1:
+    if isinstance(n_waypoints, (bool, np.bool_)) or not isinstance(n_waypoints, (int, np.integer)) or n_waypoints < 1:
       raise ValueError(f"n_waypoints must be an int >= 1, got {n_waypoints!r}")
-    self.n_waypoints = n_waypoints
+    self.n_waypoints = int(n_waypoints)
     self.waypoints = np.zeros((n_waypoints, 2))
     self.index = 0
 
