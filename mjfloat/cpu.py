@@ -31,7 +31,7 @@ import numpy as np
 import warp as wp
 
 from mjfloat.forces import FLAG_CALLBACK_FAILED
-from mjfloat.types import HOST_KERNEL_LOCK, PASSIVE_OFF
+from mjfloat.types import HOST_KERNEL_LOCK, PASSIVE_OFF, gravity_tilted
 
 
 _PASSIVE = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
@@ -324,8 +324,7 @@ class CpuHook:
     opt = self.opt  # the user may change these after attach()
     a["timestep"][0] = opt.timestep
     a["gravity"][0] = 0.0 if opt.disableflags & _GRAVITY_OFF else opt.gravity
-    if not self.warned_gravity and not opt.disableflags & _GRAVITY_OFF and (
-        abs(opt.gravity[0]) + abs(opt.gravity[1]) > 1e-6 * np.linalg.norm(opt.gravity) or opt.gravity[2] > 0.0):
+    if not self.warned_gravity and not opt.disableflags & _GRAVITY_OFF and gravity_tilted(opt.gravity):
       self.warned_gravity = True  # Hydro() refuses such gravity; this one came after attach()
       warnings.warn(f"mjfloat: opt.gravity is {opt.gravity.tolist()}, not along -z: the water surface stays "
                     "horizontal and hydro uses the gravity's vertical part only", RuntimeWarning)

@@ -258,7 +258,8 @@ def setdown_correction(variance: np.ndarray, k: np.ndarray, decay: np.ndarray, l
   theory's second order. Taken at the depth under the surface, C(η − z), as the head is stretched (the
   shift changes it at third order only), it is zero at the surface with the head (``setdown``)."""
   keep = variance > 0.0
-  variance, k, decay, label_ratio = (np.asarray(a, np.float64).ravel()[keep.ravel()] for a in (variance, k, decay, label_ratio))
+  variance, k, decay, label_ratio = (np.asarray(a, np.float64).ravel()[keep.ravel()]
+                                     for a in (variance, k, decay, label_ratio))
   if not variance.size:
     return np.zeros(2, np.float32), 1.0
   reach = SETDOWN_REACH / float(decay.min())
@@ -549,7 +550,8 @@ def _spectrum_kernel(
   h(−k,t) = h(k,t)*, the same sums in the other order, so half the phases are evaluated. Threads run over rows
   k_x = 0…N/2 (of rows 0 and N/2, which mirror onto themselves, the cells k_y ≤ N/2), each doing ``chunk``
   consecutive cells of its row (the whole row on the CPU device, where per-thread overhead dominates; one cell
-  on CUDA). ω is float64, so that a phase stays exact at late times (``_phasor``; a float32 ω, off by 3e-8 of itself, moves a wave 15 cm in 116 days)."""
+  on CUDA). ω is float64, so that a phase stays exact at late times (``_phasor``; a float32 ω, off by 3e-8 of
+  itself, moves a wave 15 cm in 116 days)."""
   s, mx, c = wp.tid()
   if dirty[s] == 0:
     return
@@ -631,7 +633,8 @@ def _spectrum_lanes_kernel(
     bi = h0_minus_im[mx, v]
     kx = khat_x[mx, v]
     ky = khat_y[mx, v]
-    z0r, z0i, z1r, z1i, z2r, z2i = lane_vector(), lane_vector(), lane_vector(), lane_vector(), lane_vector(), lane_vector()
+    z0r, z0i, z1r, z1i = lane_vector(), lane_vector(), lane_vector(), lane_vector()
+    z2r, z2i = lane_vector(), lane_vector()
     for lane in range(LANES):
       z0, z1, z2 = _spectrum_cell(w[lane], t, wp.vec2(ar[lane], ai[lane]), wp.vec2(br[lane], bi[lane]),
                                   wp.vec2(kx[lane], ky[lane]))
@@ -1862,18 +1865,18 @@ class Ocean:
                     inputs=[transform.out_re, transform.out_im, st.dirty, st.target, nl, count, first, chunk,
                             st.layer_shape, st.layer_grid], device=dev, record_cmd=True),
         ]
-    if not replay:
-      for cmd in st.commands:
-        cmd.launch()
-    elif st.graph is None:  # run once, then record: a CPU capture records launches without running them
-      for cmd in st.commands:
-        cmd.launch()
-      with wp.ScopedCapture(device=st.device) as capture:
-        for cmd in st.commands:
-          cmd.launch()
-      st.graph = capture.graph
-    else:
+    if replay and st.graph is not None:
       wp.capture_launch(st.graph)
+      return
+    def launch_all():
+      for cmd in st.commands:
+        cmd.launch()
+
+    launch_all()
+    if replay:  # recorded after this run: a CPU capture records launches without running them
+      with wp.ScopedCapture(device=st.device) as capture:
+        launch_all()
+      st.graph = capture.graph
 
   def refresh(self, t: float, device=None, clock=None):
     """Makes the snapshots that bracket time ``t`` (s) current on ``device``; host-driven. Snapshots still
@@ -1932,7 +1935,8 @@ class Ocean:
   # -- Python queries --------------------------------------------------------------------------------------
 
   def _launch_points(self, kernel, dtype, xyz, t: float, device) -> np.ndarray:
-    if isinstance(t, (bool, np.bool_)) or not (isinstance(t, numbers.Real) or (isinstance(t, np.ndarray) and t.ndim == 0)):
+    number = isinstance(t, numbers.Real) or (isinstance(t, np.ndarray) and t.ndim == 0)
+    if isinstance(t, (bool, np.bool_)) or not number:
       raise ValueError(f"t must be a time in seconds (a number), got {t!r}")  # '1.0' and True were taken as 1 s
     t = float(t)
     if not math.isfinite(t):

@@ -97,6 +97,22 @@ def check_range(name: str, value: float, lo: float, hi: float, unit: str = "") -
   return value
 
 
+def check_resolution(value, name: str = "resolution") -> int:
+  """An FFT grid's cells per edge as an int, a power of two in [64, 1024] (numpy integers too), or a ValueError
+  naming ``name``."""
+  if (isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not 64 <= value <= 1024
+      or value & (value - 1)):
+    raise ValueError(f"{name} must be a power of two in [64, 1024], got {value!r}")
+  return int(value)
+
+
+def gravity_tilted(gravity) -> np.ndarray:
+  """Whether each gravity vector (…, 3) (m/s²) points off −z, sideways or up (zero gravity does not): the
+  water surface stays horizontal, and hydro takes its vertical part only."""
+  g = np.asarray(gravity, float)
+  return (np.abs(g[..., :2]).sum(axis=-1) > 1e-6 * np.linalg.norm(g, axis=-1)) | (g[..., 2] > 0.0)
+
+
 MAX_SEED = 2**31 - 1
 """Largest hydro seed: the random streams hash 32-bit seeds (2**32 gave seed 0's points)."""
 
@@ -171,15 +187,12 @@ class FFTOption:
   def __post_init__(self):
     check_range("wind_speed", self.wind_speed, 0.1, 60.0)
     _check_finite("wind_direction", self.wind_direction)
-    n = self.resolution
-    if (isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) or n < 64 or n > 1024
-        or n & (n - 1)):
-      raise ValueError(f"resolution must be a power of two in [64, 1024], got {n!r}")
+    n = check_resolution(self.resolution)
     check_positive("size", self.size)
     check_range("choppiness", self.choppiness, 0.0, 2.0)
     if isinstance(self.seed, (bool, np.bool_)) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
       raise ValueError(f"seed must be a non-negative int, got {self.seed!r}")
-    object.__setattr__(self, "resolution", int(n))  # numpy integers as Python ints (frozen dataclass)
+    object.__setattr__(self, "resolution", n)  # numpy integers as Python ints (frozen dataclass)
     object.__setattr__(self, "seed", int(self.seed))
     if self.spectrum not in SPECTRA:
       raise ValueError(f"spectrum must be one of {SPECTRA}, got {self.spectrum!r}")

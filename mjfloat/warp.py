@@ -11,8 +11,8 @@ offset. Its time starts at the largest ``d.time`` on the first call and then adv
 per-world increase of ``d.time`` since the previous call, in whole time steps. Worlds that are reset (time
 jumps back, or ahead by more than ``CLOCK_JUMP_STEPS``) do not move the sea for the others, and repeated
 calls at one state (RK4 stages, extra forward calls) do not move it. Worlds with different time steps share
-it too: it advances by the largest. Gerstner and calm water are analytic and need no clock: each world uses the same clock too, so
-that all ocean kinds behave alike.
+it too: it advances by the largest. Gerstner and calm water are analytic and need no clock: each world uses
+the same clock too, so that all ocean kinds behave alike.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import weakref
 import numpy as np
 import warp as wp
 
-from mjfloat.types import HOST_KERNEL_LOCK, PASSIVE_OFF
+from mjfloat.types import HOST_KERNEL_LOCK, PASSIVE_OFF, gravity_tilted
 
 wp.set_module_options({"enable_backward": False})
 
@@ -176,8 +176,7 @@ class WarpHook:
                        "hydro.detach_model(m), or mjfloat.detach(m) where that Hydro is out of reach")
     _check_model_fields(hydro, m)
     gravity = m.opt.gravity.numpy().reshape(-1, 3)  # read back once, as the fields above
-    norm = np.linalg.norm(gravity, axis=1)
-    tilted = (norm > 0) & ((np.abs(gravity[:, :2]).sum(axis=1) > 1e-6 * norm) | (gravity[:, 2] > 0))
+    tilted = gravity_tilted(gravity)
     if tilted.any():
       warnings.warn(f"m.opt.gravity is not along -z in worlds {np.flatnonzero(tilted)[:8].tolist()} (e.g. "
                     f"{gravity[np.flatnonzero(tilted)[0]].tolist()}): the water surface stays horizontal and hydro "

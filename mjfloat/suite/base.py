@@ -27,6 +27,7 @@ from dm_control.suite import base
 
 import mjfloat
 from mjfloat import ocean as ocean_lib
+from mjfloat.types import check_resolution
 
 # --------------------------------------------------------------------------------------------------------
 # Sea state
@@ -135,11 +136,8 @@ class SeaState:
                 if k in kwargs and v is not None and v[0] != v[1]]
       if ranged:
         raise ValueError(f"random_sea=False needs fixed values, but {ranged} are ranges")
-    resolution = kwargs.get("resolution", DEFAULT_RESOLUTION)
-    if isinstance(resolution, (bool, np.bool_)) or not isinstance(resolution, (int, np.integer)) or not (
-        64 <= resolution <= 1024 and resolution & (resolution - 1) == 0):  # Ocean.fft's range, checked at load
-      raise ValueError(f"sea-state keyword 'resolution' must be a power of two in [64, 1024], got {resolution!r}")
-    self.resolution = int(resolution)
+    # Ocean.fft's range, checked at load (16 was taken, and failed at reset)
+    self.resolution = check_resolution(kwargs.get("resolution", DEFAULT_RESOLUTION), "sea-state keyword 'resolution'")
     self.size = kwargs.get("size")
     if self.size is not None:
       self.size = _fixed("size", self.size, 1.0, 1e5)
