@@ -47,12 +47,11 @@ the rigid body the floating body belongs to (itself and the bodies welded to it)
 articulated body it is that segment's, which takes away more of a light segment's drag than the whole tree's
 inertia would.
 
-Added mass: the body's equivalent ellipsoid (same volume covariance) carries Lamb's (1932, *Hydrodynamics*,
-§373) added mass and added inertia in unbounded fluid; where that ellipsoid is far larger than the body (two
-hulls side by side, a ring), pieces of the body carry theirs (``surface.ellipsoid_pieces``,
-``pieces_added_mass``). It is scaled by the submerged volume fraction (at a rigid
+Added mass: that of the body in unbounded fluid, from its potential flow at load (``potential``: Lamb's
+for a body that is an ellipsoid, a source panel method otherwise). It is scaled by the submerged volume fraction (at a rigid
 free surface a half-submerged body keeps half its deep added mass: the high-frequency limit). The body
-carries it as extra inertia at the ellipsoid's centre (1.4 m above the COM of the ballasted spar buoy):
+carries it as extra inertia at the centre where its couplings are least (``potential.carried_added_mass``; 1.4 m
+above the COM of the ballasted spar buoy):
 Jᵀ·M_a·J, couplings between dofs included, goes into the mass matrix inside the callback, which also
 refactors it, so it acts implicitly; and the velocity-product terms of that inertia
 (Kirchhoff's equations: the Munk moment v×M_t·v, the gyroscopic ω×M_r·ω, the centripetal accelerations of
@@ -85,12 +84,9 @@ retardation function (Cummins 1962), which a stateless step cannot.
 
 from __future__ import annotations
 
-import math
-
-import numpy as np
 import warp as wp
 
-from mjfloat.ocean import (label_drift, query_clock, water_acceleration_at, water_and_head_at,
+from mjfloat.ocean import (label_drift, query_clock, snapshot_span, water_acceleration_at, water_and_head_at,
                            water_and_head_finite, water_and_wave_head)
 from mjfloat.sampling import step_key, stratum_uniforms, stream_seed, surface_point
 from mjfloat.types import OceanData, finite, finite3, finite_time
@@ -151,92 +147,6 @@ FLAG_NAN_FORCE = 2
 FLAG_CALLBACK_FAILED = 4
 """Flag bit of the CPU hook: its evaluation raised (the callback warns with the error, once per new one), so it
 added no force, and its wrench and submerged fractions read zero."""
-
-
-# ----------------------------------------------------------------------------------------------------------
-# Host: added-mass coefficients of an ellipsoid
-# ----------------------------------------------------------------------------------------------------------
-
-
-def carlson_rd(x: float, y: float, z: float) -> float:
-  """Carlson's symmetric elliptic integral R_D(x, y, z) = (3/2)∫₀^∞ dt / ((t + z)·√((t + x)(t + y)(t + z))),
-  by the duplication theorem (Carlson 1995, *Numerical computation of real or complex elliptic integrals*,
-  Numer. Algorithms 10, algorithm for R_D), to float64 round-off for any x, y ≥ 0 (not both zero), z > 0."""
-  total, power = 0.0, 1.0
-  for _ in range(200):
-    sx, sy, sz = math.sqrt(x), math.sqrt(y), math.sqrt(z)
-    lam = sx * sy + sx * sz + sy * sz
-    total += power / (sz * (z + lam))
-    power *= 0.25
-    x, y, z = 0.25 * (x + lam), 0.25 * (y + lam), 0.25 * (z + lam)
-    mean = 0.2 * (x + y + 3.0 * z)
-    if max(abs(x - mean), abs(y - mean), abs(z - mean)) < 1e-4 * mean:
-      break
-  dx, dy, dz = (mean - x) / mean, (mean - y) / mean, (mean - z) / mean
-  ea, eb = dx * dy, dz * dz
-  ec, ed, ee = ea - eb, ea - 6.0 * eb, ea - 6.0 * eb + 2.0 * (ea - eb)
-  series = (1.0 + ed * (-3.0 / 14.0 + 9.0 / 88.0 * ed - 4.5 / 26.0 * dz * ee)
-            + dz * (ee / 6.0 + dz * (-9.0 / 22.0 * ec + 3.0 / 26.0 * dz * ea)))
-  return 3.0 * total + power * series / (mean * math.sqrt(mean))
-
-
-def lamb_integrals(axes: np.ndarray) -> np.ndarray:
-  """α_i = a1·a2·a3 ∫₀^∞ dλ / ((a_i² + λ)·Δ(λ)), Δ = √Π(a_j² + λ) (Lamb 1932, §373); Σα_i = 2. As Carlson's
-  α_i = (2/3)·a1·a2·a3·R_D(a_j², a_k², a_i²), exact for plates and needles too (a fixed 400-node quadrature
-  had lost 77% of a 1000:1 disc's heave)."""
-  a2 = np.asarray(axes, float) ** 2
-  scale = a2.max()  # R_D is homogeneous of degree −3/2: work on O(1) numbers
-  product = math.sqrt(float(np.prod(a2 / scale)))
-  return np.array([2.0 / 3.0 * product * carlson_rd(a2[(i + 1) % 3] / scale, a2[(i + 2) % 3] / scale, a2[i] / scale)
-                   for i in range(3)])
-
-
-def ellipsoid_added_mass(axes: np.ndarray, density: float) -> tuple[np.ndarray, np.ndarray]:
-  """Added mass (kg) along and added inertia (kg·m²) about the principal axes of a fully submerged
-  ellipsoid with semi-axes ``axes`` (m): m_i = ρV·α_i/(2 − α_i) and, for rotation about axis 1,
-  I_1 = ρV/5·(a2² − a3²)²·(α3 − α2) / (2(a2² − a3²) + (a2² + a3²)(α2 − α3)), cyclically (Lamb 1932, §373)."""
-  axes = np.asarray(axes, float)
-  volume = 4.0 / 3.0 * np.pi * np.prod(axes)
-  alpha = lamb_integrals(axes)
-  mass = density * volume * alpha / (2.0 - alpha)
-  inertia = np.zeros(3)
-  for i in range(3):
-    j, k = (i + 1) % 3, (i + 2) % 3
-    d2 = axes[j] ** 2 - axes[k] ** 2
-    if abs(d2) < 1e-9 * axes.max() ** 2:
-      continue
-    denom = 2.0 * d2 + (axes[j] ** 2 + axes[k] ** 2) * (alpha[j] - alpha[k])
-    inertia[i] = density * volume / 5.0 * d2**2 * (alpha[k] - alpha[j]) / denom
-  return mass, inertia
-
-
-def _cross_matrix(v: np.ndarray) -> np.ndarray:
-  return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
-def pieces_added_mass(pieces: list[tuple[np.ndarray, np.ndarray, np.ndarray]], density: float):
-  """Added mass of a body made of pieces, each given by its equivalent ellipsoid (centre m, semi-axes m,
-  axes as columns): (centre m, M_t kg, M_r kg·m²), 3×3 in the pieces' frame, the added mass carried at
-  ``centre``. The pieces' added masses add, without interaction between them (as in strip theory): a piece
-  at d from the centre adds M_t,i to M_t and M_r,i − [d]×·M_t,i·[d]× to M_r (the kinetic energy of its
-  added mass as the body turns). The centre is the point that minimises the coupling Σ M_t,i·[d_i]×
-  between translation and rotation (least squares), which is left out: zero for one piece and for pieces
-  placed symmetrically, such as a catamaran's hulls."""
-  trans, rot, centres = [], [], []
-  for centre, semi, axes in pieces:
-    am, ai = ellipsoid_added_mass(semi, density)
-    trans.append(axes @ np.diag(am) @ axes.T)
-    rot.append(axes @ np.diag(ai) @ axes.T)
-    centres.append(np.asarray(centre, float))
-  total = sum(trans)
-  if len(pieces) == 1 or not np.any(total):
-    centre = centres[0] if len(pieces) == 1 else np.mean(centres, axis=0)
-  else:
-    basis = np.stack([(total @ _cross_matrix(e)).ravel() for e in np.eye(3)], axis=1)
-    target = sum(t @ _cross_matrix(c) for t, c in zip(trans, centres)).ravel()
-    centre = np.linalg.lstsq(basis, target, rcond=None)[0]
-  inertia = sum(r - _cross_matrix(c - centre) @ t @ _cross_matrix(c - centre) for t, r, c in zip(trans, rot, centres))
-  return centre, total, 0.5 * (inertia + inertia.T)
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -453,8 +363,10 @@ def pressure_acceleration(ocean: OceanData, p: wp.vec3, t: wp.float64, g: float)
 
 
 PLANE_TURN_STEP = 0.01
-"""Half-step of the central difference in time that gives the water plane's turning rate, s: short against any
-wave period (an error of (ω·δ)²/6, 6e-4 at 1 s)."""
+"""Half-step δ of the central difference in time that gives the water plane's turning rate, s: short against
+any wave period (an error of (ω·δ)²/6, 6e-4 at 1 s). On the FFT sea the difference is cut to the snapshot
+pair of the query (``ocean.snapshot_span``): a step past it had read NaN water for an ``ocean_dt`` under
+0.01 s, and every body took no force."""
 
 
 @wp.func
@@ -509,10 +421,15 @@ def water_plane_kernel(
   water_vel_out[world, hb] = wp.vec3(centre[1], centre[2], centre[3])
   if plane_turn == 0:
     return
-  half_step = float(PLANE_TURN_STEP)
-  later = _plane_slopes(ocean, p, r, t + wp.float64(half_step), linear_pressure)
-  earlier = _plane_slopes(ocean, p, r, t - wp.float64(half_step), linear_pressure)
-  rate = (later - earlier) / (2.0 * half_step)
+  span = snapshot_span(ocean)  # the FFT sea's differences stay within its snapshot pair (ocean_dt < 2δ)
+  t_later = wp.min(t + wp.float64(PLANE_TURN_STEP), span[1])
+  t_earlier = wp.max(t - wp.float64(PLANE_TURN_STEP), span[0])
+  if t_later <= t_earlier:  # a query past its pair (stale): its water is NaN or clamped, as at t itself
+    t_later = t + wp.float64(PLANE_TURN_STEP)
+    t_earlier = t - wp.float64(PLANE_TURN_STEP)
+  later = _plane_slopes(ocean, p, r, t_later, linear_pressure)
+  earlier = _plane_slopes(ocean, p, r, t_earlier, linear_pressure)
+  rate = (later - earlier) / float(t_later - t_earlier)
   water_spin_out[world, hb] = wp.vec3(rate[1], -rate[0], 0.0)
 
 

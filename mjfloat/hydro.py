@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 import warp as wp
 
-from mjfloat import forces, mjcf, sampling, surface
+from mjfloat import forces, mjcf, potential, sampling, surface
 from mjfloat.ocean import Ocean
 from mjfloat.types import PASSIVE_OFF, HydroOption, OceanKind
 
@@ -61,10 +61,11 @@ class BodyInfo:
     area: their area, m².
     points: random surface points per step.
     triangles: triangles of its surface.
-    added_mass: principal values of its added mass when fully submerged, kg (Lamb's, of its ellipsoids).
+    added_mass: principal values of its added mass when fully submerged, kg (``potential.body_added_mass``).
     added_inertia: principal values of its added inertia about the centre that carries it, kg·m².
     overlap: volume shared by its geoms, counted once in ``volume``, m³ (0 for one geom).
-    ellipsoids: pieces whose equivalent ellipsoids give its added mass (``surface.ellipsoid_pieces``).
+    panels: panels of the source panel method that gave its added mass; 0 where Lamb's ellipsoid did (a body
+      that is an ellipsoid, or whose surface is open).
   """
 
   body_id: int
@@ -77,7 +78,7 @@ class BodyInfo:
   added_mass: np.ndarray
   added_inertia: np.ndarray
   overlap: float = 0.0
-  ellipsoids: int = 1
+  panels: int = 0
 
 
 class _DeviceTables:
@@ -436,10 +437,8 @@ class Hydro:
       hbody["cell"].append((ncell, ncell + len(body_cells)))
       ncell += len(body_cells)
       shared = body_cells if union and len(body_cells) else None  # counted twice by the geoms' triangles
-      whole = not all(s.closed for s in geoms)  # pieces are cut from closed surfaces only
-      pieces = [(all_tris, shared)] if whole else surface.ellipsoid_pieces(all_tris, shared)
-      centre, added_t, added_r = forces.pieces_added_mass([surface.equivalent_ellipsoid(*p) for p in pieces],
-                                                          opt.density)
+      centre, added_t, added_r, panels = potential.body_added_mass(
+        all_tris, opt.density, np.concatenate(exposed), shared, closed=all(s.closed for s in geoms))
       if not opt.added_mass:
         added_t, added_r = np.zeros((3, 3)), np.zeros((3, 3))
       am, ai = np.linalg.eigvalsh(added_t), np.linalg.eigvalsh(added_r)
@@ -457,7 +456,7 @@ class Hydro:
         self.uncoupled_bodies.append(body_id)
       hbody["added_spread"].append((am.min(), am.max(), ai.min(), ai.max()))  # eigenvalues, fully submerged
       self.bodies.append(BodyInfo(body_id, model.body(body_id).name, [s.geom_id for s in geoms], volume,
-                                  float(areas.sum()), nslot - slot0, ntri - tri0, am, ai, overlap, len(pieces)))
+                                  float(areas.sum()), nslot - slot0, ntri - tri0, am, ai, overlap, panels))
     rigid = _welded_groups(model, hbody["body"])
     subtreenum = np.ones(model.nbody, np.int32)
     for b in range(model.nbody - 1, 0, -1):  # bodies are in depth-first order: children after parents

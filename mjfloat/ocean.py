@@ -1083,6 +1083,17 @@ def _gerstner_label(ocean: OceanData, xy: wp.vec2, t: wp.float64) -> wp.vec2:
 
 
 @wp.func
+def snapshot_span(ocean: OceanData) -> wp.vec2d:
+  """Times (s) of the two snapshots that the FFT sea's queries interpolate between: a difference in time
+  taken within them differentiates the interpolant itself; outside them the water is clamped, or NaN. The
+  whole line for the analytic seas."""
+  if ocean.kind != 2:
+    return wp.vec2d(wp.float64(-1e300), wp.float64(1e300))
+  start = wp.float64(ocean.slot_index[ocean.pair[0]]) * ocean.ocean_dt
+  return wp.vec2d(start, start + ocean.ocean_dt)
+
+
+@wp.func
 def query_clock(ocean: OceanData, t: wp.float64):
   """The part of a query at time t (s) that all points share: what the pre-blended grids offer at t (0:
   nothing, 1: the blended fields, 2: also the label grid), the slots of the two snapshots, and the Hermite

@@ -722,36 +722,14 @@ LAMB_RTOL = 1e-3
 
 
 def test_added_mass_coefficients_match_lamb():
-  from mjfloat import forces
+  from mjfloat import potential
 
-  sphere, spin = forces.ellipsoid_added_mass(np.array([1.0, 1.0, 1.0]), 1000.0)
+  sphere, spin = potential.ellipsoid_added_mass(np.array([1.0, 1.0, 1.0]), 1000.0)
   np.testing.assert_allclose(sphere / (1000.0 * 4 / 3 * np.pi), 0.5, rtol=LAMB_RTOL)  # k = 1/2
   assert np.all(spin == 0.0)
-  prolate, _ = forces.ellipsoid_added_mass(np.array([2.0, 1.0, 1.0]), 1000.0)
+  prolate, _ = potential.ellipsoid_added_mass(np.array([2.0, 1.0, 1.0]), 1000.0)
   # 2:1 prolate spheroid: k1 = 0.210 along, k2 = 0.704 across (Lamb's table)
   np.testing.assert_allclose(prolate / (1000.0 * 4 / 3 * np.pi * 2), [0.2100, 0.7042, 0.7042], rtol=LAMB_RTOL)
-
-
-CLIP_RTOL = 1e-9
-"""Volume and first moment of the two sides of a clipped solid against the whole (float64)."""
-
-
-def test_clipped_solids_keep_volume_and_first_moment():
-  from mjfloat import surface
-
-  rng = np.random.default_rng(0)
-  for geom_type, size in [(mujoco.mjtGeom.mjGEOM_BOX, [1.0, 0.5, 0.25]), (mujoco.mjtGeom.mjGEOM_CAPSULE, [0.3, 1.0, 0]),
-                          (mujoco.mjtGeom.mjGEOM_ELLIPSOID, [0.6, 0.1, 0.03])]:
-    verts, faces = surface.primitive_mesh(geom_type, np.array(size))
-    tris = verts[faces]
-    volume, centroid, _ = surface.solid_moments(tris)
-    for _ in range(5):
-      normal = rng.normal(size=3)
-      normal /= np.linalg.norm(normal)
-      offset = normal @ centroid + rng.uniform(-0.5, 0.5) * np.ptp(tris @ normal) / 2
-      sides = [surface.solid_moments(surface.clip_closed(tris, n, o)) for n, o in ((normal, offset), (-normal, -offset))]
-      assert sum(v for v, _, _ in sides) == pytest.approx(volume, rel=CLIP_RTOL)
-      np.testing.assert_allclose(sum(v * c for v, c, _ in sides), volume * centroid, atol=CLIP_RTOL * volume)
 
 
 def _torus_tris(major: float, minor: float, around: int = 48, tube: int = 24) -> np.ndarray:
@@ -765,27 +743,90 @@ def _torus_tris(major: float, minor: float, around: int = 48, tube: int = 24) ->
   return verts[faces]
 
 
-def test_compact_shapes_keep_one_equivalent_ellipsoid():
-  """Boxes, cylinders, capsules, spheres and ellipsoids are not cut: their added mass stays Lamb's for one
-  ellipsoid (exact for an ellipsoid)."""
-  from mjfloat import surface
+PANEL_LAMB_RTOL = 0.03
+"""Panel-method added mass of spheres and ellipsoids of 320 and 5120 triangles against Lamb's for the
+ellipsoid of their volume, translation and rotation (measured +0.3% to +2.4%: the panels' first-order error,
+and the facets)."""
 
-  for geom_type, size in [(mujoco.mjtGeom.mjGEOM_BOX, [2.0, 0.5, 0.25]), (mujoco.mjtGeom.mjGEOM_CYLINDER, [0.3, 2.0, 0]),
-                          (mujoco.mjtGeom.mjGEOM_CAPSULE, [0.3, 1.0, 0]), (mujoco.mjtGeom.mjGEOM_SPHERE, [1.0, 0, 0]),
-                          (mujoco.mjtGeom.mjGEOM_ELLIPSOID, [0.6, 0.1, 0.03])]:
-    verts, faces = surface.primitive_mesh(geom_type, np.array(size))
-    assert len(surface.ellipsoid_pieces(verts[faces])) == 1, geom_type
-
-
-CATAMARAN_RTOL = 1e-6
-"""Added mass of separate hulls in one body against the sum of one hull's (float64 tables)."""
+PLATE_TABLE_RTOL = 0.05
+"""Panel-method heave added mass of thin rectangular plates (t/a = 0.01) and a thin disc (t/R = 0.02)
+against the zero-thickness values, K·ρπa²b/4 (Brennen 1982, *A review of added mass and fluid inertial
+forces*, table for rectangular plates: K = 0.579 at b/a = 1, 0.757 at 2) and (8/3)·ρR³ (Lamb 1932, §373):
+measured 3% under them (panels larger than the thickness). The ellipsoid of equal volume covariance had
+given the square plate +56% and the disc +38%."""
 
 
-@pytest.mark.parametrize("offsets", [(-1.5, 1.5), (-3.0, 0.0, 3.0)], ids=["catamaran", "trimaran"])
+@pytest.mark.parametrize("subdivisions", [2, 4], ids=["320", "5120"])
+@pytest.mark.parametrize("axes", [(1.0, 1.0, 1.0), (3.0, 1.0, 0.5), (1.0, 1.0, 0.2)], ids=["sphere", "triaxial", "oblate"])
+def test_panel_added_mass_of_ellipsoids_matches_lamb(axes, subdivisions):
+  from mjfloat import potential, surface
+
+  verts, faces = surface._icosphere(subdivisions)
+  tris = (verts / np.linalg.norm(verts, axis=1, keepdims=True) * np.array(axes))[faces]
+  volume = surface.solid_moments(tris)[0]
+  semi = np.array(axes) * (volume / (4.0 / 3.0 * np.pi * np.prod(axes))) ** (1.0 / 3.0)
+  trans, rot = potential.ellipsoid_added_mass(semi, RHO)
+  matrix, panels = potential.added_mass_matrix(tris, RHO)
+  assert panels > 1000
+  np.testing.assert_allclose(np.diag(matrix)[:3], trans, rtol=PANEL_LAMB_RTOL)
+  np.testing.assert_allclose(np.diag(matrix)[3:], rot, rtol=PANEL_LAMB_RTOL, atol=PANEL_LAMB_RTOL * trans.max())
+  np.testing.assert_allclose(matrix - np.diag(np.diag(matrix)), 0.0, atol=PANEL_LAMB_RTOL * trans.max())
+
+
+@pytest.mark.parametrize("size, expected", [((0.5, 0.5, 0.005), 0.579 * np.pi / 4), ((1.0, 0.5, 0.005), 0.757 * np.pi / 4 * 2),
+                                            ((1.0, 0.01), 8.0 / 3.0)], ids=["square", "2:1", "disc"])
+def test_panel_added_mass_of_thin_plates_matches_the_tables(size, expected):
+  from mjfloat import potential, surface
+
+  geom = mujoco.mjtGeom.mjGEOM_BOX if len(size) == 3 else mujoco.mjtGeom.mjGEOM_CYLINDER
+  verts, faces = surface.primitive_mesh(geom, np.array([*size, 0.0][:3]))
+  matrix, _ = potential.added_mass_matrix(verts[faces], RHO)
+  assert matrix[2, 2] == pytest.approx(expected * RHO, rel=PLATE_TABLE_RTOL)
+
+
+PANEL_CENTRE_ATOL = 1e-3
+"""Centre of a sphere's added mass off its centre, m (a 1 m sphere placed 2 m from the origin)."""
+
+
+def test_added_mass_is_carried_at_the_centre_of_symmetry():
+  """About the origin an off-centre sphere couples translation and rotation (−M_t·[c]×); the carried
+  centre is the sphere's, where the coupling and the rotational part vanish."""
+  from mjfloat import potential, surface
+
+  verts, faces = surface._icosphere(2)
+  centre = np.array([1.2, -0.8, 1.4])
+  tris = (verts / np.linalg.norm(verts, axis=1, keepdims=True) + centre)[faces]
+  matrix, _ = potential.added_mass_matrix(tris, RHO)
+  carried, trans, rot = potential.carried_added_mass(matrix)
+  np.testing.assert_allclose(carried, centre, atol=PANEL_CENTRE_ATOL)
+  assert np.abs(rot).max() < PANEL_LAMB_RTOL * trans.max()
+
+
+def test_ellipsoid_geoms_take_lambs_added_mass_and_other_shapes_the_panels():
+  """Spheres and ellipsoids are their equivalent ellipsoids, whose added mass Lamb gives exactly; a box,
+  cylinder or capsule is not (``potential.ELLIPSOID_EXCESS``)."""
+  for geom, size, panels in [("sphere", "0.5", False), ("ellipsoid", "0.6 0.1 0.03", False), ("box", "1 .5 .25", True),
+                             ("cylinder", "0.3 1", True), ("capsule", "0.3 1", True)]:
+    xml = f'<mujoco><worldbody><body><freejoint/><geom type="{geom}" size="{size}" density="300"/></body></worldbody></mujoco>'
+    with warnings.catch_warnings():
+      warnings.simplefilter("ignore")  # simple bodies: the tables are what is checked here
+      body = mjfloat.Hydro(mujoco.MjModel.from_xml_string(xml)).bodies[0]
+    assert (body.panels > 0) == panels, geom
+
+
+CATAMARAN_RTOL = 0.03
+"""Added mass of capsule hulls in one body, 30 hull diameters apart, against the sum of one hull's: their
+interaction, which the panels keep, falls off as the cube of the distance; the hulls together are solved
+on panels of two triangles, one hull alone on its triangles bisected (the panel method's first-order error
+differs by about 1% between the two). The centre where they carry it, against the middle hull's, as a share
+of their span."""
+
+
+@pytest.mark.parametrize("offsets", [(-9.0, 9.0), (-18.0, 0.0, 18.0)], ids=["catamaran", "trimaran"])
 def test_hulls_side_by_side_add_their_own_added_mass(offsets):
-  """Capsule hulls 3 m apart in one body: the equivalent ellipsoid of all of them was a flat disc with
-  17–33 times their heave added mass (and a cut through the centroid halves a trimaran's middle hull). Each
-  hull now carries its own; rolling, each hull's added mass moves with it (the parallel-axis term)."""
+  """Capsule hulls far apart in one body: each carries its own added mass and, rolling, moves it with
+  it (the parallel-axis term). The equivalent ellipsoid of all of them had been a flat disc with 17–33
+  times their heave added mass."""
   hull = '<geom type="capsule" size="0.3 1.5" euler="0 90 0" pos="0 {y} 0" density="300"/>'
   one = mujoco.MjModel.from_xml_string(f"<mujoco><worldbody><body><freejoint/>{hull.format(y=0)}</body></worldbody></mujoco>")
   many = mujoco.MjModel.from_xml_string(
@@ -795,13 +836,13 @@ def test_hulls_side_by_side_add_their_own_added_mass(offsets):
     single, hulls = mjfloat.Hydro(one)._host, mjfloat.Hydro(many)._host
   trans = single["hbody_added_trans"][0].astype(float)
   np.testing.assert_allclose(hulls["hbody_added_trans"][0], len(offsets) * trans, rtol=CATAMARAN_RTOL,
-                             atol=1e-6 * trans.max())
+                             atol=CATAMARAN_RTOL * trans.max())
   roll = np.zeros((3, 3))
   for y in offsets:
     cross = np.array([[0, 0, y], [0, 0, 0], [-y, 0, 0]])
     roll += single["hbody_added_rot"][0].astype(float) - cross @ trans @ cross
-  np.testing.assert_allclose(hulls["hbody_added_rot"][0], roll, rtol=CATAMARAN_RTOL, atol=1e-5 * roll.max())
-  np.testing.assert_allclose(hulls["hbody_added_centre"][0], 0.0, atol=1e-6)
+  np.testing.assert_allclose(hulls["hbody_added_rot"][0], roll, rtol=CATAMARAN_RTOL, atol=CATAMARAN_RTOL * roll.max())
+  np.testing.assert_allclose(hulls["hbody_added_centre"][0], 0.0, atol=CATAMARAN_RTOL * np.ptp(offsets))
 
 
 UNION_ADDED_MASS_RTOL = 0.01
@@ -821,20 +862,19 @@ def test_a_geom_inside_another_leaves_the_added_mass_alone():
   np.testing.assert_allclose(np.diag(hydro._host["hbody_added_trans"][0]), sphere, rtol=UNION_ADDED_MASS_RTOL)
 
 
-RING_ADDED_MASS_RTOL = 0.3
+RING_ADDED_MASS_RTOL = 0.1
 """A slender ring's added mass along its axis against strip theory, ρ·πr²·2πR (each section moves across
-its own axis; the 2-D added mass of a circle is its displaced mass): the pieces' ellipsoids are short arcs,
-whose cross-flow added mass is below the slender value, and their interaction is left out (measured −24%).
-The single equivalent ellipsoid, a disc, gave 13 times the strip value."""
+its own axis; the 2-D added mass of a circle is its displaced mass), which neglects the flow around the
+tube's ends and between opposite sides: the panels give 6% under it. Ellipsoid pieces without interaction
+gave −24%, the single equivalent ellipsoid, a disc, 13 times the strip value."""
 
 
 def test_ring_axial_added_mass_against_strip_theory():
-  from mjfloat import forces, surface
+  from mjfloat import potential
 
-  major, minor, density = 0.35, 0.071, 1025.0
-  pieces = surface.ellipsoid_pieces(_torus_tris(major, minor))
-  _, trans, _ = forces.pieces_added_mass([surface.equivalent_ellipsoid(*p) for p in pieces], density)
-  strip = density * np.pi * minor**2 * 2 * np.pi * major
+  major, minor = 0.35, 0.071
+  _, trans, _, _ = potential.added_mass(_torus_tris(major, minor), RHO)
+  strip = RHO * np.pi * minor**2 * 2 * np.pi * major
   assert trans[2, 2] == pytest.approx(strip, rel=RING_ADDED_MASS_RTOL)
   assert abs(trans[0, 0] - trans[1, 1]) < 1e-3 * trans[2, 2]  # the ring is round in its plane
 
@@ -847,13 +887,13 @@ def test_added_mass_of_plates_and_needles_reaches_the_thin_limits():
   """Lamb's integrals by Carlson's R_D: a disc of radius a has heave added mass (8/3)·ρ·a³ and rotational
   (16/45)·ρ·a⁵ about a diameter, a needle its displaced mass across (e.g. Newman 1977, §4.15). A fixed
   quadrature had given a 1000:1 disc 0.3% of its heave added mass, and a 3 × 3 m, 2 mm plate 18 kg."""
-  from mjfloat import forces
+  from mjfloat import potential
 
   rho = 1000.0
-  disc, disc_spin = forces.ellipsoid_added_mass(np.array([1.0, 1.0, 1e-3]), rho)
+  disc, disc_spin = potential.ellipsoid_added_mass(np.array([1.0, 1.0, 1e-3]), rho)
   assert disc[2] == pytest.approx(8.0 / 3.0 * rho, rel=PLATE_RTOL)
   np.testing.assert_allclose(disc_spin[:2], 16.0 / 45.0 * rho, rtol=PLATE_RTOL)
-  needle, _ = forces.ellipsoid_added_mass(np.array([1.0, 1e-3, 1e-3]), rho)
+  needle, _ = potential.ellipsoid_added_mass(np.array([1.0, 1e-3, 1e-3]), rho)
   np.testing.assert_allclose(needle[1:], rho * 4.0 / 3.0 * np.pi * 1e-6, rtol=PLATE_RTOL)
 
 

@@ -92,6 +92,43 @@ def test_the_water_plane_turns_as_fast_as_its_slopes_change(depth):
       np.testing.assert_allclose(spin, [rate[1], -rate[0]], rtol=WATER_SPIN_RTOL, atol=WATER_SPIN_RTOL * scale)
 
 
+FFT_WATER_SPIN_RTOL = 0.05
+"""The same on the FFT sea, whose snapshots' cubic interpolant bends over the 10 ms of the rate's difference
+(against 0.2 ms for the check; measured 4% at one of three instants with 50 ms snapshots)."""
+
+
+@pytest.mark.parametrize("ocean_dt", [1e-3, 0.05])
+def test_the_water_plane_turns_on_an_fft_sea_refreshed_faster_than_its_difference_step(ocean_dt):
+  """On the FFT sea the turning rate's difference in time stays within the snapshot pair of the query: with
+  snapshots 1 ms apart, a ±10 ms step read NaN water, and every body took no force (flagged) and sank."""
+  ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=128, ocean_dt=ocean_dt)
+  model = mjfloat.compile_model(_box_xml(1.0, 1.0, 0.5, 500.0, ocean.height(np.array([[0.3, -0.2]]), 0.0)[0],
+                                         timestep=0.005))
+  step = 2e-4
+  with mjfloat.Hydro(model, ocean=ocean).attach() as hydro:
+    data = mujoco.MjData(model)
+    for _ in range(200):
+      mujoco.mj_step(model, data)
+      assert hydro.flags(data) == 0
+    ws = cpu.attached_hook(model).ws
+    spins, rates = [], []
+    for t in (0.3004, 1.1017, 2.0):
+      slopes = []
+      for time in (t - step, t + step):
+        data.time = time
+        mujoco.mj_forward(model, data)
+        slopes.append(ws.plane.numpy()[0, 0, 1:].astype(np.float64))
+      data.time = t
+      mujoco.mj_forward(model, data)
+      assert hydro.flags(data) == 0
+      assert abs(hydro.wrench(data)[1, 2]) > 0.0
+      spins.append(ws.water_spin.numpy()[0, 0, :2].copy())
+      rate = (slopes[1] - slopes[0]) / (2 * step)
+      rates.append([rate[1], -rate[0]])
+  rates = np.array(rates)
+  np.testing.assert_allclose(spins, rates, rtol=FFT_WATER_SPIN_RTOL, atol=FFT_WATER_SPIN_RTOL * np.abs(rates).max())
+
+
 def _froude_krylov_haskind(length, beam, draft, com_height, k, mode, panels=400, directions=720):
   """Haskind damping B = k²/(4πρgω)·∫|X(θ)|²dθ with X the Froude–Krylov force (heave) or moment about the COM
   (pitch about y, roll about x) of a unit wave, ρ·g·e^(kz)·e^(ik·x), summed over midpoint panels of the box's

@@ -1,0 +1,385 @@
+"""Added mass at load: the potential flow of unbounded, still, ideal fluid around each floating body.
+
+A body moving with velocities U (three translations, m/s, and three rotations, rad/s, about a reference point)
+sets up a flow of kinetic energy ½·Uᵀ·M_a·U; M_a (6×6) is its added mass (Newman 1977, *Marine
+Hydrodynamics*, §4.13–4.15). Each column comes from one boundary-value problem per rigid mode k: a potential
+φ_k, harmonic outside the body and decaying at infinity, with ∂φ_k/∂n = n_k on the surface (n_k = n for a
+translation, r × n for a rotation, n the outward normal), and then M_a,jk = −ρ∮ φ_k·n_j dS.
+
+The problems are solved by the source panel method of Hess & Smith (1964, *Calculation of non-lifting
+potential flow about arbitrary three-dimensional bodies*, Douglas Report E.S. 40622): φ is the potential of a
+source sheet, φ(x) = ∮ σ(y)·G(x, y) dS_y with G = 1/(4π|x − y|), whose density σ is constant over each panel.
+Its normal derivative on the fluid side is −σ/2 plus the principal value of ∮ σ·∂G/∂n_x dS, so the boundary
+condition, averaged over each panel's test points, is one row of a dense linear system. A panel's influence
+on a nearby point is integrated exactly over its flat triangles (``triangle_integrals``), on a distant one as
+that of a point source. This holds for any closed surface, so flat plates, cubes, rings and catamarans get their
+own added mass, their parts interacting (the ellipsoid of equal volume covariance, used before, was exact
+for ellipsoids only: a disc +38%, a square plate +56%, a cube −16%).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+
+import numpy as np
+import warp as wp
+
+PANEL_TARGET = 1500
+"""Panels per body, about (``added_mass_matrix``): fewer triangles are bisected to this many, more are
+grouped into panels of neighbouring, like-facing ones. The dense solve then takes 0.3–1.5 s here."""
+
+NEAR_FIELD = 4.0
+"""Distance from a panel's centroid, in its radii, within which its influence is integrated exactly over its
+triangles; beyond, a point source of its area stands for it (relative error about (radius/distance)²/10)."""
+
+ELLIPSOID_EXCESS = 0.01
+"""A body whose equivalent ellipsoid (same volume covariance) is within this share of its volume is taken
+for that ellipsoid, whose added mass Lamb gives exactly: a sphere or ellipsoid geom of 320 triangles is
+within 1e-4 of it, a box 13% over, a cylinder 8%, a capsule of length 2·radius 5%."""
+
+GROUP_FLATNESS = 0.95
+"""Least |Σ a·n|/Σ a of the triangles grouped into one panel (two alike triangles 36° apart): a panel takes
+one normal and one source density, which a bent group would bias."""
+
+BISECTION_SLACK = 1.3
+"""Panels of a bisected level may exceed their target by this factor before the edge is lengthened."""
+
+BISECTION_TRIES = 4
+
+SOLVED_CACHE = 64
+"""Solutions kept in this process, by their triangles, weights and density: a model loaded again, or many
+bodies of one hull, solve once."""
+
+_SOLVED: dict[bytes, tuple[np.ndarray, int]] = {}
+
+IN_PLANE = 1e-9
+"""Height over a triangle's plane, as a fraction of its size, below which a point counts as in that plane:
+there the solid angle is taken as its principal value, zero."""
+
+
+def carlson_rd(x: float, y: float, z: float) -> float:
+  """Carlson's symmetric elliptic integral R_D(x, y, z) = (3/2)∫₀^∞ dt / ((t + z)·√((t + x)(t + y)(t + z))),
+  by the duplication theorem (Carlson 1995, *Numerical computation of real or complex elliptic integrals*,
+  Numer. Algorithms 10, algorithm for R_D), to float64 round-off for any x, y ≥ 0 (not both zero), z > 0."""
+  total, power = 0.0, 1.0
+  for _ in range(200):
+    sx, sy, sz = math.sqrt(x), math.sqrt(y), math.sqrt(z)
+    lam = sx * sy + sx * sz + sy * sz
+    total += power / (sz * (z + lam))
+    power *= 0.25
+    x, y, z = 0.25 * (x + lam), 0.25 * (y + lam), 0.25 * (z + lam)
+    mean = 0.2 * (x + y + 3.0 * z)
+    if max(abs(x - mean), abs(y - mean), abs(z - mean)) < 1e-4 * mean:
+      break
+  dx, dy, dz = (mean - x) / mean, (mean - y) / mean, (mean - z) / mean
+  ea, eb = dx * dy, dz * dz
+  ec, ed, ee = ea - eb, ea - 6.0 * eb, ea - 6.0 * eb + 2.0 * (ea - eb)
+  series = (1.0 + ed * (-3.0 / 14.0 + 9.0 / 88.0 * ed - 4.5 / 26.0 * dz * ee)
+            + dz * (ee / 6.0 + dz * (-9.0 / 22.0 * ec + 3.0 / 26.0 * dz * ea)))
+  return 3.0 * total + power * series / (mean * math.sqrt(mean))
+
+
+def lamb_integrals(axes: np.ndarray) -> np.ndarray:
+  """α_i = a1·a2·a3 ∫₀^∞ dλ / ((a_i² + λ)·Δ(λ)), Δ = √Π(a_j² + λ) (Lamb 1932, §373); Σα_i = 2. As Carlson's
+  α_i = (2/3)·a1·a2·a3·R_D(a_j², a_k², a_i²), exact for plates and needles too (a fixed 400-node quadrature
+  had lost 77% of a 1000:1 disc's heave)."""
+  a2 = np.asarray(axes, float) ** 2
+  scale = a2.max()  # R_D is homogeneous of degree −3/2: work on O(1) numbers
+  product = math.sqrt(float(np.prod(a2 / scale)))
+  return np.array([2.0 / 3.0 * product * carlson_rd(a2[(i + 1) % 3] / scale, a2[(i + 2) % 3] / scale, a2[i] / scale)
+                   for i in range(3)])
+
+
+def ellipsoid_added_mass(axes: np.ndarray, density: float) -> tuple[np.ndarray, np.ndarray]:
+  """Added mass (kg) along and added inertia (kg·m²) about the principal axes of a fully submerged
+  ellipsoid with semi-axes ``axes`` (m): m_i = ρV·α_i/(2 − α_i) and, for rotation about axis 1,
+  I_1 = ρV/5·(a2² − a3²)²·(α3 − α2) / (2(a2² − a3²) + (a2² + a3²)(α2 − α3)), cyclically (Lamb 1932, §373)."""
+  axes = np.asarray(axes, float)
+  volume = 4.0 / 3.0 * np.pi * np.prod(axes)
+  alpha = lamb_integrals(axes)
+  mass = density * volume * alpha / (2.0 - alpha)
+  inertia = np.zeros(3)
+  for i in range(3):
+    j, k = (i + 1) % 3, (i + 2) % 3
+    d2 = axes[j] ** 2 - axes[k] ** 2
+    if abs(d2) < 1e-9 * axes.max() ** 2:
+      continue
+    denom = 2.0 * d2 + (axes[j] ** 2 + axes[k] ** 2) * (alpha[j] - alpha[k])
+    inertia[i] = density * volume / 5.0 * d2**2 * (alpha[k] - alpha[j]) / denom
+  return mass, inertia
+
+
+@wp.func
+def triangle_integrals(x: wp.vec3d, a: wp.vec3d, b: wp.vec3d, c: wp.vec3d, n_x: wp.vec3d) -> wp.vec2d:
+  """(∫_T dS/|x − y|, n_x·∇_x of it) over the flat triangle T = (a, b, c) at the point x (m, float64), in
+  closed form (e.g. Newman 1986, *Distributions of sources and normal dipoles over a quadrilateral panel*,
+  J. Eng. Math. 20):
+    ∫ dS/r = Σ_e d_e·L_e − |z|·Ω,   ∇ = −Σ_e m_e·L_e − sign(z)·Ω·ν,
+  over the edges e, with ν the triangle's normal, z = (x − a)·ν, m_e an edge's outward normal in the plane,
+  d_e = (v_e − x)·m_e, L_e = ln((R₁ + R₂ + l)/(R₁ + R₂ − l)) = ∫_e dl/R, and Ω the solid angle of T seen from
+  x (van Oosterom & Strackee 1983). At a point in the triangle's plane Ω is its principal value, zero."""
+  normal = wp.cross(b - a, c - a)
+  twice_area = wp.length(normal)
+  nu = normal / twice_area
+  z = wp.dot(x - a, nu)
+  ra = a - x
+  rb = b - x
+  rc = c - x
+  la = wp.length(ra)
+  lb = wp.length(rb)
+  lc = wp.length(rc)
+  value = wp.float64(0.0)
+  grad = wp.vec3d()
+  for k in range(3):
+    v1 = a
+    v2 = b
+    span = la + lb
+    if k == 1:
+      v1 = b
+      v2 = c
+      span = lb + lc
+    elif k == 2:
+      v1 = c
+      v2 = a
+      span = lc + la
+    edge = v2 - v1
+    length = wp.length(edge)
+    m = wp.cross(edge, nu) / length
+    log = wp.log((span + length) / wp.max(span - length, wp.float64(1e-300)))
+    value += wp.dot(v1 - x, m) * log
+    grad -= m * log
+  angle = wp.float64(0.0)  # −sign(z)·Ω
+  if wp.abs(z) > wp.float64(IN_PLANE) * wp.sqrt(twice_area):
+    numerator = wp.dot(ra, wp.cross(rb, rc))
+    denominator = la * lb * lc + wp.dot(ra, rb) * lc + wp.dot(ra, rc) * lb + wp.dot(rb, rc) * la
+    angle = wp.float64(2.0) * wp.atan2(numerator, denominator)
+  return wp.vec2d(value + z * angle, wp.dot(n_x, grad + nu * angle))
+
+
+@wp.kernel
+def influence_kernel(
+  # Panels:
+  middle: wp.array(dtype=wp.vec3d),
+  nu: wp.array(dtype=wp.vec3d),
+  area: wp.array(dtype=wp.float64),
+  radius: wp.array(dtype=wp.float64),
+  tri_first: wp.array(dtype=int),
+  test_first: wp.array(dtype=int),
+  # Triangles and test points:
+  tri_a: wp.array(dtype=wp.vec3d),
+  tri_b: wp.array(dtype=wp.vec3d),
+  tri_c: wp.array(dtype=wp.vec3d),
+  tri_weight: wp.array(dtype=wp.float64),
+  test_point: wp.array(dtype=wp.vec3d),
+  test_normal: wp.array(dtype=wp.vec3d),
+  test_share: wp.array(dtype=wp.float64),
+  # Out:
+  single_out: wp.array2d(dtype=wp.float64),
+  flow_out: wp.array2d(dtype=wp.float64),
+):
+  """Panel j's potential at panel i per unit source density, S_ij (m), and its normal derivative there,
+  K_ij: a point source of j's area at its centroid seen from i's beyond ``NEAR_FIELD`` radii, else exactly
+  over j's triangles averaged over i's test points (``triangle_integrals``)."""
+  i = wp.tid()  # a row per thread: the far field's loop over j stays in registers
+  four_pi = wp.float64(4.0 * math.pi)
+  for j in range(area.shape[0]):
+    offset = middle[i] - middle[j]
+    distance = wp.length(offset)
+    if i != j and distance >= wp.float64(NEAR_FIELD) * radius[j] + radius[i]:
+      single_out[i, j] = area[j] / (four_pi * distance)
+      flow_out[i, j] = -area[j] * wp.dot(offset, nu[i]) / (four_pi * distance * distance * distance)
+    else:
+      total = wp.vec2d()
+      for s in range(test_first[i], test_first[i + 1]):
+        for t in range(tri_first[j], tri_first[j + 1]):
+          total += triangle_integrals(test_point[s], tri_a[t], tri_b[t], tri_c[t], test_normal[s]) * (
+            test_share[s] * tri_weight[t])
+      single_out[i, j] = total[0] / four_pi
+      flow_out[i, j] = total[1] / four_pi
+
+
+def _bisected(tris: np.ndarray, weight: np.ndarray, edge: float) -> tuple[np.ndarray, np.ndarray]:
+  """``tris`` split at the midpoint of their longest edge until no edge is longer than ``edge`` (m): panels
+  of like size and shape, slivers such as a cylinder cap's fan included (a vertex of one on a neighbour's
+  edge is no matter to panels, which need only cover the surface)."""
+  while True:
+    edges = np.linalg.norm(tris - np.roll(tris, -1, axis=1), axis=2)  # edge k runs from vertex k to k + 1
+    split = np.nonzero(edges.max(axis=1) > edge)[0]
+    if not len(split):
+      return tris, weight
+    k = np.argmax(edges[split], axis=1)
+    v0, v1, v2 = (tris[split, (k + i) % 3] for i in range(3))
+    mid = 0.5 * (v0 + v1)
+    keep = np.ones(len(tris), bool)
+    keep[split] = False
+    tris = np.concatenate([tris[keep], np.stack([v0, mid, v2], axis=1), np.stack([mid, v1, v2], axis=1)])
+    weight = np.concatenate([weight[keep], weight[split], weight[split]])
+
+
+def _groups(tris: np.ndarray, size: int) -> list[np.ndarray]:
+  """Indices of ``tris`` in panels of at most ``size`` neighbouring triangles that face alike: split first by
+  the axis and sign of each normal's largest component (the two faces of a thin plate never share a panel),
+  then spatially (``surface.triangle_clusters``); a group whose normals spread wider than ``GROUP_FLATNESS``
+  allows is left as single triangles."""
+  from mjfloat.surface import triangle_clusters
+
+  normal = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+  axis = np.argmax(np.abs(normal), axis=1)
+  facing = 2 * axis + (normal[np.arange(len(tris)), axis] < 0)
+  groups = []
+  for side in range(6):
+    members = np.nonzero(facing == side)[0]
+    for g in (triangle_clusters(tris[members], size) if len(members) else []):
+      g = members[g]
+      flat = np.linalg.norm(normal[g].sum(axis=0)) >= GROUP_FLATNESS * np.linalg.norm(normal[g], axis=1).sum()
+      groups += [g] if flat else [g[k:k + 1] for k in range(len(g))]
+  return groups
+
+
+def _coarse_panels(tris: np.ndarray, weight: np.ndarray, count: int):
+  """About ``count`` panels of the triangles: (triangles, weights, panel of each), sorted by panel. Fewer
+  triangles are bisected to ``count``, one a panel; up to 1.5 times as many are one a panel each; more are
+  grouped (``_groups``)."""
+  keep = weight > 0.0
+  tris, weight = tris[keep], weight[keep]
+  if len(tris) <= count:
+    area = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1).sum()
+    edge = 2.0 * math.sqrt(area / count)  # the hypotenuse of a bisected square's halves
+    for _ in range(BISECTION_TRIES):
+      split, split_weight = _bisected(tris, weight, edge)
+      if len(split) <= BISECTION_SLACK * count:
+        break
+      edge *= math.sqrt(len(split) / count)
+    return split, split_weight, np.arange(len(split))
+  groups = _groups(tris, max(1, round(len(tris) / count)))
+  order = np.concatenate(groups)
+  return tris[order], weight[order], np.repeat(np.arange(len(groups)), [len(g) for g in groups])
+
+
+TEST_POINTS = np.array([[4.0, 1.0, 1.0], [1.0, 4.0, 1.0], [1.0, 1.0, 4.0]]) / 6.0
+"""Barycentric points at which each triangle of a panel takes the boundary condition and the potential,
+averaged over the panel by area (the three-point rule exact for quadratics, Strang & Fix 1973): inside the
+triangle, so that its own part is the principal value there. Averaged so rather than taken at the
+centroid, a sphere's added mass came out with half the error at every panel size."""
+
+CENTROID = np.full((1, 3), 1.0 / 3.0)
+"""The test point of each triangle where panels hold more than two on average: their centroids already
+spread over the panel (for pairs, the centroids left a capsule's heave added mass 6% off, the three-point
+rule 1%)."""
+
+def _panel_geometry(tris: np.ndarray, weight: np.ndarray, panel_of: np.ndarray):
+  """Of panels of triangles ``tris`` sorted by ``panel_of``, whose area counts with ``weight``: per panel its
+  normal, mode flux F = ∫(n, r × n) dS (m², m³), area (m²), centroid (m) and radius (m); per test point
+  (``TEST_POINTS``, or ``CENTROID`` in panels of more than two triangles, of each triangle, sorted by panel) its
+  position (m), normal and share of its panel, and the test points per triangle."""
+  count = panel_of[-1] + 1
+  normal2 = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])  # twice the area, along n
+  centroid = tris.mean(axis=1)
+  area_n = 0.5 * normal2 * weight[:, None]
+  flux = np.zeros((count, 6))
+  np.add.at(flux, panel_of, np.hstack([area_n, np.cross(centroid, area_n)]))
+  tri_area = 0.5 * np.linalg.norm(normal2, axis=1) * weight
+  area = np.bincount(panel_of, tri_area)
+  middle = np.stack([np.bincount(panel_of, centroid[:, k] * tri_area) for k in range(3)], axis=1) / area[:, None]
+  nu = flux[:, :3] / np.linalg.norm(flux[:, :3], axis=1, keepdims=True)
+  radius = np.zeros(count)
+  np.maximum.at(radius, panel_of, np.linalg.norm(tris - middle[panel_of][:, None], axis=2).max(axis=1))
+  rule = TEST_POINTS if len(tris) <= 2 * count else CENTROID  # larger groups' triangles spread theirs
+  test_point = np.einsum("pk,tkd->tpd", rule, tris).reshape(-1, 3)
+  test_normal = np.repeat(normal2 / np.linalg.norm(normal2, axis=1, keepdims=True), len(rule), axis=0)
+  test_share = np.repeat(tri_area / area[panel_of] / len(rule), len(rule))
+  return nu, flux, area, middle, radius, test_point, test_normal, test_share, len(rule)
+
+
+def _panel_solution(tris: np.ndarray, weight: np.ndarray, panel_of: np.ndarray, density: float) -> np.ndarray:
+  """The 6×6 added mass of ``added_mass_matrix`` on the panels of triangles ``tris`` sorted by ``panel_of``."""
+  nu, flux, area, middle, radius, test_point, test_normal, test_share, per_triangle = _panel_geometry(
+    tris, weight, panel_of)
+  n = len(area)
+  tri_first = np.searchsorted(panel_of, np.arange(n + 1)).astype(np.int32)
+  device = "cpu"
+  f64 = lambda a, dtype=wp.float64: wp.array(np.ascontiguousarray(a), dtype=dtype, device=device)  # noqa: E731
+  single, flow = (wp.zeros((n, n), dtype=wp.float64, device=device) for _ in range(2))
+  wp.launch(influence_kernel, dim=n, device=device,
+            inputs=[f64(middle, wp.vec3d), f64(nu, wp.vec3d), f64(area), f64(radius),
+                    wp.array(tri_first, dtype=int, device=device),
+                    wp.array(tri_first * per_triangle, dtype=int, device=device),
+                    *(f64(tris[:, k], wp.vec3d) for k in range(3)), f64(weight),
+                    f64(test_point, wp.vec3d), f64(test_normal, wp.vec3d), f64(test_share)],
+            outputs=[single, flow])
+  # −σ_i/2 + Σ_j K_ij·σ_j = F_i/A_i (the mean normal velocity of each mode over the panel); φ = S·σ.
+  system = flow.numpy() - 0.5 * np.eye(n)
+  sigma = np.linalg.solve(system, flux / area[:, None])
+  matrix = -density * flux.T @ (single.numpy() @ sigma)
+  return 0.5 * (matrix + matrix.T)
+
+
+def added_mass_matrix(tris: np.ndarray, density: float, weight: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+  """The 6×6 added mass (kg, kg·m, kg·m²) of the closed, outward triangles ``tris`` (n, 3, 3, m) in unbounded
+  fluid of ``density`` (kg/m³), for (translation, rotation) about the frame's origin, by Hess & Smith's
+  panels (module docstring), and the number of panels. ``weight`` (n,) is the share of each triangle's area
+  that is wetted, the part outside the body's other geoms (0 for a triangle inside one, which is dropped).
+
+  Measured at this panel count against analytic values: spheres and ellipsoids of 320 to 5120 triangles
+  within 2.5% of Lamb's (translation and rotation; the error falls with the panel size, halving as it halves,
+  and the body's own facets are what is solved); square and 2:1 plates of t/a = 0.01 3% under the
+  zero-thickness tables, a disc of t/R = 0.02 3% under (8/3)·ρR³ (panels larger than the thickness); a
+  cube at 0.644·ρa³.
+  """
+  tris = np.asarray(tris, float)
+  weight = np.ones(len(tris)) if weight is None else np.asarray(weight, float)
+  key = hashlib.sha1(tris.tobytes() + weight.tobytes() + np.float64(density).tobytes()).digest()
+  if key in _SOLVED:
+    return _SOLVED[key]
+  level = _coarse_panels(tris, weight, PANEL_TARGET)
+  result = _panel_solution(*level, density), int(level[2][-1]) + 1
+  if len(_SOLVED) >= SOLVED_CACHE:
+    _SOLVED.pop(next(iter(_SOLVED)))
+  _SOLVED[key] = result
+  return result
+
+
+def _cross_matrix(v: np.ndarray) -> np.ndarray:
+  return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def carried_added_mass(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+  """(centre m, M_t kg, M_r kg·m²) of a 6×6 added mass about the origin: the point about which the coupling
+  between translation and rotation is least (least squares; zero for a body with two planes of symmetry) and
+  the translational and rotational blocks about it, the coupling left there dropped. About a point d from
+  the origin, velocities (v_d, ω) give the origin's v = v_d + d × ω, so the coupling block becomes
+  B + M_t·[d]× and the rotational one C + [d]×ᵀ·B + Bᵀ·[d]× + [d]×ᵀ·M_t·[d]×."""
+  trans, coupling, rot = matrix[:3, :3], matrix[:3, 3:], matrix[3:, 3:]
+  basis = np.stack([(trans @ _cross_matrix(e)).ravel() for e in np.eye(3)], axis=1)
+  centre = np.linalg.lstsq(basis, -coupling.ravel(), rcond=None)[0] if np.any(trans) else np.zeros(3)
+  d = _cross_matrix(centre)
+  rot = rot + d.T @ coupling + coupling.T @ d + d.T @ trans @ d
+  return centre, 0.5 * (trans + trans.T), 0.5 * (rot + rot.T)
+
+
+def added_mass(tris: np.ndarray, density: float, weight: np.ndarray | None = None):
+  """(centre m, M_t kg, M_r kg·m², panels) of the closed triangles ``tris`` (see ``added_mass_matrix``,
+  ``carried_added_mass``), in their frame; solved about their area centroid, for round-off."""
+  tris = np.asarray(tris, float)
+  a = np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
+  origin = (tris.mean(axis=1) * a[:, None]).sum(axis=0) / a.sum()
+  matrix, panels = added_mass_matrix(tris - origin, density, weight)
+  centre, trans, rot = carried_added_mass(matrix)
+  return centre + origin, trans, rot, panels
+
+
+def body_added_mass(tris: np.ndarray, density: float, weight: np.ndarray | None = None,
+                    cells: np.ndarray | None = None, closed: bool = True):
+  """(centre m, M_t kg, M_r kg·m², panels) of a body's triangles ``tris`` (body frame) in unbounded fluid of
+  ``density`` (kg/m³): Lamb's, of its equivalent ellipsoid (``surface.equivalent_ellipsoid``, less the
+  twice-counted ``cells`` of overlapping geoms) for a body that is one (``ELLIPSOID_EXCESS``) or whose surface
+  is not closed (no inside for a panel method), with 0 panels; otherwise ``added_mass`` of the triangles
+  wetted by ``weight``, and its number of panels."""
+  from mjfloat.surface import ellipsoid_excess, equivalent_ellipsoid
+
+  if not closed or ellipsoid_excess(tris, cells)[1] < ELLIPSOID_EXCESS:
+    centre, semi, axes = equivalent_ellipsoid(tris, cells)
+    trans, rot = ellipsoid_added_mass(semi, density)
+    return centre, axes @ np.diag(trans) @ axes.T, axes @ np.diag(rot) @ axes.T, 0
+  return added_mass(tris, density, weight)
