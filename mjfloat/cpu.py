@@ -9,8 +9,10 @@ known ``MjData``. Every MjData of an attached model gets hydro, including ones m
 the viewer's, dm_control's and ``mujoco.rollout``'s.
 
 The callback keeps no state that changes the physics: its random points are a function of the simulation
-time, and the added mass goes into the current mass matrix, refactored here with ``mj_factorM`` (once: a
-matrix that the position stage did not rebuild since gets it in place of the last, ``mass_added``).
+time, and the added mass goes into the mass matrix, which the callback first rebuilds from the position
+stage's outputs with ``mj_makeM`` and refactors after with ``mj_factorM``: whether a matrix already holds it
+cannot be told from the matrix (the velocity stage rerun without the position stage, a copied MjData, a
+tree asleep).
 Threads: evaluations of every hook take turns under ``types.HOST_KERNEL_LOCK``, so ``mujoco.rollout`` with
 several threads is correct but runs the hydro part one data at a time. Staging and workspace could be had
 per thread, but Warp 1.19's CPU tile kernels share one static buffer per module for their "shared" memory,
@@ -56,7 +58,7 @@ def _libmujoco() -> ctypes.CDLL:
   folder = os.path.dirname(mujoco.__file__)
   name = next(f for f in os.listdir(folder) if f.startswith("libmujoco.so") or (f.startswith("libmujoco") and f.endswith(".dylib")))
   lib = ctypes.CDLL(os.path.join(folder, name))
-  for function in (lib.mj_factorM, lib.mj_projectConstraint):
+  for function in (lib.mj_makeM, lib.mj_factorM, lib.mj_projectConstraint):
     function.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
     function.restype = None
   return lib
@@ -179,11 +181,6 @@ class CpuHook:
     self.qfrc = wp.zeros((1, max(m.nv, 1)), dtype=float, device=self.device)
     self.views: collections.OrderedDict = collections.OrderedDict()
     self.results: collections.OrderedDict = collections.OrderedDict()
-    # Per MjData, the mass matrix before and after this hook last added the added mass: a call that finds M
-    # as it left it (MuJoCo ran the velocity stage again without the position stage, which rebuilds M:
-    # mj_forwardSkip, mj_stepSkip and mj_inverseSkip from mjSTAGE_POS, as mjd_transitionFD does) takes it
-    # back out first, instead of adding it again on every call.
-    self.mass_added: collections.OrderedDict = collections.OrderedDict()
     self.errors = 0
     self.broken: BaseException | None = None  # the error of a rebuild for the model as it is now
     self.nan_steps = 0
@@ -255,9 +252,21 @@ class CpuHook:
         _c_previous = current if isinstance(current, ctypes._CFuncPtr) else None
         mujoco.set_mjcb_passive(_c_trampoline)
       _registry[self.address] = self
+    self._keep_awake()
+
+  def _keep_awake(self):
+    """Trees that carry floating bodies never sleep while hydro is attached (``tree_sleep_policy``, restored
+    on detach): MuJoCo's island sleeping froze a box on calm water before it reached its draft, and, asleep,
+    its tree skipped ``mj_makeM``, so the added mass piled up in its mass matrix step after step."""
+    tree = self.model.body_treeid[[b.body_id for b in self.hydro.bodies]]
+    self.sleep_policy = {int(t): int(self.model.tree_sleep_policy[t]) for t in np.unique(tree[tree >= 0])}
+    for t in self.sleep_policy:
+      self.model.tree_sleep_policy[t] = mujoco.mjtSleepPolicy.mjSLEEP_NEVER
 
   def uninstall(self):
     global _previous, _c_previous
+    for t, policy in getattr(self, "sleep_policy", {}).items():
+      self.model.tree_sleep_policy[t] = policy
     with _registry_lock:
       if _registry.get(self.address) is self:
         del _registry[self.address]
@@ -357,16 +366,8 @@ class CpuHook:
     if self.model.nv:
       views["qfrc_passive"] += a["qfrc"]
       if hydro.option.added_mass:
-        mass = views["M"]
-        last = self.mass_added.get(key)
-        if last is not None and np.array_equal(mass, last[1]):
-          mass[:] = last[0]
-        before = mass.copy()
-        mass += a["added_m"]
-        self.mass_added[key] = (before, mass.copy())
-        self.mass_added.move_to_end(key)
-        while len(self.mass_added) > _RESULT_CACHE:
-          self.mass_added.popitem(last=False)
+        self.lib.mj_makeM(m_ptr, d_ptr)  # the rigid matrix afresh (its crb from cinert), then the added mass
+        views["M"] += a["added_m"]
         self.lib.mj_factorM(m_ptr, d_ptr)
         if mujoco.mj_isDual(self.model):  # PGS and noslip use efc_AR = J·M⁻¹·Jᵀ, computed before this stage
           self.lib.mj_projectConstraint(m_ptr, d_ptr)

@@ -224,6 +224,45 @@ def test_rerunning_the_velocity_stage_adds_the_added_mass_once(floating):
   np.testing.assert_allclose(a[model.nv:, model.nv:], by_step, atol=TRANSITION_FD_ATOL)
 
 
+def test_a_copied_data_rerun_from_the_velocity_stage_takes_the_added_mass_once(floating):
+  """A copy of an MjData carries its mass matrix with the added mass in; rerun from mjSTAGE_POS, the hook had
+  no record of that copy and added it again (heave M 292 -> 464, qacc 37% off), as after mj_copyData into
+  an MjData stepped before. It now rebuilds the rigid matrix before adding the added mass."""
+  model, data, _ = floating(box_xml(pos=(0, 0, -2.0), timestep=0.002), ocean=mjfloat.Ocean.calm())
+  for _ in range(20):
+    mujoco.mj_step(model, data)
+  mujoco.mj_forward(model, data)
+  mass, qacc = data.M.copy(), data.qacc.copy()
+  probe = copy.copy(data)
+  mujoco.mj_forwardSkip(model, probe, mujoco.mjtStage.mjSTAGE_POS, 0)
+  np.testing.assert_array_equal(probe.M, mass)
+  np.testing.assert_array_equal(probe.qacc, qacc)
+  used = mujoco.MjData(model)
+  for _ in range(5):
+    mujoco.mj_step(model, used)
+  mujoco.mj_copyData(used, model, data)
+  mujoco.mj_forwardSkip(model, used, mujoco.mjtStage.mjSTAGE_POS, 0)
+  np.testing.assert_array_equal(used.qacc, qacc)
+
+
+def test_floating_trees_do_not_sleep_while_hydro_is_attached():
+  """With island sleeping on, a box on calm water fell asleep 4 mm above its draft, frozen there, and its
+  sleeping tree's mass matrix, which MuJoCo no longer rebuilt, took the added mass again on every step
+  (heave 197 -> 6e5 kg). Floating trees are kept awake while attached; detach restores their policy."""
+  xml = box_xml(pos=(0, 0, 0.1), timestep=0.002).replace('viscosity="0"/>', 'viscosity="0"><flag sleep="enable"/></option>')
+  model = mjfloat.compile_model(xml)
+  policy = model.tree_sleep_policy.copy()
+  with mjfloat.Hydro(model, ocean=mjfloat.Ocean.calm()).attach():
+    data = mujoco.MjData(model)
+    for _ in range(int(6.0 / model.opt.timestep)):
+      mujoco.mj_step(model, data)
+    assert np.all(data.tree_asleep < 0)
+    fresh = copy.copy(data)
+    mujoco.mj_forward(model, fresh)
+    np.testing.assert_allclose(data.M, fresh.M, rtol=1e-4, atol=1e-4 * np.abs(fresh.M).max())
+  np.testing.assert_array_equal(model.tree_sleep_policy, policy)
+
+
 def test_two_models_with_hydro_in_one_process(floating):
   ma, da, _ = floating(box_xml((0.5, 0.5, 0.2), 300.0, pos=(0, 0, 0.2)))
   mb, db, _ = floating(box_xml((0.3,), 700.0, pos=(0, 0, 0.3), shape="sphere"))
