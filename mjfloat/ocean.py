@@ -24,8 +24,8 @@ import numpy as np
 import warp as wp
 
 from mjfloat.fft import LANES, InverseFFT2, lane_vector, storage_floats, typed_view
-from mjfloat.types import (FLOAT32_MAX, HOST_KERNEL_LOCK, SPECTRA, FFTOption, GerstnerWave, OceanData, OceanKind,
-                           check_range, finite3, finite_time, vec5, vec6)
+from mjfloat.types import (FLOAT32_MAX, HOST_KERNEL_LOCK, SPECTRA, WIND_SPEED_RANGE, FFTOption, GerstnerWave,
+                           OceanData, OceanKind, check_range, finite3, finite_time, vec5, vec6)
 
 GRAVITY = 9.81
 """Gravity used by the dispersion relation, m/s²."""
@@ -1644,7 +1644,7 @@ class Ocean:
     for w in waves:
       k = 2.0 * math.pi / w.wavelength
       a = math.radians(w.direction)
-      table.append((w.amplitude, k, math.sqrt(GRAVITY * k), w.phase))
+      table.append((w.amplitude, k, math.sqrt(GRAVITY * k), math.remainder(w.phase, 2.0 * math.pi)))  # float32 next
       dirs.append((math.cos(a), math.sin(a), w.steepness))
     ocean._wave_table = np.array(table, np.float32)
     ocean._dir_table = np.array(dirs, np.float32)
@@ -1682,11 +1682,12 @@ class Ocean:
     component decays under the surface with its own wavenumber (``LAYER_TOP_DEPTH``); off, all decay with
     the peak's, which overstates the fields at depth (2–3× at 5–50 m) but keeps the refresh to the surface's.
     """
-    if not isinstance(depth_layers, (bool, np.bool_)) and depth_layers not in (0, 1):
+    if not isinstance(depth_layers, (bool, np.bool_)) and not (isinstance(depth_layers, (int, np.integer))
+                                                                and depth_layers in (0, 1)):
       raise ValueError(f"depth_layers must be True or False, got {depth_layers!r}")
     if wind_speed is not None and hs is not None:
       raise ValueError("give either wind_speed or hs, not both")
-    if spectrum not in SPECTRA:
+    if not isinstance(spectrum, str) or spectrum not in SPECTRA:
       raise ValueError(f"spectrum must be one of {SPECTRA}, got {spectrum!r}")
     gamma = check_range("gamma", gamma, 1.0, 10.0)  # before hs turns into a wind speed through it
     if hs is not None:
@@ -1695,7 +1696,7 @@ class Ocean:
       wind_speed = math.sqrt(hs / hs_per_u2)
     elif wind_speed is None:
       wind_speed = 10.0
-    wind_speed = check_range("wind_speed", wind_speed, 0.1, 60.0, "m/s")
+    wind_speed = check_range("wind_speed", wind_speed, *WIND_SPEED_RANGE, "m/s")
     opt = FFTOption(
       wind_speed=wind_speed, wind_direction=wind_direction, resolution=resolution, size=size,
       choppiness=choppiness, seed=seed, spectrum=spectrum, spreading=spreading, gamma=gamma, ocean_dt=ocean_dt,

@@ -21,13 +21,16 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
+import tempfile
 
 import numpy as np
 import warp as wp
 
-PANEL_TARGET = 1500
-"""Panels per body, about (``added_mass_matrix``): fewer triangles are bisected to this many, more are
-grouped into panels of neighbouring, like-facing ones. The dense solve then takes 0.3–1.5 s here."""
+PANEL_TARGET = 1200
+"""Panels per body, about (``added_mass_matrix``, ``_coarse_panels``): far fewer triangles are bisected to
+this many, far more grouped into panels of neighbouring, like-facing ones. A body then takes 0.1–0.4 s here,
+once: solutions are kept on disk (``cache_dir``)."""
 
 NEAR_FIELD = 4.0
 """Distance from a panel's centroid, in its radii, within which its influence is integrated exactly over its
@@ -43,15 +46,47 @@ GROUP_FLATNESS = 0.95
 one normal and one source density, which a bent group would bias."""
 
 BISECTION_SLACK = 1.3
-"""Panels of a bisected level may exceed their target by this factor before the edge is lengthened."""
+"""Panels of a bisected body may miss their target by this factor before the edge is set again."""
 
-BISECTION_TRIES = 4
+BISECTION_TRIES = 12
 
 SOLVED_CACHE = 64
 """Solutions kept in this process, by their triangles, weights and density: a model loaded again, or many
-bodies of one hull, solve once."""
+bodies of one hull, solve once; and on disk, in ``cache_dir()``, for the next process."""
+
+SOLVER_VERSION = "panels-1"
+"""Part of each solution's key, with the settings above: change it with the solver's code, so that solutions
+kept on disk are solved again."""
 
 _SOLVED: dict[bytes, tuple[np.ndarray, int]] = {}
+
+
+def cache_dir() -> str:
+  """Where solved added masses are kept across processes: ``$MJFLOAT_CACHE_DIR``, else
+  ``~/.cache/mjfloat/added_mass`` (``$XDG_CACHE_HOME`` if set). Removing it costs only time."""
+  if os.environ.get("MJFLOAT_CACHE_DIR"):
+    return os.environ["MJFLOAT_CACHE_DIR"]
+  base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+  return os.path.join(base, "mjfloat", "added_mass")
+
+
+def _load_solved(key: bytes):
+  try:
+    with np.load(os.path.join(cache_dir(), key.hex() + ".npz")) as stored:
+      return stored["matrix"].copy(), int(stored["panels"])
+  except (OSError, ValueError, KeyError):  # none yet, or unreadable: solve again
+    return None
+
+
+def _store_solved(key: bytes, result: tuple[np.ndarray, int]):
+  try:
+    os.makedirs(cache_dir(), exist_ok=True)
+    handle, path = tempfile.mkstemp(dir=cache_dir(), suffix=".npz")
+    with os.fdopen(handle, "wb") as f:
+      np.savez(f, matrix=result[0], panels=result[1])
+    os.replace(path, os.path.join(cache_dir(), key.hex() + ".npz"))  # atomic: a reader never sees half a file
+  except OSError:  # a read-only home: the solution stays in this process only
+    pass
 
 IN_PLANE = 1e-9
 """Height over a triangle's plane, as a fraction of its size, below which a point counts as in that plane:
@@ -238,21 +273,29 @@ def _groups(tris: np.ndarray, size: int) -> list[np.ndarray]:
 
 
 def _coarse_panels(tris: np.ndarray, weight: np.ndarray, count: int):
-  """About ``count`` panels of the triangles: (triangles, weights, panel of each), sorted by panel. Fewer
-  triangles are bisected to ``count``, one a panel; up to 1.5 times as many are one a panel each; more are
-  grouped (``_groups``)."""
+  """About ``count`` panels of the triangles: (triangles, weights, panel of each), sorted by panel. Under half
+  as many triangles are bisected to ``count``, one a panel; up to 1.5 times as many are one a panel each; more
+  are grouped (``_groups``)."""
   keep = weight > 0.0
   tris, weight = tris[keep], weight[keep]
-  if len(tris) <= count:
+  if 2 * len(tris) <= count:
     area = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1).sum()
     edge = 2.0 * math.sqrt(area / count)  # the hypotenuse of a bisected square's halves
+    shorter, longer = 0.0, math.inf  # edges known to give too many panels, too few
     for _ in range(BISECTION_TRIES):
       split, split_weight = _bisected(tris, weight, edge)
-      if len(split) <= BISECTION_SLACK * count:
+      if len(split) > BISECTION_SLACK * count:
+        shorter = edge
+      elif BISECTION_SLACK * len(split) < count:
+        longer = edge
+      else:
         break
-      edge *= math.sqrt(len(split) / count)
+      bracketed = 0.0 < shorter and longer < math.inf
+      edge = math.sqrt(shorter * longer) if bracketed else edge * math.sqrt(len(split) / count)
     return split, split_weight, np.arange(len(split))
-  groups = _groups(tris, max(1, round(len(tris) / count)))
+  if 2 * len(tris) <= 3 * count:
+    return tris, weight, np.arange(len(tris))
+  groups = _groups(tris, max(2, round(len(tris) / count)))
   order = np.concatenate(groups)
   return tris[order], weight[order], np.repeat(np.arange(len(groups)), [len(g) for g in groups])
 
@@ -329,14 +372,20 @@ def added_mass_matrix(tris: np.ndarray, density: float, weight: np.ndarray | Non
   """
   tris = np.asarray(tris, float)
   weight = np.ones(len(tris)) if weight is None else np.asarray(weight, float)
-  key = hashlib.sha1(tris.tobytes() + weight.tobytes() + np.float64(density).tobytes()).digest()
+  settings = repr((SOLVER_VERSION, PANEL_TARGET, NEAR_FIELD, GROUP_FLATNESS, BISECTION_SLACK, BISECTION_TRIES))
+  key = hashlib.sha1(settings.encode() + tris.tobytes() + weight.tobytes() + np.float64(density).tobytes()).digest()
   if key in _SOLVED:
     return _SOLVED[key]
+  stored = _load_solved(key)
+  if stored is not None:
+    _SOLVED[key] = stored
+    return stored
   level = _coarse_panels(tris, weight, PANEL_TARGET)
   result = _panel_solution(*level, density), int(level[2][-1]) + 1
   if len(_SOLVED) >= SOLVED_CACHE:
     _SOLVED.pop(next(iter(_SOLVED)))
   _SOLVED[key] = result
+  _store_solved(key, result)
   return result
 
 

@@ -124,6 +124,19 @@ def _check_int(name: str, value, low: int, high: int) -> int:
   return int(value)
 
 
+WIND_SPEED_RANGE = (0.1, 40.0)
+"""Wind speeds of an FFT sea, m/s at 19.5 m: up to a significant wave height of 34 m (Pierson–Moskowitz),
+as ``hs`` goes to 30 m."""
+
+PATCH_SIZE_RANGE = (1.0, 1e5)
+"""Edges of an FFT sea's periodic patch, m: a 1e20 m patch had held no wave (cells far longer than any
+sea's), and 1e300 m failed inside LAPACK."""
+
+MIN_WAVELENGTH = 1e-3
+MAX_WAVELENGTH = 1e6
+"""Gerstner wavelengths allowed, m: the kernels' float32 wavenumber of a longer wave underflows to zero."""
+
+
 @dataclasses.dataclass(frozen=True)
 class GerstnerWave:
   """One trochoidal (Gerstner) wave component.
@@ -145,14 +158,15 @@ class GerstnerWave:
 
   def __post_init__(self):
     check_range("GerstnerWave.amplitude", self.amplitude, 0.0, 1e3)
-    check_positive("GerstnerWave.wavelength", self.wavelength)
+    check_range("GerstnerWave.wavelength", self.wavelength, MIN_WAVELENGTH, MAX_WAVELENGTH)
     _check_finite("GerstnerWave.direction", self.direction)
     _check_finite("GerstnerWave.phase", self.phase)
     check_range("GerstnerWave.steepness", self.steepness, 0.0, 1.0)
     if self.amplitude * 2.0 * math.pi / self.wavelength > 0.9:
       raise ValueError(
         f"GerstnerWave amplitude {self.amplitude} m is too steep for wavelength {self.wavelength} m "
-        f"(k·A = {self.amplitude * 2 * math.pi / self.wavelength:.2f}); keep k·A <= 0.9 so the wave does not break"
+        f"(k·A = {self.amplitude * 2 * math.pi / self.wavelength:.2f}); keep k·A <= 0.9, where the trochoid "
+        "still has one height over each point (real waves break near k·A = 0.44, the Stokes limit)"
       )
 
 
@@ -185,10 +199,10 @@ class FFTOption:
   ocean_dt: float = 0.1
 
   def __post_init__(self):
-    check_range("wind_speed", self.wind_speed, 0.1, 60.0)
+    check_range("wind_speed", self.wind_speed, *WIND_SPEED_RANGE, "m/s")
     _check_finite("wind_direction", self.wind_direction)
     n = check_resolution(self.resolution)
-    check_positive("size", self.size)
+    check_range("size", self.size, *PATCH_SIZE_RANGE, "m")
     check_range("choppiness", self.choppiness, 0.0, 2.0)
     if isinstance(self.seed, (bool, np.bool_)) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
       raise ValueError(f"seed must be a non-negative int, got {self.seed!r}")

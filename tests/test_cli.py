@@ -302,7 +302,7 @@ def test_sea_state_flags_replace_a_models_gerstner_waves_and_name_themselves(tmp
   model.write_text(GERSTNER_BOX)
   assert cli.main(["view", str(model), "--dry-run", "--hs", "2"]) == 0
   assert cli.main(["view", "boat", "--dry-run", "--wind-speed", "100"]) == 2
-  assert "error: --wind-speed: wind_speed must be in [0.1, 60.0] m/s, got 100.0" in capsys.readouterr().err
+  assert "error: --wind-speed: wind_speed must be in [0.1, 40.0] m/s, got 100.0" in capsys.readouterr().err
 
 
 def test_an_output_that_cannot_be_written_is_refused_before_simulating(tmp_path, capsys):

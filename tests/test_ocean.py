@@ -754,9 +754,12 @@ def test_hs_parameter_sets_the_wind():
     ({"resolution": 100}, r"resolution must be a power of two in \[64, 1024\], got 100"),
     ({"resolution": 2048}, r"resolution must be a power of two in \[64, 1024\], got 2048"),
     ({"resolution": 32}, r"resolution must be a power of two in \[64, 1024\], got 32"),
-    ({"size": -5.0}, r"size must be > 0, got -5.0"),
-    ({"wind_speed": 0.0}, r"wind_speed must be in \[0\.1, 60\.0\] m/s"),
-    ({"wind_speed": -3.0}, r"wind_speed must be in \[0\.1, 60\.0\] m/s"),
+    ({"size": -5.0}, r"size must be in \[1.0, 100000.0\] m, got -5.0"),
+    ({"size": 1e20}, r"size must be in \[1.0, 100000.0\] m, got 1e\+20"),
+    ({"spectrum": np.array(["jonswap"])}, r"spectrum must be one of .*got array"),
+    ({"depth_layers": 0.0}, r"depth_layers must be True or False, got 0.0"),
+    ({"wind_speed": 0.0}, r"wind_speed must be in \[0\.1, 40\.0\] m/s"),
+    ({"wind_speed": -3.0}, r"wind_speed must be in \[0\.1, 40\.0\] m/s"),
     ({"spectrum": "phillips"}, r"spectrum must be one of \('pierson_moskowitz', 'jonswap'\), got 'phillips'"),
     ({"choppiness": 5.0}, r"choppiness must be in \[0.0, 2.0\], got 5.0"),
     ({"wind_speed": 5.0, "hs": 1.0}, r"either wind_speed or hs"),
@@ -807,12 +810,23 @@ def test_point_queries_name_xyz_when_given_horizontal_points(query):
 
 
 def test_gerstner_bad_input_raises():
-  with pytest.raises(ValueError, match=r"GerstnerWave.wavelength must be > 0, got -1.0"):
+  with pytest.raises(ValueError, match=r"GerstnerWave.wavelength must be in \[0.001, 1000000.0\], got -1.0"):
     mjfloat.GerstnerWave(amplitude=0.5, wavelength=-1.0)
+  with pytest.raises(ValueError, match=r"GerstnerWave.wavelength must be in .*, got 1e\+300"):  # k underflowed
+    mjfloat.GerstnerWave(amplitude=1.0, wavelength=1e300)
   with pytest.raises(ValueError, match=r"fold over"):
     mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(2.0, 20.0, steepness=1.0)] * 2)
   with pytest.raises(ValueError, match=r"Ocean.gerstner takes a list of GerstnerWave, got one: pass \[wave\]"):
     mjfloat.Ocean.gerstner(mjfloat.GerstnerWave(0.5, 40.0))
+
+
+def test_gerstner_phase_is_taken_modulo_a_turn_before_the_float32_table():
+  """A phase of 1 + 2π·1e9 rad is the phase 1: cast to float32 as given it had moved the crest (−0.32 m for
+  +0.49 m), and 1e39 rad had given NaN water."""
+  xy = np.array([[3.0, -2.0]])
+  height = lambda phase: mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(0.5, 40.0, phase=phase)]).height(xy, 1.5)  # noqa: E731
+  np.testing.assert_allclose(height(1.0 + 2.0 * np.pi * 1e9), height(1.0), atol=1e-5)
+  assert np.isfinite(height(1e39)).all()
 
 
 def test_nan_position_gives_nan_not_a_crash():

@@ -262,7 +262,7 @@ CONFIG_ERRORS = {
   "wind_zero": r"wind_speed must be in \[0\.1, 60\.0\] m/s, got 0\.0",
   "seed_negative": r"custom field 'mjfloat/seed': seed must be an int in \[0, 2147483647\], got -1",
   "ocean_seed_negative": r"custom field 'mjfloat/ocean_seed': seed must be a non-negative int, got -1",
-  "fft_size_zero": r"size must be > 0, got 0\.0",
+  "fft_size_zero": r"size must be in \[1\.0, 100000\.0\] m, got 0\.0",
   "ocean_dt_zero": r"ocean_dt must be in \[0\.0001, 10\.0\], got 0\.0",
   "gamma_20": r"custom field 'mjfloat/gamma': gamma must be in \[1\.0, 10\.0\], got 20\.0",
   "spreading_negative": r"custom field 'mjfloat/spreading': spreading must be in \[0\.0, 100\.0\], got -1\.0",

@@ -27,7 +27,7 @@ from dm_control.suite import base
 
 import mjfloat
 from mjfloat import ocean as ocean_lib
-from mjfloat.types import check_resolution
+from mjfloat.types import PATCH_SIZE_RANGE, check_resolution
 
 # --------------------------------------------------------------------------------------------------------
 # Sea state
@@ -140,7 +140,7 @@ class SeaState:
     self.resolution = check_resolution(kwargs.get("resolution", DEFAULT_RESOLUTION), "sea-state keyword 'resolution'")
     self.size = kwargs.get("size")
     if self.size is not None:
-      self.size = _fixed("size", self.size, 1.0, 1e5)
+      self.size = _fixed("size", self.size, *PATCH_SIZE_RANGE)
     self.choppiness = _fixed("choppiness", kwargs.get("choppiness", 1.0), 0.0, 2.0)
     self._fixed: mjfloat.Ocean | None = None
 
