@@ -182,6 +182,7 @@ class CpuHook:
     self.views: collections.OrderedDict = collections.OrderedDict()
     self.results: collections.OrderedDict = collections.OrderedDict()
     self.errors = 0
+    self.sleep_policy: dict[int, int] = {}  # of the trees kept awake (``_keep_awake``), restored on uninstall
     self.broken: BaseException | None = None  # the error of a rebuild for the model as it is now
     self.nan_steps = 0
     self.warned_gravity = False
@@ -265,7 +266,7 @@ class CpuHook:
 
   def uninstall(self):
     global _previous, _c_previous
-    for t, policy in getattr(self, "sleep_policy", {}).items():
+    for t, policy in self.sleep_policy.items():
       self.model.tree_sleep_policy[t] = policy
     with _registry_lock:
       if _registry.get(self.address) is self:

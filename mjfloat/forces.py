@@ -48,12 +48,12 @@ articulated body it is that segment's, which takes away more of a light segment'
 inertia would.
 
 Added mass: that of the body in unbounded fluid, from its potential flow at load (``potential``: Lamb's
-for a body that is an ellipsoid, a source panel method otherwise). It is scaled by the submerged volume fraction (at a rigid
-free surface a half-submerged body keeps half its deep added mass: the high-frequency limit). The body
-carries it as extra inertia at the centre where its couplings are least (``potential.carried_added_mass``; 1.4 m
-above the COM of the ballasted spar buoy):
-Jᵀ·M_a·J, couplings between dofs included, goes into the mass matrix inside the callback, which also
-refactors it, so it acts implicitly; and the velocity-product terms of that inertia
+for a body that is an ellipsoid, a source panel method otherwise). It is scaled by the submerged volume
+fraction (at a rigid free surface a half-submerged body keeps half its deep added mass: the high-frequency
+limit). The body carries it as extra inertia at the point where its couplings are least
+(``potential.carried_added_mass``; 1.4 m above the COM of the ballasted spar buoy): Jᵀ·M_a·J, couplings
+between dofs included, goes into the mass matrix inside the callback, which also refactors it, so it acts
+implicitly; and the velocity-product terms of that inertia
 (Kirchhoff's equations: the Munk moment v×M_t·v, the gyroscopic ω×M_r·ω, the centripetal accelerations of
 a chain's links) are applied as a force (``added_mass_bias``). Without them a mass matrix that turns with the
 body is not conservative: a tumbling ellipsoid gained 77% of its kinetic energy in 4 s, and a floating
@@ -1036,7 +1036,7 @@ def body_wrench_kernel(
   slam_r = deep_r * entry
   w_vel = wp.spatial_vector(wp.vec3(total[6], total[7], total[8]) - slam_t * v_rel,
                             wp.vec3(total[9], total[10], total[11]) - slam_r * ang)
-  # The added mass sits at the equivalent ellipsoid's centre, which a ballasted body has off its COM.
+  # The added mass sits at its own centre (``potential.carried_added_mass``), which a ballasted body has off its COM.
   added_arm = rot * hbody_added_centre[hb]
   arm_x = wp.skew(added_arm)
   # The inertia of the drag step, about this body's COM: the rigid body it is part of (itself and what is

@@ -310,6 +310,11 @@ class Hydro:
                     f"at about {model.opt.density / self.option.density:.1e} of their drag; keep it for a body "
                     "that also moves through air (a drone, a seaplane), or set <option density=\"0\" "
                     "viscosity=\"0\"/>", stacklevel=2)
+    if model.nflex:
+      flexes = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_FLEX, i) or f"flex {i}" for i in range(model.nflex)]
+      warnings.warn(f"mjfloat floats geoms only: the model's flex objects {flexes} (cables, cloth, mooring lines "
+                    "from <flexcomp>) get no buoyancy or drag; a line that must float can be a chain of capsule "
+                    "geoms on bodies", stacklevel=2)
     g = np.array(model.opt.gravity, float)
     g_norm = np.linalg.norm(g)
     if g_norm > 0 and abs(g[2] + g_norm) > 1e-6 * g_norm:
@@ -437,10 +442,11 @@ class Hydro:
       hbody["cell"].append((ncell, ncell + len(body_cells)))
       ncell += len(body_cells)
       shared = body_cells if union and len(body_cells) else None  # counted twice by the geoms' triangles
-      centre, added_t, added_r, panels = potential.body_added_mass(
-        all_tris, opt.density, np.concatenate(exposed), shared, closed=all(s.closed for s in geoms))
-      if not opt.added_mass:
-        added_t, added_r = np.zeros((3, 3)), np.zeros((3, 3))
+      if opt.added_mass:
+        centre, added_t, added_r, panels = potential.body_added_mass(
+          all_tris, opt.density, np.concatenate(exposed), shared, closed=all(s.closed for s in geoms))
+      else:
+        centre, added_t, added_r, panels = surface.solid_moments(all_tris)[1], np.zeros((3, 3)), np.zeros((3, 3)), 0
       am, ai = np.linalg.eigvalsh(added_t), np.linalg.eigvalsh(added_r)
       hbody["added_centre"].append(centre - model.body_ipos[body_id])  # body frame, from the COM
       # Horizontal reach of the plane fit: the body's extent about its COM, in any orientation.

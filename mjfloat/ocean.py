@@ -1953,10 +1953,13 @@ class Ocean:
     t = float(t)
     if not math.isfinite(t):
       raise ValueError(f"t must be a finite time in seconds, got {t}")
-    pts = np.asarray(xyz, dtype=np.float32)
+    pts = np.array(xyz, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 3:
       raise ValueError(f"xyz must have shape (n, 3) (points in m), got {pts.shape}")
-    pts = np.ascontiguousarray(pts)
+    if self.kind == OceanKind.FFT:  # the periodic patch's position in float64: float32 lost 4 cm at 1000 km
+      with np.errstate(invalid="ignore"):
+        pts[:, :2] = np.mod(pts[:, :2], self.option.size)
+    pts = np.ascontiguousarray(pts, dtype=np.float32)
     device = wp.get_device(device)
     with HOST_KERNEL_LOCK:  # the refresh and the query read the same pair of snapshots
       self.refresh(t, device)

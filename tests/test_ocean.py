@@ -829,6 +829,17 @@ def test_gerstner_phase_is_taken_modulo_a_turn_before_the_float32_table():
   assert np.isfinite(height(1e39)).all()
 
 
+FAR_QUERY_ATOL = 1e-5
+"""Height 1000 km out against the same point of the periodic patch near the origin, m (float32 had 4 cm)."""
+
+
+def test_fft_queries_far_from_the_origin_keep_their_precision():
+  ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=64, size=256.0)
+  near = np.array([[3.7, -12.3], [100.1, 55.5]])
+  far = near + 256.0 * np.array([[3906.0, -3906.0]])  # 1000 km away, whole patches
+  np.testing.assert_allclose(ocean.height(far, 2.0), ocean.height(near, 2.0), atol=FAR_QUERY_ATOL)
+
+
 def test_nan_position_gives_nan_not_a_crash():
   ocean = mjfloat.Ocean.fft(wind_speed=10.0, resolution=64)
   out = ocean.height(np.array([[np.nan, 0.0], [1e12, -1e12]]), 1.0)

@@ -259,7 +259,7 @@ CONFIG_ERRORS = {
                           r"plane or height field\); the model's other geoms are in groups \[0\]",
   "fft_resolution_100": r"resolution must be a power of two in \[64, 1024\], got 100",
   "hs_50": r"hs must be in \[0\.01, 30\.0\], got 50\.0",
-  "wind_zero": r"wind_speed must be in \[0\.1, 60\.0\] m/s, got 0\.0",
+  "wind_zero": r"wind_speed must be in \[0\.1, 40\.0\] m/s, got 0\.0",
   "seed_negative": r"custom field 'mjfloat/seed': seed must be an int in \[0, 2147483647\], got -1",
   "ocean_seed_negative": r"custom field 'mjfloat/ocean_seed': seed must be a non-negative int, got -1",
   "fft_size_zero": r"size must be in \[1\.0, 100000\.0\] m, got 0\.0",
@@ -712,6 +712,17 @@ def test_mujoco_fluid_model_warns_as_water_counted_twice_or_as_air(density, visc
   model = mjfloat.compile_model(box_xml())
   model.opt.density, model.opt.viscosity = density, viscosity
   with pytest.warns(UserWarning, match=message):
+    mjfloat.Hydro(model, points=200)
+
+
+def test_flex_objects_are_named_as_getting_no_hydro():
+  """A flexcomp line fell through the water with no word: hydro floats geoms only."""
+  xml = box_xml().replace("</worldbody>", '<flexcomp name="line" type="grid" count="8 1 1" spacing="0.1 0.1 0.1" '
+                          'pos="2 0 -0.5" radius="0.03" dim="1" mass="0.05"><edge equality="true"/></flexcomp>'
+                          "</worldbody>")
+  model = mjfloat.compile_model(xml)
+  with pytest.warns(UserWarning, match=r"flex objects \['line'\] \(cables, cloth, mooring lines from <flexcomp>\) "
+                                       r"get no buoyancy or drag"):
     mjfloat.Hydro(model, points=200)
 
 
