@@ -444,7 +444,8 @@ class Hydro:
       shared = body_cells if union and len(body_cells) else None  # counted twice by the geoms' triangles
       if opt.added_mass:
         centre, added_t, added_r, panels = potential.body_added_mass(
-          all_tris, opt.density, np.concatenate(exposed), shared, closed=all(s.closed for s in geoms))
+          all_tris, opt.density, np.concatenate(exposed), shared, closed=all(s.closed for s in geoms),
+          label=f"body '{model.body(body_id).name or body_id}'")
       else:
         centre, added_t, added_r, panels = surface.solid_moments(all_tris)[1], np.zeros((3, 3)), np.zeros((3, 3)), 0
       am, ai = np.linalg.eigvalsh(added_t), np.linalg.eigvalsh(added_r)

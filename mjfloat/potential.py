@@ -23,6 +23,7 @@ import hashlib
 import math
 import os
 import tempfile
+import warnings
 
 import numpy as np
 import warp as wp
@@ -311,6 +312,7 @@ CENTROID = np.full((1, 3), 1.0 / 3.0)
 spread over the panel (for pairs, the centroids left a capsule's heave added mass 6% off, the three-point
 rule 1%)."""
 
+
 def _panel_geometry(tris: np.ndarray, weight: np.ndarray, panel_of: np.ndarray):
   """Of panels of triangles ``tris`` sorted by ``panel_of``, whose area counts with ``weight``: per panel its
   normal, mode flux F = ∫(n, r × n) dS (m², m³), area (m²), centroid (m) and radius (m); per test point
@@ -419,16 +421,25 @@ def added_mass(tris: np.ndarray, density: float, weight: np.ndarray | None = Non
 
 
 def body_added_mass(tris: np.ndarray, density: float, weight: np.ndarray | None = None,
-                    cells: np.ndarray | None = None, closed: bool = True):
+                    cells: np.ndarray | None = None, closed: bool = True, label: str = "the body"):
   """(centre m, M_t kg, M_r kg·m², panels) of a body's triangles ``tris`` (body frame) in unbounded fluid of
   ``density`` (kg/m³): Lamb's, of its equivalent ellipsoid (``surface.equivalent_ellipsoid``, less the
   twice-counted ``cells`` of overlapping geoms) for a body that is one (``ELLIPSOID_EXCESS``) or whose surface
   is not closed (no inside for a panel method), with 0 panels; otherwise ``added_mass`` of the triangles
-  wetted by ``weight``, and its number of panels."""
+  wetted by ``weight``, and its number of panels. A panel system that cannot be solved (a surface whose
+  panels cancel) falls back to the ellipsoid, with a warning naming ``label``."""
   from mjfloat.surface import ellipsoid_excess, equivalent_ellipsoid
 
-  if not closed or ellipsoid_excess(tris, cells)[1] < ELLIPSOID_EXCESS:
-    centre, semi, axes = equivalent_ellipsoid(tris, cells)
-    trans, rot = ellipsoid_added_mass(semi, density)
-    return centre, axes @ np.diag(trans) @ axes.T, axes @ np.diag(rot) @ axes.T, 0
-  return added_mass(tris, density, weight)
+  if closed and ellipsoid_excess(tris, cells)[1] >= ELLIPSOID_EXCESS:
+    try:
+      with np.errstate(all="ignore"):
+        result = added_mass(tris, density, weight)
+      if all(np.all(np.isfinite(part)) for part in result[:3]):
+        return result
+    except np.linalg.LinAlgError:
+      pass
+    warnings.warn(f"mjfloat: the panel method found no added mass for {label} (its surface's panels cancel or "
+                  "the system is singular); it takes that of its equivalent ellipsoid", RuntimeWarning, stacklevel=3)
+  centre, semi, axes = equivalent_ellipsoid(tris, cells)
+  trans, rot = ellipsoid_added_mass(semi, density)
+  return centre, axes @ np.diag(trans) @ axes.T, axes @ np.diag(rot) @ axes.T, 0

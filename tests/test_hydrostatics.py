@@ -814,6 +814,19 @@ def test_ellipsoid_geoms_take_lambs_added_mass_and_other_shapes_the_panels():
     assert (body.panels > 0) == panels, geom
 
 
+def test_an_unsolvable_panel_system_falls_back_to_the_ellipsoid_with_a_warning(monkeypatch):
+  from mjfloat import potential
+
+  def singular(*args, **kwargs):
+    raise np.linalg.LinAlgError("Singular matrix")
+
+  monkeypatch.setattr(potential, "added_mass", singular)
+  xml = '<mujoco><worldbody><body name="raft"><freejoint/><geom type="box" size="1 .5 .2"/></body></worldbody></mujoco>'
+  with pytest.warns(RuntimeWarning, match=r"no added mass for body 'raft' .* equivalent ellipsoid"):
+    hydro = mjfloat.Hydro(mjfloat.compile_model(xml))
+  assert hydro.bodies[0].panels == 0 and np.all(hydro.bodies[0].added_mass > 0)
+
+
 CATAMARAN_RTOL = 0.03
 """Added mass of capsule hulls in one body, 30 hull diameters apart, against the sum of one hull's: their
 interaction, which the panels keep, falls off as the cube of the distance; the hulls together are solved
