@@ -164,7 +164,6 @@ class CpuHook:
     self.device = wp.get_device("cpu")
     self.ws = hydro.workspace(1, self.device)
     self.world = int(world)
-    self.offset = hydro.world_offsets(self.world + 1, self.device)[self.world:]
     stage = lambda shape, dtype: wp.zeros(shape, dtype=dtype, device=self.device)  # noqa: E731
     self.stage = {
       "xmat": stage((1, m.nbody), wp.mat33),
@@ -217,6 +216,7 @@ class CpuHook:
     native call (3 µs here for the five kernels), where launching them from Python packs every argument of
     each one anew (30 µs, more than the kernels of a 500-point body)."""
     self.ocean = self.hydro.ocean
+    self.offset = self.hydro.world_offsets(self.world + 1, self.device)[self.world:]  # they depend on the sea
     launch = self.launcher()
     # Run once first: on the CPU device a capture records launches and copies without running them, so
     # whatever is built on first use (tables, ocean state) must not be built inside it. Each call starts

@@ -299,8 +299,6 @@ class Hydro:
       raise ValueError(mjcf.field_error(str(exc), from_file, DRAG_PARAMETER_KEYS)) from None
     self.model = model
     self.ocean = ocean if ocean is not None else mjcf.ocean_from_config(cfg)
-    if not isinstance(self.ocean, Ocean):
-      raise ValueError(f"ocean must be a mjfloat.Ocean, got {type(self.ocean).__name__}")
     fluid = f"MuJoCo's fluid model is on (opt.density={model.opt.density}, opt.viscosity={model.opt.viscosity})"
     if model.opt.density > GAS_DENSITY_LIMIT or model.opt.viscosity > GAS_VISCOSITY_LIMIT:
       warnings.warn(f"{fluid}: its forces add to mjfloat's and count the water twice; set "
@@ -505,6 +503,23 @@ class Hydro:
     if key not in self._devices:
       self._devices[key] = _DeviceTables(self._host, wp.get_device(device))
     return self._devices[key]
+
+  @property
+  def ocean(self) -> Ocean:
+    """The water surface in use, the one the renderer draws. It may be replaced between steps (a sea-state
+    curriculum): the next evaluation uses the new one, with the per-world offsets into it drawn again (they
+    depend on its kind and patch size). Replace it outside graph capture; a graph captured before keeps
+    replaying the old sea until it is captured again."""
+    return self._ocean
+
+  @ocean.setter
+  def ocean(self, ocean: Ocean):
+    if not isinstance(ocean, Ocean):
+      raise ValueError(f"ocean must be a mjfloat.Ocean, got {type(ocean).__name__}")
+    self._ocean = ocean
+    self._offsets = {}
+    for hook in getattr(self, "_warp_hooks", []):
+      hook.ocean_changed()  # its buffers and offsets now: built inside a capture, they crashed its replay
 
   def world_offsets(self, nworld: int, device=None) -> wp.array:
     """Seeded horizontal offset of each world into the sea, m; world 0 sees the sea unshifted."""

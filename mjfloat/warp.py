@@ -196,6 +196,15 @@ class WarpHook:
     entry = self.states.get(id(d))
     return entry is not None and entry[0]() is d
 
+  def ocean_changed(self):
+    """``hydro.ocean`` was replaced: its buffers and every Data's offsets into it, now, outside a capture."""
+    if self.device.is_capturing:
+      raise RuntimeError("mjfloat: hydro.ocean was replaced during graph capture; replace it before capturing")
+    self.hydro.ocean.data(self.device)
+    for _, st in self.states.values():
+      st.offsets = self.hydro.world_offsets(self.world_base + len(st.offsets), self.device)[
+        self.world_base:self.world_base + len(st.offsets)]
+
   def prepare(self, d) -> _WorldState:
     """Allocates this Data's buffers (done by the first step; must happen before capturing a graph)."""
     if self.owns(d):

@@ -229,6 +229,45 @@ def test_capturing_before_the_first_step_is_refused_on_the_cpu_device_too():
     assert np.all(np.isfinite(d.qpos.numpy())) and np.all(hydro.wrench(d)[:, :, 2].sum(axis=1) != 0)
 
 
+def test_replacing_the_ocean_draws_the_world_offsets_again_and_captures_safely(models_dir):
+  """A sea-state curriculum: hydro.ocean replaced after a first run. The per-world offsets into the sea,
+  cached for the calm water first run (zero), had stayed zero, so every world rode the same waves; and a
+  graph captured right after the swap built the new sea's buffers inside the capture, whose replay crashed
+  the process. Both the batched path and the CPU path's world 2 now match a Hydro built with that sea."""
+  sea = lambda: mjfloat.Ocean.fft(hs=1.0, resolution=64, size=64.0, seed=1)  # noqa: E731
+  model, hydro = mjfloat.load(models_dir / "boat.xml", points=100, attach=False, ocean=mjfloat.Ocean.calm())
+  mjfloat.rollout(model, hydro, nworld=4, nstep=2, progress=False)
+  hydro.ocean = sea()
+  _, fresh = mjfloat.load(models_dir / "boat.xml", points=100, attach=False, ocean=sea())
+  np.testing.assert_array_equal(hydro.world_offsets(4, "cpu").numpy(), fresh.world_offsets(4, "cpu").numpy())
+  swapped = mjfloat.rollout(model, hydro, nworld=4, nstep=20, progress=False)["qpos"]
+  np.testing.assert_array_equal(swapped, mjfloat.rollout(model, fresh, nworld=4, nstep=20, progress=False)["qpos"])
+
+  def world_two(h, swap):
+    if swap:
+      h.ocean = mjfloat.Ocean.calm()
+    with h.attach(world=2):
+      if swap:
+        h.ocean = sea()
+      data = mujoco.MjData(h.model)
+      for _ in range(20):
+        mujoco.mj_step(h.model, data)
+      return data.qpos.copy()
+
+  np.testing.assert_array_equal(world_two(hydro, True), world_two(fresh, False))
+  with wp.ScopedDevice("cpu"):
+    m = mjw.put_model(model)
+    d = mjw.make_data(model, nworld=2)
+    hydro.attach(m)
+    mjw.step(m, d)
+    hydro.ocean = sea()
+    with wp.ScopedCapture(device="cpu") as capture:
+      mjw.step(m, d)
+    wp.capture_launch(capture.graph)
+    assert np.all(np.isfinite(d.qpos.numpy()))
+    hydro.detach()
+
+
 def test_batched_wrench_says_when_the_passive_stage_no_longer_runs():
   model = mujoco.MjModel.from_xml_string(TWO_BODIES)
   with wp.ScopedDevice("cpu"):
