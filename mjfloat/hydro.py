@@ -81,6 +81,38 @@ class BodyInfo:
   panels: int = 0
 
 
+def _covered_by_others(geoms: list):
+  """For the panels of a union body of closed ``geoms``: whether points (body frame, m) on the body's
+  triangles ``source`` (indices into the geoms' triangles, concatenated) lie inside one of its other geoms.
+  A point on another geom's surface is judged by nudging it along its own normal both ways: inside for
+  both, it is inside; inside only when nudged outward, it sits on a face the two share back to back, inside
+  the union; inside only when nudged inward, on a face they share side by side, which only the geom of the
+  higher index keeps (so the union has it once)."""
+  solids = [surface.Solid(g.triangles) for g in geoms]
+  owner = np.repeat(np.arange(len(geoms)), [len(g.triangles) for g in geoms])
+  tris = np.concatenate([g.triangles for g in geoms])
+  normal = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+  normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+  nudge = UNION_NUDGE * float(np.ptp(tris.reshape(-1, 3), axis=0).max())
+
+  def covered(points: np.ndarray, source: np.ndarray) -> np.ndarray:
+    geom, step = owner[source], normal[source] * nudge
+    out = np.zeros(len(points), bool)
+    for k, solid in enumerate(solids):
+      rest = np.flatnonzero((geom != k) & ~out)
+      if len(rest):
+        inward, outward = solid.inside(points[rest] - step[rest]), solid.inside(points[rest] + step[rest])
+        out[rest] = (inward & outward) | (outward & ~inward) | (inward & ~outward & (geom[rest] < k))
+    return out
+
+  return covered
+
+
+UNION_NUDGE = 1e-6
+"""Step along a panel's normal, as a fraction of its body's size, that tells which side of another geom's
+surface a point on it lies."""
+
+
 class _DeviceTables:
   """The model tables of one Hydro on one Warp device (names as in the kernels)."""
 
@@ -231,7 +263,7 @@ class Hydro:
     groups: floating geom groups, instead of names.
     points_per_area: points per m² of surface instead of ``points``.
     min_points_per_geom: points each geom gets at least, every step.
-    added_mass: add the ellipsoid added mass (default True).
+    added_mass: add the added mass, from the potential flow around each body (default True; ``potential``).
     implicit_drag: treat drag implicitly per body, stable at any time step (default True).
     radiation_damping: damp heave, pitch and roll by the waves the hull radiates (default True).
     world_offsets: on the batched path, a seeded per-world offset into the sea (default True).
@@ -441,9 +473,12 @@ class Hydro:
       ncell += len(body_cells)
       shared = body_cells if union and len(body_cells) else None  # counted twice by the geoms' triangles
       if opt.added_mass:
+        covered = None
+        if union and len(closed) == len(geoms):  # the union's pieces of partly covered triangles, told apart
+          covered = _covered_by_others(geoms)
         centre, added_t, added_r, panels = potential.body_added_mass(
           all_tris, opt.density, np.concatenate(exposed), shared, closed=all(s.closed for s in geoms),
-          label=f"body '{model.body(body_id).name or body_id}'")
+          label=f"body '{model.body(body_id).name or body_id}'", covered=covered)
       else:
         centre, added_t, added_r, panels = surface.solid_moments(all_tris)[1], np.zeros((3, 3)), np.zeros((3, 3)), 0
       am, ai = np.linalg.eigvalsh(added_t), np.linalg.eigvalsh(added_r)

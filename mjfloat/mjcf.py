@@ -37,7 +37,7 @@ NUMERIC_KEYS = {
   "min_points_per_geom": (1, "points every floating geom gets at least (int >= 1)"),
   "density": (1, "water density, kg/m³"),
   "drag": (3, "drag a, drag b, lift c"),
-  "added_mass": (1, "1 to add the ellipsoid added mass, 0 to leave it out"),
+  "added_mass": (1, "1 to add the added mass (potential flow around each body), 0 to leave it out"),
   "radiation_damping": (1, "1 to damp heave, pitch and roll by the radiated waves, 0 to leave it out"),
   "seed": (1, "seed of the random surface points (int >= 0)"),
   "groups": (None, "geom groups that float"),

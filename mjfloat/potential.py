@@ -19,6 +19,7 @@ for ellipsoids only: a disc +38%, a square plate +56%, a cube −16%).
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import math
 import os
@@ -37,14 +38,20 @@ NEAR_FIELD = 4.0
 """Distance from a panel's centroid, in its radii, within which its influence is integrated exactly over its
 triangles; beyond, a point source of its area stands for it (relative error about (radius/distance)²/10)."""
 
-ELLIPSOID_EXCESS = 0.01
+ELLIPSOID_EXCESS = 1e-3
 """A body whose equivalent ellipsoid (same volume covariance) is within this share of its volume is taken
 for that ellipsoid, whose added mass Lamb gives exactly: a sphere or ellipsoid geom of 320 triangles is
-within 1e-4 of it, a box 13% over, a cylinder 8%, a capsule of length 2·radius 5%."""
+within 1e-4 of it; a capsule whose cylinder is as long as its radius, 0.8%, had taken Lamb's at 1% with a
+rotational added inertia 24% over its panels'; a box is 13% over, a cylinder 8%."""
 
 GROUP_FLATNESS = 0.95
 """Least |Σ a·n|/Σ a of the triangles grouped into one panel (two alike triangles 36° apart): a panel takes
 one normal and one source density, which a bent group would bias."""
+
+PANEL_LIMIT = 2.0
+"""Most panels per ``PANEL_TARGET`` (the dense solve's memory and time grow as its square and cube): a
+rough surface (a scan, its vertices jittered by a quarter of an edge) whose flat groups would be more is
+grouped regardless of flatness; it had made 105 000 panels of 200 000 triangles, 178 GB."""
 
 BISECTION_SLACK = 1.3
 """Panels of a bisected body may miss their target by this factor before the edge is set again."""
@@ -72,14 +79,25 @@ def cache_dir() -> str:
 
 
 def _load_solved(key: bytes):
+  """A solution kept on disk, or None: none yet, or one unreadable or not a 6×6 finite symmetric matrix
+  (a file cut short, or written by another version), which is removed and solved again."""
+  path = os.path.join(cache_dir(), key.hex() + ".npz")
   try:
-    with np.load(os.path.join(cache_dir(), key.hex() + ".npz")) as stored:
-      return stored["matrix"].copy(), int(stored["panels"])
-  except (OSError, ValueError, KeyError):  # none yet, or unreadable: solve again
+    with np.load(path) as stored:
+      matrix, panels = np.array(stored["matrix"], np.float64), int(stored["panels"])
+  except FileNotFoundError:
     return None
+  except Exception:  # noqa: BLE001 -- zipfile.BadZipFile, EOFError, a pickle refused, ...: solve again
+    matrix, panels = None, 0
+  if matrix is not None and matrix.shape == (6, 6) and np.isfinite(matrix).all() and np.allclose(matrix, matrix.T):
+    return matrix, panels
+  with contextlib.suppress(OSError):
+    os.remove(path)
+  return None
 
 
 def _store_solved(key: bytes, result: tuple[np.ndarray, int]):
+  path = None
   try:
     os.makedirs(cache_dir(), exist_ok=True)
     handle, path = tempfile.mkstemp(dir=cache_dir(), suffix=".npz")
@@ -87,7 +105,10 @@ def _store_solved(key: bytes, result: tuple[np.ndarray, int]):
       np.savez(f, matrix=result[0], panels=result[1])
     os.replace(path, os.path.join(cache_dir(), key.hex() + ".npz"))  # atomic: a reader never sees half a file
   except OSError:  # a read-only home: the solution stays in this process only
-    pass
+    if path is not None:
+      with contextlib.suppress(OSError):
+        os.remove(path)
+
 
 IN_PLANE = 1e-9
 """Height over a triangle's plane, as a fraction of its size, below which a point counts as in that plane:
@@ -235,29 +256,35 @@ def influence_kernel(
       flow_out[i, j] = total[1] / four_pi
 
 
-def _bisected(tris: np.ndarray, weight: np.ndarray, edge: float) -> tuple[np.ndarray, np.ndarray]:
-  """``tris`` split at the midpoint of their longest edge until no edge is longer than ``edge`` (m): panels
-  of like size and shape, slivers such as a cylinder cap's fan included (a vertex of one on a neighbour's
-  edge is no matter to panels, which need only cover the surface)."""
+def _bisected(tris: np.ndarray, edge: float) -> tuple[np.ndarray, np.ndarray]:
+  """``tris`` split at the midpoint of their longest edge until no edge is longer than ``edge`` (m), and the
+  index of the triangle each piece came from: panels of like size and shape, slivers such as a cylinder
+  cap's fan included (a vertex of one on a neighbour's edge is no matter to panels, which need only cover
+  the surface)."""
+  source = np.arange(len(tris))
   while True:
     edges = np.linalg.norm(tris - np.roll(tris, -1, axis=1), axis=2)  # edge k runs from vertex k to k + 1
     split = np.nonzero(edges.max(axis=1) > edge)[0]
     if not len(split):
-      return tris, weight
+      return tris, source
     k = np.argmax(edges[split], axis=1)
     v0, v1, v2 = (tris[split, (k + i) % 3] for i in range(3))
     mid = 0.5 * (v0 + v1)
     keep = np.ones(len(tris), bool)
     keep[split] = False
     tris = np.concatenate([tris[keep], np.stack([v0, mid, v2], axis=1), np.stack([mid, v1, v2], axis=1)])
-    weight = np.concatenate([weight[keep], weight[split], weight[split]])
+    source = np.concatenate([source[keep], source[split], source[split]])
 
 
-def _groups(tris: np.ndarray, size: int) -> list[np.ndarray]:
+def _flat(normal: np.ndarray) -> bool:
+  return np.linalg.norm(normal.sum(axis=0)) >= GROUP_FLATNESS * np.linalg.norm(normal, axis=1).sum()
+
+
+def _groups(tris: np.ndarray, size: int, flat_only: bool = True) -> list[np.ndarray]:
   """Indices of ``tris`` in panels of at most ``size`` neighbouring triangles that face alike: split first by
   the axis and sign of each normal's largest component (the two faces of a thin plate never share a panel),
-  then spatially (``surface.triangle_clusters``); a group whose normals spread wider than ``GROUP_FLATNESS``
-  allows is left as single triangles."""
+  then spatially (``surface.triangle_clusters``); with ``flat_only``, a group whose normals spread wider than
+  ``GROUP_FLATNESS`` allows is split again, in halves, until it is flat."""
   from mjfloat.surface import triangle_clusters
 
   normal = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
@@ -266,39 +293,53 @@ def _groups(tris: np.ndarray, size: int) -> list[np.ndarray]:
   groups = []
   for side in range(6):
     members = np.nonzero(facing == side)[0]
-    for g in (triangle_clusters(tris[members], size) if len(members) else []):
-      g = members[g]
-      flat = np.linalg.norm(normal[g].sum(axis=0)) >= GROUP_FLATNESS * np.linalg.norm(normal[g], axis=1).sum()
-      groups += [g] if flat else [g[k:k + 1] for k in range(len(g))]
+    stack = [members[g] for g in (triangle_clusters(tris[members], size) if len(members) else [])]
+    while stack:
+      g = stack.pop()
+      if len(g) == 1 or not flat_only or _flat(normal[g]):
+        groups.append(g)
+      else:
+        stack += [g[h] for h in triangle_clusters(tris[g], math.ceil(len(g) / 2))]
   return groups
 
 
-def _coarse_panels(tris: np.ndarray, weight: np.ndarray, count: int):
-  """About ``count`` panels of the triangles: (triangles, weights, panel of each), sorted by panel. Under half
-  as many triangles are bisected to ``count``, one a panel; up to 1.5 times as many are one a panel each; more
-  are grouped (``_groups``)."""
-  keep = weight > 0.0
-  tris, weight = tris[keep], weight[keep]
-  if 2 * len(tris) <= count:
-    area = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1).sum()
-    edge = 2.0 * math.sqrt(area / count)  # the hypotenuse of a bisected square's halves
+def _coarse_panels(tris: np.ndarray, weight: np.ndarray, count: int, covered=None):
+  """About ``count`` panels of the triangles: (triangles, weights, panel of each), sorted by panel.
+  Triangles are bisected until none is wider than a panel of ``count`` (under half as many triangles: to
+  about ``count``); where ``covered(centroids, source triangles)`` is given (a union of geoms), each piece
+  takes weight 0 inside another geom of the body, else 1, in place of its triangle's share; more than 1.5 times
+  ``count`` are grouped (``_groups``), flat groups only unless that leaves more than ``PANEL_LIMIT`` panels
+  per ``count``."""
+  area = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
+  edge = 2.0 * math.sqrt((area * weight).sum() / count)  # the hypotenuse of a bisected square's halves
+  if 2 * np.count_nonzero(weight > 0.0) <= count:
     shorter, longer = 0.0, math.inf  # edges known to give too many panels, too few
     for _ in range(BISECTION_TRIES):
-      split, split_weight = _bisected(tris, weight, edge)
-      if len(split) > BISECTION_SLACK * count:
+      split, source = _bisected(tris, edge)
+      wet = np.count_nonzero(weight[source] > 0.0)
+      if wet > BISECTION_SLACK * count:
         shorter = edge
-      elif BISECTION_SLACK * len(split) < count:
+      elif BISECTION_SLACK * wet < count:
         longer = edge
       else:
         break
       bracketed = 0.0 < shorter and longer < math.inf
-      edge = math.sqrt(shorter * longer) if bracketed else edge * math.sqrt(len(split) / count)
+      edge = math.sqrt(shorter * longer) if bracketed else edge * math.sqrt(wet / count)
+  else:
+    split, source = _bisected(tris, edge)
+  split_weight = weight[source]
+  if covered is not None:  # every piece, by where it lies: shares of whole triangles miss faces two geoms share
+    split_weight = np.where(covered(split.mean(axis=1), source), 0.0, 1.0)
+  keep = split_weight > 0.0
+  split, split_weight = split[keep], split_weight[keep]
+  if 2 * len(split) <= 3 * count:
     return split, split_weight, np.arange(len(split))
-  if 2 * len(tris) <= 3 * count:
-    return tris, weight, np.arange(len(tris))
-  groups = _groups(tris, max(2, round(len(tris) / count)))
+  size = max(2, round(len(split) / count))
+  groups = _groups(split, size)
+  if len(groups) > PANEL_LIMIT * count:  # a rough surface: flat groups would be as many as its triangles
+    groups = _groups(split, size, flat_only=False)
   order = np.concatenate(groups)
-  return tris[order], weight[order], np.repeat(np.arange(len(groups)), [len(g) for g in groups])
+  return split[order], split_weight[order], np.repeat(np.arange(len(groups)), [len(g) for g in groups])
 
 
 TEST_POINTS = np.array([[4.0, 1.0, 1.0], [1.0, 4.0, 1.0], [1.0, 1.0, 4.0]]) / 6.0
@@ -306,6 +347,10 @@ TEST_POINTS = np.array([[4.0, 1.0, 1.0], [1.0, 4.0, 1.0], [1.0, 1.0, 4.0]]) / 6.
 averaged over the panel by area (the three-point rule exact for quadratics, Strang & Fix 1973): inside the
 triangle, so that its own part is the principal value there. Averaged so rather than taken at the
 centroid, a sphere's added mass came out with half the error at every panel size."""
+
+TEST_POINTS_MAX = 8
+"""Triangles of a panel that carry its test points, at most (every k-th): the near field's work grows with
+the product of two panels' test points and triangles (a 200 000-triangle torus took 235 s with all)."""
 
 CENTROID = np.full((1, 3), 1.0 / 3.0)
 """The test point of each triangle where panels hold more than two on average: their centroids already
@@ -316,8 +361,8 @@ rule 1%)."""
 def _panel_geometry(tris: np.ndarray, weight: np.ndarray, panel_of: np.ndarray):
   """Of panels of triangles ``tris`` sorted by ``panel_of``, whose area counts with ``weight``: per panel its
   normal, mode flux F = ∫(n, r × n) dS (m², m³), area (m²), centroid (m) and radius (m); per test point
-  (``TEST_POINTS``, or ``CENTROID`` in panels of more than two triangles, of each triangle, sorted by panel) its
-  position (m), normal and share of its panel, and the test points per triangle."""
+  (``TEST_POINTS``, or ``CENTROID`` in panels of more than two triangles, of up to ``TEST_POINTS_MAX`` of its
+  triangles, sorted by panel) its position (m), normal and share of its panel, and each panel's first."""
   count = panel_of[-1] + 1
   normal2 = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])  # twice the area, along n
   centroid = tris.mean(axis=1)
@@ -331,15 +376,22 @@ def _panel_geometry(tris: np.ndarray, weight: np.ndarray, panel_of: np.ndarray):
   radius = np.zeros(count)
   np.maximum.at(radius, panel_of, np.linalg.norm(tris - middle[panel_of][:, None], axis=2).max(axis=1))
   rule = TEST_POINTS if len(tris) <= 2 * count else CENTROID  # larger groups' triangles spread theirs
-  test_point = np.einsum("pk,tkd->tpd", rule, tris).reshape(-1, 3)
-  test_normal = np.repeat(normal2 / np.linalg.norm(normal2, axis=1, keepdims=True), len(rule), axis=0)
-  test_share = np.repeat(tri_area / area[panel_of] / len(rule), len(rule))
-  return nu, flux, area, middle, radius, test_point, test_normal, test_share, len(rule)
+  first = np.searchsorted(panel_of, np.arange(count + 1))
+  members = np.diff(first)
+  stride = np.maximum(1, np.ceil(members / TEST_POINTS_MAX).astype(int))[panel_of]
+  chosen = np.flatnonzero((np.arange(len(tris)) - first[panel_of]) % stride == 0)  # every stride-th of a panel
+  chosen_area = np.bincount(panel_of[chosen], tri_area[chosen], count)
+  test_point = np.einsum("pk,tkd->tpd", rule, tris[chosen]).reshape(-1, 3)
+  unit = normal2[chosen] / np.linalg.norm(normal2[chosen], axis=1, keepdims=True)
+  test_normal = np.repeat(unit, len(rule), axis=0)
+  test_share = np.repeat(tri_area[chosen] / chosen_area[panel_of[chosen]] / len(rule), len(rule))
+  test_first = np.searchsorted(np.repeat(panel_of[chosen], len(rule)), np.arange(count + 1))
+  return nu, flux, area, middle, radius, test_point, test_normal, test_share, test_first
 
 
 def _panel_solution(tris: np.ndarray, weight: np.ndarray, panel_of: np.ndarray, density: float) -> np.ndarray:
   """The 6×6 added mass of ``added_mass_matrix`` on the panels of triangles ``tris`` sorted by ``panel_of``."""
-  nu, flux, area, middle, radius, test_point, test_normal, test_share, per_triangle = _panel_geometry(
+  nu, flux, area, middle, radius, test_point, test_normal, test_share, test_first = _panel_geometry(
     tris, weight, panel_of)
   n = len(area)
   tri_first = np.searchsorted(panel_of, np.arange(n + 1)).astype(np.int32)
@@ -349,7 +401,7 @@ def _panel_solution(tris: np.ndarray, weight: np.ndarray, panel_of: np.ndarray, 
   wp.launch(influence_kernel, dim=n, device=device,
             inputs=[f64(middle, wp.vec3d), f64(nu, wp.vec3d), f64(area), f64(radius),
                     wp.array(tri_first, dtype=int, device=device),
-                    wp.array(tri_first * per_triangle, dtype=int, device=device),
+                    wp.array(test_first.astype(np.int32), dtype=int, device=device),
                     *(f64(tris[:, k], wp.vec3d) for k in range(3)), f64(weight),
                     f64(test_point, wp.vec3d), f64(test_normal, wp.vec3d), f64(test_share)],
             outputs=[single, flow])
@@ -360,11 +412,13 @@ def _panel_solution(tris: np.ndarray, weight: np.ndarray, panel_of: np.ndarray, 
   return 0.5 * (matrix + matrix.T)
 
 
-def added_mass_matrix(tris: np.ndarray, density: float, weight: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+def added_mass_matrix(tris: np.ndarray, density: float, weight: np.ndarray | None = None,
+                      covered=None) -> tuple[np.ndarray, int]:
   """The 6×6 added mass (kg, kg·m, kg·m²) of the closed, outward triangles ``tris`` (n, 3, 3, m) in unbounded
   fluid of ``density`` (kg/m³), for (translation, rotation) about the frame's origin, by Hess & Smith's
   panels (module docstring), and the number of panels. ``weight`` (n,) is the share of each triangle's area
-  that is wetted, the part outside the body's other geoms (0 for a triangle inside one, which is dropped).
+  that is wetted, the part outside the body's other geoms (0 for a triangle inside one, which is dropped);
+  ``covered`` tells pieces of the partly wetted ones apart (``_coarse_panels``).
 
   Measured at this panel count against analytic values: spheres and ellipsoids of 320 to 5120 triangles
   within 2.5% of Lamb's (translation and rotation; the error falls with the panel size, halving as it halves,
@@ -374,21 +428,22 @@ def added_mass_matrix(tris: np.ndarray, density: float, weight: np.ndarray | Non
   """
   tris = np.asarray(tris, float)
   weight = np.ones(len(tris)) if weight is None else np.asarray(weight, float)
-  settings = repr((SOLVER_VERSION, PANEL_TARGET, NEAR_FIELD, GROUP_FLATNESS, BISECTION_SLACK, BISECTION_TRIES))
-  key = hashlib.sha1(settings.encode() + tris.tobytes() + weight.tobytes() + np.float64(density).tobytes()).digest()
-  if key in _SOLVED:
-    return _SOLVED[key]
-  stored = _load_solved(key)
-  if stored is not None:
+  # The solution is linear in the density: solved for water of 1 kg/m³, kept under the geometry and settings.
+  settings = repr((SOLVER_VERSION, wp.config.version, PANEL_TARGET, PANEL_LIMIT, NEAR_FIELD, GROUP_FLATNESS,
+                   BISECTION_SLACK, BISECTION_TRIES, IN_PLANE, TEST_POINTS.tolist(), TEST_POINTS_MAX,
+                   covered is not None))
+  key = hashlib.sha1(settings.encode() + tris.tobytes() + weight.tobytes()).digest()
+  if key not in _SOLVED:
+    stored = _load_solved(key)
+    if stored is None:
+      level = _coarse_panels(tris, weight, PANEL_TARGET, covered)
+      stored = _panel_solution(*level, 1.0), int(level[2][-1]) + 1
+      _store_solved(key, stored)
+    if len(_SOLVED) >= SOLVED_CACHE:
+      _SOLVED.pop(next(iter(_SOLVED)))
     _SOLVED[key] = stored
-    return stored
-  level = _coarse_panels(tris, weight, PANEL_TARGET)
-  result = _panel_solution(*level, density), int(level[2][-1]) + 1
-  if len(_SOLVED) >= SOLVED_CACHE:
-    _SOLVED.pop(next(iter(_SOLVED)))
-  _SOLVED[key] = result
-  _store_solved(key, result)
-  return result
+  matrix, panels = _SOLVED[key]
+  return matrix * density, panels
 
 
 def _cross_matrix(v: np.ndarray) -> np.ndarray:
@@ -409,37 +464,40 @@ def carried_added_mass(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
   return centre, 0.5 * (trans + trans.T), 0.5 * (rot + rot.T)
 
 
-def added_mass(tris: np.ndarray, density: float, weight: np.ndarray | None = None):
+def added_mass(tris: np.ndarray, density: float, weight: np.ndarray | None = None, covered=None):
   """(centre m, M_t kg, M_r kg·m², panels) of the closed triangles ``tris`` (see ``added_mass_matrix``,
   ``carried_added_mass``), in their frame; solved about their area centroid, for round-off."""
   tris = np.asarray(tris, float)
   a = np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
   origin = (tris.mean(axis=1) * a[:, None]).sum(axis=0) / a.sum()
-  matrix, panels = added_mass_matrix(tris - origin, density, weight)
+  shifted = None if covered is None else (lambda points, source: covered(points + origin, source))
+  matrix, panels = added_mass_matrix(tris - origin, density, weight, shifted)
   centre, trans, rot = carried_added_mass(matrix)
   return centre + origin, trans, rot, panels
 
 
 def body_added_mass(tris: np.ndarray, density: float, weight: np.ndarray | None = None,
-                    cells: np.ndarray | None = None, closed: bool = True, label: str = "the body"):
+                    cells: np.ndarray | None = None, closed: bool = True, label: str = "the body",
+                    covered=None):
   """(centre m, M_t kg, M_r kg·m², panels) of a body's triangles ``tris`` (body frame) in unbounded fluid of
   ``density`` (kg/m³): Lamb's, of its equivalent ellipsoid (``surface.equivalent_ellipsoid``, less the
   twice-counted ``cells`` of overlapping geoms) for a body that is one (``ELLIPSOID_EXCESS``) or whose surface
   is not closed (no inside for a panel method), with 0 panels; otherwise ``added_mass`` of the triangles
-  wetted by ``weight``, and its number of panels. A panel system that cannot be solved (a surface whose
+  wetted by ``weight`` (and ``covered``, ``_coarse_panels``), and its number of panels. A panel system that cannot be solved (a surface whose
   panels cancel) falls back to the ellipsoid, with a warning naming ``label``."""
   from mjfloat.surface import ellipsoid_excess, equivalent_ellipsoid
 
   if closed and ellipsoid_excess(tris, cells)[1] >= ELLIPSOID_EXCESS:
     try:
       with np.errstate(all="ignore"):
-        result = added_mass(tris, density, weight)
+        result = added_mass(tris, density, weight, covered)
       if all(np.all(np.isfinite(part)) for part in result[:3]):
         return result
     except np.linalg.LinAlgError:
       pass
     warnings.warn(f"mjfloat: the panel method found no added mass for {label} (its surface's panels cancel or "
-                  "the system is singular); it takes that of its equivalent ellipsoid", RuntimeWarning, stacklevel=3)
+                  "the system is singular); it takes that of its equivalent ellipsoid", RuntimeWarning,
+                  stacklevel=3)
   centre, semi, axes = equivalent_ellipsoid(tris, cells)
   trans, rot = ellipsoid_added_mass(semi, density)
   return centre, axes @ np.diag(trans) @ axes.T, axes @ np.diag(rot) @ axes.T, 0

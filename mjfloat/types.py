@@ -227,7 +227,7 @@ class HydroOption:
     points: surface points per body and step (before ``points_per_area``).
     points_per_area: if > 0, points per m² of surface instead of ``points``.
     min_points_per_geom: each floating geom gets at least this many points every step.
-    added_mass: add the equivalent-ellipsoid added mass into the mass matrix.
+    added_mass: add the added mass (potential flow around each body, ``potential``) into the mass matrix.
     implicit_drag: pass drag and lift through one backward-Euler step of the body's drag damping, so
       that explicit steps stay stable (see ``forces``).
     radiation_damping: damp heave, pitch and roll by the waves the hull radiates (Haskind relation at each

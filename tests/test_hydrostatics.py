@@ -827,6 +827,105 @@ def test_an_unsolvable_panel_system_falls_back_to_the_ellipsoid_with_a_warning(m
   assert hydro.bodies[0].panels == 0 and np.all(hydro.bodies[0].added_mass > 0)
 
 
+UNION_PANEL_RTOL = 0.01
+"""Added mass of two box geoms overlapping by half, whose union is a 3 × 1 × 1 m box, against that box as one
+geom (measured 0.3%): each panel piece is kept or dropped by whether it lies inside the other geom. Shares of
+whole triangles had kept pieces inside the other box (sway +16%, roll +43%)."""
+
+
+def test_overlapping_geoms_take_the_added_mass_of_their_union():
+  def body(boxes):
+    spec = mujoco.MjSpec()
+    b = spec.worldbody.add_body(name="b", pos=[0, 0, -5])
+    b.add_freejoint()
+    for pos, size in boxes:
+      b.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, pos=pos, size=size, density=500)
+    with warnings.catch_warnings():
+      warnings.simplefilter("ignore")  # simple bodies: the tables are what is checked here
+      host = mjfloat.Hydro(spec.compile())._host
+    return np.diag(host["hbody_added_trans"][0]), np.diag(host["hbody_added_rot"][0])
+
+  one = body([([0, 0, 0], [1.5, 0.5, 0.5])])
+  two = body([([-0.5, 0, 0], [1.0, 0.5, 0.5]), ([0.5, 0, 0], [1.0, 0.5, 0.5])])
+  for a, b in zip(one, two):
+    np.testing.assert_allclose(b, a, rtol=UNION_PANEL_RTOL)
+
+
+PANEL_MESH_RTOL = 0.03
+"""A cube meshed 8 × 8 on five faces and by two triangles on the sixth (a hull's coarse deck on a fine hull)
+against the cube meshed 10 × 10 on all six, translation and rotation: measured 0.9% and 2.4%, the panel
+method's first-order error between two sets of panels. Its centre, as a share of the edge."""
+
+ROUGH_PANEL_RTOL = 0.03
+"""A cube whose vertices are jittered by a quarter of an edge (a scan), grouped regardless of flatness,
+against the uniform cube's translation (the roughness is real geometry)."""
+
+
+def _cube_mesh(n, coarse_top=False, jitter=0.0):
+  grid = np.linspace(-0.5, 0.5, n + 1)
+  faces = []
+  for axis in range(3):
+    for sign in (-1.0, 1.0):
+      m = 1 if coarse_top and axis == 2 and sign > 0 else n
+      g = np.linspace(-0.5, 0.5, m + 1)
+      u, v = np.meshgrid(g, g, indexing="ij")
+      pts = np.zeros((m + 1, m + 1, 3))
+      pts[..., axis] = sign * 0.5
+      pts[..., (axis + 1) % 3], pts[..., (axis + 2) % 3] = u, v
+      a, b, c, d = pts[:-1, :-1], pts[1:, :-1], pts[1:, 1:], pts[:-1, 1:]
+      quads = [np.stack([a, b, c], -2), np.stack([a, c, d], -2)]
+      tris = np.concatenate([q.reshape(-1, 3, 3) for q in quads])
+      if sign < 0:
+        tris = tris[:, ::-1]
+      faces.append(tris)
+  tris = np.concatenate(faces)
+  if jitter:
+    verts, inverse = np.unique(tris.reshape(-1, 3).round(12), axis=0, return_inverse=True)
+    verts = verts + jitter / n * np.random.default_rng(0).standard_normal(verts.shape)
+    tris = verts[inverse.reshape(-1, 3)]
+  return tris
+
+
+def test_panels_follow_the_body_not_its_mesh():
+  """Panels are bisected to one size whatever the mesh (a coarse face's two triangles had kept their size:
+  roll −15%, the centre 3.4 cm off a symmetric cube), and a rough surface's panels stay within
+  ``potential.PANEL_LIMIT`` of the target (flat groups only had made 105 000 panels of 200 000 triangles)."""
+  from mjfloat import potential, surface
+
+  assert surface.solid_moments(_cube_mesh(4))[0] == pytest.approx(1.0)
+  uniform, _ = potential.added_mass_matrix(_cube_mesh(10), RHO)
+  coarse_top, _ = potential.added_mass_matrix(_cube_mesh(8, coarse_top=True), RHO)
+  np.testing.assert_allclose(np.diag(coarse_top), np.diag(uniform), rtol=PANEL_MESH_RTOL)
+  np.testing.assert_allclose(potential.carried_added_mass(coarse_top)[0], 0.0, atol=PANEL_MESH_RTOL * 1e-1)
+  rough = _cube_mesh(60, jitter=0.25)
+  panels = potential._coarse_panels(rough, np.ones(len(rough)), potential.PANEL_TARGET)[2][-1] + 1
+  assert panels <= potential.PANEL_LIMIT * potential.PANEL_TARGET
+  rough_matrix, _ = potential.added_mass_matrix(rough, RHO)
+  np.testing.assert_allclose(np.diag(rough_matrix)[:3], np.diag(uniform)[:3], rtol=ROUGH_PANEL_RTOL)
+
+
+def test_the_added_mass_cache_survives_damaged_files_and_scales_with_density(tmp_path, monkeypatch):
+  """A file cut short or emptied raised from Hydro(); one holding NaN was taken. Each is now removed and
+  solved again; and one solution serves every density, the added mass being linear in it."""
+  from mjfloat import potential
+
+  monkeypatch.setenv("MJFLOAT_CACHE_DIR", str(tmp_path))
+  monkeypatch.setattr(potential, "_SOLVED", {})
+  tris = _cube_mesh(4)
+  good, _ = potential.added_mass_matrix(tris, 1000.0)
+  (stored,) = list(tmp_path.iterdir())
+  for damage in (stored.read_bytes()[:100], b"", None):
+    if damage is None:
+      np.savez(stored, matrix=np.full((6, 6), np.nan), panels=3)
+      stored = stored.with_suffix(".npz")
+    else:
+      stored.write_bytes(damage)
+    potential._SOLVED.clear()
+    again, _ = potential.added_mass_matrix(tris, 1000.0)
+    np.testing.assert_array_equal(again, good)
+  np.testing.assert_allclose(potential.added_mass_matrix(tris, 1025.0)[0], good * 1.025, rtol=1e-12)
+
+
 CATAMARAN_RTOL = 0.03
 """Added mass of capsule hulls in one body, 30 hull diameters apart, against the sum of one hull's: their
 interaction, which the panels keep, falls off as the cube of the distance; the hulls together are solved
