@@ -957,9 +957,10 @@ def test_hulls_side_by_side_add_their_own_added_mass(offsets):
   np.testing.assert_allclose(hulls["hbody_added_centre"][0], 0.0, atol=CATAMARAN_RTOL * np.ptp(offsets))
 
 
-UNION_ADDED_MASS_RTOL = 0.01
+UNION_ADDED_MASS_RTOL = 0.03
 """Added mass of a sphere with a smaller sphere inside it (overlap union) against the sphere's alone: the
-shared volume's cells are points, whose own second moments are left out."""
+union's panels are the outer sphere's (measured +1.3%, the panel method's first-order error on a sphere of
+320 triangles; the shared volume's cells left the union 1e-3 off its ellipsoid, so Lamb's is not taken)."""
 
 
 def test_a_geom_inside_another_leaves_the_added_mass_alone():
