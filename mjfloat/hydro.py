@@ -879,7 +879,14 @@ def load(path: str, attach: bool = True, **overrides) -> tuple[mujoco.MjModel, H
       raise ValueError(f"{sorted(sea)} are FFT ocean parameters, but the file's ocean is '{kind}'; pass "
                        "ocean=mjfloat.Ocean.fft(...) instead")
     overrides["ocean"] = mjcf.ocean_from_config(cfg)
-  hydro = Hydro(model, **overrides)
+  caught: list = []
+  try:
+    with warnings.catch_warnings(record=True) as caught:  # Hydro()'s warnings, raised again at load's caller
+      warnings.simplefilter("always")
+      hydro = Hydro(model, **overrides)
+  finally:
+    for w in caught:
+      warnings.warn(w.message, w.category, stacklevel=2)
   if attach:
     hydro.attach()
   return model, hydro

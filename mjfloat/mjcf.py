@@ -321,7 +321,8 @@ def floating_geoms(model: mujoco.MjModel, names=None, groups=None, composed_from
   ids = sorted(set(ids))
   mocap = [g for g in ids if model.body_mocapid[model.body_weldid[model.geom_bodyid[g]]] >= 0]
   if mocap:
-    listed = [model.geom(g).name or f"geom {g}" for g in mocap]
+    listed = [model.geom(g).name or f"geom {g} (body {model.body(model.geom_bodyid[g]).name or model.geom_bodyid[g]})"
+              for g in mocap]
     warnings.warn(f"floating geoms {listed[:MAX_LISTED]}{' …' if len(listed) > MAX_LISTED else ''} are on mocap "
                   "bodies, which mocap_pos moves and no force does: their hydro wrench is computed but moves "
                   "nothing; name the geoms that float in mjfloat/geoms or mjfloat/groups to leave them out",

@@ -715,6 +715,15 @@ def test_mujoco_fluid_model_warns_as_water_counted_twice_or_as_air(density, visc
     mjfloat.Hydro(model, points=200)
 
 
+def test_load_warnings_point_at_the_users_call():
+  """A warning of Hydro() raised through mjfloat.load named mjfloat's own line; an unnamed geom on a mocap
+  body was 'geom 1', without its body."""
+  xml = box_xml().replace("</worldbody>", '<body name="mark" mocap="true"><geom size=".1"/></body></worldbody>')
+  with pytest.warns(UserWarning, match=r"floating geoms \['geom 1 \(body mark\)'\] are on mocap bodies") as record:
+    mjfloat.load(xml, attach=False)
+  assert [w.filename for w in record if "mocap" in str(w.message)] == [__file__]
+
+
 def test_flex_objects_are_named_as_getting_no_hydro():
   """A flexcomp line fell through the water with no word: hydro floats geoms only."""
   xml = box_xml().replace("</worldbody>", '<flexcomp name="line" type="grid" count="8 1 1" spacing="0.1 0.1 0.1" '
