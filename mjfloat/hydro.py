@@ -466,21 +466,21 @@ class Hydro:
                     np.concatenate(tri_exposed[-len(geoms):]), tri0)
       hbody["cluster"].append((cluster0, len(clusters["cluster_span"])))
       overlap = float(body_cells[:, 3].sum())
-      volume = surface.solid_moments(all_tris)[0] - overlap
+      solid_volume, solid_centroid, _ = surface.solid_moments(all_tris)
+      volume = solid_volume - overlap
       cells.append(np.column_stack([body_cells[:, :3] - model.body_ipos[body_id], body_cells[:, 3]]))
       cell_height.append(np.cbrt(body_cells[:, 3]))
       hbody["cell"].append((ncell, ncell + len(body_cells)))
       ncell += len(body_cells)
       shared = body_cells if union and len(body_cells) else None  # counted twice by the geoms' triangles
       if opt.added_mass:
-        covered = None
-        if union and len(closed) == len(geoms):  # the union's pieces of partly covered triangles, told apart
-          covered = _covered_by_others(geoms)
+        all_closed = len(closed) == len(geoms)
+        covered = _covered_by_others(geoms) if union and all_closed else None  # which panel pieces are inside
         centre, added_t, added_r, panels = potential.body_added_mass(
-          all_tris, opt.density, np.concatenate(exposed), shared, closed=all(s.closed for s in geoms),
+          all_tris, opt.density, np.concatenate(exposed), shared, closed=all_closed,
           label=f"body '{model.body(body_id).name or body_id}'", covered=covered)
       else:
-        centre, added_t, added_r, panels = surface.solid_moments(all_tris)[1], np.zeros((3, 3)), np.zeros((3, 3)), 0
+        centre, added_t, added_r, panels = solid_centroid, np.zeros((3, 3)), np.zeros((3, 3)), 0
       am, ai = np.linalg.eigvalsh(added_t), np.linalg.eigvalsh(added_r)
       hbody["added_centre"].append(centre - model.body_ipos[body_id])  # body frame, from the COM
       # Horizontal reach of the plane fit: the body's extent about its COM, in any orientation.

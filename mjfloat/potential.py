@@ -29,6 +29,8 @@ import warnings
 import numpy as np
 import warp as wp
 
+from mjfloat import surface
+
 PANEL_TARGET = 1200
 """Panels per body, about (``added_mass_matrix``, ``_coarse_panels``): far fewer triangles are bisected to
 this many, far more grouped into panels of neighbouring, like-facing ones. A body then takes 0.1–0.4 s here,
@@ -285,21 +287,19 @@ def _groups(tris: np.ndarray, size: int, flat_only: bool = True) -> list[np.ndar
   the axis and sign of each normal's largest component (the two faces of a thin plate never share a panel),
   then spatially (``surface.triangle_clusters``); with ``flat_only``, a group whose normals spread wider than
   ``GROUP_FLATNESS`` allows is split again, in halves, until it is flat."""
-  from mjfloat.surface import triangle_clusters
-
   normal = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
   axis = np.argmax(np.abs(normal), axis=1)
   facing = 2 * axis + (normal[np.arange(len(tris)), axis] < 0)
   groups = []
   for side in range(6):
     members = np.nonzero(facing == side)[0]
-    stack = [members[g] for g in (triangle_clusters(tris[members], size) if len(members) else [])]
+    stack = [members[g] for g in (surface.triangle_clusters(tris[members], size) if len(members) else [])]
     while stack:
       g = stack.pop()
       if len(g) == 1 or not flat_only or _flat(normal[g]):
         groups.append(g)
       else:
-        stack += [g[h] for h in triangle_clusters(tris[g], math.ceil(len(g) / 2))]
+        stack += [g[h] for h in surface.triangle_clusters(tris[g], math.ceil(len(g) / 2))]
   return groups
 
 
@@ -485,9 +485,7 @@ def body_added_mass(tris: np.ndarray, density: float, weight: np.ndarray | None 
   is not closed (no inside for a panel method), with 0 panels; otherwise ``added_mass`` of the triangles
   wetted by ``weight`` (and ``covered``, ``_coarse_panels``), and its number of panels. A panel system that cannot be solved (a surface whose
   panels cancel) falls back to the ellipsoid, with a warning naming ``label``."""
-  from mjfloat.surface import ellipsoid_excess, equivalent_ellipsoid
-
-  if closed and ellipsoid_excess(tris, cells)[1] >= ELLIPSOID_EXCESS:
+  if closed and surface.ellipsoid_excess(tris, cells)[1] >= ELLIPSOID_EXCESS:
     try:
       with np.errstate(all="ignore"):
         result = added_mass(tris, density, weight, covered)
@@ -498,6 +496,6 @@ def body_added_mass(tris: np.ndarray, density: float, weight: np.ndarray | None 
     warnings.warn(f"mjfloat: the panel method found no added mass for {label} (its surface's panels cancel or "
                   "the system is singular); it takes that of its equivalent ellipsoid", RuntimeWarning,
                   stacklevel=3)
-  centre, semi, axes = equivalent_ellipsoid(tris, cells)
+  centre, semi, axes = surface.equivalent_ellipsoid(tris, cells)
   trans, rot = ellipsoid_added_mass(semi, density)
   return centre, axes @ np.diag(trans) @ axes.T, axes @ np.diag(rot) @ axes.T, 0

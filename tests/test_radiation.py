@@ -63,6 +63,21 @@ def test_waterplane_of_a_yawed_box_is_its_exact_section():
                              rtol=WATERPLANE_RTOL)
 
 
+def _spin_and_slopes_rate(model, data, t, step):
+  """The water plane's turning rate the hook computed at time t, and (∂s_y/∂t, −∂s_x/∂t) of its slopes s from
+  the planes of states ``step`` s either side (mj_forward at each time)."""
+  ws = cpu.attached_hook(model).ws
+  slopes = []
+  for time in (t - step, t + step):
+    data.time = time
+    mujoco.mj_forward(model, data)
+    slopes.append(ws.plane.numpy()[0, 0, 1:].astype(np.float64))
+  data.time = t
+  mujoco.mj_forward(model, data)
+  rate = (slopes[1] - slopes[0]) / (2 * step)
+  return ws.water_spin.numpy()[0, 0, :2].copy(), np.array([rate[1], -rate[0]])
+
+
 @pytest.mark.parametrize("depth", [0.0, 3.0])
 def test_the_water_plane_turns_as_fast_as_its_slopes_change(depth):
   """The rate the rotational radiation damping takes as the water's (a body riding the plane makes no
@@ -78,18 +93,9 @@ def test_the_water_plane_turns_as_fast_as_its_slopes_change(depth):
   step = 1e-3
   with mjfloat.Hydro(model, ocean=ocean).attach():
     data = mujoco.MjData(model)
-    ws = cpu.attached_hook(model).ws
     for t in (0.3, 1.1, 2.0):
-      slopes = []
-      for time in (t - step, t + step):
-        data.time = time
-        mujoco.mj_forward(model, data)
-        slopes.append(ws.plane.numpy()[0, 0, 1:].astype(np.float64))
-      data.time = t
-      mujoco.mj_forward(model, data)
-      spin = ws.water_spin.numpy()[0, 0, :2]
-      rate = (slopes[1] - slopes[0]) / (2 * step)
-      np.testing.assert_allclose(spin, [rate[1], -rate[0]], rtol=WATER_SPIN_RTOL, atol=WATER_SPIN_RTOL * scale)
+      spin, rate = _spin_and_slopes_rate(model, data, t, step)
+      np.testing.assert_allclose(spin, rate, rtol=WATER_SPIN_RTOL, atol=WATER_SPIN_RTOL * scale)
 
 
 FFT_WATER_SPIN_RTOL = 0.05
@@ -110,21 +116,13 @@ def test_the_water_plane_turns_on_an_fft_sea_refreshed_faster_than_its_differenc
     for _ in range(200):
       mujoco.mj_step(model, data)
       assert hydro.flags(data) == 0
-    ws = cpu.attached_hook(model).ws
     spins, rates = [], []
     for t in (0.3004, 1.1017, 2.0):
-      slopes = []
-      for time in (t - step, t + step):
-        data.time = time
-        mujoco.mj_forward(model, data)
-        slopes.append(ws.plane.numpy()[0, 0, 1:].astype(np.float64))
-      data.time = t
-      mujoco.mj_forward(model, data)
+      spin, rate = _spin_and_slopes_rate(model, data, t, step)
       assert hydro.flags(data) == 0
       assert abs(hydro.wrench(data)[1, 2]) > 0.0
-      spins.append(ws.water_spin.numpy()[0, 0, :2].copy())
-      rate = (slopes[1] - slopes[0]) / (2 * step)
-      rates.append([rate[1], -rate[0]])
+      spins.append(spin)
+      rates.append(rate)
   rates = np.array(rates)
   np.testing.assert_allclose(spins, rates, rtol=FFT_WATER_SPIN_RTOL, atol=FFT_WATER_SPIN_RTOL * np.abs(rates).max())
 
