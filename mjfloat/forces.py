@@ -86,7 +86,7 @@ from __future__ import annotations
 
 import warp as wp
 
-from mjfloat.ocean import (label_drift, query_clock, snapshot_span, water_acceleration_at, water_and_head_at,
+from mjfloat.ocean import (query_clock, snapshot_span, water_acceleration_at, water_and_head_at,
                            water_and_head_finite, water_and_wave_head)
 from mjfloat.sampling import step_key, stratum_uniforms, stream_seed, surface_point
 from mjfloat.types import OceanData, finite, finite3, finite_time
@@ -1095,15 +1095,12 @@ def body_wrench_kernel(
     # equation, e.g. Journée & Massie 2001, §12.3): the force of a total time derivative of the bounded water
     # velocity averages to zero along any path. ∂u/∂t alone does not (a body riding a 50 m Airy wave 1 m
     # high met a mean of −g·k²·A²/2 = −0.08 m/s²), which a thin plate's added mass, 10³ times its
-    # displacement, made ten times its buoyancy: it sank metres. Under choppy waves ``water_acceleration_at``
-    # is the surface particle's, ∂u/∂t + (w·∇)u with w the label drift, so the difference is along v − w.
+    # displacement, made ten times its buoyancy: it sank metres.
     v_cb = lin + wp.cross(ang, cb - root_com)
-    drift = label_drift(ocean, at, t_ocean)
-    relative = v_cb - wp.vec3(drift[0], drift[1], 0.0)
-    speed = wp.length(relative)
+    speed = wp.length(v_cb)
     convective = wp.vec3(0.0)
     if speed > 0.0:
-      reach = relative * (FD_STEP / speed)
+      reach = v_cb * (FD_STEP / speed)
       ahead = water_and_head_at(ocean, at + reach, t_ocean)
       behind = water_and_head_at(ocean, at - reach, t_ocean)
       convective = wp.vec3(ahead[1] - behind[1], ahead[2] - behind[2], ahead[3] - behind[3]) * (speed / (2.0 * FD_STEP))

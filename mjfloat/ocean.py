@@ -270,6 +270,30 @@ def setdown_correction(variance: np.ndarray, k: np.ndarray, decay: np.ndarray, l
   return np.array(table, np.float32), reach
 
 
+def stretch_drift_correction(variance: np.ndarray, k: np.ndarray, khat: np.ndarray, decay: np.ndarray,
+                             peak_wavenumber: float, reach: float, samples: int) -> np.ndarray:
+  """The mean horizontal current that the FFT sea's stretched velocity carries at a fixed depth d (m) under
+  the mean level, (M, 2) float32 m/s at the ``setdown_correction`` table's M = ``samples`` depths
+  reach·(j/(M − 1))², for
+  components of variance var (m²) along k̂ at wavenumber k (rad/m) whose fields decay as e^{−κ·d}
+  (``decay``): the queries subtract it (``stretch_drift``).
+
+  A component's velocity u·e^{−κ(η − z)}, times the peak wave's stretch e^{k_p(η − level)} under the mean
+  level (``_velocity_stretch``), is linear theory's u·e^{κ(z − level)}·(1 + (k_p − κ)·(η − level)) to
+  second order, and η is in phase with u, so its mean at a fixed point is
+
+      C(d) = Σ k̂·ω·var·(k_p − κ)·e^{−κ·d},   d = level − z ≥ 0,
+
+  where linear theory's irrotational field has none (its particles' mean motion is the Stokes drift, which
+  the field keeps: ``velocity_profile``): −0.016 m/s 2 m under the default sea, 0.4 of the Stokes drift
+  there (tested, with C the patch's own components). Zero for one decay wavenumber (k_p for all)."""
+  keep = variance > 0.0
+  weight = (variance * np.sqrt(GRAVITY * k) * (peak_wavenumber - decay))[keep]
+  direction = khat.reshape(-1, 2)[keep.ravel()]
+  depths = reach * (np.arange(samples) / (samples - 1)) ** 2
+  return np.array([(weight * np.exp(-decay[keep] * d)) @ direction for d in depths], np.float32)
+
+
 def layer_depths(opt: FFTOption, peak_wavenumber: float, variance: np.ndarray, k: np.ndarray) -> list[tuple[float, int]]:
   """(depth d_j under the surface in m, grid resolution n_j) of each depth layer of an FFT sea (see
   ``LAYER_TOP_DEPTH``): d_j = d₁·2^{j−1} down to ``LAYER_REACH``/k_min, n_j the coarsest power of two ≥
@@ -1140,11 +1164,25 @@ def setdown(ocean: OceanData, d: float) -> float:
   a thin plate, 150 times its own, sank it 4 cm); zero over the surface, linear between the samples."""
   if not (d > 0.0):
     return 0.0
+  j, f = _correction_place(ocean, d)
+  return ocean.setdown[j] * (1.0 - f) + ocean.setdown[j + 1] * f
+
+
+@wp.func
+def _correction_place(ocean: OceanData, d: float):
+  """The sample of the correction tables (``setdown``, ``stretch_drift``) at or above depth d ≥ 0 (m), and
+  the fraction past it."""
   last = ocean.setdown.shape[0] - 1
   u = wp.sqrt(wp.min(d / ocean.setdown_depth, 1.0)) * float(last)
   j = wp.min(int(u), last - 1)
-  f = u - float(j)
-  return ocean.setdown[j] * (1.0 - f) + ocean.setdown[j + 1] * f
+  return j, u - float(j)
+
+
+@wp.func
+def stretch_drift(ocean: OceanData, z: float) -> wp.vec2:
+  """``stretch_drift_correction``'s C at height z (m), m/s: at the mean level's over it."""
+  j, f = _correction_place(ocean, wp.max(ocean.level - z, 0.0))
+  return ocean.stretch_drift[j] * (1.0 - f) + ocean.stretch_drift[j + 1] * f
 
 
 @wp.func
@@ -1237,10 +1275,10 @@ def water_and_wave_head(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: in
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
-      theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
+      head += w[0] * wp.cos(_gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)) * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
+      theta = _gerstner_theta(w, dq, ocean.wave_omega[i], xy, t)  # the velocity's phase at the point itself
       amp = w[0] * w[2] * velocity_profile(w[1], p[2], eta, ocean.level)
       u += wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta)) * amp
-      head += w[0] * wp.cos(theta) * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
     return vec5(eta, u[0], u[1], u[2], head + setdown(ocean, eta - p[2])), start
   s = vec6()
   offset = start
@@ -1260,8 +1298,12 @@ def water_and_wave_head(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: in
   depth = eta - p[2]
   above, upper_weight, lower_weight = _layer_interval(ocean, depth)
   f = _fields_at_depth(ocean, slots, value, rate, x0, s, above, upper_weight, lower_weight)
-  u = wp.vec3(f[4], f[5], f[3]) * _velocity_stretch(ocean, p[2], eta)
   wave_head = f[0] + setdown(ocean, depth)
+  if ocean.choppiness > 0.0:  # the velocity's phase at the point itself (``eulerian_velocity``)
+    f = _fields_at_depth(ocean, slots, value, rate, xy, _fft_sample(ocean, blended != 0, slots, value, rate, xy),
+                         above, upper_weight, lower_weight)
+  drift = stretch_drift(ocean, p[2])
+  u = wp.vec3(f[4], f[5], f[3]) * _velocity_stretch(ocean, p[2], eta) - wp.vec3(drift[0], drift[1], 0.0)
   return vec5(eta, u[0], u[1], u[2], wave_head), offset
 
 
@@ -1273,18 +1315,67 @@ def water_and_head_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> vec5:
 
 
 @wp.func
+def _gerstner_height_rate(ocean: OceanData, x0: wp.vec2, t: wp.float64) -> float:
+  """∂η/∂t (m/s) of Gerstner waves at the fixed horizontal point over label x0: the label's own rate less
+  what the labels streaming past bring, η_t − ∇η·J⁻¹·D_t (x0 + D(x0, t) = xy held fixed; J = I + ∇D)."""
+  eta_t = float(0.0)
+  grad = wp.vec2(0.0)
+  d_t = wp.vec2(0.0)
+  jac = wp.identity(2, dtype=float)
+  for i in range(ocean.nwave):
+    w = ocean.wave[i]
+    dq = ocean.wave_dir[i]
+    theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
+    direction = wp.vec2(dq[0], dq[1])
+    eta_t += w[0] * w[2] * wp.sin(theta)
+    grad -= direction * (w[0] * w[1] * wp.sin(theta))
+    d_t += direction * (dq[2] * w[0] * w[2] * wp.cos(theta))
+    jac -= wp.outer(direction, direction) * (dq[2] * w[0] * w[1] * wp.cos(theta))
+  return eta_t - wp.dot(grad, wp.inverse(jac) * d_t)
+
+
+@wp.func
+def _corner_surface(ocean: OceanData, slots: wp.vec2i, value: wp.vec4, j: int, i: int) -> wp.vec3:
+  """(η, Dx, Dy) of grid node (i, j) at the query time, m (two snapshots)."""
+  a = ocean.grid[slots[0], j, i]
+  b = ocean.grid[slots[1], j, i]
+  return wp.vec3(value[0] * a[0] + value[1] * a[3] + value[2] * b[0] + value[3] * b[3],
+                 value[0] * a[1] + value[1] * a[4] + value[2] * b[1] + value[3] * b[4],
+                 value[0] * a[2] + value[1] * a[5] + value[2] * b[2] + value[3] * b[5])
+
+
+@wp.func
+def _fft_height_rate(ocean: OceanData, slots: wp.vec2i, value: wp.vec4, x0: wp.vec2, at_label: vec6) -> float:
+  """``_gerstner_height_rate`` of the FFT sea, m/s, on the bilinear fields of x0's cell, whose sample there
+  is ``at_label``: η_t − ∇η·(I + λ∇D)⁻¹·λD_t."""
+  lam = ocean.choppiness
+  if lam == 0.0:
+    return at_label[3]
+  i0, j0, i1, j1, fu, fv = _cell(ocean, x0)
+  c00 = _corner_surface(ocean, slots, value, j0, i0)
+  c10 = _corner_surface(ocean, slots, value, j0, i1)
+  c01 = _corner_surface(ocean, slots, value, j1, i0)
+  c11 = _corner_surface(ocean, slots, value, j1, i1)
+  scale = ocean.cells_per_metre
+  du = ((c10 - c00) * (1.0 - fv) + (c11 - c01) * fv) * scale  # ∂/∂x of (η, Dx, Dy)
+  dv = ((c01 - c00) * (1.0 - fu) + (c11 - c10) * fu) * scale  # ∂/∂y
+  jac = wp.mat22(1.0 + lam * du[1], lam * dv[1], lam * du[2], 1.0 + lam * dv[2])
+  if wp.abs(wp.determinant(jac)) <= 1e-3:  # the surface folds here: the label's own rate
+    return at_label[3]
+  return at_label[3] - wp.dot(wp.vec2(du[0], dv[0]), wp.inverse(jac) * wp.vec2(at_label[4], at_label[5]) * lam)
+
+
+@wp.func
 def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec3:
-  """Acceleration of the water at p, m/s²: that of the surface particle whose label lies above p (the
-  second derivative of the same Hermite interpolant for the FFT ocean; analytic for Gerstner waves), decayed
-  with depth as the velocity is, plus the change of that decay as the surface rises and falls at p's height.
-  So it is the rate of the velocity at p's height z following the label above p, which moves sideways at the
-  label drift w (``label_drift``): ∂u/∂t + (w·∇)u (tested), ∂u/∂t at p without choppiness. At the surface
-  that is the surface particle's acceleration; a particle under it also moves up and down (and, without
-  choppiness, sideways), and its acceleration Du/Dt differs by the rest of (u·∇)u, second order in the wave
-  slope: 13–22% rms in the top metre of a 10 m/s sea, 7% 5 m down. (The hydro kernels add the body's own
-  (v − w)·∇u.) Between FFT snapshots it is linear in time; at a snapshot it may jump by O((ω·ocean_dt)²) of
-  itself, as the interpolant is C¹. A point query (``Ocean.acceleration``): the hydro kernels take the hull's
-  average from the pressure force instead. Non-finite input gives NaN, as ``water_at`` does."""
+  """∂u/∂t, m/s², the rate of the water velocity (``water_at``) at the fixed point p: the second time derivative
+  of the same Hermite interpolant for the FFT ocean, analytic for Gerstner waves, plus the change of the
+  velocity's depth profile as the surface over p rises and falls (at its rate at fixed xy, the label's own
+  less what the labels streaming past bring under choppy waves). A particle also moves, and its acceleration
+  Du/Dt adds (u·∇)u, second order in the wave slope (13–22% rms in the top metre of a 10 m/s sea, 7% 5 m
+  down; the hydro kernels add the body's own (v·∇)u). Between FFT snapshots it is linear in time; at a
+  snapshot it may jump by O((ω·ocean_dt)²) of itself, as the interpolant is C¹. A point query
+  (``Ocean.acceleration``): the hydro kernels take the hull's average from the pressure force instead.
+  Non-finite input gives NaN, as ``water_at`` does."""
   if not (finite3(p) and finite_time(t)):
     return wp.vec3(wp.nan)
   if ocean.kind == 0:
@@ -1293,18 +1384,14 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
   if ocean.kind == 1:
     x0 = _gerstner_label(ocean, xy, t)
     eta = ocean.level
-    eta_rate = float(0.0)
     for i in range(ocean.nwave):
-      w = ocean.wave[i]
-      dq = ocean.wave_dir[i]
-      theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
-      eta += w[0] * wp.cos(theta)
-      eta_rate += w[0] * w[2] * wp.sin(theta)
+      eta += ocean.wave[i][0] * wp.cos(_gerstner_theta(ocean.wave[i], ocean.wave_dir[i], ocean.wave_omega[i], x0, t))
+    eta_rate = _gerstner_height_rate(ocean, x0, t)
     a = wp.vec3(0.0)
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
-      theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
+      theta = _gerstner_theta(w, dq, ocean.wave_omega[i], xy, t)
       orbit = wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta))
       turn = wp.vec3(dq[0] * wp.sin(theta), dq[1] * wp.sin(theta), -wp.cos(theta))
       a += (turn * (w[2] * velocity_profile(w[1], p[2], eta, ocean.level))
@@ -1314,49 +1401,25 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
   x0 = xy
   if ocean.choppiness > 0.0:
     x0 = _choppy_label(ocean, False, slots, value, xy, wp.vec2(0.0))
-  second = _fft_sample(ocean, False, slots, accel, accel, x0)  # rows 0–2: the Hermite second derivatives
-  first = _fft_sample(ocean, False, slots, value, rate, x0)
-  eta = ocean.level + first[0]
-  # u = F(η − z, t)·G(z, η) (``water_and_head_finite``), so ∂u/∂t = G·(∂F/∂t + ∂F/∂d·η̇) + F·∂G/∂η·η̇.
+  at_label = _fft_sample(ocean, False, slots, value, rate, x0)
+  eta = ocean.level + at_label[0]
+  eta_rate = _fft_height_rate(ocean, slots, value, x0, at_label)
+  second = _fft_sample(ocean, False, slots, accel, accel, xy)  # rows 0–2: the Hermite second derivatives
+  first = _fft_sample(ocean, False, slots, value, rate, xy)
+  # u = F(xy, η − z, t)·G(z, η) (``water_and_head_finite``), so ∂u/∂t = G·(∂F/∂t + ∂F/∂d·η̇) + F·∂G/∂η·η̇.
   depth = eta - p[2]
   above, upper_weight, lower_weight = _layer_interval(ocean, depth)
-  f_tt = _fields_at_depth(ocean, slots, accel, accel, x0, second, above, upper_weight, lower_weight)
-  f = _fields_at_depth(ocean, slots, value, rate, x0, first, above, upper_weight, lower_weight)
-  eta_rate = first[3]
+  f_tt = _fields_at_depth(ocean, slots, accel, accel, xy, second, above, upper_weight, lower_weight)
+  f = _fields_at_depth(ocean, slots, value, rate, xy, first, above, upper_weight, lower_weight)
   stretch = _velocity_stretch(ocean, p[2], eta)
   out = wp.vec3(f_tt[1], f_tt[2], f_tt[0]) * stretch
   stretch_slope = velocity_profile_slope(ocean.decay, p[2], eta, ocean.level)  # above the surface
   if depth > 0.0:  # under it the depth, and so the layers' weights, move with the surface
     d_upper, d_lower = _layer_interval_slope(ocean, depth)
-    f_d = _fields_at_depth(ocean, slots, value, rate, x0, first, above, d_upper, d_lower)
+    f_d = _fields_at_depth(ocean, slots, value, rate, xy, first, above, d_upper, d_lower)
     out += wp.vec3(f_d[4], f_d[5], f_d[3]) * (stretch * eta_rate)
     stretch_slope = ocean.decay * stretch
   return out + wp.vec3(f[4], f[5], f[3]) * (stretch_slope * eta_rate)
-
-
-@wp.func
-def label_drift(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec2:
-  """Horizontal velocity (m/s) of the choppy displacement at the surface label above p, λ·∂D/∂t (Gerstner
-  waves: Σ d·Q·A·ω·cos θ): the surface point above a fixed p changes label as that displacement carries
-  labels past it, so that the water's rate there is ``water_acceleration_at`` less (w·∇)u with w this drift.
-  Zero without choppiness."""
-  if ocean.kind == 0 or not (finite3(p) and finite_time(t)):
-    return wp.vec2(0.0)
-  xy = wp.vec2(p[0], p[1])
-  if ocean.kind == 1:
-    x0 = _gerstner_label(ocean, xy, t)
-    drift = wp.vec2(0.0)
-    for i in range(ocean.nwave):
-      w = ocean.wave[i]
-      dq = ocean.wave_dir[i]
-      theta = _gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)
-      drift += wp.vec2(dq[0], dq[1]) * (dq[2] * w[0] * w[2] * wp.cos(theta))
-    return drift
-  if ocean.choppiness == 0.0:
-    return wp.vec2(0.0)
-  slots, value, rate, accel = _time_weights(ocean, t)
-  s = _fft_sample(ocean, False, slots, value, rate, _choppy_label(ocean, False, slots, value, xy, wp.vec2(0.0)))
-  return wp.vec2(s[4], s[5]) * ocean.choppiness
 
 
 @wp.kernel
@@ -1599,6 +1662,7 @@ class Ocean:
     self._layers = []  # the FFT sea's depth layers: (depth, n, e^{−k·d} (n, n))
     self._layer_weights = np.zeros((1, 2, 2), np.float32)
     self._setdown = (np.zeros(2, np.float32), 1.0)  # ``setdown_correction``: none for calm water
+    self._stretch_drift = np.zeros((2, 2), np.float32)  # ``stretch_drift_correction``: the FFT sea's only
     self._states: dict[str, _FFTDeviceState] = {}
     self._data: dict[str, OceanData] = {}
 
@@ -1761,6 +1825,8 @@ class Ocean:
     # This patch's own components: 2|h0(k)|² is the variance of the wave along +k̂ that cell k carries.
     decay = k if depth_layers else np.full_like(k, ocean.peak_wavenumber)
     ocean._setdown = setdown_correction(2.0 * (h0**2).sum(axis=-1), k, decay, np.full_like(k, opt.choppiness))
+    ocean._stretch_drift = stretch_drift_correction(2.0 * (h0**2).sum(axis=-1), k, khat, decay, ocean.peak_wavenumber,
+                                                    ocean._setdown[1], len(ocean._setdown[0]))
     if opt.choppiness > 0.0:
       folded, single_valued = fold_extent(h0, khat, opt.choppiness, opt.size / n)
       if folded > 0.0:
@@ -1797,6 +1863,7 @@ class Ocean:
     d.search_iters = SEARCH_ITERS
     d.setdown = wp.array(self._setdown[0], dtype=float, device=device)
     d.setdown_depth = self._setdown[1]
+    d.stretch_drift = wp.array(self._stretch_drift, dtype=wp.vec2, device=device)
     if self.kind == OceanKind.FFT:
       st = self._state(device)
       d.grid = st.grid

@@ -311,6 +311,8 @@ class OceanData:
     setdown: the second-order mean correction of the wave head, m (``ocean.setdown_correction``), at depths
       d_j = ``setdown_depth``·(j/(M − 1))² under the surface; zero at d = 0 and for calm water.
     setdown_depth: the table's deepest depth, m; deeper, its last entry holds.
+    stretch_drift: the mean current of the FFT sea's stretched velocity, m/s, which its queries subtract
+      (``ocean.stretch_drift_correction``), at the depths of ``setdown`` under the mean level; zero otherwise.
     now: the two snapshots blended to time ``now_time[0]`` (same layout as one grid slot): one read per
       node instead of two, for the device-driven path whose queries all share one clock.
     now_d: the horizontal displacement of ``now`` alone, for the height search.
@@ -343,6 +345,7 @@ class OceanData:
   search_iters: int
   setdown: wp.array(dtype=float)
   setdown_depth: float
+  stretch_drift: wp.array(dtype=wp.vec2)
   now: wp.array2d(dtype=vec6)
   now_d: wp.array2d(dtype=wp.vec2)
   now_label: wp.array2d(dtype=wp.vec2)

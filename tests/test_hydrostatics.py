@@ -561,17 +561,21 @@ def test_wave_force_on_a_sphere_held_deep_in_the_fft_sea_is_linear_theorys(float
 
 STOKES_DRIFT_RTOL = 0.05
 """Mean drift of a small neutrally buoyant sphere under a regular wave against the Stokes drift at its mean
-depth; measured +2.7% (added mass off) and +2.5% (on; −4.1% before the added mass took the water's
-acceleration as the body meets it). Wheeler-stretched water velocity gave 3% of it."""
+depth; measured +3.1% (added mass off), +3.4% (on; −4.1% before the added mass took the water's
+acceleration as the body meets it) and +4.0% under a choppy wave (−57% at steepness 0.8 when the velocity
+was the surface label's). Wheeler-stretched water velocity gave 3% of it."""
 
 
-@pytest.mark.parametrize("added_mass", [True, False])
-def test_a_small_neutral_sphere_drifts_with_the_stokes_drift(floating, added_mass):
+@pytest.mark.parametrize("added_mass, steepness", [(True, 0.0), (False, 0.0), (True, 0.5)],
+                         ids=["added_mass", "no_added_mass", "choppy_added_mass"])
+def test_a_small_neutral_sphere_drifts_with_the_stokes_drift(floating, added_mass, steepness):
   """A 0.25 m sphere of the water's density, 2 m under a 0.5 m, 30 m wave, free to move along the wave and
   held at its depth by a soft spring (20 s period), drag on: it rides the water's orbits, and its mean speed
   is the water particles' mean speed, the Stokes drift k·ω·a²·e^{2kz} (Stokes 1847; e.g. Dean & Dalrymple
   1991, §12.3). A water velocity carried below the surface by Wheeler stretching, e^{k(z − η)}, has a mean
-  return flow that left 3% of it."""
+  return flow that left 3% of it. Also under a choppy wave (Q = 0.5), whose steepness shapes the surface alone:
+  with the velocity of the surface label above the point (Gerstner's kinematics, which carry no mass) the
+  sphere drifted backwards."""
   radius, depth, amplitude, wavelength, timestep = 0.25, 2.0, 0.5, 30.0, 0.01
   k = 2 * math.pi / wavelength
   omega = math.sqrt(G * k)
@@ -579,7 +583,7 @@ def test_a_small_neutral_sphere_drifts_with_the_stokes_drift(floating, added_mas
   stiffness = 1.5 * mass * (2 * math.pi / 20.0) ** 2  # with its added mass: a 20 s heave period
   joints = f'<joint type="slide" axis="1 0 0"/><joint type="slide" axis="0 0 1" stiffness="{stiffness}"/>'
   xml = box_xml((radius,), RHO, pos=(0, 0, -depth), timestep=timestep, shape="sphere").replace("<freejoint/>", joints)
-  ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(amplitude, wavelength, 0.0, 0.0, 0.0)])
+  ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(amplitude, wavelength, 0.0, 0.0, steepness)])
   model, data, _ = floating(xml, ocean=ocean, points=500, added_mass=added_mass)
   steps = int(100.0 / timestep)
   times, along, heave = np.empty(steps), np.empty(steps), np.empty(steps)

@@ -599,46 +599,54 @@ def _moving_water(kind: str, choppy: bool):
   return ocean, np.concatenate([rng.uniform(0, 256, (300, 2)), rng.uniform(-3.0, -0.5, (300, 1))], 1)
 
 
+@pytest.mark.parametrize("choppy", [False, True], ids=["linear", "choppy"])
 @pytest.mark.parametrize("kind", ["fft", "gerstner"])
-def test_water_acceleration_is_the_time_derivative_of_velocity(kind):
-  ocean, xyz = _moving_water(kind, choppy=False)
+def test_water_acceleration_is_the_time_derivative_of_velocity(kind, choppy):
+  """``acceleration`` is ∂u/∂t at the fixed point, also under choppy waves, where the surface over it, and so
+  the velocity's depth profile there, moves at the height's rate at that point, not at its label's."""
+  ocean, xyz = _moving_water(kind, choppy=choppy)
   t, h = 4.33, 1e-3
   fd = (ocean.velocity(xyz, t + h) - ocean.velocity(xyz, t - h)) / (2 * h)
   acc = ocean.acceleration(xyz, t)
   assert np.linalg.norm(acc - fd) / np.linalg.norm(fd) < RATE_RTOL
 
 
-LABEL_DRIFT_RTOL = 0.005
-"""Relative rms error of ∂u/∂t at fixed points against the particle acceleration less (w·∇)u, w the label
-drift (seen: 7e-4 on the FFT sea at choppiness 1, 9e-4 for choppy Gerstner waves; without the drift term,
-0.10 and 0.05)."""
+GERSTNER_MEAN_CURRENT_ATOL = 1e-4
+"""m/s: the water's mean velocity over a wave period at fixed points under the troughs of a choppy Gerstner
+wave, where linear theory's irrotational field has none (seen: 7e-8; the velocity of the surface label
+above the point, as before, gave the trochoid's −(Q/2)·k·ω·A²·e^{kz}: −0.022 m/s 5 m down)."""
 
 
-@wp.kernel
-def _drift_kernel(ocean: OceanData, points: wp.array(dtype=wp.vec3), t: wp.float64, out: wp.array(dtype=wp.vec2)):
-  i = wp.tid()
-  out[i] = ocean_mod.label_drift(ocean, points[i], t)
+@pytest.mark.parametrize("depth", [1.2, 2.0, 5.0])
+def test_choppy_gerstner_water_has_no_mean_current_at_fixed_points(depth):
+  """Steepness Q shapes the surface, not the water's motion: at a fixed point the velocity is linear
+  theory's, with its phase at that point, so its mean over a period is zero (the Stokes drift is the
+  particles', not the field's: see ``test_a_small_neutral_sphere_drifts_with_the_stokes_drift``)."""
+  amplitude, wavelength, steepness = 1.0, 40.0, 0.5
+  ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(amplitude, wavelength, 0.0, 0.0, steepness)])
+  period = 2 * math.pi / math.sqrt(ocean_mod.GRAVITY * 2 * math.pi / wavelength)
+  xyz = np.array([[3.0, 1.0, -depth], [17.0, -4.0, -depth]])
+  mean = np.mean([ocean.velocity(xyz, t) for t in np.linspace(0.0, period, 200, endpoint=False)], axis=0)
+  np.testing.assert_allclose(mean, 0.0, atol=GERSTNER_MEAN_CURRENT_ATOL)
 
 
-@pytest.mark.parametrize("kind", ["fft", "gerstner"])
-def test_the_water_rate_at_a_point_is_the_particle_acceleration_less_the_label_drift(kind):
-  """Under choppy waves the water at a fixed point changes as labels stream past it: ∂u/∂t = Du/Dt − (w·∇)u,
-  with Du/Dt the surface particle's acceleration (``acceleration``) and w the label drift (``label_drift``),
-  which the added mass's body-following rate relies on. Checked 0.5–3 m down, against central differences
-  in time and along w."""
-  ocean, xyz = _moving_water(kind, choppy=True)
-  t, h, dx = 4.33, 1e-3, 1e-2
-  ocean.refresh(t)  # the snapshots around t, which the Python queries take themselves
-  drift = wp.zeros(len(xyz), dtype=wp.vec2)
-  wp.launch(_drift_kernel, dim=len(xyz), inputs=[ocean.data("cpu"), wp.array(xyz, dtype=wp.vec3), t], outputs=[drift])
-  w = np.c_[drift.numpy(), np.zeros(len(xyz))]
-  speed = np.linalg.norm(w, axis=1, keepdims=True)
-  step = w / np.maximum(speed, 1e-12) * dx
-  convective = (ocean.velocity(xyz + step, t) - ocean.velocity(xyz - step, t)) / (2 * dx) * speed
-  rate = (ocean.velocity(xyz, t + h) - ocean.velocity(xyz, t - h)) / (2 * h)
-  particle = ocean.acceleration(xyz, t)
-  assert np.linalg.norm(particle - convective - rate) / np.linalg.norm(rate) < LABEL_DRIFT_RTOL
-  assert np.linalg.norm(particle - rate) / np.linalg.norm(rate) > 5 * LABEL_DRIFT_RTOL  # the drift matters here
+FFT_MEAN_CURRENT_ATOL = 1e-3
+"""m/s: the FFT sea's mean velocity over its patch at a fixed depth under its troughs, where linear theory's
+irrotational field has none (seen: 2e-5 to 5e-4 m/s 2–5 m under a 10 m/s sea; before the stretched velocity's
+mean was taken out, −0.016 m/s 2 m down without choppiness, 0.4 of the Stokes drift there, and −0.048 with
+it, where the velocity's phase was the surface label's)."""
+
+
+@pytest.mark.parametrize("depth", [2.0, 5.0])
+@pytest.mark.parametrize("choppiness", [0.0, 1.0])
+def test_the_fft_sea_has_no_mean_current_at_fixed_points_under_its_troughs(choppiness, depth):
+  """The patch's mean at a fixed depth takes each component's phase over a whole period, so only a
+  second-order mean survives (``stretch_drift_correction``)."""
+  grid = np.stack(np.meshgrid(np.arange(0.0, 256.0, 2.0), np.arange(0.0, 256.0, 2.0)), -1).reshape(-1, 2)
+  xyz = np.c_[grid, np.full(len(grid), -depth)]
+  ocean = mjfloat.Ocean.fft(wind_speed=10.0, choppiness=choppiness, seed=0)
+  mean = np.mean([ocean.velocity(xyz, t).mean(0) for t in (3.0, 17.0, 40.0)], axis=0)
+  np.testing.assert_allclose(mean, 0.0, atol=FFT_MEAN_CURRENT_ATOL)
 
 
 def test_heights_are_continuous_across_refreshes():
