@@ -342,7 +342,7 @@ def _wave_head(ocean: OceanData, p: wp.vec3, t: wp.float64) -> float:
   if not (finite3(p) and finite_time(t)):
     return wp.nan
   blended, slots, value, rate = query_clock(ocean, t)
-  water, _ = water_and_wave_head(ocean, p, t, blended, slots, value, rate, wp.vec2(0.0))
+  water, _ = water_and_wave_head(ocean, p, t, blended, slots, value, rate, wp.vec2(0.0), False)
   return water[4]
 
 
@@ -695,7 +695,7 @@ def point_forces_kernel(
       n = rot * tri_normal[tri]
       p = com + r
       water, label_offset = water_and_head_finite(ocean, wp.vec3(p[0] + off[0], p[1] + off[1], p[2]), t_ocean,
-                                                  blended, slots, value, rate, label_offset)
+                                                  blended, slots, value, rate, label_offset, False)
       depth = water[0] - p[2]
       head = depth
       if linear_pressure != 0:

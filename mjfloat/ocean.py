@@ -274,9 +274,9 @@ def stretch_drift_correction(variance: np.ndarray, k: np.ndarray, khat: np.ndarr
                              peak_wavenumber: float, reach: float, samples: int) -> np.ndarray:
   """The mean horizontal current that the FFT sea's stretched velocity carries at a fixed depth d (m) under
   the mean level, (M, 2) float32 m/s at the ``setdown_correction`` table's M = ``samples`` depths
-  reach·(j/(M − 1))², for
-  components of variance var (m²) along k̂ at wavenumber k (rad/m) whose fields decay as e^{−κ·d}
-  (``decay``): the queries subtract it (``stretch_drift``).
+  reach·(j/(M − 1))² (reach m), for components of variance var (m²) along k̂ at wavenumber k (rad/m) whose
+  fields decay as e^{−κ·d} (``decay``, rad/m), k_p (rad/m) the peak's: the queries subtract it
+  (``stretch_drift``).
 
   A component's velocity u·e^{−κ(η − z)}, times the peak wave's stretch e^{k_p(η − level)} under the mean
   level (``_velocity_stretch``), is linear theory's u·e^{κ(z − level)}·(1 + (k_p − κ)·(η − level)) to
@@ -874,6 +874,42 @@ def _fields_at_depth(ocean: OceanData, slots: wp.vec2i, value: wp.vec4, rate: wp
 
 
 @wp.func
+def _layer_head(ocean: OceanData, layer: int, slots: wp.vec2i, value: wp.vec4, xy: wp.vec2) -> float:
+  """ζ alone of ``_layer_sample``, the wave part of the pressure head at depth layer ``layer``, m: the same
+  nodes, a third of the arithmetic."""
+  shape = ocean.layer_shape[layer]
+  n = shape[1]
+  i0, j0, i1, j1, fu, fv = _cell_at(ocean.layer_depth[layer][1], n - 1, xy)
+  g = ocean.layer_grid
+  r0 = j0 * n
+  r1 = j1 * n
+  out = float(0.0)
+  for s in range(2):
+    base = shape[0] + slots[s] * n * n
+    c00 = g[base + r0 + i0]
+    c10 = g[base + r0 + i1]
+    c01 = g[base + r1 + i0]
+    c11 = g[base + r1 + i1]
+    zeta = _bilinear(c00[0], c10[0], c01[0], c11[0], fu, fv)
+    zeta_rate = _bilinear(c00[3], c10[3], c01[3], c11[3], fu, fv)
+    out += value[2 * s] * zeta + value[2 * s + 1] * zeta_rate
+  return out
+
+
+@wp.func
+def _head_at_depth(ocean: OceanData, slots: wp.vec2i, value: wp.vec4, x0: wp.vec2, surface_head: float, above: int,
+                   upper_weight: float, lower_weight: float) -> float:
+  """ζ alone of ``_fields_at_depth``, m; ``surface_head`` is the surface's (its η − level)."""
+  out = float(0.0)
+  for level in range(above, above + 1 + int(lower_weight != 0.0)):
+    head = surface_head
+    if level > 0:
+      head = _layer_head(ocean, level - 1, slots, value, x0)
+    out += head * _level_weight(level, above, upper_weight, lower_weight)
+  return out
+
+
+@wp.func
 def _velocity_stretch(ocean: OceanData, z: float, eta: float) -> float:
   """G = ``velocity_profile``(k_p)/e^{−k_p·(η − z)⁺}: the factor on the depth-stretched FFT velocity that gives
   its peak wave linear theory's profile by depth under the mean level, e^{k_p·(z − level)}, linearly
@@ -1202,10 +1238,13 @@ def water_at_clocked(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, 
   position lies over the query is found by iterative search, as the paper does for Gerstner waves (there by
   the fixed point x0 ← x − D(x0)): Newton's method here, on the analytic displacement of Gerstner waves and on
   the bilinear field of the FFT ocean; both converge while the surface does not fold (λ·|∇D| < 1). The
-  velocity is linear theory's at the mean level, carried to depth by ``velocity_profile`` (e^{k·(z − level)},
-  linearly extrapolated up to the surface) per component for Gerstner waves; on the FFT ocean each component
-  decays by depth under the surface through the depth layers, times ``_velocity_stretch`` (the peak wave's
-  profile). Non-finite input gives NaN.
+  velocity is linear theory's at the mean level, with its phase at p itself (choppiness shapes the surface
+  and the pressure alone: the surface label's velocity is the kinematics of Gerstner's trochoid, which has a
+  mean current against the waves at fixed points), carried to depth by ``velocity_profile``
+  (e^{k·(z − level)}, linearly extrapolated up to the surface) per component for Gerstner waves; on the FFT
+  ocean each component decays by depth under the surface through the depth layers, times
+  ``_velocity_stretch`` (the peak wave's profile), less that field's second-order mean (``stretch_drift``).
+  Non-finite input gives NaN.
   (blended, slots, value, rate) are ``query_clock(ocean, t)``.
   """
   w = water_and_head_at_clocked(ocean, p, t, blended, slots, value, rate)
@@ -1240,25 +1279,28 @@ def water_and_head_from(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: in
   nan = wp.nan
   if not (finite3(p) and finite_time(t)):
     return vec5(nan, nan, nan, nan, nan), start
-  return water_and_head_finite(ocean, p, t, blended, slots, value, rate, start)
+  return water_and_head_finite(ocean, p, t, blended, slots, value, rate, start, True)
 
 
 @wp.func
 def water_and_head_finite(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, slots: wp.vec2i,
-                          value: wp.vec4, rate: wp.vec4, start: wp.vec2):
+                          value: wp.vec4, rate: wp.vec4, start: wp.vec2, velocity_over_surface: bool):
   """``water_and_head_from`` for a caller that has checked t, and p's parts, to be finite: the point kernel
   checks its body and clock once, not each point (the checks were 7% of a calm-water point on the CPU). An
-  infinite p still gives grid reads inside the grid (``_cell`` clamps) and a non-finite result."""
-  water, offset = water_and_wave_head(ocean, p, t, blended, slots, value, rate, start)
+  infinite p still gives grid reads inside the grid (``_cell`` clamps) and a non-finite result. Without
+  ``velocity_over_surface`` a point over the surface may get no velocity (zero under choppy waves, where it
+  takes a sample of its own: the point kernel's dry points)."""
+  water, offset = water_and_wave_head(ocean, p, t, blended, slots, value, rate, start, velocity_over_surface)
   water[4] += ocean.level - p[2]
   return water, offset
 
 
 @wp.func
 def water_and_wave_head(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: int, slots: wp.vec2i,
-                        value: wp.vec4, rate: wp.vec4, start: wp.vec2):
+                        value: wp.vec4, rate: wp.vec4, start: wp.vec2, velocity_over_surface: bool):
   """``water_and_head_finite`` with the head's wave part alone, h − (level − z) (m), summed apart from the
-  hydrostatic part: a difference of two heads 2 km down lost all but float32's last digits of it."""
+  hydrostatic part: a difference of two heads 2 km down lost all but float32's last digits of it. Under choppy
+  waves the head, zero at the surface, is taken at the surface label over p, and the velocity at p itself."""
   xy = wp.vec2(p[0], p[1])
   if ocean.kind == 0:
     return vec5(ocean.level, 0.0, 0.0, 0.0, 0.0), start
@@ -1274,11 +1316,15 @@ def water_and_wave_head(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: in
     head = float(0.0)
     for i in range(ocean.nwave):
       w = ocean.wave[i]
-      dq = ocean.wave_dir[i]
-      head += w[0] * wp.cos(_gerstner_theta(w, dq, ocean.wave_omega[i], x0, t)) * wp.exp(w[1] * wp.min(p[2] - eta, 0.0))
-      theta = _gerstner_theta(w, dq, ocean.wave_omega[i], xy, t)  # the velocity's phase at the point itself
-      amp = w[0] * w[2] * velocity_profile(w[1], p[2], eta, ocean.level)
-      u += wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta)) * amp
+      head += w[0] * wp.cos(_gerstner_theta(w, ocean.wave_dir[i], ocean.wave_omega[i], x0, t)) * wp.exp(
+        w[1] * wp.min(p[2] - eta, 0.0))
+    if p[2] < eta or velocity_over_surface:
+      for i in range(ocean.nwave):
+        w = ocean.wave[i]
+        dq = ocean.wave_dir[i]
+        theta = _gerstner_theta(w, dq, ocean.wave_omega[i], xy, t)  # the velocity's phase at the point itself
+        amp = w[0] * w[2] * velocity_profile(w[1], p[2], eta, ocean.level)
+        u += wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta)) * amp
     return vec5(eta, u[0], u[1], u[2], head + setdown(ocean, eta - p[2])), start
   s = vec6()
   offset = start
@@ -1297,14 +1343,23 @@ def water_and_wave_head(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: in
   # the mean level and its linear extrapolation over it.
   depth = eta - p[2]
   above, upper_weight, lower_weight = _layer_interval(ocean, depth)
-  f = _fields_at_depth(ocean, slots, value, rate, x0, s, above, upper_weight, lower_weight)
-  wave_head = f[0] + setdown(ocean, depth)
-  if ocean.choppiness > 0.0:  # the velocity's phase at the point itself (``eulerian_velocity``)
-    f = _fields_at_depth(ocean, slots, value, rate, xy, _fft_sample(ocean, blended != 0, slots, value, rate, xy),
-                         above, upper_weight, lower_weight)
+  u = wp.vec3(0.0)
+  wave_head = float(0.0)
+  if ocean.choppiness > 0.0:
+    # The head at the label, so that it is zero at the surface; the velocity's phase at the point itself, a
+    # second sample, which a caller that needs no velocity over the surface skips there.
+    wave_head = _head_at_depth(ocean, slots, value, x0, s[0], above, upper_weight, lower_weight)
+    if depth > 0.0 or velocity_over_surface:
+      f = _fields_at_depth(ocean, slots, value, rate, xy, _fft_sample(ocean, blended != 0, slots, value, rate, xy),
+                           above, upper_weight, lower_weight)
+      u = wp.vec3(f[4], f[5], f[3])
+  else:
+    f = _fields_at_depth(ocean, slots, value, rate, x0, s, above, upper_weight, lower_weight)
+    wave_head = f[0]
+    u = wp.vec3(f[4], f[5], f[3])
   drift = stretch_drift(ocean, p[2])
-  u = wp.vec3(f[4], f[5], f[3]) * _velocity_stretch(ocean, p[2], eta) - wp.vec3(drift[0], drift[1], 0.0)
-  return vec5(eta, u[0], u[1], u[2], wave_head), offset
+  u = u * _velocity_stretch(ocean, p[2], eta) - wp.vec3(drift[0], drift[1], 0.0)
+  return vec5(eta, u[0], u[1], u[2], wave_head + setdown(ocean, depth)), offset
 
 
 @wp.func
