@@ -66,6 +66,7 @@ OCEAN_KINDS = ("calm", "fft", "gerstner")
 FFT_KEYS = ("wind_speed", "hs", "wind_direction", "resolution", "size", "choppiness", "ocean_seed", "ocean_dt",
             "spectrum", "spreading", "gamma", "depth_layers")
 INT_KEYS = ("points", "min_points_per_geom", "seed", "resolution", "ocean_seed")
+FLAG_KEYS = ("added_mass", "radiation_damping", "depth_layers")
 
 
 def _names(model: mujoco.MjModel, obj: int, count: int):
@@ -143,9 +144,10 @@ def read_custom(model: mujoco.MjModel) -> dict:
       if np.any(values != np.floor(values)):
         got = values[0] if len(values) == 1 else values.tolist()
         raise ValueError(f"custom field '{name}' must be an integer ({what}), got {got}")
-    if key in ("added_mass", "radiation_damping", "depth_layers") and values[0] not in (0.0, 1.0):
+    if key in FLAG_KEYS and values[0] not in (0.0, 1.0):
       raise ValueError(f"custom field '{name}' must be 0 or 1 ({what}), got {values[0]}")
-    value = int(values[0]) if key in INT_KEYS else float(values[0]) if count == 1 else values
+    value = (bool(values[0]) if key in FLAG_KEYS else int(values[0]) if key in INT_KEYS
+             else float(values[0]) if count == 1 else values)
     fields.append((name, prefix, key, value))
   for i, name in _names(model, mujoco.mjtObj.mjOBJ_TEXT, model.ntext):
     split = _field_key(name)

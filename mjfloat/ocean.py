@@ -25,7 +25,7 @@ import warp as wp
 
 from mjfloat.fft import LANES, InverseFFT2, lane_vector, storage_floats, typed_view
 from mjfloat.types import (FLOAT32_MAX, HOST_KERNEL_LOCK, SPECTRA, WIND_SPEED_RANGE, FFTOption, GerstnerWave,
-                           OceanData, OceanKind, check_range, finite3, finite_time, vec5, vec6)
+                           OceanData, OceanKind, check_flag, check_range, finite3, finite_time, vec5, vec6)
 
 GRAVITY = 9.81
 """Gravity used by the dispersion relation, m/s²."""
@@ -1801,9 +1801,7 @@ class Ocean:
     component decays under the surface with its own wavenumber (``LAYER_TOP_DEPTH``); off, all decay with
     the peak's, which overstates the fields at depth (2–3× at 5–50 m) but keeps the refresh to the surface's.
     """
-    if not isinstance(depth_layers, (bool, np.bool_)) and not (isinstance(depth_layers, (int, np.integer))
-                                                                and depth_layers in (0, 1)):
-      raise ValueError(f"depth_layers must be True or False, got {depth_layers!r}")
+    depth_layers = check_flag("depth_layers", depth_layers)
     if wind_speed is not None and hs is not None:
       raise ValueError("give either wind_speed or hs, not both")
     if not isinstance(spectrum, str) or spectrum not in SPECTRA:

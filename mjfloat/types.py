@@ -117,6 +117,14 @@ MAX_SEED = 2**31 - 1
 """Largest hydro seed: the random streams hash 32-bit seeds (2**32 gave seed 0's points)."""
 
 
+def check_flag(name: str, value) -> bool:
+  """A True/False setting as a bool: bools, and the ints 1 and 0 (MJCF and YAML give those); anything else,
+  a string such as "False" that Python would read as True or a float, raises a ValueError naming it."""
+  if isinstance(value, (bool, np.bool_)) or (isinstance(value, (int, np.integer)) and value in (0, 1)):
+    return bool(value)
+  raise ValueError(f"{name} must be True or False (or 1 or 0), got {value!r}")
+
+
 def _check_int(name: str, value, low: int, high: int) -> int:
   """``value`` as an int in [low, high] (numpy integers too), or a ValueError naming ``name``."""
   if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not low <= value <= high:
@@ -267,10 +275,7 @@ class HydroOption:
                                                                10_000))
     object.__setattr__(self, "seed", _check_int("seed", self.seed, 0, MAX_SEED))
     for name in ("added_mass", "implicit_drag", "radiation_damping", "world_offsets"):
-      value = getattr(self, name)
-      if not isinstance(value, (bool, np.bool_)) and value not in (0, 1):
-        raise ValueError(f"{name} must be True or False (or 1 or 0), got {value!r}")
-      object.__setattr__(self, name, bool(value))
+      object.__setattr__(self, name, check_flag(name, getattr(self, name)))
     if self.overlap not in OVERLAP_RULES:
       raise ValueError(f"overlap must be one of {OVERLAP_RULES}, got {self.overlap!r}")
     if self.pressure not in PRESSURE_MODELS:

@@ -574,7 +574,7 @@ def test_without_depth_layers_the_velocity_decays_as_the_peak_wave(t):
   w = ocean.velocity(np.concatenate([xy, np.full((len(xy), 1), -depth)], 1), t)[:, 2]
   w_level = w * np.exp(ocean.peak_wavenumber * depth)
   assert np.linalg.norm(w_level - fd) / np.linalg.norm(fd) < RATE_RTOL
-  with pytest.raises(ValueError, match=r"depth_layers must be True or False, got 'no'"):
+  with pytest.raises(ValueError, match=r"depth_layers must be True or False \(or 1 or 0\), got 'no'"):
     mjfloat.Ocean.fft(depth_layers="no")
 
 
@@ -765,7 +765,7 @@ def test_hs_parameter_sets_the_wind():
     ({"size": -5.0}, r"size must be in \[1.0, 100000.0\] m, got -5.0"),
     ({"size": 1e20}, r"size must be in \[1.0, 100000.0\] m, got 1e\+20"),
     ({"spectrum": np.array(["jonswap"])}, r"spectrum must be one of .*got array"),
-    ({"depth_layers": 0.0}, r"depth_layers must be True or False, got 0.0"),
+    ({"depth_layers": 0.0}, r"depth_layers must be True or False \(or 1 or 0\), got 0.0"),
     ({"wind_speed": 0.0}, r"wind_speed must be in \[0\.1, 40\.0\] m/s"),
     ({"wind_speed": -3.0}, r"wind_speed must be in \[0\.1, 40\.0\] m/s"),
     ({"spectrum": "phillips"}, r"spectrum must be one of \('pierson_moskowitz', 'jonswap'\), got 'phillips'"),

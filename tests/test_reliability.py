@@ -337,6 +337,7 @@ def test_a_bad_python_argument_is_named_as_the_argument_not_as_a_custom_field(kw
   ({"seed": 2**32}, r"^seed must be an int in \[0, 2147483647\], got 4294967296"),  # it gave seed 0's points
   ({"points": 2.5}, r"^points must be an int in \[1, 1000000\], got 2\.5"),
   ({"added_mass": "no"}, r"^added_mass must be True or False \(or 1 or 0\), got 'no'"),  # was read as True
+  ({"radiation_damping": 1.0}, r"^radiation_damping must be True or False \(or 1 or 0\), got 1.0"),  # as depth_layers
   ({"points": 300, "points_per_area": 50.0}, r"^give points or points_per_area, not both"),
   ({"geoms": ["hull"], "groups": [0]}, r"^give geoms or groups, not both"),
   ({"groups": [0.5]}, r"^groups takes geom group numbers \(integers 0 to 5\), got \[0\.5\]"),

@@ -235,7 +235,8 @@ def test_unknown_keyword():
   ({"ocean_seed": -3}, r"'ocean_seed' must be an int"),
   ({"resolution": 100}, r"'resolution' must be a power of two in \[64, 1024\], got 100"),
   ({"resolution": 16}, r"'resolution' must be a power of two in \[64, 1024\], got 16"),  # it failed at reset
-  ({"calm": "False"}, r"'calm' must be True or False, got 'False'"),  # read as True: a calm sea
+  ({"calm": "False"}, r"'calm' must be True or False \(or 1 or 0\), got 'False'"),  # read as True: a calm sea
+  ({"random_sea": 0.0}, r"'random_sea' must be True or False \(or 1 or 0\), got 0.0"),  # as Hydro's flags
   ({"size": (10.0, 200.0)}, r"'size' must be a number, got \(10\.0, 200\.0\)"),  # took the low end
   ({"time_limit": float("nan")}, r"time_limit must be a positive number of seconds"),  # episodes never ended
 ])

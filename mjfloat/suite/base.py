@@ -27,7 +27,7 @@ from dm_control.suite import base
 
 import mjfloat
 from mjfloat import ocean as ocean_lib
-from mjfloat.types import PATCH_SIZE_RANGE, check_resolution
+from mjfloat.types import PATCH_SIZE_RANGE, check_flag, check_resolution
 
 # --------------------------------------------------------------------------------------------------------
 # Sea state
@@ -72,10 +72,8 @@ def _is_number(x) -> bool:
 
 
 def _flag(name: str, value) -> bool:
-  """A True/False sea-state keyword (1 and 0 too): a string such as "False" read as True."""
-  if isinstance(value, (bool, np.bool_)) or value in (0, 1):
-    return bool(value)
-  raise ValueError(f"sea-state keyword {name!r} must be True or False, got {value!r}")
+  """A True/False sea-state keyword (``types.check_flag``)."""
+  return check_flag(f"sea-state keyword {name!r}", value)
 
 
 def _fixed(name: str, value, low: float, high: float) -> float:
