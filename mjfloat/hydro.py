@@ -466,7 +466,8 @@ class Hydro:
                     np.concatenate(tri_exposed[-len(geoms):]), tri0)
       hbody["cluster"].append((cluster0, len(clusters["cluster_span"])))
       overlap = float(body_cells[:, 3].sum())
-      solid_volume, solid_centroid, _ = surface.solid_moments(all_tris)
+      solid_tris = np.concatenate([all_tris] + [s.caps for s in geoms])  # open geoms' holes capped
+      solid_volume, solid_centroid, _ = surface.solid_moments(solid_tris)
       volume = solid_volume - overlap
       cells.append(np.column_stack([body_cells[:, :3] - model.body_ipos[body_id], body_cells[:, 3]]))
       cell_height.append(np.cbrt(body_cells[:, 3]))
@@ -477,7 +478,7 @@ class Hydro:
         all_closed = len(closed) == len(geoms)
         covered = _covered_by_others(geoms) if union and all_closed else None  # which panel pieces are inside
         centre, added_t, added_r, panels = potential.body_added_mass(
-          all_tris, opt.density, np.concatenate(exposed), shared, closed=all_closed,
+          all_tris if all_closed else solid_tris, opt.density, np.concatenate(exposed), shared, closed=all_closed,
           label=f"body '{model.body(body_id).name or body_id}'", covered=covered)
       else:
         centre, added_t, added_r, panels = solid_centroid, np.zeros((3, 3)), np.zeros((3, 3)), 0

@@ -85,6 +85,8 @@ class GeomSurface:
     volume: enclosed volume, m³.
     dropped: degenerate triangles removed.
     closed: whether the surface passed ``check_closed`` (False only for a geom accepted by ``allow_open``).
+    caps: (ncap, 3, 3) triangles in the body frame, m, that close an open surface's holes (``hole_caps``);
+      none for a closed one. Its volume, centroid and equivalent ellipsoid are those of the capped solid.
   """
 
   geom_id: int
@@ -95,6 +97,7 @@ class GeomSurface:
   volume: float
   dropped: int
   closed: bool = True
+  caps: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 3, 3)))
 
 
 def geom_label(model: mujoco.MjModel, geom_id: int) -> str:
@@ -347,12 +350,52 @@ def geom_surface(model: mujoco.MjModel, geom_id: int, allow_open: bool = False) 
   rot = _quat_to_mat(model.geom_quat[geom_id])
   body_verts = verts @ rot.T + model.geom_pos[geom_id]
   tris = body_verts[faces]
+  caps = np.zeros((0, 3, 3))
+  if not closed:  # an open surface that ``allow_open`` let through: its holes capped, wherever its origin lies
+    caps = hole_caps(body_verts, nondegen)
+    check_outward(solid_moments(np.concatenate([tris, caps]))[0], label)
   area = float(0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1).sum())
-  volume = float(np.einsum("ij,ij->i", tris[:, 0], np.cross(tris[:, 1], tris[:, 2])).sum() / 6.0)
-  if not closed:  # an open surface that ``allow_open`` let through: its volume about the geom's own origin
-    check_outward(_mesh_volume(verts, faces), label)
+  volume = solid_moments(np.concatenate([tris, caps]))[0]
   name = model.geom(geom_id).name or f"geom {geom_id}"
-  return GeomSurface(geom_id, name, int(model.geom_bodyid[geom_id]), tris, area, volume, dropped, closed)
+  return GeomSurface(geom_id, name, int(model.geom_bodyid[geom_id]), tris, area, volume, dropped, closed, caps)
+
+
+def hole_caps(verts: np.ndarray, faces: np.ndarray) -> np.ndarray:
+  """(n, 3, 3) triangles, m, that close the holes of an open surface (``faces`` into ``verts``, welded): each
+  hole, a connected set of boundary edges (used by one face, or by an unmatched number of each winding),
+  gets a fan from the mean of its edges' midpoints weighted by length, winding against the faces' so that
+  the capped surface is closed and outward. A flat hole (an open box's top) is capped exactly; the signed
+  volume of tetrahedra from an origin over an open surface depends on where that origin is (an open box's
+  heave added mass moved 25% with its geom's offset), that of the capped one does not."""
+  count: dict[tuple[int, int], int] = {}
+  for f in faces:
+    for a, b in ((f[0], f[1]), (f[1], f[2]), (f[2], f[0])):
+      count[(a, b)] = count.get((a, b), 0) + 1
+  boundary = []  # directed edges a → b of the faces not cancelled by a b → a of another face
+  for (a, b), n in count.items():
+    boundary += [(a, b)] * max(n - count.get((b, a), 0), 0)
+  if not boundary:
+    return np.zeros((0, 3, 3))
+  parent = list(range(len(verts)))  # holes: boundary edges connected through shared vertices
+
+  def root(v):
+    while parent[v] != v:
+      parent[v] = parent[parent[v]]
+      v = parent[v]
+    return v
+
+  for a, b in boundary:
+    parent[root(a)] = root(b)
+  holes: dict[int, list] = {}
+  for a, b in boundary:
+    holes.setdefault(root(a), []).append((a, b))
+  caps = []
+  for edges in holes.values():
+    e = np.array(edges)
+    length = np.linalg.norm(verts[e[:, 1]] - verts[e[:, 0]], axis=1)
+    centre = ((verts[e[:, 0]] + verts[e[:, 1]]) * length[:, None]).sum(0) / (2.0 * length.sum())
+    caps += [(verts[b], verts[a], centre) for a, b in edges]
+  return np.array(caps, float)
 
 
 

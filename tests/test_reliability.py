@@ -669,6 +669,33 @@ def test_allow_open_keeps_the_union_of_a_bodys_closed_geoms(tmp_path):
 
 
 
+OPEN_SURFACE_FRAME_RTOL = 1e-6
+"""Relative change of an open surface's volume and added mass as its geom moves in its body, and its volume
+against the closed box's (seen: 1.5e-8, MuJoCo's float32 vertices;
+before its holes were capped, its volume was that of tetrahedra from the body's origin: 0.42, −0.25 and
+1.08 m³ for an open 0.5 m³ box at three offsets, and its heave added mass 736, 0 and 898 kg)."""
+
+
+def test_an_open_surface_has_the_volume_and_added_mass_of_its_capped_solid_wherever_it_sits(tmp_path):
+  """An open box (no top face, allow_open) takes the closed box's volume, exactly (its one hole is flat, and
+  capped), and the same added mass at any offset of its geom in its body."""
+  write_mesh(tmp_path / "open.obj", *MESHES["open"])
+  results = []
+  for pos in ("0 0 0", "0 0 2", "3 0 0", "0 -1 -2"):
+    xml = f"""<mujoco><compiler meshdir="{tmp_path}"/><asset><mesh name="skin" file="open.obj"/></asset>
+    <worldbody><body name="float"><freejoint/><geom type="mesh" mesh="skin" pos="{pos}" mass="10"/></body>
+    </worldbody></mujoco>"""
+    hydro = mjfloat.Hydro(mujoco.MjModel.from_xml_string(xml), points=200, allow_open=True)
+    body = hydro.bodies[0]
+    results.append((body.volume, np.sort(body.added_mass), np.sort(body.added_inertia)))
+  box_volume = 8 * BOX_HALF[0] * BOX_HALF[1] * BOX_HALF[2]
+  for volume, added_mass, added_inertia in results:
+    assert volume == pytest.approx(box_volume, rel=OPEN_SURFACE_FRAME_RTOL)
+    np.testing.assert_allclose(added_mass, results[0][1], atol=OPEN_SURFACE_FRAME_RTOL * results[0][1].max())
+    np.testing.assert_allclose(added_inertia, results[0][2], atol=OPEN_SURFACE_FRAME_RTOL * results[0][2].max())
+  assert results[0][1].min() > 0.0
+
+
 def test_a_geom_repeating_another_of_its_body_counts_once_even_when_open(tmp_path):
   """A visual mesh over its identical collision copy (robot models) counts once under the union, also when
   both are open (allow_open), which no union can take: the copy, written with its triangles in another
