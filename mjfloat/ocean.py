@@ -1288,8 +1288,8 @@ def water_and_head_finite(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: 
   """``water_and_head_from`` for a caller that has checked t, and p's parts, to be finite: the point kernel
   checks its body and clock once, not each point (the checks were 7% of a calm-water point on the CPU). An
   infinite p still gives grid reads inside the grid (``_cell`` clamps) and a non-finite result. Without
-  ``velocity_over_surface`` a point over the surface may get no velocity (zero under choppy waves, where it
-  takes a sample of its own: the point kernel's dry points)."""
+  ``velocity_over_surface`` the velocity of a point over the surface is not the water's (under choppy
+  waves, where it takes a sample of its own, that sample is skipped: the point kernel's dry points)."""
   water, offset = water_and_wave_head(ocean, p, t, blended, slots, value, rate, start, velocity_over_surface)
   water[4] += ocean.level - p[2]
   return water, offset
@@ -2093,9 +2093,8 @@ class Ocean:
     return self._launch_points(_query_kernel, wp.vec4, xyz, t, device)
 
   def acceleration(self, xyz, t: float, device=None) -> np.ndarray:
-    """Water acceleration at points ``xyz`` (n, 3) in m, at time ``t`` in s: (n, 3) in m/s², the rate of the
-    velocity at each point's height following the surface label above it (``water_acceleration_at``): the
-    surface particle's acceleration at the surface, ∂u/∂t + (w·∇)u with w the label drift under it."""
+    """Water acceleration at points ``xyz`` (n, 3) in m, at time ``t`` in s: (n, 3) in m/s², ∂u/∂t of the
+    velocity at each fixed point (``water_acceleration_at``); a particle's adds (u·∇)u."""
     return self._launch_points(_accel_kernel, wp.vec3, xyz, t, device)
 
   def height(self, xy, t: float, device=None) -> np.ndarray:

@@ -305,7 +305,8 @@ def test_small_buoy_follows_a_long_wave(floating):
 THIN_PLATE_MEAN_DEPTH = 0.04
 """m: the mean height of a thin floating plate's centre over the surface under it, from 10 s to 30 s, either
 way: riding a 50 m Airy wave (seen: +5.5 mm and −5.0 mm) and the choppy 10 m/s FFT sea, there averaged over
-``THIN_PLATE_SEEDS`` random-point seeds (seen: −23 mm; one seed's is −4 to −45 mm, and seed 0's moved from
+``THIN_PLATE_SEEDS`` random-point seeds (seen: −5.6 mm, −23 mm before the water velocity took its phase at the
+point under choppy waves; one seed's was −4 to −45 mm, and seed 0's moved from
 −23 to −32 mm with float round-off in the water velocity: so the bound, 3 cm on one seed, is now 4 cm on
 eight; the plate's added mass, 150 times its own, answers the short waves, which move
 the water near the surface as linear theory has them). Before the added mass took the water's acceleration
