@@ -353,9 +353,11 @@ def geom_surface(model: mujoco.MjModel, geom_id: int, allow_open: bool = False) 
   caps = np.zeros((0, 3, 3))
   if not closed:  # an open surface that ``allow_open`` let through: its holes capped, wherever its origin lies
     caps = hole_caps(body_verts, nondegen)
-    check_outward(solid_moments(np.concatenate([tris, caps]))[0], label)
+  solid = np.concatenate([tris, caps])
+  volume = float(np.einsum("ij,ij->i", solid[:, 0], np.cross(solid[:, 1], solid[:, 2])).sum() / 6.0)
+  if not closed:
+    check_outward(volume, label)
   area = float(0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1).sum())
-  volume = solid_moments(np.concatenate([tris, caps]))[0]
   name = model.geom(geom_id).name or f"geom {geom_id}"
   return GeomSurface(geom_id, name, int(model.geom_bodyid[geom_id]), tris, area, volume, dropped, closed, caps)
 
@@ -366,7 +368,8 @@ def hole_caps(verts: np.ndarray, faces: np.ndarray) -> np.ndarray:
   gets a fan from the mean of its edges' midpoints weighted by length, winding against the faces' so that
   the capped surface is closed and outward. A flat hole (an open box's top) is capped exactly; the signed
   volume of tetrahedra from an origin over an open surface depends on where that origin is (an open box's
-  heave added mass moved 25% with its geom's offset), that of the capped one does not."""
+  heave added mass went from 736 kg to 0 and 898 kg with its geom's offset), that of the capped one does
+  not."""
   count: dict[tuple[int, int], int] = {}
   for f in faces:
     for a, b in ((f[0], f[1]), (f[1], f[2]), (f[2], f[0])):
