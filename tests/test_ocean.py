@@ -649,6 +649,32 @@ def test_the_fft_sea_has_no_mean_current_at_fixed_points_under_its_troughs(chopp
   np.testing.assert_allclose(mean, 0.0, atol=FFT_MEAN_CURRENT_ATOL)
 
 
+FFT_STOKES_DRIFT_RTOL = 0.15
+"""Mean drift of water particles 2 and 4 m under the default FFT sea, carried by ``ocean.velocity`` for 40 s,
+against its Stokes drift Σ k̂·ω·k·a²·e^{2kz} (seen: +3% to +9% over three sets of starts; before the velocity
+took its phase at the point, −0.07 and −0.31 of it: the particles drifted against the waves)."""
+
+
+@pytest.mark.parametrize("depth", [2.0, 4.0])
+def test_water_particles_under_the_choppy_fft_sea_drift_with_its_stokes_drift(depth):
+  """Particles carried by the irrotational field ride its orbits and drift at the Stokes drift (Stokes 1847;
+  e.g. Dean & Dalrymple 1991, §12.3), summed over the patch's own components (variance 2|h0|² each)."""
+  ocean = mjfloat.Ocean.fft(wind_speed=10.0, choppiness=1.0, seed=0)
+  h0, omega, direction = ocean._h0
+  variance = 2.0 * (h0.astype(np.float64) ** 2).sum(-1)
+  k = omega**2 / ocean_mod.GRAVITY
+  stokes = np.einsum("ij,ijc->c", 2.0 * variance * omega * k * np.exp(-2.0 * k * depth), direction)
+  start = np.c_[np.random.default_rng(0).uniform(0.0, 256.0, (200, 2)), np.full(200, -depth)]
+  p, t, dt, duration = start.copy(), 0.0, 0.05, 40.0
+  for _ in range(round(duration / dt)):  # the midpoint rule
+    middle = p + 0.5 * dt * ocean.velocity(p, t)
+    p = p + dt * ocean.velocity(middle, t + 0.5 * dt)
+    t += dt
+  drift = (p - start).mean(axis=0) / duration
+  assert drift[0] == pytest.approx(stokes[0], rel=FFT_STOKES_DRIFT_RTOL)
+  assert abs(drift[1]) < FFT_STOKES_DRIFT_RTOL * stokes[0]  # across the wind, as the sea's spreading is even
+
+
 def test_heights_are_continuous_across_refreshes():
   ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
   xy = np.random.default_rng(2).uniform(0, 256, (500, 2))
