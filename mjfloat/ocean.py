@@ -874,42 +874,6 @@ def _fields_at_depth(ocean: OceanData, slots: wp.vec2i, value: wp.vec4, rate: wp
 
 
 @wp.func
-def _layer_head(ocean: OceanData, layer: int, slots: wp.vec2i, value: wp.vec4, xy: wp.vec2) -> float:
-  """ζ alone of ``_layer_sample``, the wave part of the pressure head at depth layer ``layer``, m: the same
-  nodes, a third of the arithmetic."""
-  shape = ocean.layer_shape[layer]
-  n = shape[1]
-  i0, j0, i1, j1, fu, fv = _cell_at(ocean.layer_depth[layer][1], n - 1, xy)
-  g = ocean.layer_grid
-  r0 = j0 * n
-  r1 = j1 * n
-  out = float(0.0)
-  for s in range(2):
-    base = shape[0] + slots[s] * n * n
-    c00 = g[base + r0 + i0]
-    c10 = g[base + r0 + i1]
-    c01 = g[base + r1 + i0]
-    c11 = g[base + r1 + i1]
-    zeta = _bilinear(c00[0], c10[0], c01[0], c11[0], fu, fv)
-    zeta_rate = _bilinear(c00[3], c10[3], c01[3], c11[3], fu, fv)
-    out += value[2 * s] * zeta + value[2 * s + 1] * zeta_rate
-  return out
-
-
-@wp.func
-def _head_at_depth(ocean: OceanData, slots: wp.vec2i, value: wp.vec4, x0: wp.vec2, surface_head: float, above: int,
-                   upper_weight: float, lower_weight: float) -> float:
-  """ζ alone of ``_fields_at_depth``, m; ``surface_head`` is the surface's (its η − level)."""
-  out = float(0.0)
-  for level in range(above, above + 1 + int(lower_weight != 0.0)):
-    head = surface_head
-    if level > 0:
-      head = _layer_head(ocean, level - 1, slots, value, x0)
-    out += head * _level_weight(level, above, upper_weight, lower_weight)
-  return out
-
-
-@wp.func
 def _velocity_stretch(ocean: OceanData, z: float, eta: float) -> float:
   """G = ``velocity_profile``(k_p)/e^{−k_p·(η − z)⁺}: the factor on the depth-stretched FFT velocity that gives
   its peak wave linear theory's profile by depth under the mean level, e^{k_p·(z − level)}, linearly
@@ -936,20 +900,35 @@ def _hermite(a: vec6, b: vec6, value: wp.vec4, rate: wp.vec4) -> vec6:
 
 
 @wp.func
+def _corner_surface(ocean: OceanData, slots: wp.vec2i, value: wp.vec4, j: int, i: int) -> wp.vec3:
+  """(η, Dx, Dy) of grid node (i, j) at the query time, m (two snapshots)."""
+  a = ocean.grid[slots[0], j, i]
+  b = ocean.grid[slots[1], j, i]
+  return wp.vec3(value[0] * a[0] + value[1] * a[3] + value[2] * b[0] + value[3] * b[3],
+                 value[0] * a[1] + value[1] * a[4] + value[2] * b[1] + value[3] * b[4],
+                 value[0] * a[2] + value[1] * a[5] + value[2] * b[2] + value[3] * b[5])
+
+
+@wp.func
 def _corner_displacement(ocean: OceanData, blended: bool, slots: wp.vec2i, value: wp.vec4, j: int, i: int) -> wp.vec2:
   """Horizontal displacement D of grid node (i, j) at the query time."""
   if blended:
     return ocean.now_d[j, i]
-  a = ocean.grid[slots[0], j, i]
-  b = ocean.grid[slots[1], j, i]
-  return wp.vec2(value[0] * a[1] + value[1] * a[4] + value[2] * b[1] + value[3] * b[4],
-                 value[0] * a[2] + value[1] * a[5] + value[2] * b[2] + value[3] * b[5])
+  c = _corner_surface(ocean, slots, value, j, i)
+  return wp.vec2(c[1], c[2])
 
 
 @wp.func
 def _bilinear(c00: Any, c10: Any, c01: Any, c11: Any, fu: float, fv: float):
   """Bilinear interpolation of a cell's four node values (scalars or vectors) at fractions fu, fv."""
   return (c00 * (1.0 - fu) + c10 * fu) * (1.0 - fv) + (c01 * (1.0 - fu) + c11 * fu) * fv
+
+
+@wp.func
+def _bilinear_steps(c00: Any, c10: Any, c01: Any, c11: Any, fu: float, fv: float):
+  """The changes of ``_bilinear`` across its cell in u and in v at fractions fu, fv: its slopes times the
+  cell size."""
+  return (c10 - c00) * (1.0 - fv) + (c11 - c01) * fv, (c01 - c00) * (1.0 - fu) + (c11 - c10) * fu
 
 
 @wp.func
@@ -961,8 +940,9 @@ def _newton_terms(ocean: OceanData, xy: wp.vec2, x0: wp.vec2, d00: wp.vec2, d10:
   folds there), the fixed-point step −R."""
   scale = ocean.cells_per_metre
   d = _bilinear(d00, d10, d01, d11, fu, fv)
-  ddu = ((d10 - d00) * (1.0 - fv) + (d11 - d01) * fv) * (scale * lam)  # ∂(λD)/∂x
-  ddv = ((d01 - d00) * (1.0 - fu) + (d11 - d10) * fu) * (scale * lam)  # ∂(λD)/∂y
+  du, dv = _bilinear_steps(d00, d10, d01, d11, fu, fv)
+  ddu = du * (scale * lam)  # ∂(λD)/∂x
+  ddv = dv * (scale * lam)  # ∂(λD)/∂y
   residual = x0 + d * lam - xy
   jac = wp.mat22(1.0 + ddu[0], ddv[0], ddu[1], 1.0 + ddv[1])
   step = -residual
@@ -1348,7 +1328,7 @@ def water_and_wave_head(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: in
   if ocean.choppiness > 0.0:
     # The head at the label, so that it is zero at the surface; the velocity's phase at the point itself, a
     # second sample, which a caller that needs no velocity over the surface skips there.
-    wave_head = _head_at_depth(ocean, slots, value, x0, s[0], above, upper_weight, lower_weight)
+    wave_head = _fields_at_depth(ocean, slots, value, rate, x0, s, above, upper_weight, lower_weight)[0]
     if depth > 0.0 or velocity_over_surface:
       f = _fields_at_depth(ocean, slots, value, rate, xy, _fft_sample(ocean, blended != 0, slots, value, rate, xy),
                            above, upper_weight, lower_weight)
@@ -1390,16 +1370,6 @@ def _gerstner_height_rate(ocean: OceanData, x0: wp.vec2, t: wp.float64) -> float
 
 
 @wp.func
-def _corner_surface(ocean: OceanData, slots: wp.vec2i, value: wp.vec4, j: int, i: int) -> wp.vec3:
-  """(η, Dx, Dy) of grid node (i, j) at the query time, m (two snapshots)."""
-  a = ocean.grid[slots[0], j, i]
-  b = ocean.grid[slots[1], j, i]
-  return wp.vec3(value[0] * a[0] + value[1] * a[3] + value[2] * b[0] + value[3] * b[3],
-                 value[0] * a[1] + value[1] * a[4] + value[2] * b[1] + value[3] * b[4],
-                 value[0] * a[2] + value[1] * a[5] + value[2] * b[2] + value[3] * b[5])
-
-
-@wp.func
 def _fft_height_rate(ocean: OceanData, slots: wp.vec2i, value: wp.vec4, x0: wp.vec2, at_label: vec6) -> float:
   """``_gerstner_height_rate`` of the FFT sea, m/s, on the bilinear fields of x0's cell, whose sample there
   is ``at_label``: η_t − ∇η·(I + λ∇D)⁻¹·λD_t."""
@@ -1411,9 +1381,9 @@ def _fft_height_rate(ocean: OceanData, slots: wp.vec2i, value: wp.vec4, x0: wp.v
   c10 = _corner_surface(ocean, slots, value, j0, i1)
   c01 = _corner_surface(ocean, slots, value, j1, i0)
   c11 = _corner_surface(ocean, slots, value, j1, i1)
-  scale = ocean.cells_per_metre
-  du = ((c10 - c00) * (1.0 - fv) + (c11 - c01) * fv) * scale  # ∂/∂x of (η, Dx, Dy)
-  dv = ((c01 - c00) * (1.0 - fu) + (c11 - c10) * fu) * scale  # ∂/∂y
+  step_u, step_v = _bilinear_steps(c00, c10, c01, c11, fu, fv)
+  du = step_u * ocean.cells_per_metre  # ∂/∂x of (η, Dx, Dy)
+  dv = step_v * ocean.cells_per_metre  # ∂/∂y
   jac = wp.mat22(1.0 + lam * du[1], lam * dv[1], lam * du[2], 1.0 + lam * dv[2])
   if wp.abs(wp.determinant(jac)) <= 1e-3:  # the surface folds here: the label's own rate
     return at_label[3]
