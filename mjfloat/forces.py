@@ -92,10 +92,14 @@ from mjfloat.sampling import step_key, stratum_uniforms, stream_seed, surface_po
 from mjfloat.types import OceanData, finite, finite3, finite_time
 
 CPU_COMPILER_FLAGS = ("-march=native -mllvm=-inline-threshold=30000 -mllvm=-inline-cold-callsite-threshold=10000"
-                      " -mllvm=-slp-recursion-max-depth=4")
+                      " -mllvm=-slp-recursion-max-depth=4 -ffp-contract=fast -freciprocal-math -fno-signed-zeros")
 """Clang flags of this module's CPU kernels: Warp's defaults with the inlining thresholds raised 3×. Under
 Warp's (9000), the point kernel's ocean query stopped being inlined once the head's second-order correction
-was added: 89 against 53 µs for a calm-water body at 1000 points, 244 against 208 µs on the FFT sea."""
+was added: 89 against 53 µs for a calm-water body at 1000 points, 244 against 208 µs on the FFT sea.
+Fused multiply-adds (as NVCC emits by default) and reciprocals in place of divisions: the fleet's triangle
+kernel 201 → 173 µs, its point kernel 1501 → 1459 µs (fastest of four alternating runs each). NaN and
+infinity keep their IEEE meaning (no finite-math), which the state checks need; reassociation, a further 5%,
+is left out, since the triangle and head sums are ordered to keep float32's cancellation small."""
 
 # unrolled 6×6 loops stay in registers
 wp.set_module_options({"enable_backward": False, "max_unroll": 64, "cpu_compiler_flags": CPU_COMPILER_FLAGS})
