@@ -116,6 +116,16 @@ keeps e^{−4} of itself there; under it the fields decay as that wave does."""
 LAYER_MAX = 12
 """Most depth layers (only a patch of thousands of peak wavelengths needs more)."""
 
+VELOCITY_SPLIT_PHASE = 0.5
+"""Under choppy waves, the largest rms phase shift k·λ·σ_η (rad; λ the choppiness, σ_η the sea's rms height,
+so λ·σ_η the surface's rms horizontal displacement) at which the FFT sea takes a wave component's velocity at
+the query point, as linear theory's field has it; the shorter ones take theirs at the surface label, where
+the choppy surface has them: it carries short waves sideways on the long waves' displacement, which the
+point's own phase does not (``velocity_split_resolution``). With every component at the point, the water at
+the surface crossed it at 0.18 of its vertical velocity rms on the default sea (0.13 without choppiness); with
+every one at the label, whose kinematics carry no mass, the water 2 m down streamed against the waves at
+−0.048 m/s, more than the Stokes drift there."""
+
 STALE_SNAPSHOTS = wp.constant(1.0)
 """Snapshot intervals past the current pair beyond which a query's time is not the refreshed one: NaN water."""
 _NO_SNAPSHOT = -(2**62)
@@ -294,6 +304,26 @@ def stretch_drift_correction(variance: np.ndarray, k: np.ndarray, khat: np.ndarr
   return np.array([(weight * np.exp(-decay[keep] * d)) @ direction for d in depths], np.float32)
 
 
+def split_drift_correction(variance: np.ndarray, k: np.ndarray, khat: np.ndarray, choppiness: float, split: int,
+                           surface_weight: np.ndarray) -> np.ndarray:
+  """The mean horizontal current, (M, 2) float32 m/s at the ``setdown_correction`` table's depths, that the
+  short waves' velocity taken at the surface label carries at fixed points (``VELOCITY_SPLIT_PHASE``): over a
+  patch at a fixed depth a field f sampled at the label a(x), x = a + λ·D(a), averages to
+  ⟨f·(1 + λ·∇·D)⟩ over the labels, and for a component of variance var (m², along k̂ at wavenumber k in
+  rad/m) of velocity k̂·ω·A·cos θ and displacement −k̂·A·sin θ that is −λ·k̂·ω·k·var. The surface level carries
+  them with ``surface_weight`` (M,) at those depths (the queries' weight of level 0), so
+
+      C(d) = −λ·w₀(d)·Σ_{k not held by the split grid} k̂·ω·k·var,
+
+  which the queries subtract with the stretch's (``stretch_drift_correction``): −0.0024 m/s 1.2 m under the
+  default sea before (tested). ``variance``, k and ``khat`` are the surface grid's (N, N); ``split`` is n of
+  the split grid."""
+  short = (~_held_by(k.shape[0], split)) & (variance > 0.0)
+  weight = (variance * np.sqrt(GRAVITY * k) * k)[short]
+  mean = weight @ khat.reshape(-1, 2)[short.ravel()]
+  return (-choppiness * np.outer(surface_weight, mean)).astype(np.float32)
+
+
 def layer_depths(opt: FFTOption, peak_wavenumber: float, variance: np.ndarray, k: np.ndarray) -> list[tuple[float, int]]:
   """(depth d_j under the surface in m, grid resolution n_j) of each depth layer of an FFT sea (see
   ``LAYER_TOP_DEPTH``): d_j = d₁·2^{j−1} down to ``LAYER_REACH``/k_min, n_j the coarsest power of two ≥
@@ -317,6 +347,19 @@ def layer_depths(opt: FFTOption, peak_wavenumber: float, variance: np.ndarray, k
     if depth * k_min >= LAYER_REACH or len(layers) == LAYER_MAX:
       return layers
     depth *= LAYER_RATIO
+
+
+def velocity_split_resolution(opt: FFTOption, rms_height: float) -> int:
+  """n of the grid that holds the FFT sea's long-wave velocity, whose wavenumbers |k_x|, |k_y| < π·n/L the
+  queries take at the point and the rest at the surface label (``VELOCITY_SPLIT_PHASE``): the largest power of
+  two with π·n/L·λ·σ_η within that phase, at least ``LAYER_MIN_RESOLUTION``; 0 where that is the whole surface
+  grid (every component at the point) or the sea is not choppy. ``rms_height`` σ_η in m."""
+  shift = opt.choppiness * rms_height
+  if shift <= 0.0:
+    return 0
+  n = 2 ** math.floor(math.log2(max(VELOCITY_SPLIT_PHASE * opt.size / (math.pi * shift), 1.0)))
+  n = max(n, LAYER_MIN_RESOLUTION)
+  return n if n < opt.resolution else 0
 
 
 def layer_attenuation(k: np.ndarray, depth: float, n: int) -> np.ndarray:
@@ -509,8 +552,8 @@ def _put_layer_cells(layers: int, layer_cell: wp.array(dtype=layer_cell_vec), la
                      layer_attenuation: wp.array(dtype=float), layer_in: wp.array(dtype=float), s: int, sx: int,
                      sy: int, z0: wp.vec2, z1: wp.vec2, z2: wp.vec2):
   """Cell (sx, sy) (signed indices) of snapshot block s in each depth layer that holds it: the surface's packed
-  fields times the layer's e^{−k·d}, which is real, so it carries through the packing. The layers come by
-  depth, their grids never finer than the one above, so the first that lacks the cell ends the loop."""
+  fields times the layer's e^{−k·d}, which is real, so it carries through the packing. (The split grid, last,
+  may be finer than the deepest layers, so a layer that lacks the cell does not end the loop.)"""
   ax = wp.abs(sx)
   ay = wp.abs(sy)
   for l in range(layers):
@@ -518,7 +561,7 @@ def _put_layer_cells(layers: int, layer_cell: wp.array(dtype=layer_cell_vec), la
     n = cell[0]
     half = n >> 1
     if ax > half or ay > half:
-      break
+      continue
     lx = sx
     if sx < 0:
       lx = sx + n
@@ -870,6 +913,65 @@ def _fields_at_depth(ocean: OceanData, slots: wp.vec2i, value: wp.vec4, rate: wp
   for level in range(above, above + 1 + int(lower_weight != 0.0)):
     out += _level_sample(ocean, level, slots, value, rate, x0, surface) * _level_weight(level, above, upper_weight,
                                                                                       lower_weight)
+  return out
+
+
+@wp.func
+def _split_surface(ocean: OceanData, blended: bool, slots: wp.vec2i, value: wp.vec4, rate: wp.vec4, xy: wp.vec2,
+                   x0: wp.vec2, at_label: vec6) -> vec6:
+  """The surface level's fields for the velocity at xy under choppy waves, whose label is x0 and whose sample
+  there is ``at_label``: the long waves' (the split grid's, ``OceanData.split_layer``) at xy itself, the short
+  waves' at x0 (``VELOCITY_SPLIT_PHASE``), u_long(xy) + u(x0) − u_long(x0). Without a split grid, the fields
+  at xy (from the pre-blended grid if ``blended``)."""
+  if ocean.split_layer < 0:
+    return _fft_sample(ocean, blended, slots, value, rate, xy)
+  return at_label + (_layer_sample(ocean, ocean.split_layer, slots, value, rate, xy)
+                     - _layer_sample(ocean, ocean.split_layer, slots, value, rate, x0))
+
+
+@wp.func
+def _node(ocean: OceanData, layer: int, slots: wp.vec2i, value: wp.vec4, rate: wp.vec4, j: int, i: int) -> vec6:
+  """Node (i, j) of the surface grid (``layer`` −1) or of layer ``layer``, Hermite in time (``_hermite``)."""
+  if layer < 0:
+    return _hermite(ocean.grid[slots[0], j, i], ocean.grid[slots[1], j, i], value, rate)
+  shape = ocean.layer_shape[layer]
+  n = shape[1]
+  node = shape[0] + j * n + i
+  return _hermite(ocean.layer_grid[node + slots[0] * n * n], ocean.layer_grid[node + slots[1] * n * n], value, rate)
+
+
+@wp.func
+def _sample_slopes(ocean: OceanData, layer: int, slots: wp.vec2i, value: wp.vec4, rate: wp.vec4, xy: wp.vec2):
+  """(∂/∂x, ∂/∂y), per m, of the bilinear fields of the surface grid (``layer`` −1) or of layer ``layer`` at
+  xy, with the time weights of ``_fft_sample``."""
+  cells_per_metre = ocean.cells_per_metre
+  mask = ocean.resolution - 1
+  if layer >= 0:
+    cells_per_metre = ocean.layer_depth[layer][1]
+    mask = ocean.layer_shape[layer][1] - 1
+  i0, j0, i1, j1, fu, fv = _cell_at(cells_per_metre, mask, xy)
+  du, dv = _bilinear_steps(_node(ocean, layer, slots, value, rate, j0, i0),
+                           _node(ocean, layer, slots, value, rate, j0, i1),
+                           _node(ocean, layer, slots, value, rate, j1, i0),
+                           _node(ocean, layer, slots, value, rate, j1, i1), fu, fv)
+  return du * cells_per_metre, dv * cells_per_metre
+
+
+@wp.func
+def _split_surface_rate(ocean: OceanData, slots: wp.vec2i, value: wp.vec4, rate: wp.vec4, accel: wp.vec4,
+                        xy: wp.vec2, x0: wp.vec2, label_rate: wp.vec2) -> vec6:
+  """∂/∂t at fixed xy of ``_split_surface``'s velocity, in rows 0–2 as the accel-weighted ``_fft_sample``
+  has it (∂²(η, Dx, Dy)/∂t²): the short waves' part also moves with its label x0, at ``label_rate`` (m/s;
+  ``_fft_label_rate``), so it adds their velocity's gradient at x0 times that rate."""
+  if ocean.split_layer < 0:
+    return _fft_sample(ocean, False, slots, accel, accel, xy)
+  split = ocean.split_layer
+  out = (_fft_sample(ocean, False, slots, accel, accel, x0) + _layer_sample(ocean, split, slots, accel, accel, xy)
+         - _layer_sample(ocean, split, slots, accel, accel, x0))
+  du, dv = _sample_slopes(ocean, -1, slots, value, rate, x0)
+  du_long, dv_long = _sample_slopes(ocean, split, slots, value, rate, x0)
+  for c in range(3):
+    out[c] += (du[3 + c] - du_long[3 + c]) * label_rate[0] + (dv[3 + c] - dv_long[3 + c]) * label_rate[1]
   return out
 
 
@@ -1326,12 +1428,16 @@ def water_and_wave_head(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: in
   u = wp.vec3(0.0)
   wave_head = float(0.0)
   if ocean.choppiness > 0.0:
-    # The head at the label, so that it is zero at the surface; the velocity's phase at the point itself, a
-    # second sample, which a caller that needs no velocity over the surface skips there.
+    # The head at the label, so that it is zero at the surface; the velocity's phase at the point itself for
+    # the long waves and for every wave under the surface level, at the label for the surface level's short
+    # waves (``_split_surface``): samples of their own, which a caller that needs no velocity over the surface
+    # skips there.
     wave_head = _fields_at_depth(ocean, slots, value, rate, x0, s, above, upper_weight, lower_weight)[0]
     if depth > 0.0 or velocity_over_surface:
-      f = _fields_at_depth(ocean, slots, value, rate, xy, _fft_sample(ocean, blended != 0, slots, value, rate, xy),
-                           above, upper_weight, lower_weight)
+      surface = vec6()  # level 0, read only in its interval
+      if above == 0:
+        surface = _split_surface(ocean, blended != 0, slots, value, rate, xy, x0, s)
+      f = _fields_at_depth(ocean, slots, value, rate, xy, surface, above, upper_weight, lower_weight)
       u = wp.vec3(f[4], f[5], f[3])
   else:
     f = _fields_at_depth(ocean, slots, value, rate, x0, s, above, upper_weight, lower_weight)
@@ -1370,12 +1476,13 @@ def _gerstner_height_rate(ocean: OceanData, x0: wp.vec2, t: wp.float64) -> float
 
 
 @wp.func
-def _fft_height_rate(ocean: OceanData, slots: wp.vec2i, value: wp.vec4, x0: wp.vec2, at_label: vec6) -> float:
+def _fft_label_rate(ocean: OceanData, slots: wp.vec2i, value: wp.vec4, x0: wp.vec2, at_label: vec6):
   """``_gerstner_height_rate`` of the FFT sea, m/s, on the bilinear fields of x0's cell, whose sample there
-  is ``at_label``: η_t − ∇η·(I + λ∇D)⁻¹·λD_t."""
+  is ``at_label``: η_t + ∇η·ẋ0, and the rate ẋ0 = −(I + λ∇D)⁻¹·λD_t (m/s) of the label over the fixed point
+  (zero where the surface folds, or without choppiness)."""
   lam = ocean.choppiness
   if lam == 0.0:
-    return at_label[3]
+    return at_label[3], wp.vec2(0.0)
   i0, j0, i1, j1, fu, fv = _cell(ocean, x0)
   c00 = _corner_surface(ocean, slots, value, j0, i0)
   c10 = _corner_surface(ocean, slots, value, j0, i1)
@@ -1386,8 +1493,9 @@ def _fft_height_rate(ocean: OceanData, slots: wp.vec2i, value: wp.vec4, x0: wp.v
   dv = step_v * ocean.cells_per_metre  # ∂/∂y
   jac = wp.mat22(1.0 + lam * du[1], lam * dv[1], lam * du[2], 1.0 + lam * dv[2])
   if wp.abs(wp.determinant(jac)) <= 1e-3:  # the surface folds here: the label's own rate
-    return at_label[3]
-  return at_label[3] - wp.dot(wp.vec2(du[0], dv[0]), wp.inverse(jac) * wp.vec2(at_label[4], at_label[5]) * lam)
+    return at_label[3], wp.vec2(0.0)
+  label_rate = -(wp.inverse(jac) * wp.vec2(at_label[4], at_label[5]) * lam)
+  return at_label[3] + wp.dot(wp.vec2(du[0], dv[0]), label_rate), label_rate
 
 
 @wp.func
@@ -1428,12 +1536,19 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
     x0 = _choppy_label(ocean, False, slots, value, xy, wp.vec2(0.0))
   at_label = _fft_sample(ocean, False, slots, value, rate, x0)
   eta = ocean.level + at_label[0]
-  eta_rate = _fft_height_rate(ocean, slots, value, x0, at_label)
-  second = _fft_sample(ocean, False, slots, accel, accel, xy)  # rows 0–2: the Hermite second derivatives
-  first = _fft_sample(ocean, False, slots, value, rate, xy)
+  eta_rate, label_rate = _fft_label_rate(ocean, slots, value, x0, at_label)
   # u = F(xy, η − z, t)·G(z, η) (``water_and_head_finite``), so ∂u/∂t = G·(∂F/∂t + ∂F/∂d·η̇) + F·∂G/∂η·η̇.
   depth = eta - p[2]
   above, upper_weight, lower_weight = _layer_interval(ocean, depth)
+  first = vec6()  # the surface level, read only in its interval
+  second = vec6()  # rows 0–2: the Hermite second derivatives
+  if above == 0:
+    if ocean.choppiness > 0.0:
+      first = _split_surface(ocean, False, slots, value, rate, xy, x0, at_label)
+      second = _split_surface_rate(ocean, slots, value, rate, accel, xy, x0, label_rate)
+    else:
+      first = at_label
+      second = _fft_sample(ocean, False, slots, accel, accel, xy)
   f_tt = _fields_at_depth(ocean, slots, accel, accel, xy, second, above, upper_weight, lower_weight)
   f = _fields_at_depth(ocean, slots, value, rate, xy, first, above, upper_weight, lower_weight)
   stretch = _velocity_stretch(ocean, p[2], eta)
@@ -1498,9 +1613,16 @@ def _accel_kernel(ocean: OceanData, points: wp.array(dtype=wp.vec3), t: wp.float
 class _FFTDeviceState:
   """Buffers of one FFT ocean on one Warp device."""
 
-  def __init__(self, h0: np.ndarray, omega: np.ndarray, khat: np.ndarray, n: int, device, layers: list):
-    """``layers``: ``Ocean._layers``, per depth layer (depth m, n_j, e^{−k·d} (n_j, n_j))."""
+  def __init__(self, h0: np.ndarray, omega: np.ndarray, khat: np.ndarray, n: int, device, depth_layers: list,
+               split):
+    """``depth_layers``: ``Ocean._layers``, per depth layer (depth m, n_j, e^{−k·d} (n_j, n_j)); ``split``:
+    ``Ocean._split``, the long-wave velocity grid in the same form, or None. Both are stored as layers, the
+    split grid last (``OceanData.split_layer``)."""
     self.device = device
+    sizes = [nl for _, nl, _ in depth_layers]
+    if sizes != sorted(sizes, reverse=True):
+      raise AssertionError(f"depth layers must not refine with depth, got grids {sizes}")
+    self.grids = layers = depth_layers + ([split] if split is not None else [])
     layer_nodes = sum(nl * nl for _, nl, _ in layers)
     slots = 2 if device.is_cuda else max(2, SNAPSHOT_CACHE_BYTES // (24 * (n * n + layer_nodes)))
     self.h0 = wp.array(h0, dtype=wp.vec2, device=device)
@@ -1529,11 +1651,10 @@ class _FFTDeviceState:
     # Their transforms: one per grid size, 6 blocks (3 fields × 2 snapshots) per layer of that size, block
     # s·3·count + 3q + field for layer q of the size; the inputs of all in one flat array (``layer_in``), which
     # ``low_pass_from`` fills in the vector layout and the spectrum kernel in the tile FFT's. Grouped, the
-    # default sea's 8 layers take 4 transforms, not 8.
-    sizes = [nl for _, nl, _ in layers]
-    if sizes != sorted(sizes, reverse=True):
-      raise AssertionError(f"depth layers must not refine with depth, got grids {sizes}")
+    # default sea's 8 layers take 4 transforms, not 8. The split grid takes one of its own.
     groups = [(nl, sizes.index(nl), sizes.count(nl)) for nl in sorted(set(sizes), reverse=True)]
+    if split is not None:
+      groups.append((split[1], len(depth_layers), 1))
     self.layer_in = wp.zeros(max(sum(storage_floats(6 * count, nl) for nl, _, count in groups), 1), dtype=float,
                              device=device)
     self.layer_attenuation = wp.array(
@@ -1685,6 +1806,7 @@ class Ocean:
     self._omega_table = np.zeros(1, np.float64)
     self._h0 = None
     self._layers = []  # the FFT sea's depth layers: (depth, n, e^{−k·d} (n, n))
+    self._split = None  # the FFT sea's long-wave velocity grid, as a layer at depth 0 (``velocity_split_resolution``)
     self._layer_weights = np.zeros((1, 2, 2), np.float32)
     self._setdown = (np.zeros(2, np.float32), 1.0)  # ``setdown_correction``: none for calm water
     self._stretch_drift = np.zeros((2, 2), np.float32)  # ``stretch_drift_correction``: the FFT sea's only
@@ -1845,11 +1967,24 @@ class Ocean:
       layers = layer_depths(opt, ocean.peak_wavenumber, variance, k)
       ocean._layer_weights = layer_weights(variance, k, layers)
       ocean._layers = [(depth, nl, layer_attenuation(k, depth, nl)) for depth, nl in layers]
+    split = velocity_split_resolution(opt, math.sqrt(float(variance.sum())))
+    if split:
+      ocean._split = (0.0, split, layer_attenuation(k, 0.0, split))
     # This patch's own components: 2|h0(k)|² is the variance of the wave along +k̂ that cell k carries.
     decay = k if depth_layers else np.full_like(k, ocean.peak_wavenumber)
     ocean._setdown = setdown_correction(2.0 * (h0**2).sum(axis=-1), k, decay, np.full_like(k, opt.choppiness))
     ocean._stretch_drift = stretch_drift_correction(2.0 * (h0**2).sum(axis=-1), k, khat, decay, ocean.peak_wavenumber,
                                                     ocean._setdown[1], len(ocean._setdown[0]))
+    if ocean._split is not None:
+      depths = ocean._setdown[1] * (np.arange(len(ocean._setdown[0])) / (len(ocean._setdown[0]) - 1)) ** 2
+      if ocean._layers:  # level 0's weight in its interval (``_layer_interval``), none under the first layer
+        top = ocean._layers[0][0]
+        samples = np.linspace(0.0, top, ocean._layer_weights.shape[1])
+        surface_weight = np.where(depths < top, np.interp(depths, samples, ocean._layer_weights[0, :, 0]), 0.0)
+      else:
+        surface_weight = np.exp(-ocean.peak_wavenumber * depths)
+      ocean._stretch_drift += split_drift_correction(2.0 * (h0**2).sum(axis=-1), k, khat, opt.choppiness,
+                                                     ocean._split[1], surface_weight)
     if opt.choppiness > 0.0:
       folded, single_valued = fold_extent(h0, khat, opt.choppiness, opt.size / n)
       if folded > 0.0:
@@ -1860,12 +1995,19 @@ class Ocean:
           f"moves; choppiness <= {single_valued:.2g} keeps this sea single-valued at t = 0", stacklevel=2)
     return ocean
 
+  @property
+  def _grids(self) -> list:
+    """The grids under the FFT sea's surface grid, as ``_FFTDeviceState`` stores them: the depth layers, then
+    the split grid if any."""
+    return self._layers + ([self._split] if self._split is not None else [])
+
   # -- device data -----------------------------------------------------------------------------------------
 
   def _state(self, device) -> _FFTDeviceState:
     key = str(wp.get_device(device))
     if key not in self._states:
-      self._states[key] = _FFTDeviceState(*self._h0, self.option.resolution, wp.get_device(device), self._layers)
+      self._states[key] = _FFTDeviceState(*self._h0, self.option.resolution, wp.get_device(device), self._layers,
+                                          self._split)
     return self._states[key]
 
   def data(self, device=None) -> OceanData:
@@ -1898,8 +2040,9 @@ class Ocean:
       d.choppiness = self.option.choppiness
       d.decay = self.peak_wavenumber
       d.layers = len(self._layers)
+      d.split_layer = len(self._layers) if self._split is not None else -1
       d.layer_grid, d.layer_shape = st.layer_grid, st.layer_shape
-      d.layer_depth = wp.array(np.array([(depth, nl / self.option.size) for depth, nl, *_ in self._layers] or [(0, 1)],
+      d.layer_depth = wp.array(np.array([(depth, nl / self.option.size) for depth, nl, *_ in st.grids] or [(0, 1)],
                                         dtype=np.float32), dtype=wp.vec2, device=device)
       d.layer_weights = wp.array(self._layer_weights, dtype=wp.vec2, device=device)
       d.deep_decay = 2.0 * math.pi / self.option.size
@@ -1915,6 +2058,7 @@ class Ocean:
       d.choppiness = 0.0
       d.decay = 0.0
       d.layers = 0
+      d.split_layer = -1
       d.layer_grid = wp.zeros(1, dtype=vec6, device=device)
       d.layer_shape = wp.zeros(1, dtype=wp.vec2i, device=device)
       d.layer_depth = wp.zeros(1, dtype=wp.vec2, device=device)
@@ -1943,7 +2087,7 @@ class Ocean:
         spectrum = wp.launch(
           _spectrum_kernel, dim=(2, n // 2 + 1, n // _chunk(dev, n)),
           inputs=[st.h0, st.omega, st.khat, st.work_index, st.dirty, self.option.ocean_dt, n, _chunk(dev, n),
-                  fft.in_row, 0 if vector_layout else len(self._layers), st.layer_cell, st.layer_row_of,
+                  fft.in_row, 0 if vector_layout else len(st.grids), st.layer_cell, st.layer_row_of,
                   st.layer_attenuation],
           outputs=[fft.in_re, fft.in_im, st.layer_in], device=dev, record_cmd=True)
       else:

@@ -305,6 +305,9 @@ class OceanData:
     decay: the FFT sea's peak wavenumber k_p, rad/m: the velocity's profile (``ocean._velocity_stretch``), and
       without depth layers every component's decay.
     layers: number of the FFT sea's depth layers (0 otherwise, or with ``Ocean.fft(depth_layers=False)``).
+    split_layer: under choppy waves, the index in the layer arrays of the FFT sea's long-wave velocity grid (a
+      layer at depth 0 that holds the wavenumbers taken at the query point: ``ocean.VELOCITY_SPLIT_PHASE``),
+      after the depth layers; −1 if none.
     layer_grid: the depth layers' snapshots, flat, ``vec6`` per node as ``grid``: layer j's block of
       S·n_j² nodes starts at ``layer_shape[j][0]``, slot s's n_j² nodes at that plus s·n_j², [iy, ix].
     layer_shape: per layer (offset of its block in ``layer_grid``, n_j), n_j a power of two ≤ N.
@@ -342,6 +345,7 @@ class OceanData:
   choppiness: float
   decay: float
   layers: int
+  split_layer: int
   layer_grid: wp.array(dtype=vec6)
   layer_shape: wp.array(dtype=wp.vec2i)
   layer_depth: wp.array(dtype=wp.vec2)

@@ -655,16 +655,22 @@ against its Stokes drift Σ k̂·ω·k·a²·e^{2kz} (seen: +3% to +9% over thre
 took its phase at the point, −0.07 and −0.31 of it: the particles drifted against the waves)."""
 
 
-@pytest.mark.parametrize("depth", [2.0, 4.0])
-def test_water_particles_under_the_choppy_fft_sea_drift_with_its_stokes_drift(depth):
+@pytest.mark.parametrize("depth, under_surface", [(0.3, True), (2.0, False), (4.0, False)],
+                         ids=["0.3m-under-the-surface", "2m", "4m"])
+def test_water_particles_under_the_choppy_fft_sea_drift_with_its_stokes_drift(depth, under_surface):
   """Particles carried by the irrotational field ride its orbits and drift at the Stokes drift (Stokes 1847;
-  e.g. Dean & Dalrymple 1991, §12.3), summed over the patch's own components (variance 2|h0|² each)."""
+  e.g. Dean & Dalrymple 1991, §12.3), summed over the patch's own components (variance 2|h0|² each). Near
+  the surface (particles started 0.3 m under it) the short waves' velocity is taken at the surface label
+  (``VELOCITY_SPLIT_PHASE``), with its mean at fixed points taken out (``split_drift_correction``): +1.6%
+  (−7.1% without that correction, +6.5% with every wave's velocity at the point)."""
   ocean = mjfloat.Ocean.fft(wind_speed=10.0, choppiness=1.0, seed=0)
   h0, omega, direction = ocean._h0
   variance = 2.0 * (h0.astype(np.float64) ** 2).sum(-1)
   k = omega**2 / ocean_mod.GRAVITY
   stokes = np.einsum("ij,ijc->c", 2.0 * variance * omega * k * np.exp(-2.0 * k * depth), direction)
   start = np.c_[np.random.default_rng(0).uniform(0.0, 256.0, (200, 2)), np.full(200, -depth)]
+  if under_surface:
+    start[:, 2] += ocean.height(start[:, :2], 0.0)
   p, t, dt, duration = start.copy(), 0.0, 0.05, 40.0
   for _ in range(round(duration / dt)):  # the midpoint rule
     middle = p + 0.5 * dt * ocean.velocity(p, t)
@@ -673,6 +679,32 @@ def test_water_particles_under_the_choppy_fft_sea_drift_with_its_stokes_drift(de
   drift = (p - start).mean(axis=0) / duration
   assert drift[0] == pytest.approx(stokes[0], rel=FFT_STOKES_DRIFT_RTOL)
   assert abs(drift[1]) < FFT_STOKES_DRIFT_RTOL * stokes[0]  # across the wind, as the sea's spreading is even
+
+
+def _kinematic_residual(ocean, size: float, t: float = 30.0) -> float:
+  """rms of w − (∂η/∂t + u·∇η) just under the surface (1 mm) over rms w, at 4000 random points of the patch:
+  zero for water that moves with its surface (the kinematic condition). Differences of ``height`` 2 cm and
+  10 ms apart."""
+  xy = np.random.default_rng(1).uniform(0.0, size, (4000, 2))
+  h, dt = 0.02, 0.01
+  eta = ocean.height(xy, t)
+  slope = [(ocean.height(xy + step, t) - ocean.height(xy - step, t)) / (2 * h) for step in ([h, 0.0], [0.0, h])]
+  rate = (ocean.height(xy, t + dt) - ocean.height(xy, t - dt)) / (2 * dt)
+  u = ocean.velocity(np.c_[xy, eta - 1e-3], t)
+  residual = u[:, 2] - (rate + u[:, 0] * slope[0] + u[:, 1] * slope[1])
+  return float(np.sqrt(np.mean(residual**2) / np.mean(u[:, 2] ** 2)))
+
+
+@pytest.mark.parametrize("wind, choppiness, size", [(10.0, 1.0, 256.0), (20.0, 1.5, 512.0)])
+def test_water_under_the_choppy_fft_sea_moves_with_its_surface(wind, choppiness, size):
+  """The choppy surface carries its short waves sideways on the long waves' displacement; taking their
+  velocity at the surface label (``VELOCITY_SPLIT_PHASE``) keeps the water on that surface at least as well
+  as linear theory's field keeps it on the sea without choppiness, whose residual is that of evaluating the
+  linear field at the moving surface. Seen: 0.087 and 0.105 against 0.133 and 0.137 without choppiness; with
+  every wave's velocity at the point, as before, 0.18 and 0.32."""
+  choppy = _kinematic_residual(mjfloat.Ocean.fft(wind_speed=wind, choppiness=choppiness, size=size), size)
+  linear = _kinematic_residual(mjfloat.Ocean.fft(wind_speed=wind, choppiness=0.0, size=size), size)
+  assert choppy <= linear
 
 
 def test_heights_are_continuous_across_refreshes():
@@ -714,7 +746,7 @@ OVER_CAPACITY_COMPUTED_PER_ROUND = 4
 def test_more_clocks_than_cached_snapshots_still_give_the_same_water_and_most_hit(monkeypatch, computed_snapshots):
   """Evicting the least recently used slot here would make every query recompute its pair."""
   ocean = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
-  snapshot_nodes = 64 * 64 + sum(n * n for _, n, _ in ocean._layers)  # the surface's and its depth layers'
+  snapshot_nodes = 64 * 64 + sum(n * n for _, n, _ in ocean._grids)  # the surface's and its layers'
   monkeypatch.setattr(ocean_mod, "SNAPSHOT_CACHE_BYTES", 8 * 24 * snapshot_nodes)
   fresh = mjfloat.Ocean.fft(wind_speed=12.0, resolution=64, size=256.0, ocean_dt=0.25)
   xy = np.random.default_rng(2).uniform(0, 256, (300, 2))
