@@ -315,9 +315,10 @@ def split_drift_correction(variance: np.ndarray, k: np.ndarray, khat: np.ndarray
 
       C(d) = −λ·w₀(d)·Σ_{k not held by the split grid} k̂·ω·k·var,
 
-  which the queries subtract with the stretch's (``stretch_drift_correction``): −0.0024 m/s 1.2 m under the
-  default sea before (tested). ``variance``, k and ``khat`` are the surface grid's (N, N); ``split`` is n of
-  the split grid."""
+  which the queries subtract with the stretch's (``stretch_drift_correction``): the patch's mean 1.2 m under
+  the default sea −0.0024 m/s before, −0.0007 with it; particles 0.3 m under its surface drift at +1.6% of the
+  Stokes drift, −7.1% before (tested). ``variance``, k and ``khat`` are the surface grid's (N, N); ``split``
+  is n of the split grid."""
   short = (~_held_by(k.shape[0], split)) & (variance > 0.0)
   weight = (variance * np.sqrt(GRAVITY * k) * k)[short]
   mean = weight @ khat.reshape(-1, 2)[short.ravel()]
@@ -1613,16 +1614,14 @@ def _accel_kernel(ocean: OceanData, points: wp.array(dtype=wp.vec3), t: wp.float
 class _FFTDeviceState:
   """Buffers of one FFT ocean on one Warp device."""
 
-  def __init__(self, h0: np.ndarray, omega: np.ndarray, khat: np.ndarray, n: int, device, depth_layers: list,
-               split):
-    """``depth_layers``: ``Ocean._layers``, per depth layer (depth m, n_j, e^{−k·d} (n_j, n_j)); ``split``:
-    ``Ocean._split``, the long-wave velocity grid in the same form, or None. Both are stored as layers, the
-    split grid last (``OceanData.split_layer``)."""
+  def __init__(self, h0: np.ndarray, omega: np.ndarray, khat: np.ndarray, n: int, device, layers: list,
+               depth_layers: int):
+    """``layers``: ``Ocean._grids``, per grid under the surface's (depth m, n_j, e^{−k·d} (n_j, n_j)): the
+    first ``depth_layers`` the depth layers, then the split grid if any (``OceanData.split_layer``)."""
     self.device = device
-    sizes = [nl for _, nl, _ in depth_layers]
+    sizes = [nl for _, nl, _ in layers[:depth_layers]]
     if sizes != sorted(sizes, reverse=True):
       raise AssertionError(f"depth layers must not refine with depth, got grids {sizes}")
-    self.grids = layers = depth_layers + ([split] if split is not None else [])
     layer_nodes = sum(nl * nl for _, nl, _ in layers)
     slots = 2 if device.is_cuda else max(2, SNAPSHOT_CACHE_BYTES // (24 * (n * n + layer_nodes)))
     self.h0 = wp.array(h0, dtype=wp.vec2, device=device)
@@ -1653,8 +1652,7 @@ class _FFTDeviceState:
     # ``low_pass_from`` fills in the vector layout and the spectrum kernel in the tile FFT's. Grouped, the
     # default sea's 8 layers take 4 transforms, not 8. The split grid takes one of its own.
     groups = [(nl, sizes.index(nl), sizes.count(nl)) for nl in sorted(set(sizes), reverse=True)]
-    if split is not None:
-      groups.append((split[1], len(depth_layers), 1))
+    groups += [(nl, depth_layers, 1) for _, nl, _ in layers[depth_layers:]]
     self.layer_in = wp.zeros(max(sum(storage_floats(6 * count, nl) for nl, _, count in groups), 1), dtype=float,
                              device=device)
     self.layer_attenuation = wp.array(
@@ -2006,8 +2004,8 @@ class Ocean:
   def _state(self, device) -> _FFTDeviceState:
     key = str(wp.get_device(device))
     if key not in self._states:
-      self._states[key] = _FFTDeviceState(*self._h0, self.option.resolution, wp.get_device(device), self._layers,
-                                          self._split)
+      self._states[key] = _FFTDeviceState(*self._h0, self.option.resolution, wp.get_device(device), self._grids,
+                                          len(self._layers))
     return self._states[key]
 
   def data(self, device=None) -> OceanData:
@@ -2042,7 +2040,7 @@ class Ocean:
       d.layers = len(self._layers)
       d.split_layer = len(self._layers) if self._split is not None else -1
       d.layer_grid, d.layer_shape = st.layer_grid, st.layer_shape
-      d.layer_depth = wp.array(np.array([(depth, nl / self.option.size) for depth, nl, *_ in st.grids] or [(0, 1)],
+      d.layer_depth = wp.array(np.array([(depth, nl / self.option.size) for depth, nl, *_ in self._grids] or [(0, 1)],
                                         dtype=np.float32), dtype=wp.vec2, device=device)
       d.layer_weights = wp.array(self._layer_weights, dtype=wp.vec2, device=device)
       d.deep_decay = 2.0 * math.pi / self.option.size
@@ -2087,7 +2085,7 @@ class Ocean:
         spectrum = wp.launch(
           _spectrum_kernel, dim=(2, n // 2 + 1, n // _chunk(dev, n)),
           inputs=[st.h0, st.omega, st.khat, st.work_index, st.dirty, self.option.ocean_dt, n, _chunk(dev, n),
-                  fft.in_row, 0 if vector_layout else len(st.grids), st.layer_cell, st.layer_row_of,
+                  fft.in_row, 0 if vector_layout else len(self._grids), st.layer_cell, st.layer_row_of,
                   st.layer_attenuation],
           outputs=[fft.in_re, fft.in_im, st.layer_in], device=dev, record_cmd=True)
       else:
