@@ -611,6 +611,21 @@ def test_water_acceleration_is_the_time_derivative_of_velocity(kind, choppy):
   assert np.linalg.norm(acc - fd) / np.linalg.norm(fd) < RATE_RTOL
 
 
+def test_water_acceleration_near_the_choppy_fft_surface_is_the_time_derivative_of_velocity():
+  """Under the default sea's surface level the short waves' velocity is the surface label's
+  (``VELOCITY_SPLIT_PHASE``), and the label moves over the fixed point, so ∂u/∂t there adds their velocity's
+  gradient times the label's rate (seen: 1e-3 and 5e-4 of it, 0.02–0.3 m and 0.3–1.5 m under the surface;
+  without that term 0.12 and 0.06)."""
+  ocean = mjfloat.Ocean.fft(wind_speed=10.0, choppiness=1.0, seed=5)
+  assert ocean._split is not None
+  rng = np.random.default_rng(6)
+  xy, t, h = rng.uniform(0, 256, (300, 2)), 4.33, 1e-3
+  for under in ((0.02, 0.3), (0.3, 1.5)):
+    xyz = np.c_[xy, ocean.height(xy, t) - rng.uniform(*under, 300)]
+    fd = (ocean.velocity(xyz, t + h) - ocean.velocity(xyz, t - h)) / (2 * h)
+    assert np.linalg.norm(ocean.acceleration(xyz, t) - fd) / np.linalg.norm(fd) < RATE_RTOL
+
+
 GERSTNER_MEAN_CURRENT_ATOL = 1e-4
 """m/s: the water's mean velocity over a wave period at fixed points under the troughs of a choppy Gerstner
 wave, where linear theory's irrotational field has none (seen: 7e-8; the velocity of the surface label
