@@ -363,6 +363,18 @@ def velocity_split_resolution(opt: FFTOption, rms_height: float) -> int:
   return n if n < opt.resolution else 0
 
 
+def gerstner_at_label(waves) -> np.ndarray:
+  """(n,) int32: 1 for each Gerstner component whose velocity takes the surface label's phase, 0 for the point's
+  (``VELOCITY_SPLIT_PHASE``): those whose phase k·σ the other components' rms horizontal displacement
+  σ = (Σ_j (Q_j·A_j)²/2)^½ would shift by more than that. A component's own displacement shifts only the
+  shape of its trochoid, so a single wave keeps the point's phase, whatever its steepness. Such a component's
+  mean at fixed points, −(Q/2)·k·ω·A²·d̂ times its depth profile (``split_drift_correction`` for one
+  component, whose own displacement alone correlates with it), is taken out in the query."""
+  shift2 = np.array([(w.steepness * w.amplitude) ** 2 / 2.0 for w in waves])
+  k = np.array([2.0 * math.pi / w.wavelength for w in waves])
+  return (k * np.sqrt(np.maximum(shift2.sum() - shift2, 0.0)) > VELOCITY_SPLIT_PHASE).astype(np.int32)
+
+
 def layer_attenuation(k: np.ndarray, depth: float, n: int) -> np.ndarray:
   """e^{−k·d} (n, n) at the wavenumbers of an n² layer ``depth`` m down, whose rows and columns are the
   surface grid's wavenumber indices −n/2…n/2 − 1 (in FFT order) and whose wavenumbers k (N, N, rad/m) it
@@ -1405,8 +1417,12 @@ def water_and_wave_head(ocean: OceanData, p: wp.vec3, t: wp.float64, blended: in
       for i in range(ocean.nwave):
         w = ocean.wave[i]
         dq = ocean.wave_dir[i]
-        theta = _gerstner_theta(w, dq, ocean.wave_omega[i], xy, t)  # the velocity's phase at the point itself
         amp = w[0] * w[2] * velocity_profile(w[1], p[2], eta, ocean.level)
+        phase_at = xy  # the velocity's phase at the point itself, or a short wave's at the label
+        if ocean.wave_at_label[i] != 0:
+          phase_at = x0
+          u += wp.vec3(dq[0], dq[1], 0.0) * (0.5 * dq[2] * w[1] * w[0] * amp)  # its mean at fixed points, out
+        theta = _gerstner_theta(w, dq, ocean.wave_omega[i], phase_at, t)
         u += wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta)) * amp
     return vec5(eta, u[0], u[1], u[2], head + setdown(ocean, eta - p[2])), start
   s = vec6()
@@ -1457,9 +1473,10 @@ def water_and_head_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> vec5:
 
 
 @wp.func
-def _gerstner_height_rate(ocean: OceanData, x0: wp.vec2, t: wp.float64) -> float:
-  """∂η/∂t (m/s) of Gerstner waves at the fixed horizontal point over label x0: the label's own rate less
-  what the labels streaming past bring, η_t − ∇η·J⁻¹·D_t (x0 + D(x0, t) = xy held fixed; J = I + ∇D)."""
+def _gerstner_label_rate(ocean: OceanData, x0: wp.vec2, t: wp.float64):
+  """∂η/∂t (m/s) of Gerstner waves at the fixed horizontal point over label x0: the label's own rate plus
+  what the labels streaming past bring, η_t + ∇η·ẋ0; and that rate ẋ0 = −J⁻¹·D_t of the label (m/s;
+  x0 + D(x0, t) = xy held fixed, J = I + ∇D)."""
   eta_t = float(0.0)
   grad = wp.vec2(0.0)
   d_t = wp.vec2(0.0)
@@ -1473,7 +1490,8 @@ def _gerstner_height_rate(ocean: OceanData, x0: wp.vec2, t: wp.float64) -> float
     grad -= direction * (w[0] * w[1] * wp.sin(theta))
     d_t += direction * (dq[2] * w[0] * w[2] * wp.cos(theta))
     jac -= wp.outer(direction, direction) * (dq[2] * w[0] * w[1] * wp.cos(theta))
-  return eta_t - wp.dot(grad, wp.inverse(jac) * d_t)
+  label_rate = -(wp.inverse(jac) * d_t)
+  return eta_t + wp.dot(grad, label_rate), label_rate
 
 
 @wp.func
@@ -1520,15 +1538,22 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
     eta = ocean.level
     for i in range(ocean.nwave):
       eta += ocean.wave[i][0] * wp.cos(_gerstner_theta(ocean.wave[i], ocean.wave_dir[i], ocean.wave_omega[i], x0, t))
-    eta_rate = _gerstner_height_rate(ocean, x0, t)
+    eta_rate, label_rate = _gerstner_label_rate(ocean, x0, t)
     a = wp.vec3(0.0)
     for i in range(ocean.nwave):
       w = ocean.wave[i]
       dq = ocean.wave_dir[i]
-      theta = _gerstner_theta(w, dq, ocean.wave_omega[i], xy, t)
-      orbit = wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta))
+      phase_at = xy
+      phase_rate = w[2]  # −∂θ/∂t: ω at the point; at the moving label, ω − k·d̂·ẋ0
+      orbit = wp.vec3(0.0)
+      if ocean.wave_at_label[i] != 0:
+        phase_at = x0
+        phase_rate -= w[1] * (dq[0] * label_rate[0] + dq[1] * label_rate[1])
+        orbit = wp.vec3(dq[0], dq[1], 0.0) * (0.5 * dq[2] * w[1] * w[0])  # the mean taken out
+      theta = _gerstner_theta(w, dq, ocean.wave_omega[i], phase_at, t)
+      orbit += wp.vec3(dq[0] * wp.cos(theta), dq[1] * wp.cos(theta), wp.sin(theta))
       turn = wp.vec3(dq[0] * wp.sin(theta), dq[1] * wp.sin(theta), -wp.cos(theta))
-      a += (turn * (w[2] * velocity_profile(w[1], p[2], eta, ocean.level))
+      a += (turn * (phase_rate * velocity_profile(w[1], p[2], eta, ocean.level))
             + orbit * (velocity_profile_slope(w[1], p[2], eta, ocean.level) * eta_rate)) * (w[0] * w[2])
     return a
   slots, value, rate, accel = _time_weights(ocean, t)
@@ -1801,6 +1826,7 @@ class Ocean:
     self.peak_wavenumber = 0.0
     self._wave_table = np.zeros((1, 4), np.float32)
     self._dir_table = np.zeros((1, 3), np.float32)
+    self._wave_at_label = np.zeros(1, np.int32)  # Gerstner components whose velocity rides the label
     self._omega_table = np.zeros(1, np.float64)
     self._h0 = None
     self._layers = []  # the FFT sea's depth layers: (depth, n, e^{−k·d} (n, n))
@@ -1857,6 +1883,7 @@ class Ocean:
       dirs.append((math.cos(a), math.sin(a), w.steepness))
     ocean._wave_table = np.array(table, np.float32)
     ocean._dir_table = np.array(dirs, np.float32)
+    ocean._wave_at_label = gerstner_at_label(waves)
     ocean._omega_table = np.array([row[2] for row in table], np.float64)  # float32 ω drifts: 15 cm in 116 days
     ocean.hs = ocean.hs_spectrum = 4.0 * math.sqrt(sum(0.5 * w.amplitude**2 for w in waves))
     k = ocean._wave_table[:, 1].astype(np.float64)
@@ -2022,6 +2049,7 @@ class Ocean:
     d.nwave = len(self.waves)
     d.wave = wp.array(self._wave_table, dtype=wp.vec4, device=device)
     d.wave_dir = wp.array(self._dir_table, dtype=wp.vec3, device=device)
+    d.wave_at_label = wp.array(self._wave_at_label, dtype=int, device=device)
     d.wave_omega = wp.array(self._omega_table, dtype=wp.float64, device=device)
     d.search_iters = SEARCH_ITERS
     d.setdown = wp.array(self._setdown[0], dtype=float, device=device)

@@ -292,6 +292,8 @@ class OceanData:
     nwave: number of Gerstner components.
     wave: per component (amplitude m, wavenumber rad/m, angular frequency rad/s, phase rad).
     wave_dir: per component (unit direction x, y, steepness Q).
+    wave_at_label: per component 1 if its velocity takes the surface label's phase, a short wave riding
+      longer ones (``ocean.gerstner_at_label``), else 0.
     wave_omega: per component angular frequency ω in float64, rad/s, for the phase ω·t (in float32, ω's
       relative error of 3e-8 moves a wave 1.3 mm from its analytic height in a day).
     grid: FFT snapshots, shape (S, N, N), ``vec6`` per cell; slot s holds snapshot ``slot_index[s]``. S is 2
@@ -335,6 +337,7 @@ class OceanData:
   nwave: int
   wave: wp.array(dtype=wp.vec4)
   wave_dir: wp.array(dtype=wp.vec3)
+  wave_at_label: wp.array(dtype=int)
   wave_omega: wp.array(dtype=wp.float64)
   grid: wp.array3d(dtype=vec6)
   slot_index: wp.array(dtype=wp.int64)

@@ -645,6 +645,49 @@ def test_choppy_gerstner_water_has_no_mean_current_at_fixed_points(depth):
   np.testing.assert_allclose(mean, 0.0, atol=GERSTNER_MEAN_CURRENT_ATOL)
 
 
+def _swell_and_ripple(swell_steepness: float, ripple_direction: float = 25.0):
+  """A 1 m, 60 m swell of the given steepness and a 5 cm, 3 m ripple (steepness 0.5 along the swell, else 0):
+  the swell's displacement shifts the ripple's phase by k·σ = 1.3 rad at steepness 0.9, so the ripple's
+  velocity rides the surface label (``ocean.gerstner_at_label``)."""
+  ripple = 0.5 if ripple_direction == 0.0 else 0.0
+  return mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(1.0, 60.0, 0.0, 0.0, swell_steepness),
+                                 mjfloat.GerstnerWave(0.05, 3.0, ripple_direction, 1.0, ripple)])
+
+
+@pytest.mark.parametrize("depth", [1.2, 1.5])
+def test_a_ripple_on_a_choppy_gerstner_swell_has_no_mean_current_at_fixed_points(depth):
+  """A ripple's velocity taken at the surface label has the mean −(Q/2)·k·ω·A²·e^{kz} at fixed points, which
+  the query takes out: the mean over the swell's wavelength (both waves along x, so it is exact) is zero
+  (seen: 3e-7; 4.8e-4 m/s 1.2 m down without the correction)."""
+  ocean = _swell_and_ripple(0.9, ripple_direction=0.0)
+  assert list(ocean._wave_at_label) == [0, 1]
+  x = np.arange(0.0, 60.0, 0.01)
+  xyz = np.c_[x, np.full_like(x, 3.0), np.full_like(x, -depth)]
+  mean = np.mean([ocean.velocity(xyz, t).mean(0) for t in (0.0, 1.3, 4.1)], axis=0)
+  np.testing.assert_allclose(mean, 0.0, atol=GERSTNER_MEAN_CURRENT_ATOL)
+
+
+def test_water_under_a_ripple_on_a_choppy_gerstner_swell_moves_with_its_surface():
+  """The trochoid carries the ripple sideways on the swell's displacement; with the ripple's velocity at the
+  label the water keeps to that surface at least as well as under the same waves without steepness (seen:
+  0.244 against 0.318; the ripple's velocity at the point, as before, 0.334). The rest is linear
+  extrapolation's, each component's profile over the mean level (``velocity_profile``)."""
+  choppy = _kinematic_residual(_swell_and_ripple(0.9), 120.0)
+  assert choppy <= _kinematic_residual(_swell_and_ripple(0.0), 120.0)
+
+
+def test_water_acceleration_under_a_ripple_riding_its_label_is_the_time_derivative_of_velocity():
+  """The ripple's phase at the moving label turns at ω − k·d̂·ẋ0 at a fixed point (seen: 1.3e-3 and 9e-4 of
+  ∂u/∂t, 0.02–0.3 m and 0.3–1.5 m under the surface)."""
+  ocean = _swell_and_ripple(0.9)
+  rng = np.random.default_rng(6)
+  xy, t, h = rng.uniform(0, 120, (300, 2)), 4.33, 1e-3
+  for under in ((0.02, 0.3), (0.3, 1.5)):
+    xyz = np.c_[xy, ocean.height(xy, t) - rng.uniform(*under, 300)]
+    fd = (ocean.velocity(xyz, t + h) - ocean.velocity(xyz, t - h)) / (2 * h)
+    assert np.linalg.norm(ocean.acceleration(xyz, t) - fd) / np.linalg.norm(fd) < RATE_RTOL
+
+
 FFT_MEAN_CURRENT_ATOL = 1e-3
 """m/s: the FFT sea's mean velocity over its patch at a fixed depth under its troughs, where linear theory's
 irrotational field has none (seen: 2e-5 to 5e-4 m/s 2–5 m under a 10 m/s sea; before the stretched velocity's
