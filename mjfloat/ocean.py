@@ -121,7 +121,8 @@ VELOCITY_SPLIT_PHASE = 0.5
 so λ·σ_η the surface's rms horizontal displacement) at which the FFT sea takes a wave component's velocity at
 the query point, as linear theory's field has it; the shorter ones take theirs at the surface label, where
 the choppy surface has them: it carries short waves sideways on the long waves' displacement, which the
-point's own phase does not (``velocity_split_resolution``). With every component at the point, the water at
+point's own phase does not (``velocity_split_resolution``; for Gerstner waves each component against the
+others' displacement, ``gerstner_at_label``). With every component at the point, the water at
 the surface crossed it at 0.18 of its vertical velocity rms on the default sea (0.13 without choppiness); with
 every one at the label, whose kinematics carry no mass, the water 2 m down streamed against the waves at
 −0.048 m/s, more than the Stokes drift there."""
