@@ -678,7 +678,7 @@ def test_water_under_a_ripple_on_a_choppy_gerstner_swell_moves_with_its_surface(
 
 def test_water_acceleration_under_a_ripple_riding_its_label_is_the_time_derivative_of_velocity():
   """The ripple's phase at the moving label turns at ω − k·d̂·ẋ0 at a fixed point (seen: 1.3e-3 and 9e-4 of
-  ∂u/∂t, 0.02–0.3 m and 0.3–1.5 m under the surface)."""
+  ∂u/∂t, 0.02–0.3 m and 0.3–1.5 m under the surface; 0.23 at ω)."""
   ocean = _swell_and_ripple(0.9)
   rng = np.random.default_rng(6)
   xy, t, h = rng.uniform(0, 120, (300, 2)), 4.33, 1e-3
