@@ -125,7 +125,9 @@ point's own phase does not (``velocity_split_resolution``; for Gerstner waves ea
 others' displacement, ``gerstner_at_label``). With every component at the point, the water at
 the surface crossed it at 0.18 of its vertical velocity rms on the default sea (0.13 without choppiness); with
 every one at the label, whose kinematics carry no mass, the water 2 m down streamed against the waves at
-−0.048 m/s, more than the Stokes drift there."""
+−0.048 m/s, more than the Stokes drift there. At 0.5 the default sea's residual is 0.087 (split grid 64²); at
+0.125, 0.25, 1 and 2 it is 0.044, 0.053, 0.129 and 0.182 (16², 32², 128², none): more of the sea rides the
+label, whose mean at fixed points only the surface level takes out (``split_drift_correction``)."""
 
 STALE_SNAPSHOTS = wp.constant(1.0)
 """Snapshot intervals past the current pair beyond which a query's time is not the refreshed one: NaN water."""
