@@ -251,6 +251,12 @@ SETDOWN_REACH = 12.0
 """Deepest depth of that table, in units of 1/κ_min (the slowest decay): e^{−12} of the shallowest value."""
 
 
+def correction_depths(reach: float, samples: int) -> np.ndarray:
+  """Depths (m) of the correction tables (``setdown_correction``, ``stretch_drift_correction``,
+  ``split_drift_correction``): reach·(j/(M − 1))², M = ``samples``, which ``_correction_place`` inverts."""
+  return reach * (np.arange(samples) / (samples - 1)) ** 2
+
+
 def setdown_correction(variance: np.ndarray, k: np.ndarray, decay: np.ndarray, label_ratio: np.ndarray):
   """The table of C(d), m, that turns the stretched wave head's second-order mean into linear theory's:
   (C at d_j = D·(j/(M − 1))² m under the mean level, D m), for components of variance var = a²/2 (m²),
@@ -276,7 +282,7 @@ def setdown_correction(variance: np.ndarray, k: np.ndarray, decay: np.ndarray, l
   if not variance.size:
     return np.zeros(2, np.float32), 1.0
   reach = SETDOWN_REACH / float(decay.min())
-  depths = reach * (np.arange(SETDOWN_SAMPLES) / (SETDOWN_SAMPLES - 1)) ** 2
+  depths = correction_depths(reach, SETDOWN_SAMPLES)
   first = variance * (decay + label_ratio * k)
   second = variance * 0.5 * (k + decay)
   table = [float(np.dot(first, np.expm1(-decay * d)) - np.dot(second, np.expm1(-2.0 * decay * d))) for d in depths]
@@ -303,7 +309,7 @@ def stretch_drift_correction(variance: np.ndarray, k: np.ndarray, khat: np.ndarr
   keep = variance > 0.0
   weight = (variance * np.sqrt(GRAVITY * k) * (peak_wavenumber - decay))[keep]
   direction = khat.reshape(-1, 2)[keep.ravel()]
-  depths = reach * (np.arange(samples) / (samples - 1)) ** 2
+  depths = correction_depths(reach, samples)
   return np.array([(weight * np.exp(-decay[keep] * d)) @ direction for d in depths], np.float32)
 
 
@@ -975,16 +981,16 @@ def _sample_slopes(ocean: OceanData, layer: int, slots: wp.vec2i, value: wp.vec4
 
 @wp.func
 def _split_surface_rate(ocean: OceanData, slots: wp.vec2i, value: wp.vec4, rate: wp.vec4, accel: wp.vec4,
-                        xy: wp.vec2, x0: wp.vec2, label_rate: wp.vec2) -> vec6:
+                        xy: wp.vec2, x0: wp.vec2, label_rate: wp.vec2, du: vec6, dv: vec6) -> vec6:
   """∂/∂t at fixed xy of ``_split_surface``'s velocity, in rows 0–2 as the accel-weighted ``_fft_sample``
   has it (∂²(η, Dx, Dy)/∂t²): the short waves' part also moves with its label x0, at ``label_rate`` (m/s;
-  ``_fft_label_rate``), so it adds their velocity's gradient at x0 times that rate."""
+  ``_fft_label_rate``), so it adds their velocity's gradient at x0 times that rate; du, dv are the surface
+  grid's slopes there (``_sample_slopes``)."""
   if ocean.split_layer < 0:
     return _fft_sample(ocean, False, slots, accel, accel, xy)
   split = ocean.split_layer
   out = (_fft_sample(ocean, False, slots, accel, accel, x0) + _layer_sample(ocean, split, slots, accel, accel, xy)
          - _layer_sample(ocean, split, slots, accel, accel, x0))
-  du, dv = _sample_slopes(ocean, -1, slots, value, rate, x0)
   du_long, dv_long = _sample_slopes(ocean, split, slots, value, rate, x0)
   for c in range(3):
     out[c] += (du[3 + c] - du_long[3 + c]) * label_rate[0] + (dv[3 + c] - dv_long[3 + c]) * label_rate[1]
@@ -1498,21 +1504,12 @@ def _gerstner_label_rate(ocean: OceanData, x0: wp.vec2, t: wp.float64):
 
 
 @wp.func
-def _fft_label_rate(ocean: OceanData, slots: wp.vec2i, value: wp.vec4, x0: wp.vec2, at_label: vec6):
-  """``_gerstner_height_rate`` of the FFT sea, m/s, on the bilinear fields of x0's cell, whose sample there
-  is ``at_label``: η_t + ∇η·ẋ0, and the rate ẋ0 = −(I + λ∇D)⁻¹·λD_t (m/s) of the label over the fixed point
-  (zero where the surface folds, or without choppiness)."""
+def _fft_label_rate(ocean: OceanData, at_label: vec6, du: vec6, dv: vec6):
+  """``_gerstner_label_rate`` of the choppy FFT sea, m/s, on the bilinear fields of the label's cell, whose
+  sample there is ``at_label`` and whose slopes are du, dv (``_sample_slopes``; rows 0–2 ∂/∂x and ∂/∂y of
+  (η, Dx, Dy)): η_t + ∇η·ẋ0, and the rate ẋ0 = −(I + λ∇D)⁻¹·λD_t (m/s) of the label over the fixed point
+  (zero where the surface folds)."""
   lam = ocean.choppiness
-  if lam == 0.0:
-    return at_label[3], wp.vec2(0.0)
-  i0, j0, i1, j1, fu, fv = _cell(ocean, x0)
-  c00 = _corner_surface(ocean, slots, value, j0, i0)
-  c10 = _corner_surface(ocean, slots, value, j0, i1)
-  c01 = _corner_surface(ocean, slots, value, j1, i0)
-  c11 = _corner_surface(ocean, slots, value, j1, i1)
-  step_u, step_v = _bilinear_steps(c00, c10, c01, c11, fu, fv)
-  du = step_u * ocean.cells_per_metre  # ∂/∂x of (η, Dx, Dy)
-  dv = step_v * ocean.cells_per_metre  # ∂/∂y
   jac = wp.mat22(1.0 + lam * du[1], lam * dv[1], lam * du[2], 1.0 + lam * dv[2])
   if wp.abs(wp.determinant(jac)) <= 1e-3:  # the surface folds here: the label's own rate
     return at_label[3], wp.vec2(0.0)
@@ -1565,7 +1562,13 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
     x0 = _choppy_label(ocean, False, slots, value, xy, wp.vec2(0.0))
   at_label = _fft_sample(ocean, False, slots, value, rate, x0)
   eta = ocean.level + at_label[0]
-  eta_rate, label_rate = _fft_label_rate(ocean, slots, value, x0, at_label)
+  eta_rate = at_label[3]
+  label_rate = wp.vec2(0.0)
+  du = vec6()  # the surface grid's slopes at the label, under choppy waves
+  dv = vec6()
+  if ocean.choppiness > 0.0:
+    du, dv = _sample_slopes(ocean, -1, slots, value, rate, x0)
+    eta_rate, label_rate = _fft_label_rate(ocean, at_label, du, dv)
   # u = F(xy, η − z, t)·G(z, η) (``water_and_head_finite``), so ∂u/∂t = G·(∂F/∂t + ∂F/∂d·η̇) + F·∂G/∂η·η̇.
   depth = eta - p[2]
   above, upper_weight, lower_weight = _layer_interval(ocean, depth)
@@ -1574,7 +1577,7 @@ def water_acceleration_at(ocean: OceanData, p: wp.vec3, t: wp.float64) -> wp.vec
   if above == 0:
     if ocean.choppiness > 0.0:
       first = _split_surface(ocean, False, slots, value, rate, xy, x0, at_label)
-      second = _split_surface_rate(ocean, slots, value, rate, accel, xy, x0, label_rate)
+      second = _split_surface_rate(ocean, slots, value, rate, accel, xy, x0, label_rate, du, dv)
     else:
       first = at_label
       second = _fft_sample(ocean, False, slots, accel, accel, xy)
@@ -2004,7 +2007,7 @@ class Ocean:
     ocean._stretch_drift = stretch_drift_correction(2.0 * (h0**2).sum(axis=-1), k, khat, decay, ocean.peak_wavenumber,
                                                     ocean._setdown[1], len(ocean._setdown[0]))
     if ocean._split is not None:
-      depths = ocean._setdown[1] * (np.arange(len(ocean._setdown[0])) / (len(ocean._setdown[0]) - 1)) ** 2
+      depths = correction_depths(ocean._setdown[1], len(ocean._setdown[0]))
       if ocean._layers:  # level 0's weight in its interval (``_layer_interval``), none under the first layer
         top = ocean._layers[0][0]
         samples = np.linspace(0.0, top, ocean._layer_weights.shape[1])
