@@ -148,9 +148,14 @@ def _icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
   return np.array(verts), np.array(faces)
 
 
+def _signed_volume(tris: np.ndarray) -> float:
+  """Signed volume (m³) that triangles (n, 3, 3) enclose, by tetrahedra from the origin: the volume of a
+  closed outward surface, negative for an inside-out one."""
+  return float(np.einsum("ij,ij->i", tris[:, 0], np.cross(tris[:, 1], tris[:, 2])).sum() / 6.0)
+
+
 def _mesh_volume(verts: np.ndarray, faces: np.ndarray) -> float:
-  a, b, c = verts[faces[:, 0]], verts[faces[:, 1]], verts[faces[:, 2]]
-  return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+  return _signed_volume(verts[faces])
 
 
 def _scaled_to_volume(verts: np.ndarray, faces: np.ndarray, volume: float) -> np.ndarray:
@@ -353,8 +358,7 @@ def geom_surface(model: mujoco.MjModel, geom_id: int, allow_open: bool = False) 
   caps = np.zeros((0, 3, 3))
   if not closed:  # an open surface that ``allow_open`` let through: its holes capped, wherever its origin lies
     caps = hole_caps(body_verts, nondegen)
-  solid = np.concatenate([tris, caps])
-  volume = float(np.einsum("ij,ij->i", solid[:, 0], np.cross(solid[:, 1], solid[:, 2])).sum() / 6.0)
+  volume = _signed_volume(np.concatenate([tris, caps]))
   if not closed:
     check_outward(volume, label)
   area = float(0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1).sum())
