@@ -605,10 +605,23 @@ def test_water_acceleration_is_the_time_derivative_of_velocity(kind, choppy):
   """``acceleration`` is ∂u/∂t at the fixed point, also under choppy waves, where the surface over it, and so
   the velocity's depth profile there, moves at the height's rate at that point, not at its label's."""
   ocean, xyz = _moving_water(kind, choppy=choppy)
-  t, h = 4.33, 1e-3
+  assert _acceleration_error(ocean, xyz) < RATE_RTOL
+
+
+def _acceleration_error(ocean, xyz, t: float = 4.33, h: float = 1e-3) -> float:
+  """|a − Δu/Δt| / |Δu/Δt| over the points ``xyz``: ``acceleration`` against a central difference in time of
+  ``velocity``, h s either side of t."""
   fd = (ocean.velocity(xyz, t + h) - ocean.velocity(xyz, t - h)) / (2 * h)
-  acc = ocean.acceleration(xyz, t)
-  assert np.linalg.norm(acc - fd) / np.linalg.norm(fd) < RATE_RTOL
+  return float(np.linalg.norm(ocean.acceleration(xyz, t) - fd) / np.linalg.norm(fd))
+
+
+def _near_surface_acceleration_errors(ocean, size: float, t: float = 4.33) -> list[float]:
+  """``_acceleration_error`` at 300 random points of a ``size`` m patch, 0.02–0.3 m and 0.3–1.5 m under the
+  surface."""
+  rng = np.random.default_rng(6)
+  xy = rng.uniform(0, size, (300, 2))
+  return [_acceleration_error(ocean, np.c_[xy, ocean.height(xy, t) - rng.uniform(*under, 300)], t)
+          for under in ((0.02, 0.3), (0.3, 1.5))]
 
 
 def test_water_acceleration_near_the_choppy_fft_surface_is_the_time_derivative_of_velocity():
@@ -618,12 +631,7 @@ def test_water_acceleration_near_the_choppy_fft_surface_is_the_time_derivative_o
   without that term 0.12 and 0.06)."""
   ocean = mjfloat.Ocean.fft(wind_speed=10.0, choppiness=1.0, seed=5)
   assert ocean._split is not None
-  rng = np.random.default_rng(6)
-  xy, t, h = rng.uniform(0, 256, (300, 2)), 4.33, 1e-3
-  for under in ((0.02, 0.3), (0.3, 1.5)):
-    xyz = np.c_[xy, ocean.height(xy, t) - rng.uniform(*under, 300)]
-    fd = (ocean.velocity(xyz, t + h) - ocean.velocity(xyz, t - h)) / (2 * h)
-    assert np.linalg.norm(ocean.acceleration(xyz, t) - fd) / np.linalg.norm(fd) < RATE_RTOL
+  assert max(_near_surface_acceleration_errors(ocean, 256.0)) < RATE_RTOL
 
 
 GERSTNER_MEAN_CURRENT_ATOL = 1e-4
@@ -679,13 +687,7 @@ def test_water_under_a_ripple_on_a_choppy_gerstner_swell_moves_with_its_surface(
 def test_water_acceleration_under_a_ripple_riding_its_label_is_the_time_derivative_of_velocity():
   """The ripple's phase at the moving label turns at ω − k·d̂·ẋ0 at a fixed point (seen: 1.3e-3 and 9e-4 of
   ∂u/∂t, 0.02–0.3 m and 0.3–1.5 m under the surface; 0.23 at ω)."""
-  ocean = _swell_and_ripple(0.9)
-  rng = np.random.default_rng(6)
-  xy, t, h = rng.uniform(0, 120, (300, 2)), 4.33, 1e-3
-  for under in ((0.02, 0.3), (0.3, 1.5)):
-    xyz = np.c_[xy, ocean.height(xy, t) - rng.uniform(*under, 300)]
-    fd = (ocean.velocity(xyz, t + h) - ocean.velocity(xyz, t - h)) / (2 * h)
-    assert np.linalg.norm(ocean.acceleration(xyz, t) - fd) / np.linalg.norm(fd) < RATE_RTOL
+  assert max(_near_surface_acceleration_errors(_swell_and_ripple(0.9), 120.0)) < RATE_RTOL
 
 
 FFT_MEAN_CURRENT_ATOL = 1e-3
