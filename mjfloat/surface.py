@@ -284,7 +284,7 @@ def check_closed(verts: np.ndarray, faces: np.ndarray, label: str) -> None:
   if np.any(ucounts > 2):  # before the winding check, which such an edge also fails
     raise ValueError(f"geom {label}: {int(np.sum(ucounts > 2))} edges are shared by more than two triangles "
                      f"(non-manifold mesh); split it into closed parts, or {ALLOW_OPEN_HINT}")
-  directed, counts = np.unique(edges, axis=0, return_counts=True)
+  _, counts = np.unique(edges, axis=0, return_counts=True)
   if np.any(counts > 1):
     raise ValueError(
       f"geom {label}: {int(np.sum(counts > 1))} edges are used twice in the same direction, so its faces are "

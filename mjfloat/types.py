@@ -83,13 +83,6 @@ def _check_finite(name: str, value: float) -> float:
   return value
 
 
-def check_positive(name: str, value: float) -> float:
-  value = _check_finite(name, value)
-  if value <= 0.0:
-    raise ValueError(f"{name} must be > 0, got {value}")
-  return value
-
-
 def check_range(name: str, value: float, lo: float, hi: float, unit: str = "") -> float:
   value = _check_finite(name, value)
   if not lo <= value <= hi:
