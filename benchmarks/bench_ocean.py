@@ -48,14 +48,20 @@ def refresh_time(n: int, device, depth_layers: bool = True) -> float:
 
 
 def refresh_stage_times(n: int, device) -> dict:
-  """Seconds per stage of one snapshot's refresh on ``device`` (not graph-captured: CPU use), by the names of
-  the recorded launches of ``Ocean._launch_refresh`` of the surface alone: the spectrum, the FFT's stages, the
-  packing."""
-  _, st = _one_slot_refresh(n, device, depth_layers=False)
-  names = ("spectrum", *(stage.replace(" ", "_") for stage in st.fft.stages), "pack")
-  assert len(st.commands) == len(names)
-  return {name: median_time(lambda: (cmd.launch(), wp.synchronize_device(device)), repeats=5, inner=5)
-          for name, cmd in zip(names, st.commands)}
+  """Seconds per stage of one snapshot's refresh on ``device`` (not graph-captured: CPU use) of the surface
+  alone, by the recorded launches of ``Ocean._launch_refresh``: the spectrum, the FFT's stages, the packing;
+  and, under choppy waves, the split grid's low-pass input, transform and packing, summed."""
+  ocean, st = _one_slot_refresh(n, device, depth_layers=False)
+  vector_layout = not st.fft.tile_fft and not any(g[3].tile_fft for g in st.layer_groups)
+  groups = len(st.layer_groups) if vector_layout else 0  # then their inputs follow the spectrum
+  names = ("spectrum", *["split_grid"] * groups, *(stage.replace(" ", "_") for stage in st.fft.stages), "pack")
+  names += ("split_grid",) * (len(st.commands) - len(names))
+  assert len(st.layer_groups) == (ocean._split is not None), "the surface alone has no layer but the split grid"
+  times: dict = {}
+  for name, cmd in zip(names, st.commands):
+    times[name] = times.get(name, 0.0) + median_time(lambda: (cmd.launch(), wp.synchronize_device(device)),
+                                                     repeats=5, inner=5)
+  return times
 
 
 QUERY_TIME = 3.05

@@ -1,0 +1,27 @@
+"""The benchmarks' own helpers run on small inputs (their figures are not checked: speed is measured in
+benchmarks/, never in a test). A benchmark that no longer matches the code it times fails here, not on the
+day someone runs it."""
+
+import sys
+from pathlib import Path
+
+import pytest
+import warp as wp
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+bench_ocean = pytest.importorskip("bench_ocean")
+
+SMALL_RESOLUTION = 64
+"""FFT resolution of the benchmark smoke runs: the smallest allowed."""
+
+
+def test_refresh_stage_times_names_every_launch_of_the_surface_refresh():
+  """The 256² breakdown in README: the surface's stages and, under choppy waves, the split grid's launches."""
+  times = bench_ocean.refresh_stage_times(SMALL_RESOLUTION, wp.get_device("cpu"))
+  assert set(times) == {"spectrum", "split_grid", "columns_over_k_x", "transpose", "columns_over_k_y", "pack"}
+  assert all(t > 0.0 for t in times.values())
+
+
+@pytest.mark.parametrize("depth_layers", [True, False])
+def test_refresh_time_runs(depth_layers):
+  assert bench_ocean.refresh_time(SMALL_RESOLUTION, wp.get_device("cpu"), depth_layers=depth_layers) > 0.0
