@@ -24,6 +24,7 @@ from __future__ import annotations
 import collections
 import ctypes
 import functools
+import math
 import os
 import threading
 import warnings
@@ -185,6 +186,7 @@ class CpuHook:
     self.broken: BaseException | None = None  # the error of a rebuild for the model as it is now
     self.nan_steps = 0
     self.warned_gravity = False
+    self.gravity_checked = b""  # the bytes of the last opt.gravity checked by gravity_tilted
     self.last_error: BaseException | None = None
     self._watch_model()
     self._record()
@@ -296,6 +298,7 @@ class CpuHook:
         buf = (ctypes.c_double * max(n, 1)).from_address(ptr) if ptr else (ctypes.c_double * 1)()
         views[name] = np.frombuffer(buf, np.float64, count=n).reshape(-1, width) if n else np.zeros((0, width))
       views["qfrc_passive"], views["M"] = views["qfrc_passive"][:, 0], views["M"][:, 0]  # 1-D: added into
+      views["staged"] = [(arr, views[name]) for name, arr in self.stage_np.items() if len(views[name])]
       self.views[key] = views
       while len(self.views) > _VIEW_CACHE:
         self.views.popitem(last=False)
@@ -326,20 +329,23 @@ class CpuHook:
     key = self._key(d_ptr)
     views = self._views(key)
     t = ctypes.c_double.from_address(d_ptr + _layout.offsets["time"]).value
-    for name, arr in self.stage_np.items():
-      if len(views[name]):
-        np.copyto(arr, views[name])
+    for staged, field in views["staged"]:
+      np.copyto(staged, field)
     a = self.np
     a["time64"][0] = t
     opt = self.opt  # the user may change these after attach()
     a["timestep"][0] = opt.timestep
-    a["gravity"][0] = 0.0 if opt.disableflags & _GRAVITY_OFF else opt.gravity
-    if not self.warned_gravity and not opt.disableflags & _GRAVITY_OFF and gravity_tilted(opt.gravity):
-      self.warned_gravity = True  # Hydro() refuses such gravity; this one came after attach()
-      warnings.warn(f"mjfloat: opt.gravity is {opt.gravity.tolist()}, not along -z: the water surface stays "
-                    "horizontal and hydro uses the gravity's vertical part only", RuntimeWarning)
+    gravity = opt.gravity
+    gravity_off = opt.disableflags & _GRAVITY_OFF
+    a["gravity"][0] = 0.0 if gravity_off else gravity
+    if not (self.warned_gravity or gravity_off) and gravity.tobytes() != self.gravity_checked:
+      self.gravity_checked = gravity.tobytes()  # once per value: the check took a third of a calm body's call
+      if gravity_tilted(gravity):
+        self.warned_gravity = True  # Hydro() refuses such gravity; this one came after attach()
+        warnings.warn(f"mjfloat: opt.gravity is {gravity.tolist()}, not along -z: the water surface stays "
+                      "horizontal and hydro uses the gravity's vertical part only", RuntimeWarning)
     hydro = self.hydro
-    if any(v.tobytes() != b for v, b in zip(self.model_views, self.model_bytes)):  # domain randomization
+    if [v.tobytes() for v in self.model_views] != self.model_bytes:  # domain randomization
       try:
         hydro.rebuild()
       except Exception as exc:
@@ -353,7 +359,7 @@ class CpuHook:
       raise self.broken
     elif hydro.ocean is not self.ocean:
       self._record()
-    if np.isfinite(t):
+    if math.isfinite(t):
       hydro.ocean.refresh(t, self.device, clock=key)
     a["qfrc"][:] = 0.0
     a["flags"][0] = 0
