@@ -300,6 +300,76 @@ def check_closed(verts: np.ndarray, faces: np.ndarray, label: str) -> None:
   check_outward(_mesh_volume(verts, faces), label)
 
 
+MESH_VOLUME_RTOL = 0.02
+"""Relative difference between the volume MuJoCo gave a mesh's mass and the volume its closed surface encloses
+over which ``mesh_inertia_warnings`` speaks up."""
+
+INERTIA_SHAPE_RTOL = 1e-3
+"""Relative match of a body's principal inertia per unit mass (m²) to a mesh inertia mode's, for that mode to
+count as the one MuJoCo compiled the body with: the modes of a non-convex mesh differ by far more."""
+
+_MESH_INERTIA_MODES = {"legacy": mujoco.mjtMeshInertia.mjMESH_INERTIA_LEGACY,
+                       "convex": mujoco.mjtMeshInertia.mjMESH_INERTIA_CONVEX,
+                       "exact": mujoco.mjtMeshInertia.mjMESH_INERTIA_EXACT,
+                       "shell": mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL}
+
+
+def _mesh_inertia_by_mode(verts: np.ndarray, faces: np.ndarray) -> dict:
+  """Per MuJoCo mesh inertia mode: (the volume m³ its mass takes at unit density, the sorted principal inertia
+  per unit mass m²), from one compile of the mesh under each mode."""
+  spec = mujoco.MjSpec()
+  for name, mode in _MESH_INERTIA_MODES.items():
+    spec.add_mesh(name=name, uservert=verts.ravel().tolist(), userface=faces.ravel().tolist(), inertia=mode)
+    spec.worldbody.add_body(name=name).add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name, density=1.0)
+  probe = spec.compile()
+  return {name: (float(probe.body_mass[b]), np.sort(probe.body_inertia[b]) / probe.body_mass[b])
+          for b, name in enumerate(_MESH_INERTIA_MODES, start=1)}
+
+
+def mesh_inertia_warnings(model: mujoco.MjModel, geom_ids) -> list[str]:
+  """For each floating mesh geom alone on its body (the body's inertia is then the geom's): whether MuJoCo
+  compiled it under a mesh inertia mode whose volume is not the one its closed surface encloses. MuJoCo's
+  default, 'legacy', sums the tetrahedra from the mesh's centre by their absolute volume, which counts a
+  non-convex mesh's concave parts twice (a catamaran of two hulls in one mesh: 2.33 times its volume), and
+  'convex' takes the convex hull's; a mass from the geom's density is then that much too large, while
+  hydro's buoyancy is the enclosed volume's. The mode is recognised by the body's principal inertia per unit
+  mass, which is density-free; a body with an explicit <inertial>, or several geoms, is not checked."""
+  messages = []
+  for gid in geom_ids:
+    body = int(model.geom_bodyid[gid])
+    if model.geom_type[gid] != mujoco.mjtGeom.mjGEOM_MESH or model.body_geomnum[body] != 1 or model.body_mass[body] <= 0:
+      continue
+    mesh = int(model.geom_dataid[gid])
+    va, vn = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
+    fa, fn = model.mesh_faceadr[mesh], model.mesh_facenum[mesh]
+    verts = np.array(model.mesh_vert[va:va + vn], float)
+    faces = np.array(model.mesh_face[fa:fa + fn], int)
+    enclosed = _mesh_volume(verts, faces)
+    if enclosed <= 0.0:
+      continue  # geom_surface has refused it, or accepted it open
+    by_mode = _mesh_inertia_by_mode(verts, faces)
+    if abs(by_mode["legacy"][0] / enclosed - 1.0) <= MESH_VOLUME_RTOL and abs(
+        by_mode["convex"][0] / enclosed - 1.0) <= MESH_VOLUME_RTOL:
+      continue  # a convex mesh: every solid mode takes its own volume
+    shape = np.sort(model.body_inertia[body]) / model.body_mass[body]
+    matches = [name for name, (_, s) in by_mode.items()
+               if np.all(np.abs(shape - s) <= INERTIA_SHAPE_RTOL * s.max())]
+    if not matches or matches[0] not in ("legacy", "convex"):
+      continue  # exact, shell (a deliberate surface mass), or an inertia of the user's own
+    mode = matches[0]
+    volume = by_mode[mode][0]
+    if abs(volume / enclosed - 1.0) <= MESH_VOLUME_RTOL:
+      continue
+    default = " (MuJoCo's default)" if mode == "legacy" else ""
+    messages.append(
+      f"geom {geom_label(model, gid)}: MuJoCo compiled its mass and inertia under mesh inertia '{mode}'{default}, "
+      f"from a volume of {volume:.4g} m³, where its closed mesh encloses {enclosed:.4g} m³, the volume hydro "
+      f"floats: a mass from the geom's density is {volume / enclosed:.3g} times that density's (the body floats "
+      f"{'deeper' if volume > enclosed else 'higher'} than it would), and its inertia is not the mesh's (its roll "
+      "and pitch periods are off); give the mesh <mesh ... inertia=\"exact\"/>")
+  return messages
+
+
 def check_outward(volume: float, label: str) -> None:
   """Raises ValueError naming ``label`` unless the signed volume (m³) is positive: an inside-out surface, open
   or closed, would take buoyancy pointing down."""

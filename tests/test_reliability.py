@@ -499,6 +499,9 @@ MESHES = {
   "single_triangle": ([(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)], [(0, 1, 2)]),
   "flat_sheet": ([(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (1.0, 1.0, 0.0), (0.0, 1.0, 0.0)], [(0, 1, 2), (0, 2, 3)]),
   # Two boxes that share one vertical edge (and its two vertices): four triangles meet on that edge.
+  # A catamaran's two hulls in one mesh, 1 m apart: MuJoCo's default ('legacy') mesh volume is 1.07 m³, not 0.8.
+  "two_hulls": ([(x, y + s, z) for s in (1.0, -1.0) for x, y, z in BOX_VERTS],
+                BOX_FACES + [tuple(i + len(BOX_VERTS) for i in f) for f in BOX_FACES]),
   "bowtie": (BOX_VERTS + [(x + 1.0, y + 1.0, z) for x, y, z in BOX_VERTS[2:]],
              BOX_FACES + [tuple({0: 6, 1: 7}.get(i, i + 6) for i in f) for f in BOX_FACES]),
 }
@@ -520,6 +523,17 @@ def check_floats_at_archimedes(model, data, hydro, scale=1.0, seconds=3.0, rtol=
   assert_healthy(data, hydro)
   draft = top - np.mean(z[-len(z) // 5:])
   assert draft == pytest.approx(height * BOX_DENSITY / RHO, rel=rtol)
+
+
+def check_floats_at_its_compiled_mass(model, data, hydro, seconds=6.0):
+  """The draft of the body's mass as MuJoCo compiled it, on the waterplane of ``two_hulls``, over the last
+  third of the run: its heave, of about a second's period, is lightly damped."""
+  z = []
+  run(model, data, seconds, every=1, sample=lambda i: z.append(data.qpos[2]))
+  assert_healthy(data, hydro)
+  waterplane = 2 * (2 * BOX_HALF[0]) * (2 * BOX_HALF[1])
+  draft = BOX_HALF[2] - np.mean(z[-len(z) // 3:])
+  assert draft == pytest.approx(model.body_mass[1] / (RHO * waterplane), rel=ARCHIMEDES_RTOL)
 
 
 def check_finite(model, data, hydro, seconds=1.0):
@@ -560,6 +574,16 @@ MESH_CASES = [
        dict(mesh="sliver", fmt="stl", warns=r"geom 'hull': dropped 1 degenerate", check=check_floats_at_archimedes)),
   Case("repeated_vertex", "closed box plus a face (v0, v0, v1)", "warns 'dropped 1'; floats at its draft",
        dict(mesh="repeated_vertex", warns=r"geom 'hull': dropped 1 degenerate", check=check_floats_at_archimedes)),
+  Case("two_hulls_legacy", "two hulls in one mesh, MuJoCo's default mesh inertia ('legacy')",
+       "warns: mass from 1.07 m³, not 0.8; floats at that mass's draft",
+       dict(mesh="two_hulls", warns=r"geom 'hull': MuJoCo compiled its mass and inertia under mesh inertia 'legacy' "
+            r"\(MuJoCo's default\), from a volume of 1\.067 m³, where its closed mesh encloses 0\.8 m³.*1\.33 "
+            r"times that density's.*inertia=\"exact\"", check=check_floats_at_its_compiled_mass)),
+  Case("two_hulls_convex", "the same, inertia='convex'", "warns: mass from the hull's 1.2 m³",
+       dict(mesh="two_hulls", mesh_attrs='inertia="convex"', warns=r"under mesh inertia 'convex', from a volume of "
+            r"1\.2 m³", check=check_floats_at_its_compiled_mass)),
+  Case("two_hulls_exact", "the same, inertia='exact'", "floats at its Archimedes draft",
+       dict(mesh="two_hulls", mesh_attrs='inertia="exact"', check=check_floats_at_archimedes)),
   Case("single_triangle", "one triangle", "MuJoCo's ValueError (at least 4 vertices)",
        dict(mesh="single_triangle", error=r"at least 4 vertices required")),
   Case("single_triangle_shell", "one triangle, inertia='shell'", "MuJoCo's ValueError (at least 4 vertices)",
@@ -594,6 +618,19 @@ def test_meshes(case, tmp_path, floating):
   else:
     model, data, hydro = floating(xml, **kwargs)
   spec["check"](model, data, hydro)
+
+
+@pytest.mark.parametrize("mesh_attrs, inertial", [('inertia="exact"', ""), ('inertia="shell"', ""),
+                                                  ("", EXPLICIT_INERTIAL)])
+def test_no_mesh_inertia_warning_for_an_exact_shell_or_explicit_inertia(tmp_path, mesh_attrs, inertial):
+  """Only a mass taken from a volume other than the enclosed one warns: 'exact' takes that volume, 'shell' puts
+  the mass on the surface on purpose, and an explicit <inertial> is the user's own."""
+  write_mesh(tmp_path / "two_hulls.obj", *MESHES["two_hulls"])
+  model = mujoco.MjModel.from_xml_string(mesh_xml("two_hulls.obj", tmp_path, mesh_attrs=mesh_attrs, inertial=inertial))
+  with warnings.catch_warnings(record=True) as record:
+    warnings.simplefilter("always")
+    mjfloat.Hydro(model, points=200)
+  assert not [w for w in record if "mesh inertia" in str(w.message)]
 
 
 def test_open_visual_mesh_floated_by_default_points_to_the_colliding_groups(tmp_path, floating):
