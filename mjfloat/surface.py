@@ -329,21 +329,19 @@ def _mesh_inertia_by_mode(verts: np.ndarray, faces: np.ndarray) -> dict:
 def mesh_inertia_warnings(model: mujoco.MjModel, geom_ids) -> list[str]:
   """For each floating mesh geom alone on its body (the body's inertia is then the geom's): whether MuJoCo
   compiled it under a mesh inertia mode whose volume is not the one its closed surface encloses. MuJoCo's
-  default, 'legacy', sums the tetrahedra from the mesh's centre by their absolute volume, which counts a
-  non-convex mesh's concave parts twice (a catamaran of two hulls in one mesh: 2.33 times its volume), and
-  'convex' takes the convex hull's; a mass from the geom's density is then that much too large, while
-  hydro's buoyancy is the enclosed volume's. The mode is recognised by the body's principal inertia per unit
-  mass, which is density-free; a body with an explicit <inertial>, or several geoms, is not checked."""
+  default, 'legacy', sums the tetrahedra from the mesh's centre by their absolute volume, so those of faces
+  that look back towards the centre add where they should subtract (a catamaran of two hulls in one mesh:
+  2.33 times its volume), and 'convex' takes the convex hull's; a mass from the geom's density is then that
+  much too large, while hydro's buoyancy is the enclosed volume's. The mode is recognised by the body's
+  principal inertia per unit mass, which is density-free; an explicit <inertial> matches none and is left
+  alone. A body of several geoms is not checked: its inertia is their sum, of masses unknown here."""
   messages = []
   for gid in geom_ids:
     body = int(model.geom_bodyid[gid])
-    if model.geom_type[gid] != mujoco.mjtGeom.mjGEOM_MESH or model.body_geomnum[body] != 1 or model.body_mass[body] <= 0:
+    if (model.geom_type[gid] != mujoco.mjtGeom.mjGEOM_MESH or model.body_geomnum[body] != 1
+        or model.body_mass[body] <= 0):
       continue
-    mesh = int(model.geom_dataid[gid])
-    va, vn = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
-    fa, fn = model.mesh_faceadr[mesh], model.mesh_facenum[mesh]
-    verts = np.array(model.mesh_vert[va:va + vn], float)
-    faces = np.array(model.mesh_face[fa:fa + fn], int)
+    verts, faces = mesh_arrays(model, int(model.geom_dataid[gid]))
     enclosed = _mesh_volume(verts, faces)
     if enclosed <= 0.0:
       continue  # geom_surface has refused it, or accepted it open
@@ -370,6 +368,13 @@ def mesh_inertia_warnings(model: mujoco.MjModel, geom_ids) -> list[str]:
   return messages
 
 
+def mesh_arrays(model: mujoco.MjModel, mesh: int) -> tuple[np.ndarray, np.ndarray]:
+  """Vertices (m, float64, MuJoCo's mesh frame) and faces (vertex indices) of compiled mesh ``mesh``."""
+  va, vn = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
+  fa, fn = model.mesh_faceadr[mesh], model.mesh_facenum[mesh]
+  return np.array(model.mesh_vert[va:va + vn], float), np.array(model.mesh_face[fa:fa + fn], int)
+
+
 def check_outward(volume: float, label: str) -> None:
   """Raises ValueError naming ``label`` unless the signed volume (m³) is positive: an inside-out surface, open
   or closed, would take buoyancy pointing down."""
@@ -386,12 +391,8 @@ def geom_surface(model: mujoco.MjModel, geom_id: int, allow_open: bool = False) 
   gtype = int(model.geom_type[geom_id])
   size = np.array(model.geom_size[geom_id], float)
   if gtype == mujoco.mjtGeom.mjGEOM_MESH:
-    mesh = int(model.geom_dataid[geom_id])
-    va, vn = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
-    fa, fn = model.mesh_faceadr[mesh], model.mesh_facenum[mesh]
-    verts = np.array(model.mesh_vert[va:va + vn], float)
-    faces = np.array(model.mesh_face[fa:fa + fn], int)
-    if fn == 0:
+    verts, faces = mesh_arrays(model, int(model.geom_dataid[geom_id]))
+    if len(faces) == 0:
       raise ValueError(f"geom {label}: mesh has no faces")
   elif gtype in (mujoco.mjtGeom.mjGEOM_PLANE, mujoco.mjtGeom.mjGEOM_HFIELD, mujoco.mjtGeom.mjGEOM_SDF):
     raise ValueError(
