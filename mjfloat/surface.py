@@ -305,66 +305,130 @@ MESH_VOLUME_RTOL = 0.02
 over which ``mesh_inertia_warnings`` speaks up."""
 
 INERTIA_SHAPE_RTOL = 1e-3
-"""Relative match of a body's principal inertia per unit mass (m²) to a mesh inertia mode's, for that mode to
-count as the one MuJoCo compiled the body with: the modes of a non-convex mesh differ by far more."""
+"""Relative match of a body's centre of mass and inertia per unit mass (m, m²), as MuJoCo compiled them, to those
+of its geoms at one density under one mesh inertia mode, for that mode to count as the one MuJoCo used: the
+modes of a non-convex mesh differ by far more."""
+
+MESH_PROBE_FACES = 20000
+"""Most faces of a mesh, and of a body's meshes together, that ``mesh_inertia_warnings`` recompiles (a body up to
+once per mesh inertia mode): the check is advice, and a robot's fine visual meshes took seconds."""
 
 _MESH_INERTIA_MODES = {"legacy": mujoco.mjtMeshInertia.mjMESH_INERTIA_LEGACY,
                        "convex": mujoco.mjtMeshInertia.mjMESH_INERTIA_CONVEX,
                        "exact": mujoco.mjtMeshInertia.mjMESH_INERTIA_EXACT,
                        "shell": mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL}
 
+_SOLID_GEOMS = {int(t) for t in (mujoco.mjtGeom.mjGEOM_SPHERE, mujoco.mjtGeom.mjGEOM_CAPSULE,
+                                  mujoco.mjtGeom.mjGEOM_ELLIPSOID, mujoco.mjtGeom.mjGEOM_CYLINDER,
+                                  mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_MESH)}
 
-def _mesh_inertia_by_mode(verts: np.ndarray, faces: np.ndarray) -> dict:
-  """Per MuJoCo mesh inertia mode: (the volume m³ its mass takes at unit density, the sorted principal inertia
-  per unit mass m²), from one compile of the mesh under each mode."""
+
+def _mesh_volumes_by_mode(verts: np.ndarray, faces: np.ndarray) -> dict:
+  """The volumes (m³) that MuJoCo's 'legacy' and 'convex' mesh inertia give a closed mesh's mass at unit
+  density, from one compile ('exact' takes the enclosed volume, 'shell' none)."""
   spec = mujoco.MjSpec()
-  for name, mode in _MESH_INERTIA_MODES.items():
-    spec.add_mesh(name=name, uservert=verts.ravel().tolist(), userface=faces.ravel().tolist(), inertia=mode)
+  modes = ("legacy", "convex")
+  for name in modes:
+    spec.add_mesh(name=name, uservert=verts.ravel().tolist(), userface=faces.ravel().tolist(),
+                  inertia=_MESH_INERTIA_MODES[name])
     spec.worldbody.add_body(name=name).add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name, density=1.0)
   probe = spec.compile()
-  return {name: (float(probe.body_mass[b]), np.sort(probe.body_inertia[b]) / probe.body_mass[b])
-          for b, name in enumerate(_MESH_INERTIA_MODES, start=1)}
+  return {name: float(probe.body_mass[b]) for b, name in enumerate(modes, start=1)}
+
+
+def _inertia_per_mass(model: mujoco.MjModel, body: int) -> tuple[np.ndarray, np.ndarray]:
+  """A body's centre of mass (m) and inertia tensor about it over its mass (m²), in the body's frame."""
+  rot = np.zeros(9)
+  mujoco.mju_quat2Mat(rot, model.body_iquat[body])
+  rot = rot.reshape(3, 3)
+  return np.array(model.body_ipos[body]), rot @ np.diag(model.body_inertia[body]) @ rot.T / model.body_mass[body]
+
+
+def _body_at_one_density(model: mujoco.MjModel, body: int, mode: str):
+  """The centre of mass and inertia per unit mass (``_inertia_per_mass``) that MuJoCo gives ``body`` with every
+  geom at one density and every mesh under inertia ``mode``; None if a geom is not a solid that takes a mass."""
+  spec = mujoco.MjSpec()
+  probe_body = spec.worldbody.add_body()
+  for g in range(model.body_geomadr[body], model.body_geomadr[body] + model.body_geomnum[body]):
+    kind = int(model.geom_type[g])
+    if kind not in _SOLID_GEOMS:
+      return None
+    geom = dict(type=mujoco.mjtGeom(kind), pos=model.geom_pos[g], quat=model.geom_quat[g], size=model.geom_size[g],
+                density=1.0)
+    if kind == mujoco.mjtGeom.mjGEOM_MESH:
+      verts, faces = mesh_arrays(model, int(model.geom_dataid[g]))
+      spec.add_mesh(name=f"m{g}", uservert=verts.ravel().tolist(), userface=faces.ravel().tolist(),
+                    inertia=_MESH_INERTIA_MODES[mode])
+      geom["meshname"] = f"m{g}"
+    probe_body.add_geom(**geom)
+  return _inertia_per_mass(spec.compile(), 1)
 
 
 def mesh_inertia_warnings(model: mujoco.MjModel, geom_ids) -> list[str]:
-  """For each floating mesh geom alone on its body (the body's inertia is then the geom's): whether MuJoCo
-  compiled it under a mesh inertia mode whose volume is not the one its closed surface encloses. MuJoCo's
-  default, 'legacy', sums the tetrahedra from the mesh's centre by their absolute volume, so those of faces
-  that look back towards the centre add where they should subtract (a catamaran of two hulls in one mesh:
-  2.33 times its volume), and 'convex' takes the convex hull's; a mass from the geom's density is then that
-  much too large, while hydro's buoyancy is the enclosed volume's. The mode is recognised by the body's
-  principal inertia per unit mass, which is density-free; an explicit <inertial> matches none and is left
-  alone. A body of several geoms is not checked: its inertia is their sum, of masses unknown here."""
+  """For each body of the floating geoms that holds a non-convex mesh: whether MuJoCo compiled its mass under a
+  mesh inertia mode whose volume is not the one the closed mesh encloses. MuJoCo's default, 'legacy', sums
+  the tetrahedra from the mesh's centre by their absolute volume, so those of faces that look back towards the
+  centre add where they should subtract (a catamaran of two hulls in one mesh: 2.33 times its volume), and
+  'convex' takes the convex hull's; a mass from the geom's density is then that much too large, while hydro's
+  buoyancy is the enclosed volume's. The mode is recognised by the body's centre of mass and inertia per unit
+  mass, which are density-free, against those of its geoms at one density under each mode; a body whose geoms
+  differ in density, or that has an explicit <inertial>, matches none and is left alone."""
   messages = []
-  for gid in geom_ids:
-    body = int(model.geom_bodyid[gid])
-    if (model.geom_type[gid] != mujoco.mjtGeom.mjGEOM_MESH or model.body_geomnum[body] != 1
-        or model.body_mass[body] <= 0):
+  volumes: dict[int, tuple[float, dict]] = {}  # per mesh: (enclosed volume, volume by mode)
+  floating = set(int(g) for g in geom_ids)
+  for body in sorted({int(model.geom_bodyid[g]) for g in floating}):
+    if model.body_mass[body] <= 0:
       continue
-    verts, faces = mesh_arrays(model, int(model.geom_dataid[gid]))
-    enclosed = _mesh_volume(verts, faces)
-    if enclosed <= 0.0:
-      continue  # geom_surface has refused it, or accepted it open
-    by_mode = _mesh_inertia_by_mode(verts, faces)
-    if abs(by_mode["legacy"][0] / enclosed - 1.0) <= MESH_VOLUME_RTOL and abs(
-        by_mode["convex"][0] / enclosed - 1.0) <= MESH_VOLUME_RTOL:
-      continue  # a convex mesh: every solid mode takes its own volume
-    shape = np.sort(model.body_inertia[body]) / model.body_mass[body]
-    matches = [name for name, (_, s) in by_mode.items()
-               if np.all(np.abs(shape - s) <= INERTIA_SHAPE_RTOL * s.max())]
-    if not matches or matches[0] not in ("legacy", "convex"):
-      continue  # exact, shell (a deliberate surface mass), or an inertia of the user's own
-    mode = matches[0]
-    volume = by_mode[mode][0]
-    if abs(volume / enclosed - 1.0) <= MESH_VOLUME_RTOL:
-      continue
+    meshes = {}  # of this body's floating mesh geoms that are not convex: geom -> mesh
+    first = model.body_geomadr[body]
+    for g in sorted(floating & set(range(first, first + model.body_geomnum[body]))):
+      if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH:
+        continue
+      mesh = int(model.geom_dataid[g])
+      if model.mesh_facenum[mesh] > MESH_PROBE_FACES:
+        continue
+      if mesh not in volumes:
+        verts, faces = mesh_arrays(model, mesh)
+        enclosed = _mesh_volume(verts, faces)
+        try:  # advice only: a mesh that MuJoCo compiles under one mode may fail under another
+          volumes[mesh] = (enclosed, _mesh_volumes_by_mode(verts, faces) if enclosed > 0.0 else {})
+        except ValueError:
+          volumes[mesh] = (enclosed, {})
+      enclosed, by_mode = volumes[mesh]
+      if by_mode and any(abs(by_mode[m] / enclosed - 1.0) > MESH_VOLUME_RTOL for m in ("legacy", "convex")):
+        meshes[g] = mesh
+    faces = sum(int(model.mesh_facenum[model.geom_dataid[g]]) for g in range(first, first + model.body_geomnum[body])
+                if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH)
+    if not meshes or faces > MESH_PROBE_FACES:
+      continue  # convex meshes (every solid mode takes their own volume), or too costly to tell
+    com, inertia = _inertia_per_mass(model, body)
+    scale = math.sqrt(max(np.linalg.eigvalsh(inertia).max(), 1e-30))  # the radius of gyration, m
+    mode = None
+    for candidate in _MESH_INERTIA_MODES:
+      try:
+        probe = _body_at_one_density(model, body, candidate)
+      except ValueError:  # another geom of the body, not floating, that this mode cannot compile
+        probe = None
+      if probe is None:
+        break
+      if (np.abs(probe[0] - com).max() <= INERTIA_SHAPE_RTOL * scale
+          and np.abs(probe[1] - inertia).max() <= INERTIA_SHAPE_RTOL * scale**2):
+        mode = candidate
+        break
+    if mode not in ("legacy", "convex"):
+      continue  # exact, shell (a deliberate surface mass), masses or an inertia of the user's own
     default = " (MuJoCo's default)" if mode == "legacy" else ""
-    messages.append(
-      f"geom {geom_label(model, gid)}: MuJoCo compiled its mass and inertia under mesh inertia '{mode}'{default}, "
-      f"from a volume of {volume:.4g} m³, where its closed mesh encloses {enclosed:.4g} m³, the volume hydro "
-      f"floats: a mass from the geom's density is {volume / enclosed:.3g} times that density's (the body floats "
-      f"{'deeper' if volume > enclosed else 'higher'} than it would), and its inertia is not the mesh's (its roll "
-      "and pitch periods are off); give the mesh <mesh ... inertia=\"exact\"/>")
+    for g, mesh in meshes.items():
+      enclosed, by_mode = volumes[mesh]
+      volume = by_mode[mode]
+      if abs(volume / enclosed - 1.0) <= MESH_VOLUME_RTOL:
+        continue
+      messages.append(
+        f"geom {geom_label(model, g)}: MuJoCo compiled its mass and inertia under mesh inertia '{mode}'{default}, "
+        f"from a volume of {volume:.4g} m³, where its closed mesh encloses {enclosed:.4g} m³, the volume hydro "
+        f"floats: a mass from the geom's density is {volume / enclosed:.3g} times that density's (the body floats "
+        f"{'deeper' if volume > enclosed else 'higher'} than it would), and its inertia is not the mesh's (its "
+        "roll and pitch periods are off); give the mesh <mesh ... inertia=\"exact\"/>")
   return messages
 
 

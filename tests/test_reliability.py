@@ -10,6 +10,7 @@ import dataclasses
 import gc
 import math
 import os
+import re
 import struct
 import warnings
 
@@ -631,6 +632,32 @@ def test_no_mesh_inertia_warning_for_an_exact_shell_or_explicit_inertia(tmp_path
     warnings.simplefilter("always")
     mjfloat.Hydro(model, points=200)
   assert not [w for w in record if "mesh inertia" in str(w.message)]
+
+
+DECK = '<geom name="deck" type="box" size="0.4 1.2 0.05" pos="0.1 0.2 0.3" euler="0 5 10" density="{density}"/>'
+
+
+@pytest.mark.parametrize("mesh_attrs, deck_density, warns",
+                         [("", BOX_DENSITY, True), ('inertia="exact"', BOX_DENSITY, False), ("", 2 * BOX_DENSITY, False)],
+                         ids=["legacy", "exact", "deck_of_another_density"])
+def test_mesh_inertia_warning_on_a_body_of_several_geoms(tmp_path, mesh_attrs, deck_density, warns):
+  """The two hulls turned and moved in their body, under a deck box: MuJoCo's mode is told by the body's centre
+  of mass and inertia against its geoms' at one density; geoms of unequal density match no mode (no warning,
+  as MuJoCo's masses of the geoms are not known apart)."""
+  write_mesh(tmp_path / "two_hulls.obj", *MESHES["two_hulls"])
+  xml = mesh_xml("two_hulls.obj", tmp_path, mesh_attrs=mesh_attrs).replace(
+    '<geom name="hull" type="mesh" mesh="m"', '<geom name="hull" type="mesh" mesh="m" pos="0.2 -0.1 0" euler="3 4 30"')
+  xml = xml.replace("</body></worldbody>", DECK.format(density=deck_density) + "</body></worldbody>")
+  model = mujoco.MjModel.from_xml_string(xml)
+  with warnings.catch_warnings(record=True) as record:
+    warnings.simplefilter("always")
+    mjfloat.Hydro(model, points=200)
+  found = [str(w.message) for w in record if "mesh inertia" in str(w.message)]
+  if warns:
+    assert len(found) == 1 and re.search(r"geom 'hull': MuJoCo compiled its mass and inertia under mesh inertia "
+                                          r"'legacy' .*1\.067 m³.*0\.8 m³", found[0])
+  else:
+    assert not found
 
 
 def test_open_visual_mesh_floated_by_default_points_to_the_colliding_groups(tmp_path, floating):
