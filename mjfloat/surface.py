@@ -365,14 +365,15 @@ def _body_at_one_density(model: mujoco.MjModel, body: int, mode: str):
 
 
 def mesh_inertia_warnings(model: mujoco.MjModel, geom_ids) -> list[str]:
-  """For each body of the floating geoms that holds a non-convex mesh: whether MuJoCo compiled its mass under a
-  mesh inertia mode whose volume is not the one the closed mesh encloses. MuJoCo's default, 'legacy', sums
-  the tetrahedra from the mesh's centre by their absolute volume, so those of faces that look back towards the
-  centre add where they should subtract (a catamaran of two hulls in one mesh: 2.33 times its volume), and
-  'convex' takes the convex hull's; a mass from the geom's density is then that much too large, while hydro's
-  buoyancy is the enclosed volume's. The mode is recognised by the body's centre of mass and inertia per unit
-  mass, which are density-free, against those of its geoms at one density under each mode; a body whose geoms
-  differ in density, or that has an explicit <inertial>, matches none and is left alone."""
+  """For each body of the closed floating geoms ``geom_ids`` that holds a non-convex mesh: whether MuJoCo
+  compiled its mass under a mesh inertia mode whose volume is not the one the closed mesh encloses. MuJoCo's
+  default, 'legacy', sums the tetrahedra from the mesh's centre by their absolute volume, so those of faces
+  that look back towards the centre add where they should subtract (a catamaran of two hulls in one mesh:
+  2.33 times its volume), and 'convex' takes the convex hull's; a mass from the geom's density is then that
+  much too large, while hydro's buoyancy is the enclosed volume's. The mode is recognised by the body's centre
+  of mass and inertia per unit mass, which are density-free, against those of its geoms at one density under
+  each mode; a body whose geoms differ in density, or that has an explicit <inertial>, matches none and is left
+  alone."""
   messages = []
   volumes: dict[int, tuple[float, dict]] = {}  # per mesh: (enclosed volume, volume by mode)
   floating = set(int(g) for g in geom_ids)
@@ -380,8 +381,8 @@ def mesh_inertia_warnings(model: mujoco.MjModel, geom_ids) -> list[str]:
     if model.body_mass[body] <= 0:
       continue
     meshes = {}  # of this body's floating mesh geoms that are not convex: geom -> mesh
-    first = model.body_geomadr[body]
-    for g in sorted(floating & set(range(first, first + model.body_geomnum[body]))):
+    geoms = range(model.body_geomadr[body], model.body_geomadr[body] + model.body_geomnum[body])
+    for g in sorted(floating & set(geoms)):
       if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH:
         continue
       mesh = int(model.geom_dataid[g])
@@ -397,9 +398,9 @@ def mesh_inertia_warnings(model: mujoco.MjModel, geom_ids) -> list[str]:
       enclosed, by_mode = volumes[mesh]
       if by_mode and any(abs(by_mode[m] / enclosed - 1.0) > MESH_VOLUME_RTOL for m in ("legacy", "convex")):
         meshes[g] = mesh
-    faces = sum(int(model.mesh_facenum[model.geom_dataid[g]]) for g in range(first, first + model.body_geomnum[body])
-                if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH)
-    if not meshes or faces > MESH_PROBE_FACES:
+    body_faces = sum(int(model.mesh_facenum[model.geom_dataid[g]]) for g in geoms
+                     if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH)
+    if not meshes or body_faces > MESH_PROBE_FACES:
       continue  # convex meshes (every solid mode takes their own volume), or too costly to tell
     com, inertia = _inertia_per_mass(model, body)
     scale = math.sqrt(max(np.linalg.eigvalsh(inertia).max(), 1e-30))  # the radius of gyration, m
