@@ -499,10 +499,10 @@ MESHES = {
   "repeated_vertex": (BOX_VERTS, BOX_FACES + [(0, 0, 1)]),
   "single_triangle": ([(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)], [(0, 1, 2)]),
   "flat_sheet": ([(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (1.0, 1.0, 0.0), (0.0, 1.0, 0.0)], [(0, 1, 2), (0, 2, 3)]),
-  # Two boxes that share one vertical edge (and its two vertices): four triangles meet on that edge.
   # A catamaran's two hulls in one mesh, 1 m apart: MuJoCo's default ('legacy') mesh volume is 1.07 m³, not 0.8.
   "two_hulls": ([(x, y + s, z) for s in (1.0, -1.0) for x, y, z in BOX_VERTS],
                 BOX_FACES + [tuple(i + len(BOX_VERTS) for i in f) for f in BOX_FACES]),
+  # Two boxes that share one vertical edge (and its two vertices): four triangles meet on that edge.
   "bowtie": (BOX_VERTS + [(x + 1.0, y + 1.0, z) for x, y, z in BOX_VERTS[2:]],
              BOX_FACES + [tuple({0: 6, 1: 7}.get(i, i + 6) for i in f) for f in BOX_FACES]),
 }
