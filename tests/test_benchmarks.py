@@ -5,11 +5,14 @@ day someone runs it."""
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import warp as wp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+bench_cpu = pytest.importorskip("bench_cpu")
 bench_ocean = pytest.importorskip("bench_ocean")
+scenes = pytest.importorskip("scenes")
 
 SMALL_RESOLUTION = 64
 """FFT resolution of the benchmark smoke runs: the smallest allowed."""
@@ -25,3 +28,16 @@ def test_refresh_stage_times_names_every_launch_of_the_surface_refresh():
 @pytest.mark.parametrize("depth_layers", [True, False])
 def test_refresh_time_runs(depth_layers):
   assert bench_ocean.refresh_time(SMALL_RESOLUTION, wp.get_device("cpu"), depth_layers=depth_layers) > 0.0
+
+
+def test_cpu_benchmark_helpers_run(monkeypatch):
+  """``bench_cpu``'s three measurements, one round of a few steps each: each returns finite figures."""
+  monkeypatch.setattr(bench_cpu, "ROUNDS", 1)
+  body_us, fixed_us = bench_cpu.per_body(50, {"kind": "calm"}, 2)
+  assert np.isfinite(body_us) and np.isfinite(fixed_us)
+  rtf, nbody = bench_cpu.fleet_rtf(scenes.CPU_SCENES["fleet"], 0.01)
+  assert rtf > 0.0 and nbody == 25
+  spec = dict(scenes.CPU_SCENES["envs"], ocean={"kind": "fft", "wind_speed": 10.0, "resolution": SMALL_RESOLUTION})
+  times = bench_cpu.staggered_envs(spec, 1)
+  assert set(times) == {"1_env", f"{spec['envs']}_staggered", f"{spec['envs']}_staggered_two_slots"}
+  assert all(t > 0.0 for t in times.values())
