@@ -2,8 +2,10 @@
 
 Every floating geom becomes a closed, outward-oriented triangle set in its body's frame. At load each set
 is checked: manifold edges (each edge shared by exactly two triangles, with opposite orientation) and a
-positive signed volume. Degenerate triangles are dropped and counted. The per-body tables then give the
-geometric properties the force model needs: area, volume, centroid, and the equivalent ellipsoid.
+positive signed volume. Degenerate triangles are dropped and counted. A non-convex mesh whose mass MuJoCo took
+from another volume than the one it encloses (its default 'legacy' mesh inertia) is named in a warning
+(``mesh_inertia_warnings``). The per-body tables then give the geometric properties the force model needs:
+area, volume, centroid, and the equivalent ellipsoid.
 
 Geoms of one body may overlap (a capsule humanoid's torso, fins set into a hull). Each stays a closed
 surface, so that the pressure integral keeps no horizontal residual on calm water, and the union is
