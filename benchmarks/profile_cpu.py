@@ -11,7 +11,10 @@ FFT refresh is timed apart, per snapshot and per step at the ocean's rate.
 (clang's ``-debug-info-kind=line-tables-only``, same optimisation), its graph replayed under ``perf record -e
 cpu-clock``, each sample's address mapped by ``addr2line -i`` to the generated C++ and from there, through the
 ``<L n>`` comment that Warp writes above each statement, to the Python line. A sample in an inlined Warp
-builtin counts for the statement that calls it. Needs ``perf`` (linux-perf) and ``addr2line`` (binutils).
+builtin counts for the statement that calls it, and so may code of an inlined ``wp.func``: a large share at a
+call's line is not by itself the call's cost (8% at the ocean query's call line was not its argument copy:
+forcing the query inline gained nothing, ``results/speed_history.md``, session 15). Needs ``perf``
+(linux-perf) and ``addr2line`` (binutils).
 """
 
 import argparse
