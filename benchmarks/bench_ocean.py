@@ -52,8 +52,7 @@ def refresh_stage_times(n: int, device) -> dict:
   alone, by the recorded launches of ``Ocean._launch_refresh``: the spectrum, the FFT's stages, the packing;
   and, under choppy waves, the split grid's low-pass input, transform and packing, summed."""
   ocean, st = _one_slot_refresh(n, device, depth_layers=False)
-  vector_layout = not st.fft.tile_fft and not any(g[3].tile_fft for g in st.layer_groups)
-  groups = len(st.layer_groups) if vector_layout else 0  # then their inputs follow the spectrum
+  groups = len(st.layer_groups) if st.vector_layout else 0  # then their inputs follow the spectrum
   names = ("spectrum", *["split_grid"] * groups, *(stage.replace(" ", "_") for stage in st.fft.stages), "pack")
   names += ("split_grid",) * (len(st.commands) - len(names))
   assert len(st.layer_groups) == (ocean._split is not None), "the surface alone has no layer but the split grid"

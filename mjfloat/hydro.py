@@ -362,7 +362,7 @@ class Hydro:
         separator = "\n" if len(unusable) > 1 else "; "  # after a list of geoms, on a line of its own
         raise ValueError(f"{exc}{separator}{mjcf.default_selection_hint(model, unusable)}") from None
       raise
-    mesh_inertia = surface.mesh_inertia_warnings(model, [s.geom_id for s in self.surfaces if s.closed])
+    mesh_inertia = surface.mesh_inertia_warnings(model, self.surfaces)
     if mesh_inertia:
       warnings.warn("\n".join(mesh_inertia), stacklevel=2)
     if self.uncoupled_bodies:

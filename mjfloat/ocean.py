@@ -1719,6 +1719,12 @@ class _FFTDeviceState:
     self.graph = None  # a Warp graph of them, for host-driven refreshes on the CPU device
     self.invalidate_host_mirror()
 
+  @property
+  def vector_layout(self) -> bool:
+    """Whether the refresh runs in the CPU's vector layout (no tile FFT): the layers' inputs are then low-passed
+    from the surface's spectrum, launched right after it, instead of written by the spectrum kernel."""
+    return not self.fft.tile_fft and not any(g[3].tile_fft for g in self.layer_groups)
+
   def invalidate_host_mirror(self):
     """Forgets what the host knows of the slots (after a device-driven refresh changed them)."""
     self.host_snap = [_NO_SNAPSHOT] * self.grid.shape[0]  # the snapshot each slot holds, as ``slot_index``
@@ -2114,7 +2120,7 @@ class Ocean:
       fft = st.fft
       # The layers' inputs: 8 lanes at a time from the surface's in the CPU's vector layout, else cell by cell
       # from the spectrum kernel; either way before the surface's transform overwrites its input.
-      vector_layout = not fft.tile_fft and not any(g[3].tile_fft for g in st.layer_groups)
+      vector_layout = st.vector_layout
       if fft.tile_fft:
         spectrum = wp.launch(
           _spectrum_kernel, dim=(2, n // 2 + 1, n // _chunk(dev, n)),

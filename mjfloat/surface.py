@@ -325,14 +325,20 @@ _SOLID_GEOMS = {int(t) for t in (mujoco.mjtGeom.mjGEOM_SPHERE, mujoco.mjtGeom.mj
                                   mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_MESH)}
 
 
-def _mesh_volumes_by_mode(verts: np.ndarray, faces: np.ndarray) -> dict:
+def _add_probe_mesh(spec: mujoco.MjSpec, name: str, model: mujoco.MjModel, mesh: int, mode: str) -> None:
+  """Adds compiled mesh ``mesh`` of ``model`` to ``spec`` as ``name``, under mesh inertia ``mode``."""
+  verts, faces = mesh_arrays(model, mesh)
+  spec.add_mesh(name=name, uservert=verts.ravel().tolist(), userface=faces.ravel().tolist(),
+                inertia=_MESH_INERTIA_MODES[mode])
+
+
+def _mesh_volumes_by_mode(model: mujoco.MjModel, mesh: int) -> dict:
   """The volumes (m³) that MuJoCo's 'legacy' and 'convex' mesh inertia give a closed mesh's mass at unit
   density, from one compile ('exact' takes the enclosed volume, 'shell' none)."""
   spec = mujoco.MjSpec()
   modes = ("legacy", "convex")
   for name in modes:
-    spec.add_mesh(name=name, uservert=verts.ravel().tolist(), userface=faces.ravel().tolist(),
-                  inertia=_MESH_INERTIA_MODES[name])
+    _add_probe_mesh(spec, name, model, mesh, name)
     spec.worldbody.add_body(name=name).add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name, density=1.0)
   probe = spec.compile()
   return {name: float(probe.body_mass[b]) for b, name in enumerate(modes, start=1)}
@@ -346,64 +352,60 @@ def _inertia_per_mass(model: mujoco.MjModel, body: int) -> tuple[np.ndarray, np.
   return np.array(model.body_ipos[body]), rot @ np.diag(model.body_inertia[body]) @ rot.T / model.body_mass[body]
 
 
+def _body_geoms(model: mujoco.MjModel, body: int) -> range:
+  return range(model.body_geomadr[body], model.body_geomadr[body] + model.body_geomnum[body])
+
+
 def _body_at_one_density(model: mujoco.MjModel, body: int, mode: str):
   """The centre of mass and inertia per unit mass (``_inertia_per_mass``) that MuJoCo gives ``body`` with every
   geom at one density and every mesh under inertia ``mode``; None if a geom is not a solid that takes a mass."""
   spec = mujoco.MjSpec()
   probe_body = spec.worldbody.add_body()
-  for g in range(model.body_geomadr[body], model.body_geomadr[body] + model.body_geomnum[body]):
+  for g in _body_geoms(model, body):
     kind = int(model.geom_type[g])
     if kind not in _SOLID_GEOMS:
       return None
     geom = dict(type=mujoco.mjtGeom(kind), pos=model.geom_pos[g], quat=model.geom_quat[g], size=model.geom_size[g],
                 density=1.0)
     if kind == mujoco.mjtGeom.mjGEOM_MESH:
-      verts, faces = mesh_arrays(model, int(model.geom_dataid[g]))
-      spec.add_mesh(name=f"m{g}", uservert=verts.ravel().tolist(), userface=faces.ravel().tolist(),
-                    inertia=_MESH_INERTIA_MODES[mode])
+      _add_probe_mesh(spec, f"m{g}", model, int(model.geom_dataid[g]), mode)
       geom["meshname"] = f"m{g}"
     probe_body.add_geom(**geom)
   return _inertia_per_mass(spec.compile(), 1)
 
 
-def mesh_inertia_warnings(model: mujoco.MjModel, geom_ids) -> list[str]:
-  """For each body of the closed floating geoms ``geom_ids`` that holds a non-convex mesh: whether MuJoCo
-  compiled its mass under a mesh inertia mode whose volume is not the one the closed mesh encloses. MuJoCo's
-  default, 'legacy', sums the tetrahedra from the mesh's centre by their absolute volume, so those of faces
-  that look back towards the centre add where they should subtract (a catamaran of two hulls in one mesh:
-  2.33 times its volume), and 'convex' takes the convex hull's; a mass from the geom's density is then that
-  much too large, while hydro's buoyancy is the enclosed volume's. The mode is recognised by the body's centre
-  of mass and inertia per unit mass, which are density-free, against those of its geoms at one density under
-  each mode; a body whose geoms differ in density, or that has an explicit <inertial>, matches none and is left
-  alone."""
+def mesh_inertia_warnings(model: mujoco.MjModel, surfaces) -> list[str]:
+  """For each body of the closed floating ``surfaces`` (``GeomSurface``) that holds a non-convex mesh: whether
+  MuJoCo compiled its mass under a mesh inertia mode whose volume is not the one the closed mesh encloses.
+  MuJoCo's default, 'legacy', sums the tetrahedra from the mesh's centre by their absolute volume, so those of
+  faces that look back towards the centre add where they should subtract (a catamaran of two hulls in one
+  mesh: 2.33 times its volume), and 'convex' takes the convex hull's; a mass from the geom's density is then
+  that much too large, while hydro's buoyancy is the enclosed volume's. The mode is recognised by the body's
+  centre of mass and inertia per unit mass, which are density-free, against those of its geoms at one density
+  under each mode; a body whose geoms differ in density, or that has an explicit <inertial>, matches none and
+  is left alone."""
   messages = []
-  volumes: dict[int, tuple[float, dict]] = {}  # per mesh: (enclosed volume, volume by mode)
-  floating = set(int(g) for g in geom_ids)
-  for body in sorted({int(model.geom_bodyid[g]) for g in floating}):
-    if model.body_mass[body] <= 0:
+  volumes: dict[int, dict] = {}  # per mesh: volume by mode
+  candidates = collections.defaultdict(dict)  # body -> {geom: (mesh, enclosed volume)} of non-convex meshes
+  for surf in surfaces:
+    g = surf.geom_id
+    if not surf.closed or model.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH or model.body_mass[surf.body_id] <= 0:
       continue
-    meshes = {}  # of this body's floating mesh geoms that are not convex: geom -> mesh
-    geoms = range(model.body_geomadr[body], model.body_geomadr[body] + model.body_geomnum[body])
-    for g in sorted(floating & set(geoms)):
-      if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH:
-        continue
-      mesh = int(model.geom_dataid[g])
-      if model.mesh_facenum[mesh] > MESH_PROBE_FACES:
-        continue
-      if mesh not in volumes:
-        verts, faces = mesh_arrays(model, mesh)
-        enclosed = _mesh_volume(verts, faces)
-        try:  # advice only: a mesh that MuJoCo compiles under one mode may fail under another
-          volumes[mesh] = (enclosed, _mesh_volumes_by_mode(verts, faces) if enclosed > 0.0 else {})
-        except ValueError:
-          volumes[mesh] = (enclosed, {})
-      enclosed, by_mode = volumes[mesh]
-      if by_mode and any(abs(by_mode[m] / enclosed - 1.0) > MESH_VOLUME_RTOL for m in ("legacy", "convex")):
-        meshes[g] = mesh
-    body_faces = sum(int(model.mesh_facenum[model.geom_dataid[g]]) for g in geoms
+    mesh = int(model.geom_dataid[g])
+    if model.mesh_facenum[mesh] > MESH_PROBE_FACES:
+      continue
+    if mesh not in volumes:
+      try:  # advice only: a mesh that MuJoCo compiles under one mode may fail under another
+        volumes[mesh] = _mesh_volumes_by_mode(model, mesh)
+      except ValueError:
+        volumes[mesh] = {}
+    if any(abs(v / surf.volume - 1.0) > MESH_VOLUME_RTOL for v in volumes[mesh].values()):
+      candidates[surf.body_id][g] = (mesh, surf.volume)
+  for body, meshes in sorted(candidates.items()):  # bodies with no such mesh: every solid mode takes its volume
+    body_faces = sum(int(model.mesh_facenum[model.geom_dataid[g]]) for g in _body_geoms(model, body)
                      if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH)
-    if not meshes or body_faces > MESH_PROBE_FACES:
-      continue  # convex meshes (every solid mode takes their own volume), or too costly to tell
+    if body_faces > MESH_PROBE_FACES:
+      continue  # too costly to tell
     com, inertia = _inertia_per_mass(model, body)
     scale = math.sqrt(max(np.linalg.eigvalsh(inertia).max(), 1e-30))  # the radius of gyration, m
     mode = None
@@ -421,9 +423,8 @@ def mesh_inertia_warnings(model: mujoco.MjModel, geom_ids) -> list[str]:
     if mode not in ("legacy", "convex"):
       continue  # exact, shell (a deliberate surface mass), masses or an inertia of the user's own
     default = " (MuJoCo's default)" if mode == "legacy" else ""
-    for g, mesh in meshes.items():
-      enclosed, by_mode = volumes[mesh]
-      volume = by_mode[mode]
+    for g, (mesh, enclosed) in sorted(meshes.items()):
+      volume = volumes[mesh][mode]
       if abs(volume / enclosed - 1.0) <= MESH_VOLUME_RTOL:
         continue
       messages.append(

@@ -517,23 +517,25 @@ def mesh_xml(file, meshdir, scale=1.0, mesh_attrs="", inertial="", timestep=0.00
   <geom name="hull" type="mesh" mesh="m" density="{BOX_DENSITY}"/></body></worldbody></mujoco>"""
 
 
-def check_floats_at_archimedes(model, data, hydro, scale=1.0, seconds=3.0, rtol=ARCHIMEDES_RTOL):
-  top, height = BOX_HALF[2] * scale, 2 * BOX_HALF[2] * scale
+def settled_draft(model, data, hydro, seconds, parts, top=BOX_HALF[2]):
+  """Depth (m) of the mesh box's bottom under calm water, averaged over the last 1/``parts`` of a ``seconds`` run
+  from the model's initial state, whose top is ``top`` m over the body's origin; the run stays healthy."""
   z = []
   run(model, data, seconds, every=1, sample=lambda i: z.append(data.qpos[2]))
   assert_healthy(data, hydro)
-  draft = top - np.mean(z[-len(z) // 5:])
-  assert draft == pytest.approx(height * BOX_DENSITY / RHO, rel=rtol)
+  return top - np.mean(z[-(len(z) // parts):])
+
+
+def check_floats_at_archimedes(model, data, hydro, scale=1.0, seconds=3.0, rtol=ARCHIMEDES_RTOL):
+  draft = settled_draft(model, data, hydro, seconds, 5, top=BOX_HALF[2] * scale)
+  assert draft == pytest.approx(2 * BOX_HALF[2] * scale * BOX_DENSITY / RHO, rel=rtol)
 
 
 def check_floats_at_its_compiled_mass(model, data, hydro, seconds=6.0):
   """The draft of the body's mass as MuJoCo compiled it, on the waterplane of ``two_hulls``, over the last
   third of the run: its heave, of about a second's period, is lightly damped."""
-  z = []
-  run(model, data, seconds, every=1, sample=lambda i: z.append(data.qpos[2]))
-  assert_healthy(data, hydro)
   waterplane = 2 * (2 * BOX_HALF[0]) * (2 * BOX_HALF[1])
-  draft = BOX_HALF[2] - np.mean(z[-len(z) // 3:])
+  draft = settled_draft(model, data, hydro, seconds, 3)
   assert draft == pytest.approx(model.body_mass[1] / (RHO * waterplane), rel=ARCHIMEDES_RTOL)
 
 
