@@ -8,12 +8,14 @@ kernels it skips read the workspace that a full evaluation left, so each one see
 FFT refresh is timed apart, per snapshot and per step at the ocean's rate.
 
 ``--lines KERNEL`` profiles one kernel by source line instead: the forces module is built with a line table
-(clang's ``-debug-info-kind=line-tables-only``, same optimisation), its graph replayed under ``perf record -e
-cpu-clock``, each sample's address mapped by ``addr2line -i`` to the generated C++ and from there, through the
-``<L n>`` comment that Warp writes above each statement, to the Python line. A sample in an inlined Warp
-builtin counts for the statement that calls it, and so may code of an inlined ``wp.func``: a large share at a
-call's line is not by itself the call's cost (8% at the ocean query's call line was not its argument copy:
-forcing the query inline gained nothing, ``results/speed_history.md``, session 15). Needs ``perf``
+(clang's ``-debug-info-kind=line-tables-only`` added to the module's own compiler flags, so the same code),
+its graph replayed under ``perf record -e cpu-clock``, each sample's address mapped by ``addr2line -i`` to the
+generated C++ and from there, through the ``<L n>`` comment that Warp writes above each statement, to the
+Python line. It prints the kernel's time per replay, to compare with the timed build's. A sample in an inlined
+Warp builtin counts for the statement that calls it, and so may code of an inlined ``wp.func``: a large share
+at a call's line is not by itself the call's cost. (Until session 16 the line-table build replaced the forces
+module's flags with Warp's defaults: its ocean query went out of line and copied the 1072-byte ``OceanData``
+per point, which the timed build does not; a calm-water point kernel ran 461 against 218 µs.) Needs ``perf``
 (linux-perf) and ``addr2line`` (binutils).
 """
 
@@ -164,7 +166,8 @@ def main():
   wp.config.log_level = wp.LOG_WARNING
   if args.lines:
     module = wp.get_module(forces.__name__)
-    module.options["cpu_compiler_flags"] = f"{wp.config.cpu_compiler_flags or ''} {LINE_TABLE_FLAG}"
+    flags = module.options.get("cpu_compiler_flags") or wp.config.cpu_compiler_flags or ""
+    module.options["cpu_compiler_flags"] = f"{flags} {LINE_TABLE_FLAG}"
   spec = CPU_SCENES[args.scene]
   model = load(spec["mjcf"])
   model.opt.timestep = spec.get("timestep", model.opt.timestep)
