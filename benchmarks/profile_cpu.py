@@ -109,6 +109,13 @@ def _python_line(cpp_lines: list[str], line: int) -> tuple[str, int, str]:
   return "?", 0, "?"
 
 
+def add_line_table(module):
+  """Adds the line-table flag to ``module``'s own CPU compiler flags (Warp's defaults where it sets none), so
+  that the profiled build is the timed one."""
+  flags = module.options.get("cpu_compiler_flags") or wp.config.cpu_compiler_flags or ""
+  module.options["cpu_compiler_flags"] = f"{flags} {LINE_TABLE_FLAG}"
+
+
 def line_profile(hook, launch, key: str, seconds: float):
   """Prints the share of ``key``'s CPU time per Python source line (see the module docstring)."""
   missing = [tool for tool in ("perf", "addr2line", "nm") if shutil.which(tool) is None]
@@ -165,9 +172,7 @@ def main():
   args = ap.parse_args()
   wp.config.log_level = wp.LOG_WARNING
   if args.lines:
-    module = wp.get_module(forces.__name__)
-    flags = module.options.get("cpu_compiler_flags") or wp.config.cpu_compiler_flags or ""
-    module.options["cpu_compiler_flags"] = f"{flags} {LINE_TABLE_FLAG}"
+    add_line_table(wp.get_module(forces.__name__))
   spec = CPU_SCENES[args.scene]
   model = load(spec["mjcf"])
   model.opt.timestep = spec.get("timestep", model.opt.timestep)

@@ -12,6 +12,7 @@ import warp as wp
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 bench_cpu = pytest.importorskip("bench_cpu")
 bench_ocean = pytest.importorskip("bench_ocean")
+profile_cpu = pytest.importorskip("profile_cpu")
 scenes = pytest.importorskip("scenes")
 
 SMALL_RESOLUTION = 64
@@ -41,3 +42,15 @@ def test_cpu_benchmark_helpers_run(monkeypatch):
   times = bench_cpu.staggered_envs(spec, 1)
   assert set(times) == {"1_env", f"{spec['envs']}_staggered", f"{spec['envs']}_staggered_two_slots"}
   assert all(t > 0.0 for t in times.values())
+
+
+def test_line_profile_builds_with_the_forces_modules_own_flags():
+  """``profile_cpu.py --lines`` profiles the build that is timed: the forces module's flags (its inlining
+  thresholds) plus the line table, not Warp's defaults (whose build ran a calm point kernel 2.1× slower)."""
+  from mjfloat import forces
+
+  class Module:  # a stand-in: changing the real module's options would rebuild it for the rest of the session
+    options = {"cpu_compiler_flags": forces.CPU_COMPILER_FLAGS}
+
+  profile_cpu.add_line_table(Module)
+  assert Module.options["cpu_compiler_flags"] == f"{forces.CPU_COMPILER_FLAGS} {profile_cpu.LINE_TABLE_FLAG}"
