@@ -12,7 +12,9 @@ rows y, columns x out. Two implementations compute the same transform, each the 
   by the compiler, AVX2 on x86). A column pass is an iterative radix-4 decimation-in-time FFT (two radix-2
   stages fused; Cooley & Tukey 1965; e.g. Van Loan 1992, *Computational Frameworks for the FFT*, §1.4)
   over rows taken in bit-reversed order, with twiddles read from a float64-accurate table. A transpose
-  between the two column passes puts the rows back into bit-reversed order for the second.
+  between the two column passes puts the rows back into bit-reversed order for the second. Warp has no lane
+  shuffle, so the transpose (and the ocean's pack of the results into grid nodes) moves 8×8 tiles through
+  registers in native snippets (``wp.func_native``) of clang vector shuffles, with a scalar branch for NVRTC.
 """
 
 from __future__ import annotations
@@ -138,10 +140,73 @@ def _column_ifft_kernel(
     h = h * 4
 
 
-@wp.func
-def _gather_rows(src: wp.array3d(dtype=float), b: int, r0: int, c: int) -> lane_vector:
-  return lane_vector(src[b, r0, c], src[b, r0 + 1, c], src[b, r0 + 2, c], src[b, r0 + 3, c], src[b, r0 + 4, c],
-                     src[b, r0 + 5, c], src[b, r0 + 6, c], src[b, r0 + 7, c])
+SCALAR_SNIPPETS_MACRO = "MJFLOAT_SCALAR_SNIPPETS"
+"""A macro that, defined at compile time, makes the native snippets below take their scalar branch, as under
+a compiler other than clang (NVRTC): the tests build them so on the CPU to check that branch."""
+
+VECTOR_BRANCH_CPP = f"#if defined(__clang__) && !defined(__CUDA_ARCH__) && !defined({SCALAR_SNIPPETS_MACRO})"
+"""The preprocessor test of a native snippet's vector branch; its ``#else`` is the scalar one."""
+
+VECTOR_TYPE_CPP = "typedef float mjf_v8 __attribute__((vector_size(32)));"
+"""Clang's 8-float vector type (one AVX2 register), for the native snippets below."""
+
+TRANSPOSE_8X8_CPP = """
+mjf_v8 t[8], u[8], w[8];
+for (int i = 0; i < 8; i += 2) {  // interleave the floats of row pairs
+  t[i] = __builtin_shufflevector(v[i], v[i + 1], 0, 8, 1, 9, 4, 12, 5, 13);
+  t[i + 1] = __builtin_shufflevector(v[i], v[i + 1], 2, 10, 3, 11, 6, 14, 7, 15);
+}
+for (int i = 0; i < 8; i += 4) {  // then their float pairs
+  u[i] = __builtin_shufflevector(t[i], t[i + 2], 0, 1, 8, 9, 4, 5, 12, 13);
+  u[i + 1] = __builtin_shufflevector(t[i], t[i + 2], 2, 3, 10, 11, 6, 7, 14, 15);
+  u[i + 2] = __builtin_shufflevector(t[i + 1], t[i + 3], 0, 1, 8, 9, 4, 5, 12, 13);
+  u[i + 3] = __builtin_shufflevector(t[i + 1], t[i + 3], 2, 3, 10, 11, 6, 7, 14, 15);
+}
+for (int j = 0; j < 4; ++j) {  // then the 128-bit halves: w[j] holds element j of every v
+  w[j] = __builtin_shufflevector(u[j], u[j + 4], 0, 1, 2, 3, 8, 9, 10, 11);
+  w[j + 4] = __builtin_shufflevector(u[j], u[j + 4], 4, 5, 6, 7, 12, 13, 14, 15);
+}
+"""
+"""C++ statements that transpose the 8×8 floats of ``mjf_v8 v[8]`` into ``w[8]`` (w[j][i] = v[i][j]) with 24
+shuffles in three rounds of pairs (the classic AVX 8×8 transpose), for clang's ``__builtin_shufflevector``.
+Warp has no lane shuffle: built from extracted elements, the same transpose compiled to one scalar load and
+store per float."""
+
+_TRANSPOSE_COLUMNS_CPP = f"""
+{VECTOR_BRANCH_CPP}
+{VECTOR_TYPE_CPP}
+const int row_blocks = dst_re.shape[2];
+for (int part = 0; part < 2; ++part) {{
+  const wp::array_t<wp::float32>& src = part == 0 ? src_re : src_im;
+  const wp::array_t<wp::vec_t<8, wp::float32>>& dst = part == 0 ? dst_re : dst_im;
+  for (int rb = 0; rb < row_blocks; ++rb) {{
+    mjf_v8 v[8];
+    for (int i = 0; i < 8; ++i) __builtin_memcpy(&v[i], &wp::index(src, b, 8 * rb + i, c0), 32);
+    {TRANSPOSE_8X8_CPP}
+    for (int j = 0; j < 8; ++j) __builtin_memcpy(&wp::index(dst, b, wp::index(bit_reverse, c0 + j), rb), &w[j], 32);
+  }}
+}}
+#else
+for (int rb = 0; rb < dst_re.shape[2]; ++rb)
+  for (int j = 0; j < 8; ++j) {{
+    const int row = wp::index(bit_reverse, c0 + j);
+    for (int i = 0; i < 8; ++i) {{
+      wp::index(dst_re, b, row, rb).c[i] = wp::index(src_re, b, 8 * rb + i, c0 + j);
+      wp::index(dst_im, b, row, rb).c[i] = wp::index(src_im, b, 8 * rb + i, c0 + j);
+    }}
+  }}
+#endif
+"""
+
+
+@wp.func_native(_TRANSPOSE_COLUMNS_CPP)
+def _transpose_columns(src_re: wp.array3d(dtype=float), src_im: wp.array3d(dtype=float),
+                       bit_reverse: wp.array(dtype=int), b: int, c0: int, dst_re: wp.array3d(dtype=lane_vector),
+                       dst_im: wp.array3d(dtype=lane_vector)):
+  """dst[b, bit_reverse[c], r] = src[b, r, c] for the 8 columns c0…c0 + 7 and every row r: 8×8 tiles down
+  the columns, each loaded as 8 vectors, transposed in registers (``TRANSPOSE_8X8_CPP``) and stored as 8
+  vectors; scalar where the compiler is not clang (NVRTC)."""
+  ...
 
 
 @wp.kernel
@@ -150,17 +215,14 @@ def _transpose_kernel(
   dirty: wp.array(dtype=int), group: int,
   dst_re: wp.array3d(dtype=lane_vector), dst_im: wp.array3d(dtype=lane_vector),
 ):
-  """dst[b, bit_reverse[c], r] = src[b, r, c] for the 8 rows r of ``row_block``: each vector gathers one
-  column of them. (Swapping 8×8 tiles of vectors compiled to scalar moves all the same, one load and one
-  store per float: 1.5× slower.)"""
-  b, row_block = wp.tid()
+  """dst[b, bit_reverse[c], r] = src[b, r, c], 8 columns per thread (``_transpose_columns``). Down the
+  columns, so that each thread's stores run along 8 rows of the output, not across all of them: on one core,
+  0.12 against 0.24 ms for three 256² blocks (the rows gathered lane by lane, 8 rows per thread, before;
+  the same order with the register transpose 0.21 ms)."""
+  b, strip = wp.tid()
   if dirty[b // group] == 0:
     return
-  r0 = row_block * LANES
-  for c in range(src_re.shape[2]):
-    row = bit_reverse[c]
-    dst_re[b, row, row_block] = _gather_rows(src_re, b, r0, c)
-    dst_im[b, row, row_block] = _gather_rows(src_im, b, r0, c)
+  _transpose_columns(src_re, src_im, bit_reverse, b, strip * LANES, dst_re, dst_im)
 
 
 @wp.kernel

@@ -23,7 +23,8 @@ from typing import Any, Sequence
 import numpy as np
 import warp as wp
 
-from mjfloat.fft import LANES, InverseFFT2, lane_vector, storage_floats, typed_view
+from mjfloat.fft import (LANES, TRANSPOSE_8X8_CPP, VECTOR_BRANCH_CPP, VECTOR_TYPE_CPP, InverseFFT2, lane_vector,
+                         storage_floats, typed_view)
 from mjfloat.types import (FLOAT32_MAX, HOST_KERNEL_LOCK, SPECTRA, WIND_SPEED_RANGE, FFTOption, GerstnerWave,
                            OceanData, OceanKind, check_flag, check_range, finite3, finite_time, vec5, vec6)
 
@@ -759,6 +760,60 @@ def _pack_kernel(
   for ix in range(c * chunk, (c + 1) * chunk):
     grid_out[out + ix] = vec6(field_re[r, ix], field_re[r + n, ix], field_im[r + n, ix], field_im[r, ix],
                               field_re[r + 2 * n, ix], field_im[r + 2 * n, ix])
+
+
+_PACK_ROW_CPP = f"""
+{VECTOR_BRANCH_CPP}
+{VECTOR_TYPE_CPP}
+mjf_v8 v[8];
+v[6] = v[7] = mjf_v8{{0, 0, 0, 0, 0, 0, 0, 0}};
+for (int ix = 0; ix < n; ix += 8) {{
+  __builtin_memcpy(&v[0], &wp::index(field_re, r, ix), 32);  // the node order of vec6
+  __builtin_memcpy(&v[1], &wp::index(field_re, r + n, ix), 32);
+  __builtin_memcpy(&v[2], &wp::index(field_im, r + n, ix), 32);
+  __builtin_memcpy(&v[3], &wp::index(field_im, r, ix), 32);
+  __builtin_memcpy(&v[4], &wp::index(field_re, r + 2 * n, ix), 32);
+  __builtin_memcpy(&v[5], &wp::index(field_im, r + 2 * n, ix), 32);
+  {TRANSPOSE_8X8_CPP}
+  for (int j = 0; j < 8; ++j) __builtin_memcpy(&wp::index(grid_out, out + ix + j), &w[j], 24);
+}}
+#else
+for (int ix = 0; ix < n; ++ix) {{
+  wp::vec_t<6, wp::float32>& node = wp::index(grid_out, out + ix);
+  node.c[0] = wp::index(field_re, r, ix);
+  node.c[1] = wp::index(field_re, r + n, ix);
+  node.c[2] = wp::index(field_im, r + n, ix);
+  node.c[3] = wp::index(field_im, r, ix);
+  node.c[4] = wp::index(field_re, r + 2 * n, ix);
+  node.c[5] = wp::index(field_im, r + 2 * n, ix);
+}}
+#endif
+"""
+
+
+@wp.func_native(_PACK_ROW_CPP)
+def _pack_row(field_re: wp.array2d(dtype=float), field_im: wp.array2d(dtype=float), r: int, n: int, out: int,
+              grid_out: wp.array(dtype=vec6)):
+  """``_pack_kernel``'s row: grid_out[out + ix] for ix < n from row r of the three packed fields, 8 nodes at a
+  time, their 6 fields loaded as vectors and transposed in registers (``fft.TRANSPOSE_8X8_CPP``). The rows
+  must be contiguous floats (the CPU's vector layout) and n a multiple of 8."""
+  ...
+
+
+@wp.kernel
+def _pack_rows_kernel(
+  field_re: wp.array2d(dtype=float), field_im: wp.array2d(dtype=float), dirty: wp.array(dtype=int),
+  target: wp.array(dtype=int), n: int, count: int, first: int, grid_shape: wp.array(dtype=wp.vec2i),
+  grid_out: wp.array(dtype=vec6)
+):
+  """``_pack_kernel`` a row per thread through ``_pack_row``, for the CPU's vector layout: on one core 0.09
+  against 0.21 ms for a 256² snapshot (which gathered and stored each node's six floats one at a time)."""
+  sq, iy = wp.tid()
+  s = sq / count
+  if dirty[s] == 0:
+    return
+  out = grid_shape[first + sq - s * count][0] + target[s] * n * n + iy * n
+  _pack_row(field_re, field_im, sq * 3 * n + iy, n, out, grid_out)
 
 
 def _chunk(device, n: int) -> int:
@@ -2132,23 +2187,25 @@ class Ocean:
         spectrum = wp.launch(_spectrum_lanes_kernel, dim=(2, n),
                              inputs=[*st.lane_tables, st.work_index, st.dirty, self.option.ocean_dt, n, fft.in_row],
                              outputs=list(fft.in_lanes), device=dev, record_cmd=True)
+      def pack(transform, blocks: int, size: int, count: int, first: int, shape: wp.array, grid: wp.array):
+        fields = [transform.out_re, transform.out_im, st.dirty, st.target, size, count, first]
+        chunk = _chunk(dev, size)
+        if vector_layout and chunk == size:  # whole rows of contiguous floats: 8 nodes at a time
+          return wp.launch(_pack_rows_kernel, dim=(blocks, size), inputs=[*fields, shape, grid], device=dev,
+                           record_cmd=True)
+        return wp.launch(_pack_kernel, dim=(blocks, size, size // chunk), inputs=[*fields, chunk, shape, grid],
+                         device=dev, record_cmd=True)
+
       st.commands = [
         spectrum,
         *[transform.low_pass_from(fft, weight, 3, count, st.dirty, record_cmd=True)
           for _, _, count, transform, weight in st.layer_groups if vector_layout],
         *fft.launches(st.dirty, group=3, record_cmd=True),
-        wp.launch(_pack_kernel, dim=(2, n, n // _chunk(dev, n)),
-                  inputs=[fft.out_re, fft.out_im, st.dirty, st.target, n, 1, 0, _chunk(dev, n), st.grid_shape,
-                          st.grid_nodes], device=dev, record_cmd=True),
+        pack(fft, 2, n, 1, 0, st.grid_shape, st.grid_nodes),
       ]
       for nl, first, count, transform, _ in st.layer_groups:  # the fields at depth
-        chunk = _chunk(dev, nl)
-        st.commands += [
-          *transform.launches(st.dirty, group=3 * count, record_cmd=True),
-          wp.launch(_pack_kernel, dim=(2 * count, nl, nl // chunk),
-                    inputs=[transform.out_re, transform.out_im, st.dirty, st.target, nl, count, first, chunk,
-                            st.layer_shape, st.layer_grid], device=dev, record_cmd=True),
-        ]
+        st.commands += [*transform.launches(st.dirty, group=3 * count, record_cmd=True),
+                        pack(transform, 2 * count, nl, count, first, st.layer_shape, st.layer_grid)]
     if replay and st.graph is not None:
       wp.capture_launch(st.graph)
       return

@@ -1,5 +1,6 @@
 """The ocean against its spectrum, linear wave theory and brute force; bad input; determinism."""
 
+import contextlib
 import functools
 import math
 import warnings
@@ -41,10 +42,11 @@ def _grid_points(size, n):
   ("cpu", False), ("cpu", True),
   pytest.param("cuda:0", True, marks=pytest.mark.skipif(not wp.get_cuda_device_count(), reason="needs a CUDA device")),
 ], ids=["cpu-vector_passes", "cpu-tile_fft", "cuda-tile_fft"])
-@pytest.mark.parametrize("n", [64, 128, 256])
+@pytest.mark.parametrize("n", [8, 16, 64, 128, 256])
 def test_inverse_fft_matches_numpy(n, device, tile_fft):
   """Both implementations (the tile FFT is CUDA's, run on the CPU device too); odd and even powers of two
-  (a lone radix-2 stage or none); blocks not flagged dirty are left alone."""
+  (a lone radix-2 stage or none), down to one 8×8 tile of the vector layout's transpose; blocks not flagged
+  dirty are left alone."""
   blocks = 4
   rng = np.random.default_rng(n)
   data = (rng.standard_normal((blocks, n, n)) + 1j * rng.standard_normal((blocks, n, n))).astype(np.complex64)
@@ -85,6 +87,56 @@ def test_ocean_through_cuda_layouts_matches_the_cpu_layout(monkeypatch, tile_fft
   assert ocean._state("cpu").fft.tile_fft == tile_fft and len(ocean._layers) > 1
   scale = np.abs(vector).max(axis=0)
   assert np.abs(other - vector).max(axis=0) / scale == pytest.approx(0.0, abs=FFT_PARITY_RTOL)
+
+
+@wp.func_native(f"""
+#ifdef {fft_mod.SCALAR_SNIPPETS_MACRO}
+out[0] = 1;
+#else
+out[0] = 0;
+#endif
+""")
+def _scalar_snippets_probe(out: wp.array(dtype=int)):
+  ...
+
+
+@wp.kernel(module="unique")
+def _scalar_snippets_probe_kernel(out: wp.array(dtype=int)):
+  _scalar_snippets_probe(out)
+
+
+@contextlib.contextmanager
+def scalar_snippets():
+  """Within the block, the fft and ocean modules (and the probe kernel's) are built on the CPU with
+  ``fft.SCALAR_SNIPPETS_MACRO`` defined, so that their native snippets take the scalar branch that NVRTC
+  compiles."""
+  modules = [fft_mod, ocean_mod, _scalar_snippets_probe_kernel.module]
+  saved = [wp.get_module_options(m).get("cpu_compiler_flags") for m in modules]
+  try:
+    for module, flags in zip(modules, saved):
+      defined = f"{flags or wp.config.cpu_compiler_flags or ''} -D{fft_mod.SCALAR_SNIPPETS_MACRO}"
+      wp.set_module_options({"cpu_compiler_flags": defined}, module)
+    yield
+  finally:
+    for module, flags in zip(modules, saved):
+      wp.set_module_options({"cpu_compiler_flags": flags}, module)
+
+
+def test_native_snippets_scalar_branch_matches_the_vector_one():
+  """The vector layout's transpose and row pack (clang's vector shuffles on the CPU) through their scalar
+  branch, which a CUDA build of the same kernels compiles: the same inverse FFT as numpy's, and the same water,
+  to the bit, as the vector branch's (both only move floats)."""
+  kw = dict(wind_speed=9.0, resolution=64, size=128.0, seed=4)
+  rng = np.random.default_rng(3)
+  xyz = np.concatenate([rng.uniform(0, 128, (200, 2)), rng.uniform(-40.0, 0.0, (200, 1))], axis=1)
+  vector = mjfloat.Ocean.fft(**kw).query(xyz, 12.34)
+  probe = wp.zeros(1, dtype=int)
+  with scalar_snippets():
+    wp.launch(_scalar_snippets_probe_kernel, dim=1, outputs=[probe])
+    test_inverse_fft_matches_numpy(16, "cpu", False)
+    scalar = mjfloat.Ocean.fft(**kw).query(xyz, 12.34)
+  assert probe.numpy()[0] == 1  # the macro reached the compiler
+  np.testing.assert_array_equal(scalar, vector)
 
 
 def test_low_pass_takes_the_coarse_grids_wavenumbers_from_the_fine_one():
