@@ -750,7 +750,8 @@ def _pack_kernel(
 ):
   """Grid ``first`` + q (``grid_shape``: its offset in ``grid_out`` and n) gets at slot target[s], node
   (iy, ix), (η, Dx, Dy, ∂η/∂t, ∂Dx/∂t, ∂Dy/∂t) of work block s from the three packed fields of its transform's
-  blocks s·3·count + 3q…, which the inverse FFT left as [iy, ix]. (The surface: one grid, count 1.)"""
+  blocks s·3·count + 3q…, which the inverse FFT left as [iy, ix]. (The surface: one grid, count 1.) For the
+  tile FFT's layout (CUDA's) and cells per thread; the CPU's vector layout takes ``_pack_rows_kernel``."""
   sq, iy, c = wp.tid()
   s = sq / count
   if dirty[s] == 0:
@@ -766,7 +767,7 @@ _PACK_ROW_CPP = f"""
 {VECTOR_BRANCH_CPP}
 {VECTOR_TYPE_CPP}
 mjf_v8 v[8];
-v[6] = v[7] = mjf_v8{{0, 0, 0, 0, 0, 0, 0, 0}};
+v[6] = v[7] = mjf_v8{{0, 0, 0, 0, 0, 0, 0, 0}};  // two spare rows: each w[j] is a node and two unused floats
 for (int ix = 0; ix < n; ix += 8) {{
   __builtin_memcpy(&v[0], &wp::index(field_re, r, ix), 32);  // the node order of vec6
   __builtin_memcpy(&v[1], &wp::index(field_re, r + n, ix), 32);
@@ -2187,6 +2188,7 @@ class Ocean:
         spectrum = wp.launch(_spectrum_lanes_kernel, dim=(2, n),
                              inputs=[*st.lane_tables, st.work_index, st.dirty, self.option.ocean_dt, n, fft.in_row],
                              outputs=list(fft.in_lanes), device=dev, record_cmd=True)
+
       def pack(transform, blocks: int, size: int, count: int, first: int, shape: wp.array, grid: wp.array):
         fields = [transform.out_re, transform.out_im, st.dirty, st.target, size, count, first]
         chunk = _chunk(dev, size)
