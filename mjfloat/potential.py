@@ -56,7 +56,8 @@ rough surface (a scan, its vertices jittered by a quarter of an edge) whose flat
 grouped regardless of flatness; it had made 105 000 panels of 200 000 triangles, 178 GB."""
 
 BISECTION_SLACK = 1.3
-"""Panels of a bisected body may miss their target by this factor before the edge is set again."""
+"""Panels of a body may miss their target by this factor before the panel area is set again."""
+
 
 BISECTION_TRIES = 12
 
@@ -64,7 +65,7 @@ SOLVED_CACHE = 64
 """Solutions kept in this process, by their triangles, weights and density: a model loaded again, or many
 bodies of one hull, solve once; and on disk, in ``cache_dir()``, for the next process."""
 
-SOLVER_VERSION = "panels-1"
+SOLVER_VERSION = "panels-2"
 """Part of each solution's key, with the settings above: change it with the solver's code, so that solutions
 kept on disk are solved again."""
 
@@ -258,18 +259,23 @@ def influence_kernel(
       flow_out[i, j] = total[1] / four_pi
 
 
-def _bisected(tris: np.ndarray, edge: float) -> tuple[np.ndarray, np.ndarray]:
-  """``tris`` split at the midpoint of their longest edge until no edge is longer than ``edge`` (m), and the
-  index of the triangle each piece came from: panels of like size and shape, slivers such as a cylinder
-  cap's fan included (a vertex of one on a neighbour's edge is no matter to panels, which need only cover
-  the surface)."""
+def _bisected(tris: np.ndarray, piece_area: float) -> tuple[np.ndarray, np.ndarray]:
+  """``tris`` split at the midpoint of their longest edge until no piece is larger than ``piece_area`` (m²),
+  and the index of the triangle each piece came from. Each split halves a piece's area whatever its shape,
+  so a long sliver (a cylinder's or capsule's side facet) is cut along its length into pieces about as wide
+  as it is: the facets around the body stay apart. Cut until no edge was longer than a square panel's, as
+  before, a slender capsule's 64 side facets had made 140 000 thinner slivers, grouped into panels up to a
+  45° arc wide; its sideways added mass came out 9% under strip theory at L/D = 100, 30% at 500, and took
+  15–20 s (a vertex of one piece on a neighbour's edge is no matter to panels, which need only cover the
+  surface)."""
   source = np.arange(len(tris))
   while True:
-    edges = np.linalg.norm(tris - np.roll(tris, -1, axis=1), axis=2)  # edge k runs from vertex k to k + 1
-    split = np.nonzero(edges.max(axis=1) > edge)[0]
+    area = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
+    split = np.nonzero(area > piece_area)[0]
     if not len(split):
       return tris, source
-    k = np.argmax(edges[split], axis=1)
+    edges = np.linalg.norm(tris[split] - np.roll(tris[split], -1, axis=1), axis=2)  # edge k: vertex k to k + 1
+    k = np.argmax(edges, axis=1)
     v0, v1, v2 = (tris[split, (k + i) % 3] for i in range(3))
     mid = 0.5 * (v0 + v1)
     keep = np.ones(len(tris), bool)
@@ -282,62 +288,76 @@ def _flat(normal: np.ndarray) -> bool:
   return np.linalg.norm(normal.sum(axis=0)) >= GROUP_FLATNESS * np.linalg.norm(normal, axis=1).sum()
 
 
-def _groups(tris: np.ndarray, size: int, flat_only: bool = True) -> list[np.ndarray]:
-  """Indices of ``tris`` in panels of at most ``size`` neighbouring triangles that face alike: split first by
-  the axis and sign of each normal's largest component (the two faces of a thin plate never share a panel),
-  then spatially (``surface.triangle_clusters``); with ``flat_only``, a group whose normals spread wider than
-  ``GROUP_FLATNESS`` allows is split again, in halves, until it is flat."""
+def _area_halves(tris: np.ndarray, area: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+  """Indices of ``tris`` (two or more) in two parts of about equal ``area``, cut across the widest axis of
+  their centroids; neither part is empty."""
+  c = tris.mean(axis=1)
+  order = np.argsort(c[:, np.argmax(np.ptp(c, axis=0))], kind="stable")
+  cut = int(np.clip(np.searchsorted(np.cumsum(area[order]), 0.5 * area.sum()), 1, len(order) - 1))
+  return order[:cut], order[cut:]
+
+
+def _normal_halves(normal: np.ndarray, area: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+  """Indices of triangles (two or more, ``normal`` along their normals) in two parts of about equal ``area``,
+  cut across the direction along which their unit normals spread most; neither part is empty."""
+  unit = normal / np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+  mean = (unit * area[:, None]).sum(axis=0) / area.sum()
+  spread = np.einsum("t,ti,tj->ij", area, unit - mean, unit - mean)
+  order = np.argsort(unit @ np.linalg.eigh(spread)[1][:, -1], kind="stable")
+  cut = int(np.clip(np.searchsorted(np.cumsum(area[order]), 0.5 * area.sum()), 1, len(order) - 1))
+  return order[:cut], order[cut:]
+
+
+def _groups(tris: np.ndarray, area: np.ndarray, panel_area: float, flat_only: bool = True) -> list[np.ndarray]:
+  """Indices of ``tris`` in panels of neighbouring triangles that face alike, each of at most ``panel_area``
+  (m², ``area`` per triangle) or of one triangle: split first by the axis and sign of each normal's largest
+  component (the two faces of a thin plate never share a panel); then, in halves of equal area, by the
+  direction of their normals while a group is not flat (``GROUP_FLATNESS``, with ``flat_only``), and
+  spatially while it is larger than a panel. Grouped by area, small facets (a capsule's ends) merge while
+  pieces of a panel's size stay panels of their own; halved spatially first, the groups of a curved side had
+  been cut along it until they were short enough to be halved across it, into panels a 45° arc wide."""
   normal = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
   axis = np.argmax(np.abs(normal), axis=1)
   facing = 2 * axis + (normal[np.arange(len(tris)), axis] < 0)
   groups = []
-  for side in range(6):
-    members = np.nonzero(facing == side)[0]
-    stack = [members[g] for g in (surface.triangle_clusters(tris[members], size) if len(members) else [])]
-    while stack:
-      g = stack.pop()
-      if len(g) == 1 or not flat_only or _flat(normal[g]):
-        groups.append(g)
-      else:
-        stack += [g[h] for h in surface.triangle_clusters(tris[g], math.ceil(len(g) / 2))]
+  stack = [g for g in (np.nonzero(facing == side)[0] for side in range(6)) if len(g)]
+  while stack:
+    g = stack.pop()
+    if len(g) == 1:
+      groups.append(g)
+    elif flat_only and not _flat(normal[g]):
+      stack += [g[h] for h in _normal_halves(normal[g], area[g])]
+    elif area[g].sum() > panel_area:
+      stack += [g[h] for h in _area_halves(tris[g], area[g])]
+    else:
+      groups.append(g)
   return groups
 
 
 def _coarse_panels(tris: np.ndarray, weight: np.ndarray, count: int, covered=None):
   """About ``count`` panels of the triangles: (triangles, weights, panel of each), sorted by panel.
-  Triangles are bisected until none is wider than a panel of ``count`` (under half as many triangles: to
-  about ``count``); where ``covered(centroids, source triangles)`` is given (a union of geoms), each piece
-  takes weight 0 inside another geom of the body, else 1, in place of its triangle's share; more than 1.5 times
-  ``count`` are grouped (``_groups``), flat groups only unless that leaves more than ``PANEL_LIMIT`` panels
-  per ``count``."""
-  area = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
-  edge = 2.0 * math.sqrt((area * weight).sum() / count)  # the hypotenuse of a bisected square's halves
-  if 2 * np.count_nonzero(weight > 0.0) <= count:
-    shorter, longer = 0.0, math.inf  # edges known to give too many panels, too few
-    for _ in range(BISECTION_TRIES):
-      split, source = _bisected(tris, edge)
-      wet = np.count_nonzero(weight[source] > 0.0)
-      if wet > BISECTION_SLACK * count:
-        shorter = edge
-      elif BISECTION_SLACK * wet < count:
-        longer = edge
-      else:
-        break
-      bracketed = 0.0 < shorter and longer < math.inf
-      edge = math.sqrt(shorter * longer) if bracketed else edge * math.sqrt(wet / count)
-  else:
-    split, source = _bisected(tris, edge)
-  split_weight = weight[source]
-  if covered is not None:  # every piece, by where it lies: shares of whole triangles miss faces two geoms share
-    split_weight = np.where(covered(split.mean(axis=1), source), 0.0, 1.0)
-  keep = split_weight > 0.0
-  split, split_weight = split[keep], split_weight[keep]
-  if 2 * len(split) <= 3 * count:
-    return split, split_weight, np.arange(len(split))
-  size = max(2, round(len(split) / count))
-  groups = _groups(split, size)
-  if len(groups) > PANEL_LIMIT * count:  # a rough surface: flat groups would be as many as its triangles
-    groups = _groups(split, size, flat_only=False)
+  Triangles larger than a panel (the wetted area over ``count``) are bisected to its size (``_bisected``);
+  where ``covered(centroids, source triangles)`` is given (a union of geoms), each piece takes weight 0 inside
+  another geom of the body, else 1, in place of its triangle's share; smaller ones are grouped up to a
+  panel's area (``_groups``), flat groups only unless that leaves more than ``PANEL_LIMIT`` panels per
+  ``count``. The panel area is set again until the count is within ``BISECTION_SLACK`` of ``count``."""
+  tri_area = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
+  panel_area = (tri_area * weight).sum() / count
+  for _ in range(BISECTION_TRIES):
+    split, source = _bisected(tris, panel_area)
+    split_weight = weight[source]
+    if covered is not None:  # every piece, by where it lies: shares of whole triangles miss faces two geoms share
+      split_weight = np.where(covered(split.mean(axis=1), source), 0.0, 1.0)
+    keep = split_weight > 0.0
+    split, split_weight = split[keep], split_weight[keep]
+    wet_area = 0.5 * np.linalg.norm(np.cross(split[:, 1] - split[:, 0], split[:, 2] - split[:, 0]), axis=1)
+    wet_area *= split_weight
+    groups = _groups(split, wet_area, panel_area)
+    if len(groups) > PANEL_LIMIT * count:  # a rough surface: flat groups would be as many as its triangles
+      groups = _groups(split, wet_area, panel_area, flat_only=False)
+    if count <= BISECTION_SLACK * len(groups) and len(groups) <= BISECTION_SLACK * count:
+      break
+    panel_area *= len(groups) / count
   order = np.concatenate(groups)
   return split[order], split_weight[order], np.repeat(np.arange(len(groups)), [len(g) for g in groups])
 
@@ -353,9 +373,8 @@ TEST_POINTS_MAX = 8
 the product of two panels' test points and triangles (a 200 000-triangle torus took 235 s with all)."""
 
 CENTROID = np.full((1, 3), 1.0 / 3.0)
-"""The test point of each triangle where panels hold more than two on average: their centroids already
-spread over the panel (for pairs, the centroids left a capsule's heave added mass 6% off, the three-point
-rule 1%)."""
+"""The test point of each triangle in panels of more than two: their centroids already spread over the
+panel (for pairs, the centroids left a capsule's heave added mass 6% off, the three-point rule 1%)."""
 
 
 def _panel_geometry(tris: np.ndarray, weight: np.ndarray, panel_of: np.ndarray):
@@ -375,17 +394,19 @@ def _panel_geometry(tris: np.ndarray, weight: np.ndarray, panel_of: np.ndarray):
   nu = flux[:, :3] / np.linalg.norm(flux[:, :3], axis=1, keepdims=True)
   radius = np.zeros(count)
   np.maximum.at(radius, panel_of, np.linalg.norm(tris - middle[panel_of][:, None], axis=2).max(axis=1))
-  rule = TEST_POINTS if len(tris) <= 2 * count else CENTROID  # larger groups' triangles spread theirs
   first = np.searchsorted(panel_of, np.arange(count + 1))
   members = np.diff(first)
   stride = np.maximum(1, np.ceil(members / TEST_POINTS_MAX).astype(int))[panel_of]
   chosen = np.flatnonzero((np.arange(len(tris)) - first[panel_of]) % stride == 0)  # every stride-th of a panel
   chosen_area = np.bincount(panel_of[chosen], tri_area[chosen], count)
-  test_point = np.einsum("pk,tkd->tpd", rule, tris[chosen]).reshape(-1, 3)
+  spread = members[panel_of[chosen]] > 2  # larger groups' triangles spread their centroids over the panel
+  rule = np.where(spread[:, None, None], CENTROID[None].repeat(len(TEST_POINTS), 1), TEST_POINTS[None])
+  points = np.where(spread, len(CENTROID), len(TEST_POINTS))
+  test_point = np.einsum("tpk,tkd->tpd", rule, tris[chosen])[np.arange(len(TEST_POINTS)) < points[:, None]]
   unit = normal2[chosen] / np.linalg.norm(normal2[chosen], axis=1, keepdims=True)
-  test_normal = np.repeat(unit, len(rule), axis=0)
-  test_share = np.repeat(tri_area[chosen] / chosen_area[panel_of[chosen]] / len(rule), len(rule))
-  test_first = np.searchsorted(np.repeat(panel_of[chosen], len(rule)), np.arange(count + 1))
+  test_normal = np.repeat(unit, points, axis=0)
+  test_share = np.repeat(tri_area[chosen] / chosen_area[panel_of[chosen]] / points, points)
+  test_first = np.searchsorted(np.repeat(panel_of[chosen], points), np.arange(count + 1))
   return nu, flux, area, middle, radius, test_point, test_normal, test_share, test_first
 
 

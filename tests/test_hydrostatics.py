@@ -778,6 +778,51 @@ def test_panel_added_mass_of_ellipsoids_matches_lamb(axes, subdivisions):
   np.testing.assert_allclose(matrix - np.diag(np.diag(matrix)), 0.0, atol=PANEL_LAMB_RTOL * trans.max())
 
 
+SLENDER_STRIP_RTOL = 0.02
+"""Panel-method sideways added mass of slender capsules and cylinders (L/D = 100 and 500) against strip
+theory, ρπr²·L (the 2-D added mass of a circle is its displaced mass; the ends' share, under 1% at these
+lengths, is left out): measured within 0.4%. Before, a capsule's side was cut into 140 000 slivers and
+grouped into panels a 45° arc wide: 9% under at L/D = 100, 30% at 500."""
+
+SLENDER_PIECES = 2
+"""Most pieces a slender capsule's triangles are bisected into, per panel aimed at, over its own triangles
+(its 64 side facets had made 140 000; measured under 1)."""
+
+
+@pytest.mark.parametrize("slenderness", [100, 500])
+@pytest.mark.parametrize("geom", [mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER], ids=["capsule", "cylinder"])
+def test_panel_added_mass_of_slender_bodies_matches_strip_theory(geom, slenderness):
+  from mjfloat import potential, surface
+
+  radius = 0.05
+  length = 2 * radius * slenderness
+  verts, faces = surface.primitive_mesh(geom, np.array([radius, length / 2, 0.0]))
+  tris = verts[faces]
+  pieces = potential._coarse_panels(tris, np.ones(len(tris)), potential.PANEL_TARGET)[0]
+  assert len(pieces) <= len(tris) + SLENDER_PIECES * potential.PANEL_TARGET
+  _, trans, _, _ = potential.added_mass(tris, RHO)
+  strip = RHO * np.pi * radius**2 * length
+  np.testing.assert_allclose(np.diag(trans)[:2], strip, rtol=SLENDER_STRIP_RTOL)  # the axis is z
+
+
+@pytest.mark.parametrize("rings", [6, 16])
+def test_panel_added_mass_of_a_slender_faceted_spheroid_matches_lamb(rings):
+  """A 100:1 spheroid turned on a lathe of 32 sides and few rings, its facets long slivers: translation and
+  rotation against Lamb's for its equivalent ellipsoid. At 16 rings the panels had been 17% and 21% under."""
+  from mjfloat import potential, surface
+
+  polar = np.linspace(0.0, np.pi, rings + 1)
+  profile = np.stack([0.01 * np.sin(polar), -np.cos(polar)], axis=1)
+  profile[[0, -1], 0] = 0.0
+  verts, faces = surface._lathe(profile, surface.CIRCLE_SEGMENTS)
+  tris = verts[faces]
+  _, semi, _ = surface.equivalent_ellipsoid(tris)
+  lamb_trans, lamb_rot = potential.ellipsoid_added_mass(semi, RHO)
+  _, trans, rot, _ = potential.added_mass(tris, RHO)
+  np.testing.assert_allclose(np.linalg.eigvalsh(trans)[1:], np.sort(lamb_trans)[1:], rtol=PANEL_LAMB_RTOL)
+  np.testing.assert_allclose(np.linalg.eigvalsh(rot)[1:], np.sort(lamb_rot)[1:], rtol=PANEL_LAMB_RTOL)
+
+
 @pytest.mark.parametrize("size, expected", [((0.5, 0.5, 0.005), 0.579 * np.pi / 4), ((1.0, 0.5, 0.005), 0.757 * np.pi / 4 * 2),
                                             ((1.0, 0.01), 8.0 / 3.0)], ids=["square", "2:1", "disc"])
 def test_panel_added_mass_of_thin_plates_matches_the_tables(size, expected):
@@ -834,8 +879,12 @@ def test_an_unsolvable_panel_system_falls_back_to_the_ellipsoid_with_a_warning(m
 
 UNION_PANEL_RTOL = 0.01
 """Added mass of two box geoms overlapping by half, whose union is a 3 × 1 × 1 m box, against that box as one
-geom (measured 0.3%): each panel piece is kept or dropped by whether it lies inside the other geom. Shares of
-whole triangles had kept pieces inside the other box (sway +16%, roll +43%)."""
+geom, translation (measured 0.2%): each panel piece is kept or dropped by whether it lies inside the other
+geom. Shares of whole triangles had kept pieces inside the other box (sway +16%, roll +43%)."""
+
+UNION_PANEL_ROT_RTOL = 0.02
+"""The same, rotation (measured 1.3% in roll: the two sets of panels, 0.7% under and 0.5% over the roll of
+the box on four times as many panels, differ by the panel method's first-order error)."""
 
 
 def test_overlapping_geoms_take_the_added_mass_of_their_union():
@@ -852,8 +901,8 @@ def test_overlapping_geoms_take_the_added_mass_of_their_union():
 
   one = body([([0, 0, 0], [1.5, 0.5, 0.5])])
   two = body([([-0.5, 0, 0], [1.0, 0.5, 0.5]), ([0.5, 0, 0], [1.0, 0.5, 0.5])])
-  for a, b in zip(one, two):
-    np.testing.assert_allclose(b, a, rtol=UNION_PANEL_RTOL)
+  for a, b, rtol in zip(one, two, (UNION_PANEL_RTOL, UNION_PANEL_ROT_RTOL)):
+    np.testing.assert_allclose(b, a, rtol=rtol)
 
 
 PANEL_MESH_RTOL = 0.03
