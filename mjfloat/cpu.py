@@ -185,7 +185,7 @@ class CpuHook:
     self.sleep_policy: dict[int, int] = {}  # of the trees kept awake (``_keep_awake``), restored on uninstall
     self.broken: BaseException | None = None  # the error of a rebuild for the model as it is now
     self.nan_steps = 0
-    self.warned_gravity = False
+    self.warned_gravity = set()  # the kinds of gravity off −z warned of: 'tilted', 'up'
     self.gravity_checked = b""  # the bytes of the last opt.gravity checked by gravity_tilted
     self.last_error: BaseException | None = None
     self._watch_model()
@@ -338,12 +338,15 @@ class CpuHook:
     gravity = opt.gravity
     gravity_off = opt.disableflags & _GRAVITY_OFF
     a["gravity"][0] = 0.0 if gravity_off else gravity
-    if not (self.warned_gravity or gravity_off) and gravity.tobytes() != self.gravity_checked:
+    if not gravity_off and gravity.tobytes() != self.gravity_checked:
       self.gravity_checked = gravity.tobytes()  # once per value: the check took a third of a calm body's call
-      if gravity_tilted(gravity):
-        self.warned_gravity = True  # Hydro() refuses such gravity; this one came after attach()
+      kind = "up" if gravity[2] > 0.0 else "tilted"
+      if gravity_tilted(gravity) and kind not in self.warned_gravity:
+        self.warned_gravity.add(kind)  # Hydro() refuses such gravity; this one came after attach(): once a kind
         warnings.warn(f"mjfloat: opt.gravity is {gravity.tolist()}, not along -z: the water surface stays "
-                      "horizontal and hydro uses the gravity's vertical part only", RuntimeWarning)
+                      "horizontal and hydro uses the gravity's vertical part only"
+                      + (", none for gravity pointing up: no buoyancy, drag only" if kind == "up" else ""),
+                      RuntimeWarning)
     hydro = self.hydro
     if [v.tobytes() for v in self.model_views] != self.model_bytes:  # domain randomization
       try:

@@ -313,14 +313,15 @@ def _groups(tris: np.ndarray, area: np.ndarray, panel_area: float, flat_only: bo
   (m², ``area`` per triangle) or of one triangle: split first by the axis and sign of each normal's largest
   component (the two faces of a thin plate never share a panel); then, in halves of equal area, by the
   direction of their normals while a group is not flat (``GROUP_FLATNESS``, with ``flat_only``), and
-  spatially while it is larger than a panel. Grouped by area, small facets (a capsule's ends) merge while
-  pieces of a panel's size stay panels of their own; halved spatially first, the groups of a curved side had
+  spatially while it is larger than a panel. Grouped by area, small facets (a capsule's ends) merge, while
+  pieces over half a panel's area stay panels of their own; halved spatially first, the groups of a curved side had
   been cut along it until they were short enough to be halved across it, into panels a 45° arc wide."""
   normal = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
   axis = np.argmax(np.abs(normal), axis=1)
   facing = 2 * axis + (normal[np.arange(len(tris)), axis] < 0)
-  groups = []
-  stack = [g for g in (np.nonzero(facing == side)[0] for side in range(6)) if len(g)]
+  large = area > 0.5 * panel_area  # a panel each: nothing of its kind would fit beside it
+  groups = [g[None] for g in np.flatnonzero(large)]
+  stack = [g for g in (np.flatnonzero((facing == side) & ~large) for side in range(6)) if len(g)]
   while stack:
     g = stack.pop()
     if len(g) == 1:
@@ -343,6 +344,8 @@ def _coarse_panels(tris: np.ndarray, weight: np.ndarray, count: int, covered=Non
   ``count``. The panel area is set again until the count is within ``BISECTION_SLACK`` of ``count``."""
   tri_area = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
   panel_area = (tri_area * weight).sum() / count
+  smaller, larger = 0.0, math.inf  # panel areas known to give too many panels, too few
+  best = None
   for _ in range(BISECTION_TRIES):
     split, source = _bisected(tris, panel_area)
     split_weight = weight[source]
@@ -355,9 +358,18 @@ def _coarse_panels(tris: np.ndarray, weight: np.ndarray, count: int, covered=Non
     groups = _groups(split, wet_area, panel_area)
     if len(groups) > PANEL_LIMIT * count:  # a rough surface: flat groups would be as many as its triangles
       groups = _groups(split, wet_area, panel_area, flat_only=False)
-    if count <= BISECTION_SLACK * len(groups) and len(groups) <= BISECTION_SLACK * count:
+    miss = abs(math.log(len(groups) / count))
+    if best is None or miss < best[0]:
+      best = miss, split, split_weight, groups
+    if miss <= math.log(BISECTION_SLACK):
       break
-    panel_area *= len(groups) / count
+    if len(groups) > count:
+      smaller = panel_area
+    else:
+      larger = panel_area
+    bracketed = 0.0 < smaller and larger < math.inf
+    panel_area = math.sqrt(smaller * larger) if bracketed else panel_area * len(groups) / count
+  _, split, split_weight, groups = best
   order = np.concatenate(groups)
   return split[order], split_weight[order], np.repeat(np.arange(len(groups)), [len(g) for g in groups])
 

@@ -433,10 +433,16 @@ def test_disabling_springs_and_dampers_which_skips_the_passive_callback_is_refus
 
 
 def test_gravity_tilted_after_attach_warns(floating):
-  model, data, _ = floating(box_xml(), ocean=mjfloat.Ocean.calm())
+  """Once for gravity tilted, and once more for gravity pointing up, which leaves no buoyancy at all (it had
+  gone silent after a tilted gravity's warning)."""
+  model, data, hydro = floating(box_xml(), ocean=mjfloat.Ocean.calm())
   model.opt.gravity[:] = [1.0, 0.0, -9.8]
   with pytest.warns(RuntimeWarning, match=r"opt\.gravity is \[1\.0, 0\.0, -9\.8\], not along -z"):
     mujoco.mj_step(model, data)
+  model.opt.gravity[:] = [0.0, 0.0, 9.8]
+  with pytest.warns(RuntimeWarning, match=r"\[0\.0, 0\.0, 9\.8\], not along -z.*pointing up: no buoyancy"):
+    mujoco.mj_step(model, data)
+  assert hydro.wrench(data)[1, 2] == pytest.approx(0.0, abs=1.0)  # the box at rest: drag only
 
 
 def test_exception_inside_the_callback_is_reported_not_fatal(floating, monkeypatch):
