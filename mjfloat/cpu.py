@@ -34,7 +34,7 @@ import numpy as np
 import warp as wp
 
 from mjfloat.forces import FLAG_CALLBACK_FAILED
-from mjfloat.types import HOST_KERNEL_LOCK, PASSIVE_OFF, gravity_tilted
+from mjfloat.types import HOST_KERNEL_LOCK, PASSIVE_OFF, POSITION_LIMIT, gravity_tilted
 
 
 _PASSIVE = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
@@ -371,8 +371,9 @@ class CpuHook:
     if flags:
       self.nan_steps += 1
       if self.nan_steps == 1:
-        warnings.warn(f"mjfloat: non-finite state or force at t={t} (flags {flags}); hydro adds no force for the "
-                      "affected bodies this step", RuntimeWarning)
+        warnings.warn(f"mjfloat: non-finite state or force at t={t} (flags {flags}; a centre of mass beyond "
+                      f"±{float(POSITION_LIMIT):.0e} m counts as not finite); hydro adds no force for the affected bodies "
+                      "this step", RuntimeWarning)
     if self.model.nv:
       views["qfrc_passive"] += a["qfrc"]
       if hydro.option.added_mass:

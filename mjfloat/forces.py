@@ -89,7 +89,7 @@ import warp as wp
 from mjfloat.ocean import (query_clock, snapshot_span, water_acceleration_at, water_and_head_at,
                            water_and_head_finite, water_and_wave_head)
 from mjfloat.sampling import step_key, stratum_uniforms, stream_seed, surface_point
-from mjfloat.types import OceanData, finite, finite3, finite_time
+from mjfloat.types import OceanData, finite, finite3, finite_time, position_ok
 
 CPU_COMPILER_FLAGS = ("-march=native -mllvm=-inline-threshold=30000 -mllvm=-inline-cold-callsite-threshold=10000"
                       " -mllvm=-slp-recursion-max-depth=4 -ffp-contract=fast -freciprocal-math -fno-signed-zeros")
@@ -145,7 +145,8 @@ FD_STEP = 0.05
 FFT sea's 1 m cells and any Gerstner wave, long enough for float32 heads at 100 m depth."""
 
 FLAG_NAN_STATE = 1
-"""World flag bit: a floating body's state was not finite; its hydro wrench was set to zero."""
+"""World flag bit: a floating body's state was not finite, or its centre of mass beyond ±``POSITION_LIMIT``;
+its hydro wrench was set to zero."""
 FLAG_NAN_FORCE = 2
 """World flag bit: the hydro wrench came out non-finite (e.g. absurd speeds); it was set to zero."""
 FLAG_CALLBACK_FAILED = 4
@@ -439,7 +440,7 @@ def water_plane_kernel(
 
 @wp.func
 def _body_state_ok(rot: wp.mat33, com: wp.vec3, plane: wp.vec3) -> bool:
-  ok = finite3(com) and finite3(plane)
+  ok = position_ok(com) and finite3(plane)
   for i in range(3):
     ok = ok and finite3(rot[i])
   return ok
@@ -460,7 +461,7 @@ def _body_state(world: int, hb: int, hbody_body: wp.array(dtype=int), body_rooti
   lin = wp.spatial_bottom(vel)
   root_com = subtree_com_in[world, body_rootid[body]]
   plane = plane_in[world, hb]
-  ok = _body_state_ok(rot, com, plane) and finite3(ang) and finite3(lin) and finite3(root_com)
+  ok = _body_state_ok(rot, com, plane) and finite3(ang) and finite3(lin) and position_ok(root_com)
   return body, rot, com, ang, lin, root_com, plane, ok
 
 

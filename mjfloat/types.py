@@ -46,6 +46,19 @@ def finite3(v: wp.vec3) -> bool:
   return finite(v[0]) and finite(v[1]) and finite(v[2])
 
 
+POSITION_LIMIT = wp.constant(wp.float32(1e7))
+"""m: a floating body whose centre of mass lies beyond ±this on an axis counts as not finite (no force and a
+flag). The kernels work in float32, which spaces positions 1 m apart there, and a Gerstner wave's phase k·x
+loses its precision: a 0.4 m box on the surface at x = 1e8 m was taken for fully submerged, 2.6 times its
+buoyancy, without a flag. Recentre a world that travels farther."""
+
+
+@wp.func
+def position_ok(v: wp.vec3) -> bool:
+  """Whether each component of a position (m) is within ±``POSITION_LIMIT``: false for NaN and ±inf too."""
+  return wp.abs(v[0]) <= POSITION_LIMIT and wp.abs(v[1]) <= POSITION_LIMIT and wp.abs(v[2]) <= POSITION_LIMIT
+
+
 PASSIVE_OFF = int(mujoco.mjtDisableBit.mjDSBL_SPRING) | int(mujoco.mjtDisableBit.mjDSBL_DAMPER)
 """opt.disableflags with both bits set: MuJoCo skips the passive stage, and with it the hydro callback."""
 

@@ -984,6 +984,20 @@ def far_fft(floating):
   assert np.max(np.abs(gap)) < SURFACE_BAND
 
 
+def beyond_range(floating):
+  """Past ±POSITION_LIMIT float32 spaces positions metres apart and a Gerstner wave's phase k·x is noise: the
+  box, set on the surface, had been taken for fully submerged (2.6 times its buoyancy) without a flag."""
+  ocean = mjfloat.Ocean.gerstner([mjfloat.GerstnerWave(amplitude=0.5, wavelength=100.0, direction=0.0)])
+  model, data, hydro = state_box(floating, pos=(1e8, 0.0, 0.0), ocean=ocean)
+  with pytest.warns(RuntimeWarning, match=r"non-finite state .*beyond ±1e\+07 m counts as not finite"):
+    mujoco.mj_forward(model, data)
+  assert hydro.flags(data) & forces.FLAG_NAN_STATE
+  assert np.all(hydro.wrench(data) == 0.0) and hydro._cpu_hook.errors == 0
+  data.qpos[0] = 0.0
+  mujoco.mj_forward(model, data)
+  assert hydro.flags(data) == 0 and hydro.wrench(data)[1, 2] > 0
+
+
 def airborne(floating):
   model, data, hydro = state_box(floating, pos=(0.0, 0.0, 100.0), ocean=fft_sea())
   data.qvel[:] = [3.0, -2.0, -1.0, 0.5, 0.2, 0.1]
@@ -1071,6 +1085,8 @@ STATE_CASES = [
   Case("overflow_1e20", "1e20 m/s (float32 drag overflows)", "FLAG_NAN_FORCE, zero wrench", overflow_speed),
   Case("far_calm_1e6", "x = 1e6 m, calm", "floats at the height it has at x = 0", far_calm),
   Case("far_fft_1e6", "x = 1e6 m on an FFT sea (periodic patch)", "healthy; within 2 m of the surface", far_fft),
+  Case("beyond_range_1e8", "x = 1e8 m on a Gerstner sea (float32 positions 8 m apart)",
+       "FLAG_NAN_STATE, zero wrench, a warning naming the range; recovers", beyond_range),
   Case("airborne_100m", "100 m up, moving, FFT sea", "zero wrench, submerged 0", airborne),
   Case("deep_calm_1000m", "−1000 m, calm", "Fz = ρgV within 1e-3, no horizontal force",
        deep(mjfloat.Ocean.calm, DEEP_HORIZONTAL_CALM)),
