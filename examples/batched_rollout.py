@@ -27,11 +27,13 @@ def main(argv=None) -> int:
   ap.add_argument("--devices", default=None, help="'all' for every GPU; default: the current Warp device")
   ap.add_argument("--quick", action="store_true", help="4 worlds for 0.5 s")
   args = ap.parse_args(argv)
+  if args.seconds <= 0 or args.nworld < 1:
+    ap.error(f"--seconds must be > 0 and --nworld >= 1, got {args.seconds:g} and {args.nworld}")
   if args.quick:
     args.nworld, args.seconds, args.points = 4, 0.5, 100
   model = mjfloat.compile_model(MODELS / "boat.xml")
   hydro = mjfloat.Hydro(model, ocean=mjfloat.Ocean.fft(hs=args.hs, resolution=256, size=256.0), points=args.points)
-  nstep = int(args.seconds / model.opt.timestep)
+  nstep = max(1, int(args.seconds / model.opt.timestep))
   every = max(1, nstep // 50)
   t0 = time.perf_counter()
   out = mjfloat.rollout(model, hydro, nworld=args.nworld, nstep=nstep, record=("qpos",), record_every=every,
@@ -48,4 +50,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-  sys.exit(main())
+  try:
+    sys.exit(main())
+  except ValueError as exc:  # bad input: mjfloat's errors name the parameter and what to do
+    sys.exit(f"{Path(sys.argv[0]).name}: error: {exc}")

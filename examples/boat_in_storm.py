@@ -43,6 +43,8 @@ def main(argv=None) -> int:
   p.add_argument("--render", metavar="FILE", help="also write an animation (.gif, .mp4) or picture (.png)")
   p.add_argument("--quick", action="store_true", help="4 simulated seconds, for smoke tests")
   args = p.parse_args(argv)
+  if args.seconds <= 0:
+    p.error(f"--seconds must be > 0, got {args.seconds:g}")
   seconds = 4.0 if args.quick else args.seconds
   if args.render:
     from mjfloat import render
@@ -54,7 +56,7 @@ def main(argv=None) -> int:
   data = mujoco.MjData(model)
   boat = model.body("boat").id
   dt = model.opt.timestep
-  nsteps = round(seconds / dt)
+  nsteps = max(1, round(seconds / dt))
   every = max(1, round(0.05 / dt))  # samples at 20 Hz
   renderer, frames, frame_every = None, [], 1
   if args.render:
@@ -99,4 +101,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-  sys.exit(main())
+  try:
+    sys.exit(main())
+  except ValueError as exc:  # bad input: mjfloat's errors name the parameter and what to do
+    sys.exit(f"{Path(sys.argv[0]).name}: error: {exc}")

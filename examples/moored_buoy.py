@@ -41,6 +41,8 @@ def main(argv=None) -> int:
   p.add_argument("--seconds", type=float, default=60.0, help="simulated seconds (default 60)")
   p.add_argument("--quick", action="store_true", help="4 simulated seconds, for smoke tests")
   args = p.parse_args(argv)
+  if args.seconds <= 0:
+    p.error(f"--seconds must be > 0, got {args.seconds:g}")
   seconds = 4.0 if args.quick else args.seconds
 
   overrides = {"ocean": mjfloat.Ocean.fft(hs=args.hs)} if args.hs is not None else {}
@@ -53,7 +55,7 @@ def main(argv=None) -> int:
   anchor = data.site("anchor_eye").xpos.copy()
   start = data.xipos[buoy].copy()
   dt = model.opt.timestep
-  nsteps = round(seconds / dt)
+  nsteps = max(1, round(seconds / dt))
   length, tension, offset, heave = [], [], [], []
   wall = time.perf_counter()
   try:
@@ -79,4 +81,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-  sys.exit(main())
+  try:
+    sys.exit(main())
+  except ValueError as exc:  # bad input: mjfloat's errors name the parameter and what to do
+    sys.exit(f"{Path(sys.argv[0]).name}: error: {exc}")

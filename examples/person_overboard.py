@@ -65,6 +65,8 @@ def main(argv=None) -> int:
   p.add_argument("--seed", type=int, default=2, help="ocean seed")
   p.add_argument("--quick", action="store_true", help="3 simulated seconds per run, for smoke tests")
   args = p.parse_args(argv)
+  if args.seconds <= 0:
+    p.error(f"--seconds must be > 0, got {args.seconds:g}")
   seconds = 3.0 if args.quick else args.seconds
   seas = {"calm": mjfloat.Ocean.calm(), f"Hs {args.hs:g} m": mjfloat.Ocean.fft(hs=args.hs, seed=args.seed)}
   print(f"person overboard: {seconds:g} s per run, starting face-down; mouth clearance = mouth z − water height")
@@ -81,4 +83,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-  sys.exit(main())
+  try:
+    sys.exit(main())
+  except ValueError as exc:  # bad input: mjfloat's errors name the parameter and what to do
+    sys.exit(f"{Path(sys.argv[0]).name}: error: {exc}")

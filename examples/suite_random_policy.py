@@ -11,6 +11,7 @@ import argparse
 import os
 import sys
 import time
+from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -39,6 +40,8 @@ def main(argv=None):
   parser.add_argument("--calm", action="store_true", help="flat water")
   parser.add_argument("--quick", action="store_true", help="1 episode of 5 s per task, 100 hydro points")
   args = parser.parse_args(argv)
+  if args.episodes < 1:
+    parser.error(f"--episodes must be >= 1, got {args.episodes}")
   if args.episodes < 1:
     parser.error(f"--episodes must be at least 1, got {args.episodes}")
   wp.config.log_level = wp.LOG_WARNING  # no module-load chatter (wp.config.quiet is a no-op in Warp 1.19)
@@ -74,4 +77,7 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-  main()
+  try:
+    sys.exit(main())
+  except ValueError as exc:  # bad input: mjfloat's errors name the parameter and what to do
+    sys.exit(f"{Path(sys.argv[0]).name}: error: {exc}")

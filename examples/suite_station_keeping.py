@@ -25,6 +25,7 @@ import math
 import os
 import sys
 import time
+from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -82,6 +83,8 @@ def main(argv=None):
   parser.add_argument("--seed", type=int, default=0)
   args = parser.parse_args(argv)
   if args.episodes < 1:
+    parser.error(f"--episodes must be >= 1, got {args.episodes}")
+  if args.episodes < 1:
     parser.error(f"--episodes must be at least 1, got {args.episodes}")
   wp.config.log_level = wp.LOG_WARNING  # no module-load chatter (wp.config.quiet is a no-op in Warp 1.19)
   wp.init()
@@ -103,4 +106,7 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-  main()
+  try:
+    sys.exit(main())
+  except ValueError as exc:  # bad input: mjfloat's errors name the parameter and what to do
+    sys.exit(f"{Path(sys.argv[0]).name}: error: {exc}")

@@ -18,6 +18,7 @@ import math
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -205,8 +206,10 @@ def check_writable_folder(folder: Path, flag: str) -> None:
     folder.mkdir(parents=True, exist_ok=True)
   except OSError as exc:
     raise CliError(f"{flag}: cannot make the folder '{folder}': {exc.strerror or exc}") from None
-  if not os.access(folder, os.W_OK):
-    raise CliError(f"{flag}: the folder '{folder}' is not writable")
+  try:  # a file made and removed: access() passes root anywhere, and /proc takes no new files
+    tempfile.TemporaryFile(dir=folder).close()
+  except OSError as exc:
+    raise CliError(f"{flag}: the folder '{folder}' takes no new files: {exc.strerror or exc}") from None
 
 
 def cmd_demo(args) -> int:
@@ -391,7 +394,8 @@ def cmd_view(args) -> int:
   try:
     if args.dry_run:
       stats = render.launch_viewer(model, data, hydro, dry_run=True)
-      print(f"dry run: {path}: {len(hydro.bodies)} floating bodies, ocean {hydro.ocean!r}; stepped "
+      bodies = f"{len(hydro.bodies)} floating bod{'y' if len(hydro.bodies) == 1 else 'ies'}"
+      print(f"dry run: {path}: {bodies}, ocean {hydro.ocean!r}; stepped "
             f"{stats['steps']} steps to t={stats['sim_time']:.3f} s and built {stats['water_triangles']} water "
             "triangles; no window opened")
       return 0

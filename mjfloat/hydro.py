@@ -21,7 +21,7 @@ import warp as wp
 
 from mjfloat import forces, mjcf, potential, sampling, surface
 from mjfloat.ocean import Ocean
-from mjfloat.types import PASSIVE_OFF, HydroOption, OceanKind
+from mjfloat.types import PASSIVE_OFF, GerstnerWave, HydroOption, OceanKind, check_flag
 
 CUDA_POINT_BLOCK_DIM = 32
 """Lanes per (world, body) block of the random-point kernel on CUDA: one warp (at 8192 worlds × 1000 points
@@ -313,6 +313,10 @@ class Hydro:
         opt[key] = args[key]
     if points is not None and points_per_area is not None:
       raise ValueError("give points or points_per_area, not both: points_per_area would replace points")
+    if "points_per_area" in opt and not opt["points_per_area"] > 0:  # 0 is HydroOption's 'not set'
+      raise ValueError(mjcf.field_error(f"points_per_area must be > 0 (points per m² of surface), got "
+                                        f"{opt['points_per_area']}; leave it unset to use points", from_file,
+                                        DRAG_PARAMETER_KEYS))
     for given, other in (("points", "points_per_area"), ("points_per_area", "points")):
       if args[given] is not None and other in from_file:  # a keyword overrides the file's count either way
         del opt[other], from_file[other]
@@ -321,7 +325,10 @@ class Hydro:
     if drag is None and "drag" in cfg:
       drag = from_file["drag"] = cfg["drag"]
     if drag is not None:
-      drag = np.asarray(drag, float).ravel()
+      try:
+        drag = np.asarray(drag, float).ravel()
+      except (TypeError, ValueError):
+        raise ValueError(f"drag must be 3 numbers (a, b, c), got {drag!r}") from None
       if drag.shape != (3,):
         raise ValueError(f"drag must be 3 numbers (a, b, c), got {drag.tolist()}")
       opt.update(drag_a=float(drag[0]), drag_b=float(drag[1]), lift_c=float(drag[2]))
@@ -353,7 +360,7 @@ class Hydro:
     groups = groups if groups is not None else cfg.get("groups")
     prefixes = cfg.get(mjcf.GEOM_PREFIXES) if geoms is None and groups is None else None
     self.geom_ids = mjcf.floating_geoms(model, names, groups, composed_from=prefixes)
-    self.allow_open = bool(allow_open)
+    self.allow_open = check_flag("allow_open", allow_open)
     try:
       self._build()
     except ValueError as exc:
@@ -660,8 +667,13 @@ class Hydro:
     else:
       from mjfloat import warp as warp_hook
 
-      hook = warp_hook.WarpHook(self, m_warp, world)
-      self._warp_hooks.append(hook)
+      hook = next((h for h in self._warp_hooks if h.m is m_warp), None)
+      if hook is None:
+        hook = warp_hook.WarpHook(self, m_warp, world)
+        self._warp_hooks.append(hook)
+      elif hook.world_base != world:  # attached already: a no-op, as on the CPU path, unless it moves the worlds
+        raise ValueError(f"this hydro is attached to that mujoco_warp Model at world {hook.world_base}, not {world}; "
+                         "detach_model(m) first to attach it at another")
     self._attached_at = (_caller_site(), hook)
     return self
 
@@ -863,25 +875,40 @@ def detach(model) -> Hydro | None:
 
 def load(path: str, attach: bool = True, **overrides) -> tuple[mujoco.MjModel, Hydro]:
   """Loads an MJCF and its hydro configuration; Python keywords override the file's ``mjfloat/`` fields:
-  ``Hydro``'s arguments, and the FFT ocean's (``mjcf.FFT_KEYS``: wind_speed or hs, resolution, …, with
-  ``ocean_seed`` for its seed) where the file's ocean is an FFT sea.
+  ``Hydro``'s arguments, and the ocean's: ``ocean`` as a kind ("calm", "fft", "gerstner") or an ``Ocean``,
+  ``level``, ``waves`` (``GerstnerWave``s, or 5 numbers each) and the FFT sea's (``mjcf.FFT_KEYS``:
+  wind_speed or hs, resolution, …, with ``ocean_seed`` for its seed). A kind given drops the file's
+  parameters of other kinds.
   With ``attach`` (default) the CPU hook is installed, so ``mujoco.mj_step`` floats the bodies at once.
   The model is compiled by ``mjcf.compile_model``, so that the couplings of every body's added mass have a
   place in MuJoCo's mass matrix."""
   model = mjcf.compile_model(path)
-  sea = {k: overrides.pop(k) for k in list(overrides) if k in mjcf.FFT_KEYS}
-  if sea:
+  sea = {k: overrides.pop(k) for k in list(overrides) if k in mjcf.FFT_KEYS + ("level", "waves")}
+  kind = overrides.pop("ocean") if isinstance(overrides.get("ocean"), str) else None
+  if sea or kind is not None:
     if overrides.get("ocean") is not None:
-      raise ValueError(f"give ocean= or the FFT ocean's parameters {sorted(sea)}, not both")
+      raise ValueError(f"give ocean=mjfloat.Ocean(...) or the ocean's parameters {sorted(sea)}, not both")
+    if kind is not None and kind not in mjcf.OCEAN_KINDS:
+      raise ValueError(f"ocean must be an mjfloat.Ocean or one of {mjcf.OCEAN_KINDS}, got {kind!r}")
     cfg = mjcf.read_custom(model)
+    if kind is not None:
+      cfg["ocean"] = kind
+      for key in {"calm": (*mjcf.FFT_KEYS, "waves"), "fft": ("waves",), "gerstner": mjcf.FFT_KEYS}[kind]:
+        cfg.pop(key, None)  # the file's parameters of another kind of sea
     if "hs" in sea or "wind_speed" in sea:  # the sea state given replaces the file's, whichever it was
       cfg.pop("hs", None)
       cfg.pop("wind_speed", None)
+    if sea.get("waves") is not None:
+      sea["waves"] = [float(v) for w in sea["waves"] for v in (
+        (w.amplitude, w.wavelength, w.direction, w.phase, w.steepness) if isinstance(w, GerstnerWave) else [w])]
     cfg.update(sea)
-    kind = mjcf.ocean_kind(cfg)
-    if kind != "fft":
-      raise ValueError(f"{sorted(sea)} are FFT ocean parameters, but the file's ocean is '{kind}'; pass "
-                       "ocean=mjfloat.Ocean.fft(...) instead")
+    fft_given = sorted(k for k in sea if k in mjcf.FFT_KEYS)
+    if fft_given and mjcf.ocean_kind(cfg) != "fft":
+      raise ValueError(f"{fft_given} are FFT ocean parameters, but the file's ocean is '{mjcf.ocean_kind(cfg)}'; "
+                       "add ocean=\"fft\" to replace it")
+    if "waves" in sea and mjcf.ocean_kind(cfg) != "gerstner":
+      raise ValueError(f"waves are Gerstner waves, but the file's ocean is '{mjcf.ocean_kind(cfg)}'; add "
+                       "ocean=\"gerstner\" to replace it")
     overrides["ocean"] = mjcf.ocean_from_config(cfg)
   caught: list = []
   try:

@@ -25,8 +25,9 @@ import warp as wp
 
 from mjfloat.fft import (LANES, TRANSPOSE_8X8_CPP, VECTOR_BRANCH_CPP, VECTOR_TYPE_CPP, InverseFFT2, lane_vector,
                          storage_floats, typed_view)
-from mjfloat.types import (FLOAT32_MAX, HOST_KERNEL_LOCK, SPECTRA, WIND_SPEED_RANGE, FFTOption, GerstnerWave,
-                           OceanData, OceanKind, check_flag, check_range, finite3, finite_time, vec5, vec6)
+from mjfloat.types import (FLOAT32_MAX, HOST_KERNEL_LOCK, JONSWAP_GAMMA, SPECTRA, WIND_SPEED_RANGE, FFTOption,
+                           GerstnerWave, OceanData, OceanKind, check_flag, check_range, finite3, finite_time, vec5,
+                           vec6)
 
 GRAVITY = 9.81
 """Gravity used by the dispersion relation, m/s²."""
@@ -1974,7 +1975,7 @@ class Ocean:
     hs: float | None = None,
     spectrum: str = "pierson_moskowitz",
     spreading: float = 10.0,
-    gamma: float = 3.3,
+    gamma: float | None = None,
     ocean_dt: float = 0.1,
     level: float = 0.0,
     depth_layers: bool = True,
@@ -1991,7 +1992,10 @@ class Ocean:
       raise ValueError("give either wind_speed or hs, not both")
     if not isinstance(spectrum, str) or spectrum not in SPECTRA:
       raise ValueError(f"spectrum must be one of {SPECTRA}, got {spectrum!r}")
-    gamma = check_range("gamma", gamma, 1.0, 10.0)  # before hs turns into a wind speed through it
+    if gamma is not None and spectrum != "jonswap":
+      raise ValueError(f"gamma (JONSWAP's peak enhancement) applies to spectrum='jonswap' only, got gamma={gamma!r} "
+                       f"with spectrum={spectrum!r}; give spectrum='jonswap' or leave gamma out")
+    gamma = check_range("gamma", JONSWAP_GAMMA if gamma is None else gamma, 1.0, 10.0)  # before hs uses it
     if hs is not None:
       hs = check_range("hs", hs, 0.01, 30.0)
       hs_per_u2 = 4.0 * math.sqrt(spectrum_m0(1.0, spectrum, gamma))

@@ -386,9 +386,11 @@ def render_frames(model: mujoco.MjModel, data: mujoco.MjData, hydro, steps: int,
 def check_output(path) -> str:
   """The lower-case extension of ``path`` if it is a supported output format; else ValueError."""
   ext = Path(path).suffix.lower()
+  if not ext:
+    raise ValueError(f"the output '{path}' has no file extension; name a file ending in one of "
+                     f"{', '.join(SUPPORTED_FORMATS)}")
   if ext not in SUPPORTED_FORMATS:
-    shown = f"'{ext}'" if ext else "no extension"
-    raise ValueError(f"unsupported output format {shown} for '{path}'; supported: {', '.join(SUPPORTED_FORMATS)}")
+    raise ValueError(f"unsupported output format '{ext}' for '{path}'; supported: {', '.join(SUPPORTED_FORMATS)}")
   if ext == ".mp4":
     _need_ffmpeg()
   return ext

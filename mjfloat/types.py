@@ -79,6 +79,9 @@ class OceanKind(enum.IntEnum):
 SPECTRA = ("pierson_moskowitz", "jonswap")
 """Spectrum names accepted by ``Ocean.fft``."""
 
+JONSWAP_GAMMA = 3.3
+"""JONSWAP's mean peak enhancement factor (Hasselmann et al. 1973), ``Ocean.fft``'s default."""
+
 OVERLAP_RULES = ("union", "sum")
 """How the buoyant volume of a body treats geoms that overlap (``HydroOption.overlap``)."""
 
@@ -209,7 +212,7 @@ class FFTOption:
   seed: int = 0
   spectrum: str = "pierson_moskowitz"
   spreading: float = 10.0
-  gamma: float = 3.3
+  gamma: float = JONSWAP_GAMMA
   ocean_dt: float = 0.1
 
   def __post_init__(self):

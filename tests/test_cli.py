@@ -142,8 +142,10 @@ def test_save_formats(tmp_path):
   frame = np.zeros((8, 8, 3), np.uint8)
   with pytest.raises(ValueError, match=r"'\.jpg'.*\.png, \.gif, \.mp4"):
     render.save(tmp_path / "x.jpg", [frame])
-  with pytest.raises(ValueError, match="no extension"):
+  with pytest.raises(ValueError, match="has no file extension"):
     render.check_output(tmp_path / "x")
+  with pytest.raises(ValueError, match=r"the output '.*' has no file extension; name a file ending in one of \.png"):
+    render.check_output(tmp_path)  # a folder: the message had read 'unsupported output format no extension'
   with pytest.raises(ValueError, match=r"'\.gif'.*\.png"):
     render.save_image(tmp_path / "x.gif", frame)
   assert render.save(tmp_path / "x.png", [frame]).stat().st_size > 0
@@ -313,6 +315,9 @@ def test_an_output_that_cannot_be_written_is_refused_before_simulating(tmp_path,
   assert f"-o: cannot make the folder '{blocker}'" in capsys.readouterr().err
   assert cli.main(["demo", "--quick", "--out", str(blocker)]) == 2
   assert f"--out: cannot make the folder '{blocker}'" in capsys.readouterr().err
+  if Path("/proc").is_dir():  # root passes access(); /proc takes no new files: it failed after the run
+    assert cli.main(["render", "boat", "-o", "/proc/x.png", "--seconds", "1000"]) == 2
+    assert "-o: the folder '/proc' takes no new files" in capsys.readouterr().err
   assert cli.main(["render", "boat", "-o", str(tmp_path / "x.gif"), "--fps", "60"]) == 2
   assert "--fps 60: a GIF's frames must last at least 20 ms" in capsys.readouterr().err
   assert cli.main(["render", "boat", "-o", str(tmp_path / "x.gif"), "--seconds", "0.001"]) == 2

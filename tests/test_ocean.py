@@ -949,6 +949,8 @@ def test_hs_parameter_sets_the_wind():
     ({"hs": 2.0, "spectrum": "jonswap", "gamma": float("nan")}, r"gamma must be a finite number, got nan"),
     ({"hs": 2.0, "spectrum": "jonswap", "gamma": -1.0}, r"gamma must be in \[1\.0, 10\.0\], got -1\.0"),
     ({"hs": 2.0, "spectrum": "jonswap", "gamma": "3.3"}, r"gamma must be a number, got '3\.3'"),  # hs went through it
+    ({"gamma": 7.0}, r"gamma \(JONSWAP's peak enhancement\) applies to spectrum='jonswap' only, got gamma=7\.0 "
+                    r"with spectrum='pierson_moskowitz'"),  # it was ignored
   ],
 )
 def test_bad_fft_parameters_raise(kwargs, match):

@@ -234,6 +234,10 @@ CONFIG_CASES = [
        '<numeric name="mjfloat/hs" data="2"/><numeric name="mjfloat/wind_speed" data="10"/>'),
   Case("fft_field_on_calm_ocean", "ocean 'calm' with hs 3", "ValueError: hs needs an FFT ocean",
        '<text name="mjfloat/ocean" data="calm"/><numeric name="mjfloat/hs" data="3"/>'),
+  Case("points_per_area_zero", "points_per_area 0", "ValueError: > 0, or leave it unset",
+       '<numeric name="mjfloat/points_per_area" data="0"/>'),
+  Case("gamma_without_jonswap", "gamma 7 on the Pierson–Moskowitz spectrum", "ValueError naming mjfloat/gamma",
+       FFT + '<numeric name="mjfloat/gamma" data="7"/>'),
 ]
 
 CONFIG_ERRORS = {
@@ -274,7 +278,11 @@ CONFIG_ERRORS = {
   "gerstner_breaking": r"custom field 'mjfloat/waves': GerstnerWave amplitude 5\.0 m is too steep for wavelength 10\.0 m",
   "level_1e5": r"custom field 'mjfloat/level': level must be in \[-10000\.0, 10000\.0\], got 100000\.0",
   "min_points_zero": r"min_points_per_geom must be an int in \[1, 10000\], got 0",
-  "points_per_area_negative": r"points_per_area must be in \[0\.0, 1000000\.0\], got -1\.0",
+  "points_per_area_negative": r"points_per_area must be > 0 \(points per m² of surface\), got -1\.0",
+  "points_per_area_zero": r"custom field 'mjfloat/points_per_area': points_per_area must be > 0 .*got 0\.0; leave it "
+                          r"unset to use points",
+  "gamma_without_jonswap": r"custom field 'mjfloat/gamma': gamma \(JONSWAP's peak enhancement\) applies to "
+                           r"spectrum='jonswap' only",
   "overlap_unknown": r"custom field 'mjfloat/overlap' must be one of \('union', 'sum'\), got 'merge'",
   "added_mass_not_boolean": r"mjfloat/added_mass",
   "radiation_damping_not_boolean": r"custom field 'mjfloat/radiation_damping' must be 0 or 1 .*got 2\.0",
@@ -343,6 +351,9 @@ def test_a_bad_python_argument_is_named_as_the_argument_not_as_a_custom_field(kw
   ({"geoms": ["hull"], "groups": [0]}, r"^give geoms or groups, not both"),
   ({"groups": [0.5]}, r"^groups takes geom group numbers \(integers 0 to 5\), got \[0\.5\]"),
   ({"groups": "0"}, r"^groups takes geom group numbers \(integers 0 to 5\), got '0'"),
+  ({"allow_open": "no"}, r"^allow_open must be True or False \(or 1 or 0\), got 'no'"),  # was read as True
+  ({"points_per_area": 0}, r"^points_per_area must be > 0 .*got 0; leave it unset to use points"),  # fell back
+  ({"drag": "1 0.1 1"}, r"^drag must be 3 numbers \(a, b, c\), got '1 0\.1 1'"),  # numpy's error named no argument
 ])
 def test_arguments_that_would_be_ignored_or_misread_are_refused(kwargs, message):
   with pytest.raises(ValueError, match=message):
@@ -396,10 +407,32 @@ def test_load_overrides_the_files_fft_sea_and_refuses_it_for_calm_water(models_d
   assert hydro.ocean.hs_spectrum == pytest.approx(2.0, rel=1e-3)
   _, hydro = mjfloat.load(box_xml(), attach=False, hs=2.0)  # a file that names no ocean: as mjfloat/hs would
   assert hydro.ocean.kind == mjfloat.OceanKind.FFT
-  with pytest.raises(ValueError, match=r"\['hs'\] are FFT ocean parameters, but the file's ocean is 'calm'"):
-    mjfloat.load(custom_xml('<text name="mjfloat/ocean" data="calm"/>'), attach=False, hs=2.0)
-  with pytest.raises(ValueError, match=r"give ocean= or the FFT ocean's parameters \['hs'\], not both"):
+  calm_file = custom_xml('<text name="mjfloat/ocean" data="calm"/>')
+  with pytest.raises(ValueError, match=r"\['hs'\] are FFT ocean parameters, but the file's ocean is 'calm'; add "
+                     r"ocean=\"fft\""):
+    mjfloat.load(calm_file, attach=False, hs=2.0)
+  with pytest.raises(ValueError, match=r"give ocean=mjfloat.Ocean\(...\) or the ocean's parameters \['hs'\], not both"):
     mjfloat.load(models_dir / "boat.xml", attach=False, hs=2.0, ocean=mjfloat.Ocean.calm())
+
+
+def test_load_overrides_the_files_ocean_kind_level_and_waves(models_dir):
+  """``ocean`` as a kind replaces the file's sea, dropping its parameters of another kind; ``level`` and
+  ``waves`` override as the FFT sea's do (load(path, level=1.0) was a TypeError naming Hydro.__init__)."""
+  calm_file = custom_xml('<text name="mjfloat/ocean" data="calm"/>')
+  _, hydro = mjfloat.load(calm_file, attach=False, ocean="fft", hs=2.0)
+  assert hydro.ocean.kind == mjfloat.OceanKind.FFT and hydro.ocean.hs_spectrum == pytest.approx(2.0, rel=1e-3)
+  _, hydro = mjfloat.load(models_dir / "boat.xml", attach=False, ocean="calm", level=0.5)
+  assert hydro.ocean.kind == mjfloat.OceanKind.CALM and hydro.ocean.height(np.zeros((1, 2)), 0.0)[0] == 0.5
+  wave = mjfloat.GerstnerWave(amplitude=0.5, wavelength=40.0, direction=30.0, phase=0.0, steepness=0.3)
+  _, hydro = mjfloat.load(calm_file, attach=False, ocean="gerstner", waves=[wave])
+  expected = mjfloat.Ocean.gerstner([wave]).height(np.array([[3.0, 1.0]]), 2.0)
+  np.testing.assert_array_equal(hydro.ocean.height(np.array([[3.0, 1.0]]), 2.0), expected)
+  with pytest.raises(ValueError, match=r"waves are Gerstner waves, but the file's ocean is 'calm'; add "
+                     r"ocean=\"gerstner\""):
+    mjfloat.load(calm_file, attach=False, waves=[wave])
+  with pytest.raises(ValueError, match=r"ocean must be an mjfloat.Ocean or one of \('calm', 'fft', 'gerstner'\), "
+                     r"got 'stormy'"):
+    mjfloat.load(calm_file, attach=False, ocean="stormy")
 
 
 def test_an_attached_child_that_names_its_geoms_leaves_the_parents_own_bodies_floating():

@@ -347,9 +347,8 @@ def test_a_second_hydro_on_one_mujoco_warp_model_is_refused_and_detach_by_model_
   with wp.ScopedDevice("cpu"):
     m = mjw.put_model(model)
     hydro = mjfloat.Hydro(model, points=50).attach(m)
-    for again in (hydro, mjfloat.Hydro(model, points=50)):
-      with pytest.raises(ValueError, match=r"already has a Hydro attached.*mjfloat\.detach\(m\)"):
-        again.attach(m)
+    with pytest.raises(ValueError, match=r"already has a Hydro attached.*mjfloat\.detach\(m\)"):
+      mjfloat.Hydro(model, points=50).attach(m)  # the same hydro again is a no-op (the test below)
     assert mjfloat.detach(m) is hydro and m.callback.passive is None and not hydro._warp_hooks
 
 
@@ -366,6 +365,22 @@ def test_attach_and_detach_name_what_they_take():
   with pytest.raises(ValueError, match=r"mjfloat\.detach\(\) takes a mujoco\.MjModel or a mujoco_warp Model"):
     mjfloat.detach(mujoco.MjData(model))
   assert hydro._cpu_hook is None and not hydro._warp_hooks
+
+
+def test_attaching_twice_to_one_batched_model_is_a_no_op_as_on_the_cpu_path():
+  """A second hydro.attach(m) raised 'already has a Hydro attached', where hydro.attach() twice on the CPU
+  path does nothing; at another world index it says how to move it."""
+  model = mjfloat.compile_model(box_xml())
+  hydro = mjfloat.Hydro(model, points=50)
+  with wp.ScopedDevice("cpu"):
+    m = mjw.put_model(model)
+    hydro.attach(m)
+    hook = hydro._warp_hooks[0]
+    assert hydro.attach(m) is hydro and hydro._warp_hooks == [hook]
+    with pytest.raises(ValueError, match=r"attached to that mujoco_warp Model at world 0, not 4; detach_model\(m\) first"):
+      hydro.attach(m, world=4)
+    hydro.detach_model(m)
+    assert not hydro._warp_hooks
 
 
 @pytest.mark.parametrize("kwargs, match", [
