@@ -372,8 +372,8 @@ class CpuHook:
       self.nan_steps += 1
       if self.nan_steps == 1:
         warnings.warn(f"mjfloat: non-finite state or force at t={t} (flags {flags}; a centre of mass beyond "
-                      f"±{float(POSITION_LIMIT):.0e} m counts as not finite); hydro adds no force for the affected bodies "
-                      "this step", RuntimeWarning)
+                      f"±{float(POSITION_LIMIT):.0e} m counts as not finite); hydro adds no force for the affected "
+                      "bodies this step", RuntimeWarning)
     if self.model.nv:
       views["qfrc_passive"] += a["qfrc"]
       if hydro.option.added_mass:

@@ -58,7 +58,6 @@ grouped regardless of flatness; it had made 105 000 panels of 200 000 triangles,
 BISECTION_SLACK = 1.3
 """Panels of a body may miss their target by this factor before the panel area is set again."""
 
-
 BISECTION_TRIES = 12
 
 SOLVED_CACHE = 64
@@ -314,12 +313,12 @@ def _groups(tris: np.ndarray, area: np.ndarray, panel_area: float, flat_only: bo
   component (the two faces of a thin plate never share a panel); then, in halves of equal area, by the
   direction of their normals while a group is not flat (``GROUP_FLATNESS``, with ``flat_only``), and
   spatially while it is larger than a panel. Grouped by area, small facets (a capsule's ends) merge, while
-  pieces over half a panel's area stay panels of their own; halved spatially first, the groups of a curved side had
-  been cut along it until they were short enough to be halved across it, into panels a 45° arc wide."""
+  pieces over half a panel's area stay panels of their own. Halved spatially first, the groups of a curved
+  side had been cut along it until they were short enough to be halved across it: panels a 45° arc wide."""
   normal = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
   axis = np.argmax(np.abs(normal), axis=1)
   facing = 2 * axis + (normal[np.arange(len(tris)), axis] < 0)
-  large = area > 0.5 * panel_area  # a panel each: nothing of its kind would fit beside it
+  large = area > 0.5 * panel_area  # a panel each: two of them would not fit in one
   groups = [g[None] for g in np.flatnonzero(large)]
   stack = [g for g in (np.flatnonzero((facing == side) & ~large) for side in range(6)) if len(g)]
   while stack:

@@ -781,7 +781,7 @@ def test_panel_added_mass_of_ellipsoids_matches_lamb(axes, subdivisions):
 SLENDER_STRIP_RTOL = 0.02
 """Panel-method sideways added mass of slender capsules and cylinders (L/D = 100 and 500) against strip
 theory, ρπr²·L (the 2-D added mass of a circle is its displaced mass; the ends' share, under 1% at these
-lengths, is left out): measured within 0.4%. Before, a capsule's side was cut into 140 000 slivers and
+lengths, is left out): measured within 0.5%. Before, a capsule's side was cut into 140 000 slivers and
 grouped into panels a 45° arc wide: 9% under at L/D = 100, 30% at 500."""
 
 SLENDER_PIECES = 2
@@ -790,7 +790,8 @@ SLENDER_PIECES = 2
 
 
 @pytest.mark.parametrize("slenderness", [100, 500])
-@pytest.mark.parametrize("geom", [mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER], ids=["capsule", "cylinder"])
+@pytest.mark.parametrize("geom", [mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER],
+                         ids=["capsule", "cylinder"])
 def test_panel_added_mass_of_slender_bodies_matches_strip_theory(geom, slenderness):
   from mjfloat import potential, surface
 

@@ -377,7 +377,8 @@ def test_attaching_twice_to_one_batched_model_is_a_no_op_as_on_the_cpu_path():
     hydro.attach(m)
     hook = hydro._warp_hooks[0]
     assert hydro.attach(m) is hydro and hydro._warp_hooks == [hook]
-    with pytest.raises(ValueError, match=r"attached to that mujoco_warp Model at world 0, not 4; detach_model\(m\) first"):
+    with pytest.raises(ValueError, match=r"attached to that mujoco_warp Model at world 0, not 4; "
+                       r"detach_model\(m\) first"):
       hydro.attach(m, world=4)
     hydro.detach_model(m)
     assert not hydro._warp_hooks
