@@ -41,8 +41,6 @@ def main(argv=None):
   parser.add_argument("--quick", action="store_true", help="1 episode of 5 s per task, 100 hydro points")
   args = parser.parse_args(argv)
   if args.episodes < 1:
-    parser.error(f"--episodes must be >= 1, got {args.episodes}")
-  if args.episodes < 1:
     parser.error(f"--episodes must be at least 1, got {args.episodes}")
   wp.config.log_level = wp.LOG_WARNING  # no module-load chatter (wp.config.quiet is a no-op in Warp 1.19)
   wp.init()

@@ -83,8 +83,6 @@ def main(argv=None):
   parser.add_argument("--seed", type=int, default=0)
   args = parser.parse_args(argv)
   if args.episodes < 1:
-    parser.error(f"--episodes must be >= 1, got {args.episodes}")
-  if args.episodes < 1:
     parser.error(f"--episodes must be at least 1, got {args.episodes}")
   wp.config.log_level = wp.LOG_WARNING  # no module-load chatter (wp.config.quiet is a no-op in Warp 1.19)
   wp.init()

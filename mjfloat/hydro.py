@@ -313,10 +313,6 @@ class Hydro:
         opt[key] = args[key]
     if points is not None and points_per_area is not None:
       raise ValueError("give points or points_per_area, not both: points_per_area would replace points")
-    if "points_per_area" in opt and not opt["points_per_area"] > 0:  # 0 is HydroOption's 'not set'
-      raise ValueError(mjcf.field_error(f"points_per_area must be > 0 (points per m² of surface), got "
-                                        f"{opt['points_per_area']}; leave it unset to use points", from_file,
-                                        DRAG_PARAMETER_KEYS))
     for given, other in (("points", "points_per_area"), ("points_per_area", "points")):
       if args[given] is not None and other in from_file:  # a keyword overrides the file's count either way
         del opt[other], from_file[other]
@@ -450,7 +446,7 @@ class Hydro:
         for k, fraction in zip(closed, closed_exposed):
           exposed[k] = fraction
       areas = np.array([s.area for s in geoms])
-      budget = opt.points if opt.points_per_area <= 0 else max(1, round(opt.points_per_area * areas.sum()))
+      budget = opt.points if opt.points_per_area is None else max(1, round(opt.points_per_area * areas.sum()))
       counts = sampling.stratum_budgets(areas, budget, opt.min_points_per_geom)
       tri0, slot0 = ntri, nslot
       for s, count, fraction in zip(geoms, counts, exposed):
@@ -899,8 +895,8 @@ def load(path: str, attach: bool = True, **overrides) -> tuple[mujoco.MjModel, H
       cfg.pop("hs", None)
       cfg.pop("wind_speed", None)
     if sea.get("waves") is not None:
-      sea["waves"] = [float(v) for w in sea["waves"] for v in (
-        (w.amplitude, w.wavelength, w.direction, w.phase, w.steepness) if isinstance(w, GerstnerWave) else [w])]
+      sea["waves"] = [float(v) for w in sea["waves"]  # the file's 5 numbers a wave, GerstnerWave's field order
+                      for v in (dataclasses.astuple(w) if isinstance(w, GerstnerWave) else [w])]
     cfg.update(sea)
     fft_given = sorted(k for k in sea if k in mjcf.FFT_KEYS)
     if fft_given and mjcf.ocean_kind(cfg) != "fft":

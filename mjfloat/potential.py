@@ -258,9 +258,9 @@ def influence_kernel(
       flow_out[i, j] = total[1] / four_pi
 
 
-def _bisected(tris: np.ndarray, piece_area: float) -> tuple[np.ndarray, np.ndarray]:
+def _bisected(tris: np.ndarray, piece_area: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
   """``tris`` split at the midpoint of their longest edge until no piece is larger than ``piece_area`` (m²),
-  and the index of the triangle each piece came from. Each split halves a piece's area whatever its shape,
+  the index of the triangle each piece came from, and each piece's area (m²). Each split halves a piece's area whatever its shape,
   so a long sliver (a cylinder's or capsule's side facet) is cut along its length into pieces about as wide
   as it is: the facets around the body stay apart. Cut until no edge was longer than a square panel's, as
   before, a slender capsule's 64 side facets had made 140 000 thinner slivers, grouped into panels up to a
@@ -272,7 +272,7 @@ def _bisected(tris: np.ndarray, piece_area: float) -> tuple[np.ndarray, np.ndarr
     area = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
     split = np.nonzero(area > piece_area)[0]
     if not len(split):
-      return tris, source
+      return tris, source, area
     edges = np.linalg.norm(tris[split] - np.roll(tris[split], -1, axis=1), axis=2)  # edge k: vertex k to k + 1
     k = np.argmax(edges, axis=1)
     v0, v1, v2 = (tris[split, (k + i) % 3] for i in range(3))
@@ -287,24 +287,27 @@ def _flat(normal: np.ndarray) -> bool:
   return np.linalg.norm(normal.sum(axis=0)) >= GROUP_FLATNESS * np.linalg.norm(normal, axis=1).sum()
 
 
-def _area_halves(tris: np.ndarray, area: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-  """Indices of ``tris`` (two or more) in two parts of about equal ``area``, cut across the widest axis of
-  their centroids; neither part is empty."""
-  c = tris.mean(axis=1)
-  order = np.argsort(c[:, np.argmax(np.ptp(c, axis=0))], kind="stable")
+def _halves(key: np.ndarray, area: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+  """Indices of two or more triangles in two parts of about equal ``area``, cut along ``key`` (one value
+  each); neither part is empty."""
+  order = np.argsort(key, kind="stable")
   cut = int(np.clip(np.searchsorted(np.cumsum(area[order]), 0.5 * area.sum()), 1, len(order) - 1))
   return order[:cut], order[cut:]
+
+
+def _area_halves(tris: np.ndarray, area: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+  """``_halves`` of ``tris`` cut across the widest axis of their centroids."""
+  c = tris.mean(axis=1)
+  return _halves(c[:, np.argmax(np.ptp(c, axis=0))], area)
 
 
 def _normal_halves(normal: np.ndarray, area: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-  """Indices of triangles (two or more, ``normal`` along their normals) in two parts of about equal ``area``,
-  cut across the direction along which their unit normals spread most; neither part is empty."""
+  """``_halves`` of triangles (``normal`` along their normals) cut across the direction along which their
+  unit normals spread most."""
   unit = normal / np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
   mean = (unit * area[:, None]).sum(axis=0) / area.sum()
   spread = np.einsum("t,ti,tj->ij", area, unit - mean, unit - mean)
-  order = np.argsort(unit @ np.linalg.eigh(spread)[1][:, -1], kind="stable")
-  cut = int(np.clip(np.searchsorted(np.cumsum(area[order]), 0.5 * area.sum()), 1, len(order) - 1))
-  return order[:cut], order[cut:]
+  return _halves(unit @ np.linalg.eigh(spread)[1][:, -1], area)
 
 
 def _groups(tris: np.ndarray, area: np.ndarray, panel_area: float, flat_only: bool = True) -> list[np.ndarray]:
@@ -346,14 +349,13 @@ def _coarse_panels(tris: np.ndarray, weight: np.ndarray, count: int, covered=Non
   smaller, larger = 0.0, math.inf  # panel areas known to give too many panels, too few
   best = None
   for _ in range(BISECTION_TRIES):
-    split, source = _bisected(tris, panel_area)
+    split, source, piece_area = _bisected(tris, panel_area)
     split_weight = weight[source]
     if covered is not None:  # every piece, by where it lies: shares of whole triangles miss faces two geoms share
       split_weight = np.where(covered(split.mean(axis=1), source), 0.0, 1.0)
     keep = split_weight > 0.0
     split, split_weight = split[keep], split_weight[keep]
-    wet_area = 0.5 * np.linalg.norm(np.cross(split[:, 1] - split[:, 0], split[:, 2] - split[:, 0]), axis=1)
-    wet_area *= split_weight
+    wet_area = piece_area[keep] * split_weight
     groups = _groups(split, wet_area, panel_area)
     if len(groups) > PANEL_LIMIT * count:  # a rough surface: flat groups would be as many as its triangles
       groups = _groups(split, wet_area, panel_area, flat_only=False)

@@ -242,7 +242,7 @@ class HydroOption:
     drag_b: b, the skin-friction part, dimensionless; the only drag on lee faces.
     lift_c: c in C_lift = c·sin 2α, dimensionless.
     points: surface points per body and step (before ``points_per_area``).
-    points_per_area: if > 0, points per m² of surface instead of ``points``.
+    points_per_area: if set (> 0), points per m² of surface instead of ``points``.
     min_points_per_geom: each floating geom gets at least this many points every step.
     added_mass: add the added mass (potential flow around each body, ``potential``) into the mass matrix.
     implicit_drag: pass drag and lift through one backward-Euler step of the body's drag damping, so
@@ -264,7 +264,7 @@ class HydroOption:
   drag_b: float = 0.1
   lift_c: float = 1.0
   points: int = 500
-  points_per_area: float = 0.0
+  points_per_area: float | None = None
   min_points_per_geom: int = 8
   added_mass: bool = True
   implicit_drag: bool = True
@@ -279,7 +279,11 @@ class HydroOption:
     for name in ("drag_a", "drag_b", "lift_c"):
       check_range(name, getattr(self, name), 0.0, 100.0)
     object.__setattr__(self, "points", _check_int("points", self.points, 1, 1_000_000))  # a frozen dataclass
-    check_range("points_per_area", self.points_per_area, 0.0, 1e6)
+    if self.points_per_area is not None:
+      if not _check_finite("points_per_area", self.points_per_area) > 0.0:
+        raise ValueError(f"points_per_area must be > 0 (points per m² of surface), got {self.points_per_area}; "
+                         "leave it unset to use points")
+      check_range("points_per_area", self.points_per_area, 0.0, 1e6)
     object.__setattr__(self, "min_points_per_geom", _check_int("min_points_per_geom", self.min_points_per_geom, 1,
                                                                10_000))
     object.__setattr__(self, "seed", _check_int("seed", self.seed, 0, MAX_SEED))

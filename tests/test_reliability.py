@@ -380,6 +380,8 @@ def test_a_points_keyword_overrides_the_files_points_per_area_and_the_reverse():
   model = mujoco.MjModel.from_xml_string(custom_xml('<numeric name="mjfloat/points" data="300"/>'))
   area = mjfloat.Hydro(model).bodies[0].area
   assert [b.points for b in mjfloat.Hydro(model, points_per_area=100.0).bodies] == [round(100.0 * area)]
+  model = mujoco.MjModel.from_xml_string(custom_xml('<numeric name="mjfloat/points_per_area" data="0"/>'))
+  assert [b.points for b in mjfloat.Hydro(model, points=300).bodies] == [300]  # the keyword overrides a bad field
 
 
 def test_numpy_integers_are_taken_for_points_and_seed():
