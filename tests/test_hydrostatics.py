@@ -880,11 +880,11 @@ def test_an_unsolvable_panel_system_falls_back_to_the_ellipsoid_with_a_warning(m
 
 UNION_PANEL_RTOL = 0.01
 """Added mass of two box geoms overlapping by half, whose union is a 3 × 1 × 1 m box, against that box as one
-geom, translation (measured 0.2%): each panel piece is kept or dropped by whether it lies inside the other
+geom, translation (measured 0.5%): each panel piece is kept or dropped by whether it lies inside the other
 geom. Shares of whole triangles had kept pieces inside the other box (sway +16%, roll +43%)."""
 
 UNION_PANEL_ROT_RTOL = 0.02
-"""The same, rotation (measured 1.3% in roll: the two sets of panels, 0.7% under and 0.5% over the roll of
+"""The same, rotation (measured 1.2% in roll: the two sets of panels, 0.7% under and 0.5% over the roll of
 the box on four times as many panels, differ by the panel method's first-order error)."""
 
 
